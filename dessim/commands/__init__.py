@@ -1,0 +1,1 @@
+"""Subcommands of the ``dessim`` command line, one module per group."""

@@ -1,0 +1,234 @@
+"""``dessim plan``, ``simulate``, ``planners`` and ``validate``: one mission at a time."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dessim.boundary import load_yaml_mapping, parse_assignment
+from dessim.errors import InputError
+from dessim.noise import NO_NOISE, draw_factors, load_noise, noise_from_mapping
+from dessim.plan import Plan, check_plan, flights_out_of_range, load_plan, save_plan
+from dessim.scenario import Scenario
+from dessim.scenario_file import load_scenario, scenario_from_mapping
+from dessim.simulation import Outcome, simulate
+
+DEFAULT_PLANNER = "lee2016"
+
+
+def _add_scenario_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", metavar="SCENARIO", help="scenario file (YAML)")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario value by its dotted path, e.g. uav.range=15 (repeatable)",
+    )
+
+
+def _add_planner_options(parser: argparse.ArgumentParser, default: str | None) -> None:
+    parser.add_argument(
+        "--planner",
+        default=default,
+        metavar="NAME",
+        help=f"planner name (see `dessim planners`){f'; default {default}' if default else ''}",
+    )
+    parser.add_argument(
+        "--param",
+        dest="params",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="planner parameter, e.g. margin=0.05 (repeatable)",
+    )
+
+
+def _planner_params(texts: list[str]) -> dict[str, Any]:
+    return dict(parse_assignment(text, "--param") for text in texts)
+
+
+def _make_plan(scenario: Scenario, planner: str, params: list[str]) -> Plan:
+    from planners import make_plan
+
+    return make_plan(scenario, planner, _planner_params(params))
+
+
+def _plot(scenario: Scenario, plan: Plan, path: str) -> None:
+    from dessim.plots import save_plan_figure
+
+    save_plan_figure(scenario, plan, path)
+
+
+def run_plan(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario, args.overrides)
+    plan = _make_plan(scenario, args.planner, args.params)
+    if args.output:
+        save_plan(plan, args.output)
+    else:
+        sys.stdout.write(plan.to_json())
+    if args.plot:
+        _plot(scenario, plan, args.plot)
+    predicted = plan.predicted
+    summary = (
+        f"{plan.planner}: {len(plan.stops)} stops, makespan {predicted['makespan']:.2f} s, "
+        f"carrier distance {predicted['carrier_distance']:.2f} m, "
+        f"lower bound {predicted.get('lower_bound', float('nan')):.2f} s"
+    )
+    if args.output:
+        summary += f" -> {args.output}"
+    print(summary, file=sys.stderr)
+    return 0
+
+
+def resolve_plan(args: argparse.Namespace, scenario: Scenario) -> Plan:
+    """The plan a simulate-like command uses: ``--plan FILE`` or planned with ``--planner``."""
+    if args.plan and args.planner:
+        raise InputError("--plan", "give either --plan or --planner, not both")
+    if args.plan:
+        plan = load_plan(args.plan)
+        check_plan(plan, scenario, args.plan)
+        for task, distance in flights_out_of_range(plan, scenario):
+            print(
+                f"warning: {args.plan}: the flight to task {task} is {distance:.3f} m, beyond the "
+                f"range {scenario.uav.range} m: it will run dry",
+                file=sys.stderr,
+            )
+        return plan
+    return _make_plan(scenario, args.planner or DEFAULT_PLANNER, args.params)
+
+
+def outcome_json(outcome: Outcome, scenario: Scenario, plan: Plan, seed: int) -> dict[str, Any]:
+    data = outcome.to_dict()
+    data.update(
+        {
+            "scenario": scenario.name,
+            "planner": plan.planner,
+            "seed": seed,
+            "predicted_makespan": plan.predicted.get("makespan"),
+        }
+    )
+    return data
+
+
+def _print_outcome(outcome: Outcome, plan: Plan) -> None:
+    verdict = "success" if outcome.success else f"FAILED ({outcome.failed_uavs} UAVs ran dry)"
+    print(
+        f"{plan.planner}: makespan {outcome.makespan:.3f} s, carrier distance "
+        f"{outcome.carrier_distance:.2f} m, {len(plan.stops)} stops, {verdict}"
+    )
+    print(f"{'uav':>4} {'task':>5} {'stop':>5} {'launch s':>10} {'arrival s':>10} {'energy':>7}")
+    for uav in outcome.uavs:
+        arrival = (
+            f"{uav.arrival:10.3f}"
+            if uav.arrival is not None
+            else f"{'dry@':>4}{uav.failed_at:6.1f}"
+        )
+        print(
+            f"{uav.uav:>4} {uav.task:>5} {uav.stop:>5} {uav.launch:10.3f} {arrival} "
+            f"{uav.energy_left:7.1%}"
+        )
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario, args.overrides)
+    noise = load_noise(args.noise) if args.noise else NO_NOISE
+    plan = resolve_plan(args, scenario)
+    rng = np.random.default_rng(args.seed)
+    factors = (
+        None
+        if noise.is_deterministic and noise == NO_NOISE
+        else draw_factors(noise, rng, scenario.task_count)
+    )
+    observers = []
+    trace = None
+    if args.trace:
+        from dessim.trace import TraceWriter
+
+        trace = TraceWriter(
+            args.trace, scenario, plan, seed=args.seed, noise=noise, rate=args.trace_rate
+        )
+        observers.append(trace.observe)
+    outcome = simulate(scenario, plan, factors, observers)
+    if trace is not None:
+        trace.close(outcome)
+    if args.json:
+        print(json.dumps(outcome_json(outcome, scenario, plan, args.seed), indent=2))
+    else:
+        _print_outcome(outcome, plan)
+        if args.trace:
+            print(f"trace written to {args.trace}")
+    return 0
+
+
+def run_planners(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from planners import registry
+
+    for name, planner in registry().items():
+        print(f"{name:10} {planner.description}")
+        if args.verbose:
+            for param in dataclasses.fields(planner.Params):
+                print(f"{'':12}{param.name} = {param.default!r}")
+    return 0
+
+
+def _validate(path: Path) -> str:
+    if path.suffix == ".json":
+        plan = load_plan(path)
+        return f"valid plan ({plan.planner}, {len(plan.stops)} stops, {len(plan.task_order)} tasks)"
+    data = load_yaml_mapping(path)
+    if "tasks" in data or "carrier" in data:
+        scenario = scenario_from_mapping(data, str(path))
+        return f"valid scenario {scenario.name!r} ({scenario.task_count} tasks)"
+    if {"planners", "replications", "sweep", "scenario"} & data.keys():
+        from studies.spec import load_study
+
+        study = load_study(path)
+        return f"valid study {study.name!r}"
+    noise = noise_from_mapping(data, str(path))
+    kinds = ", ".join(noise.to_dict())
+    return f"valid noise file ({kinds})"
+
+
+def run_validate(args: argparse.Namespace) -> int:
+    for name in args.files:
+        print(f"{name}: {_validate(Path(name))}")
+    return 0
+
+
+def register(subparsers: Any) -> None:
+    plan = subparsers.add_parser("plan", help="plan a mission and write the plan JSON")
+    _add_scenario_options(plan)
+    _add_planner_options(plan, DEFAULT_PLANNER)
+    plan.add_argument("-o", "--output", metavar="PLAN.json", help="write the plan here")
+    plan.add_argument("--plot", metavar="PLAN.png", help="draw the plan (3D and top view)")
+    plan.set_defaults(handler=run_plan)
+
+    sim = subparsers.add_parser("simulate", help="simulate one mission in SimPy")
+    _add_scenario_options(sim)
+    _add_planner_options(sim, None)
+    sim.add_argument("--plan", metavar="PLAN.json", help="simulate this plan file")
+    sim.add_argument("--noise", metavar="NOISE.yaml", help="noise specification (YAML)")
+    sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    sim.add_argument("--trace", metavar="RUN.mcap", help="write an MCAP trace for Foxglove")
+    sim.add_argument(
+        "--trace-rate", type=float, default=10.0, metavar="HZ", help="trace sampling rate (10)"
+    )
+    sim.add_argument("--json", action="store_true", help="print one JSON object")
+    sim.set_defaults(handler=run_simulate)
+
+    lister = subparsers.add_parser("planners", help="list the available planners")
+    lister.add_argument("-v", "--verbose", action="store_true", help="show parameters")
+    lister.set_defaults(handler=run_planners)
+
+    validate = subparsers.add_parser("validate", help="check scenario, plan, noise or study files")
+    validate.add_argument("files", nargs="+", metavar="FILE")
+    validate.set_defaults(handler=run_validate)

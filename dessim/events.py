@@ -1,0 +1,36 @@
+"""Mission events: what the SimPy model tells its observers.
+
+Every event is (time in seconds, kind, entity, data). Entities are ``carrier``,
+``uav/N`` (N = launch order, 0-based) and ``mission``. Kinds, in the order they
+can occur: ``start``; per leg ``leg`` (the whole profile), ``turn``,
+``accelerate``, ``cruise``, ``decelerate`` (phase starts; zero-length phases are
+skipped), ``arrive``; per stop ``unload`` (one per unload), ``launch`` (one per
+UAV), ``depart``; per UAV ``arrival`` or ``depleted``; finally ``end``.
+docs/formats.md lists the data fields of each kind.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True, slots=True)
+class Event:
+    """One thing that happened at a simulation time (seconds from mission start)."""
+
+    time: float
+    kind: str
+    entity: str
+    data: Mapping[str, Any]
+
+
+Observer = Callable[[Event], None]
+
+CARRIER = "carrier"
+MISSION = "mission"
+
+
+def uav_entity(uav: int) -> str:
+    return f"uav/{uav}"

@@ -1,0 +1,211 @@
+"""The motion model: the one module that owns every motion formula.
+
+A carrier leg from p to p' (ground points, metres) turns in place through the
+smallest angle to the bearing of p' - p at the turn rate ω_C (rad/s), then
+drives the straight line from rest to rest: accelerate at a_C (m/s²) to v_max
+(m/s), cruise, decelerate — or, when the leg is shorter than v_max²/a_C, a
+triangular profile that peaks below v_max. A zero-length leg takes no time and
+keeps the heading. UAVs fly straight at constant speed. The closed form
+(:mod:`dessim.schedule`), the SimPy model (:mod:`dessim.simulation`), the
+planners and the traces all call these functions, so they cannot disagree.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from dessim.scenario import Point2, Point3
+
+#: Relative slack when comparing a flight with the battery: a planner that puts a
+#: stop exactly at d_max must not fail on the last bit of a float.
+RANGE_TOLERANCE = 1e-9
+
+
+def wrap_angle(angle: float) -> float:
+    """The angle in (-π, π]."""
+    wrapped = math.remainder(angle, math.tau)
+    return math.pi if wrapped == -math.pi else wrapped
+
+
+def drive_time(distance: float, max_speed: float, acceleration: float) -> float:
+    """Rest-to-rest time over a straight distance (the paper's mv(), DESIGN.md contract).
+
+    ``t = d/v + v/a`` if ``d ≥ v²/a`` (trapezoidal), else ``t = 2·sqrt(d/a)`` (triangular).
+    """
+    if distance <= 0.0:
+        return 0.0
+    if distance >= max_speed * max_speed / acceleration:
+        return distance / max_speed + max_speed / acceleration
+    return 2.0 * math.sqrt(distance / acceleration)
+
+
+def turn_time(heading: float, bearing: float, turn_rate: float) -> float:
+    """Time to turn in place from ``heading`` to ``bearing`` through the smallest angle."""
+    return abs(wrap_angle(bearing - heading)) / turn_rate
+
+
+@dataclass(frozen=True)
+class LegProfile:
+    """One carrier leg split into its timed phases (seconds) and speeds (m/s)."""
+
+    start: Point2
+    end: Point2
+    distance: float
+    start_heading: float
+    heading: float  # heading while driving and on arrival
+    turn_time: float
+    accelerate_time: float
+    cruise_time: float
+    decelerate_time: float
+    peak_speed: float
+    acceleration: float
+
+    @property
+    def drive_time(self) -> float:
+        return self.accelerate_time + self.cruise_time + self.decelerate_time
+
+    @property
+    def duration(self) -> float:
+        return self.turn_time + self.accelerate_time + self.cruise_time + self.decelerate_time
+
+    def distance_driven(self, t: float) -> float:
+        """Distance covered ``t`` seconds after the drive (not the turn) began."""
+        a, v = self.acceleration, self.peak_speed
+        t = min(max(t, 0.0), self.drive_time)
+        if t <= self.accelerate_time:
+            return 0.5 * a * t * t
+        ramp = 0.5 * a * self.accelerate_time**2
+        if t <= self.accelerate_time + self.cruise_time:
+            return ramp + v * (t - self.accelerate_time)
+        left = self.drive_time - t
+        return self.distance - 0.5 * a * left * left
+
+    def speed(self, t: float) -> float:
+        """Speed ``t`` seconds after the drive began."""
+        if t <= 0.0 or t >= self.drive_time:
+            return 0.0
+        if t <= self.accelerate_time:
+            return self.acceleration * t
+        if t <= self.accelerate_time + self.cruise_time:
+            return self.peak_speed
+        return self.acceleration * (self.drive_time - t)
+
+    def position(self, t: float) -> Point2:
+        """Ground position ``t`` seconds after the drive began."""
+        if self.distance == 0.0:
+            return self.start
+        s = self.distance_driven(t) / self.distance
+        return (
+            self.start[0] + s * (self.end[0] - self.start[0]),
+            self.start[1] + s * (self.end[1] - self.start[1]),
+        )
+
+    def heading_at(self, t: float) -> float:
+        """Heading ``t`` seconds after the leg began (turning at a constant rate)."""
+        if self.turn_time <= 0.0 or t >= self.turn_time:
+            return self.heading
+        swing = wrap_angle(self.heading - self.start_heading)
+        return wrap_angle(self.start_heading + swing * max(t, 0.0) / self.turn_time)
+
+
+def carrier_leg(
+    start: Point2,
+    end: Point2,
+    heading: float,
+    max_speed: float,
+    acceleration: float,
+    turn_rate: float,
+) -> LegProfile:
+    """Plan one leg: turn to the bearing, then a trapezoidal or triangular drive."""
+    dx, dy = end[0] - start[0], end[1] - start[1]
+    distance = math.hypot(dx, dy)
+    if distance == 0.0:
+        return LegProfile(start, end, 0.0, heading, heading, 0.0, 0.0, 0.0, 0.0, 0.0, acceleration)
+    bearing = math.atan2(dy, dx)
+    turning = turn_time(heading, bearing, turn_rate)
+    if distance >= max_speed * max_speed / acceleration:
+        ramp = max_speed / acceleration
+        cruise = distance / max_speed - max_speed / acceleration
+        peak = max_speed
+    else:
+        ramp = math.sqrt(distance / acceleration)
+        cruise = 0.0
+        peak = acceleration * ramp
+    return LegProfile(
+        start, end, distance, heading, bearing, turning, ramp, cruise, ramp, peak, acceleration
+    )
+
+
+def carrier_move_time(
+    start: Point2,
+    end: Point2,
+    heading: float,
+    max_speed: float,
+    acceleration: float,
+    turn_rate: float,
+) -> float:
+    """Turn plus drive time of a leg (what planners optimise)."""
+    return carrier_leg(start, end, heading, max_speed, acceleration, turn_rate).duration
+
+
+def flight_distance(stop: Point2, task: Point3) -> float:
+    """Length of the straight flight from a ground stop (x, y, 0) to a 3D task."""
+    return math.sqrt((task[0] - stop[0]) ** 2 + (task[1] - stop[1]) ** 2 + task[2] ** 2)
+
+
+def flight_position(stop: Point2, task: Point3, travelled: float) -> Point3:
+    """Point ``travelled`` metres along the flight from ``stop`` towards ``task``."""
+    length = flight_distance(stop, task)
+    s = 1.0 if length == 0.0 else min(travelled / length, 1.0)
+    return (stop[0] + s * (task[0] - stop[0]), stop[1] + s * (task[1] - stop[1]), s * task[2])
+
+
+def within_range(distance: float, range_: float) -> bool:
+    """Whether a flight of ``distance`` fits a range, with :data:`RANGE_TOLERANCE` slack."""
+    return distance <= range_ * (1.0 + RANGE_TOLERANCE)
+
+
+def flight_endurance(
+    battery: str, range_: float, nominal_speed: float, actual_speed: float
+) -> tuple[float, float]:
+    """How far (m) and how long (s) a UAV can fly on a full battery.
+
+    ``distance`` battery: energy per metre, the range is a distance whatever the
+    speed. ``endurance`` battery: energy per second, ``range / nominal_speed``
+    seconds of flight, so a slower UAV covers less ground before it runs dry.
+    """
+    if battery == "distance":
+        return range_ * (1.0 + RANGE_TOLERANCE), range_ * (1.0 + RANGE_TOLERANCE) / actual_speed
+    seconds = range_ / nominal_speed * (1.0 + RANGE_TOLERANCE)
+    return seconds * actual_speed, seconds
+
+
+def battery_drain_rate(battery: str, range_: float, nominal_speed: float, speed: float) -> float:
+    """Fraction of a full battery used per second of flight at ``speed``.
+
+    ``distance``: energy per metre, so speed / range; ``endurance``: energy per
+    second, so nominal_speed / range (one full battery lasts range / nominal_speed s).
+    """
+    return speed / range_ if battery == "distance" else nominal_speed / range_
+
+
+def unload_offsets(
+    unload_mode: str, uav_count: int, tau: float, tau_factors: Sequence[float]
+) -> list[float]:
+    """Launch times after arrival for the UAVs of one stop, in unloading order.
+
+    ``per_stop`` (paper eq. 1): one unload of τ·f for the whole stop, so every
+    UAV launches at τ·f (``tau_factors`` holds that one factor). ``per_uav``: the
+    k-th UAV launches after k unloads of τ·f_1, ..., τ·f_k (one factor each).
+    The carrier leaves with the last launch.
+    """
+    if unload_mode == "per_stop":
+        return [tau * tau_factors[0]] * uav_count
+    offsets: list[float] = []
+    elapsed = 0.0
+    for factor in tau_factors[:uav_count]:
+        elapsed += tau * factor
+        offsets.append(elapsed)
+    return offsets

@@ -1,0 +1,229 @@
+"""Stochastic speeds and unload times: multiplicative factors with mean 1.
+
+A noise specification names, for each of three sources, a distribution of a
+dimensionless factor with mean 1 and a coefficient of variation (cv):
+``carrier_speed`` multiplies v_C^max on each carrier leg, ``uav_speed``
+multiplies v_R on each flight, ``unload_time`` multiplies τ on each unload.
+A run's factors are drawn up front from a ``numpy.random.Generator`` alone, as
+arrays indexed by leg, by task (its flight) and by unload, so every planner sees
+the same numbers for the same seed (common random numbers) and the SimPy model
+and the batch engine can consume exactly the same draws.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+from scipy.special import ndtr, ndtri
+
+from dessim.boundary import load_yaml_mapping, validate_model
+from dessim.errors import InputError
+
+Distribution = Literal["fixed", "truncnorm", "lognormal", "uniform", "gamma"]
+DISTRIBUTIONS: tuple[str, ...] = ("fixed", "truncnorm", "lognormal", "uniform", "gamma")
+SOURCES: tuple[str, ...] = ("carrier_speed", "uav_speed", "unload_time")
+
+#: truncnorm is cut symmetrically at ±TRUNCATION standard deviations around 1,
+#: which keeps the mean at exactly 1; the underlying σ is widened so that the
+#: truncated factor has exactly the requested cv.
+TRUNCATION = 3.0
+_TRUNC_STD = math.sqrt(
+    1.0
+    - 2.0
+    * TRUNCATION
+    * math.exp(-0.5 * TRUNCATION**2)
+    / math.sqrt(2.0 * math.pi)
+    / (2.0 * float(ndtr(TRUNCATION)) - 1.0)
+)
+#: Largest cv for which truncnorm stays positive: 1 - TRUNCATION·σ > 0.
+TRUNCNORM_MAX_CV = _TRUNC_STD / TRUNCATION
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class FactorDistribution:
+    """One source's factor distribution (mean 1 except ``fixed`` with another value)."""
+
+    dist: Distribution = "fixed"
+    cv: float = 0.0
+    value: float = 1.0  # only for ``fixed``
+
+    @property
+    def is_constant(self) -> bool:
+        return self.dist == "fixed" or self.cv == 0.0
+
+    def sample(self, rng: np.random.Generator, shape: tuple[int, ...]) -> FloatArray:
+        """Draw factors of the given shape (no draw is consumed for a constant)."""
+        if self.dist == "fixed":
+            return np.full(shape, self.value)
+        if self.cv == 0.0:
+            return np.ones(shape)
+        if self.dist == "truncnorm":
+            sigma = self.cv / _TRUNC_STD
+            low = float(ndtr(-TRUNCATION))
+            u = rng.random(shape)
+            return np.asarray(1.0 + sigma * ndtri(low + u * (1.0 - 2.0 * low)), dtype=float)
+        if self.dist == "lognormal":
+            s2 = math.log1p(self.cv**2)
+            return rng.lognormal(mean=-0.5 * s2, sigma=math.sqrt(s2), size=shape)
+        if self.dist == "uniform":
+            half = math.sqrt(3.0) * self.cv
+            return rng.uniform(1.0 - half, 1.0 + half, size=shape)
+        shape_k = 1.0 / self.cv**2
+        return rng.gamma(shape_k, 1.0 / shape_k, size=shape)
+
+
+@dataclass(frozen=True)
+class NoiseSpec:
+    """Factor distributions for the three noise sources; the default is no noise."""
+
+    carrier_speed: FactorDistribution = field(default_factory=FactorDistribution)
+    uav_speed: FactorDistribution = field(default_factory=FactorDistribution)
+    unload_time: FactorDistribution = field(default_factory=FactorDistribution)
+
+    @property
+    def is_deterministic(self) -> bool:
+        return all(getattr(self, name).is_constant for name in SOURCES)
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        out: dict[str, dict[str, Any]] = {}
+        for name in SOURCES:
+            d: FactorDistribution = getattr(self, name)
+            entry: dict[str, Any] = {"dist": d.dist}
+            if d.dist == "fixed":
+                entry["value"] = d.value
+            else:
+                entry["cv"] = d.cv
+            out[name] = entry
+        return out
+
+
+NO_NOISE = NoiseSpec()
+
+
+@dataclass(frozen=True)
+class Factors:
+    """One replication's factors: ``leg[i]`` for carrier leg i, ``flight[q]`` for task q's
+    flight, ``unload[j]`` for the j-th unload (per stop or per UAV). Length m each."""
+
+    leg: FloatArray
+    flight: FloatArray
+    unload: FloatArray
+
+    @staticmethod
+    def ones(task_count: int) -> Factors:
+        one = np.ones(task_count)
+        return Factors(one, one, one)
+
+
+@dataclass(frozen=True)
+class FactorBlock:
+    """A block of replications' factors: arrays of shape (replications, m)."""
+
+    leg: FloatArray
+    flight: FloatArray
+    unload: FloatArray
+
+    @property
+    def replications(self) -> int:
+        return int(self.leg.shape[0])
+
+    def row(self, index: int) -> Factors:
+        return Factors(self.leg[index], self.flight[index], self.unload[index])
+
+    def rows(self, start: int, stop: int) -> FactorBlock:
+        return FactorBlock(self.leg[start:stop], self.flight[start:stop], self.unload[start:stop])
+
+
+def draw_block(
+    noise: NoiseSpec, rng: np.random.Generator, replications: int, task_count: int
+) -> FactorBlock:
+    """Draw a block of factors, always in the order legs, flights, unloads.
+
+    m legs, m flights and m unloads per replication cover every plan of m tasks
+    (a plan has at most m stops and at most m unloads), so planners with
+    different stop counts still share the draws of each leg, task and unload.
+    """
+    shape = (replications, task_count)
+    return FactorBlock(
+        leg=noise.carrier_speed.sample(rng, shape),
+        flight=noise.uav_speed.sample(rng, shape),
+        unload=noise.unload_time.sample(rng, shape),
+    )
+
+
+def draw_factors(noise: NoiseSpec, rng: np.random.Generator, task_count: int) -> Factors:
+    """One replication's factors (a block of one)."""
+    return draw_block(noise, rng, 1, task_count).row(0)
+
+
+class _DistributionModel(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
+    dist: str
+    cv: float = Field(default=0.0, ge=0.0)
+    value: float = Field(default=1.0, gt=0.0)
+
+    @model_validator(mode="after")
+    def _check(self) -> _DistributionModel:
+        if self.dist not in DISTRIBUTIONS:
+            close = difflib.get_close_matches(self.dist, DISTRIBUTIONS, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ValueError(
+                f"unknown distribution {self.dist!r} (one of {', '.join(DISTRIBUTIONS)}){hint}"
+            )
+        if self.dist == "truncnorm" and self.cv >= TRUNCNORM_MAX_CV:
+            raise ValueError(
+                f"truncnorm needs cv < {TRUNCNORM_MAX_CV:.3f} to stay positive; use lognormal"
+            )
+        if self.dist == "uniform" and self.cv >= 1.0 / math.sqrt(3.0):
+            raise ValueError(f"uniform needs cv < {1.0 / math.sqrt(3.0):.3f} to stay positive")
+        if self.dist != "fixed" and "value" in self.model_fields_set:
+            raise ValueError("'value' is only for dist: fixed")
+        if self.dist == "fixed" and "cv" in self.model_fields_set:
+            raise ValueError("dist: fixed takes 'value', not 'cv'")
+        return self
+
+
+class NoiseModel(BaseModel):
+    """The noise file: any of the three sources, each ``{dist: NAME, cv: C}``."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+    carrier_speed: _DistributionModel | None = None
+    uav_speed: _DistributionModel | None = None
+    unload_time: _DistributionModel | None = None
+
+    def to_spec(self) -> NoiseSpec:
+        def convert(model: _DistributionModel | None) -> FactorDistribution:
+            if model is None:
+                return FactorDistribution()
+            return FactorDistribution(model.dist, model.cv, model.value)  # type: ignore[arg-type]
+
+        return NoiseSpec(
+            convert(self.carrier_speed), convert(self.uav_speed), convert(self.unload_time)
+        )
+
+
+def noise_from_mapping(
+    data: Mapping[str, Any] | None, source: str, prefix: Sequence[str | int] = ()
+) -> NoiseSpec:
+    """Validate a noise mapping (a noise file's content, or a study's ``noise:`` key)."""
+    if data is None:
+        return NO_NOISE
+    if not isinstance(data, Mapping):
+        raise InputError(source, "must be a mapping of noise sources to distributions", prefix)
+    return validate_model(NoiseModel, dict(data), source, prefix).to_spec()
+
+
+def load_noise(path: str | Path) -> NoiseSpec:
+    """Read a noise YAML file."""
+    path = Path(path)
+    return noise_from_mapping(load_yaml_mapping(path), str(path))

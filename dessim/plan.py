@@ -1,0 +1,141 @@
+"""A deployment plan: the carrier's stops in visiting order and the tasks unloaded at each.
+
+A stop is a ground point (x, y) in metres; its ``tasks`` are 0-based indices
+into the scenario's task list, in unloading order. Plans are written as JSON in
+the contract of docs/formats.md: ``predicted`` holds the closed-form makespan,
+carrier distance and lower bound (seconds, metres), ``stats`` the planner's own
+figures such as ``planning_seconds``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from dessim.boundary import load_json_mapping, validate_model
+from dessim.errors import InputError
+from dessim.kinematics import flight_distance, within_range
+from dessim.scenario import Point2, Scenario
+
+
+@dataclass(frozen=True)
+class Stop:
+    """One deployment point and the tasks whose UAVs launch there, in unloading order."""
+
+    position: Point2
+    tasks: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Ordered stops plus the planner's name, parameters and predicted figures."""
+
+    scenario: str
+    planner: str
+    stops: tuple[Stop, ...]
+    params: Mapping[str, Any] = field(default_factory=dict)
+    predicted: Mapping[str, float] = field(default_factory=dict)
+    stats: Mapping[str, float] = field(default_factory=dict)
+
+    @property
+    def task_order(self) -> tuple[int, ...]:
+        """Tasks in launch order over the whole mission."""
+        return tuple(task for stop in self.stops for task in stop.tasks)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "scenario": self.scenario,
+            "planner": self.planner,
+            "params": dict(self.params),
+            "stops": [
+                {"position": [stop.position[0], stop.position[1]], "tasks": list(stop.tasks)}
+                for stop in self.stops
+            ],
+            "predicted": dict(self.predicted),
+            "stats": dict(self.stats),
+        }
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2) + "\n"
+
+
+class _StopModel(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+    position: list[float] = Field(min_length=2, max_length=2)
+    tasks: list[int] = Field(min_length=1)
+
+
+class _PlanModel(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+    scenario: str = ""
+    planner: str = "unknown"
+    params: dict[str, Any] = Field(default_factory=dict)
+    stops: list[_StopModel] = Field(min_length=1)
+    predicted: dict[str, float | None] = Field(default_factory=dict)
+    stats: dict[str, float] = Field(default_factory=dict)
+
+
+def plan_from_dict(data: Mapping[str, Any], source: str = "<plan>") -> Plan:
+    """Validate a plan mapping (the JSON contract)."""
+    model = validate_model(_PlanModel, dict(data), source)
+    stops = tuple(
+        Stop(position=(float(s.position[0]), float(s.position[1])), tasks=tuple(s.tasks))
+        for s in model.stops
+    )
+    predicted = {k: float(v) for k, v in model.predicted.items() if v is not None}
+    return Plan(model.scenario, model.planner, stops, model.params, predicted, model.stats)
+
+
+def load_plan(path: str | Path) -> Plan:
+    """Read a plan JSON file."""
+    path = Path(path)
+    return plan_from_dict(load_json_mapping(path), str(path))
+
+
+def save_plan(plan: Plan, path: str | Path) -> None:
+    Path(path).write_text(plan.to_json(), encoding="utf-8")
+
+
+def check_plan(plan: Plan, scenario: Scenario, source: str = "<plan>") -> None:
+    """Refuse a plan that does not fit the scenario: every task exactly once, valid indices."""
+    seen: dict[int, int] = {}
+    for stop_index, stop in enumerate(plan.stops):
+        if not stop.tasks:
+            raise InputError(source, "a stop must unload at least one task", ["stops", stop_index])
+        for slot, task in enumerate(stop.tasks):
+            where: list[str | int] = ["stops", stop_index, "tasks", slot]
+            if not 0 <= task < scenario.task_count:
+                raise InputError(
+                    source,
+                    f"task {task} does not exist (the scenario has {scenario.task_count})",
+                    where,
+                )
+            if task in seen:
+                raise InputError(
+                    source, f"task {task} is served twice (also at stop {seen[task]})", where
+                )
+            seen[task] = stop_index
+        if not all(math.isfinite(c) for c in stop.position):
+            raise InputError(source, "position must be finite", ["stops", stop_index, "position"])
+    missing = sorted(set(range(scenario.task_count)) - set(seen))
+    if missing:
+        raise InputError(source, f"tasks {missing} are not served by any stop", ["stops"])
+    if scenario.carrier.uavs < scenario.task_count:
+        raise InputError(source, "the carrier carries fewer UAVs than there are tasks")
+
+
+def flights_out_of_range(plan: Plan, scenario: Scenario) -> list[tuple[int, float]]:
+    """(task, flight distance) for every flight longer than the UAV range."""
+    too_long = []
+    for stop in plan.stops:
+        for task in stop.tasks:
+            distance = flight_distance(stop.position, scenario.tasks[task])
+            if not within_range(distance, scenario.uav.range):
+                too_long.append((task, distance))
+    return too_long

@@ -1,0 +1,289 @@
+"""The SimPy discrete-event mission model.
+
+Processes: one carrier that turns, accelerates, cruises, decelerates and unloads
+as separate timed phases, and one process per deployed UAV that waits on the
+carrier (carried → unloading → flying) and then either arrives or runs its
+battery dry (→ arrived | depleted). A :class:`Battery` per UAV drains while it
+flies: per metre under ``battery: distance``, per second under ``endurance``.
+Times are seconds, positions metres. All motion comes from
+:mod:`dessim.kinematics`, and the random factors are given up front
+(:class:`dessim.noise.Factors`), so with the same factors this model and the
+closed form of :mod:`dessim.schedule` agree to 1e-9 s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator, Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+import simpy
+
+from dessim.events import CARRIER, MISSION, Event, Observer, uav_entity
+from dessim.kinematics import (
+    LegProfile,
+    battery_drain_rate,
+    flight_distance,
+    flight_endurance,
+    flight_position,
+)
+from dessim.noise import Factors
+from dessim.plan import Plan
+from dessim.scenario import Point2, Point3, Scenario
+from dessim.schedule import leg_profiles, stop_unload_factors
+
+
+@dataclass(frozen=True)
+class UAVOutcome:
+    """What became of one UAV: launch, arrival or failure, energy left (fraction)."""
+
+    uav: int
+    task: int
+    stop: int
+    launch: float
+    arrival: float | None
+    failed_at: float | None
+    failure_position: Point3 | None
+    energy_left: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "uav": self.uav,
+            "task": self.task,
+            "stop": self.stop,
+            "launch": self.launch,
+            "arrival": self.arrival,
+            "failed_at": self.failed_at,
+            "failure_position": (
+                list(self.failure_position) if self.failure_position is not None else None
+            ),
+            "energy_left": self.energy_left,
+        }
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """A simulated mission: makespan, success, every UAV and the full event log."""
+
+    makespan: float
+    carrier_distance: float
+    success: bool
+    uavs: tuple[UAVOutcome, ...]
+    events: tuple[Event, ...] = field(repr=False)
+
+    @property
+    def failed_uavs(self) -> int:
+        return sum(1 for u in self.uavs if u.arrival is None)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "makespan": self.makespan,
+            "carrier_distance": self.carrier_distance,
+            "success": self.success,
+            "failed_uavs": self.failed_uavs,
+            "uavs": [u.to_dict() for u in self.uavs],
+        }
+
+
+class Battery:
+    """A UAV battery as a fraction of full charge, drained at a constant rate in flight."""
+
+    def __init__(self, scenario: Scenario, speed: float) -> None:
+        uav = scenario.uav
+        self.max_distance, self.max_time = flight_endurance(
+            uav.battery, uav.range, uav.speed, speed
+        )
+        self.drain_rate = battery_drain_rate(uav.battery, uav.range, uav.speed, speed)
+        self.level = 1.0
+
+    def drain(self, seconds: float) -> None:
+        self.level = max(0.0, self.level - self.drain_rate * seconds)
+
+
+class _Mission:
+    """Shared state of one run: the environment, the event log and the observers."""
+
+    def __init__(
+        self, scenario: Scenario, plan: Plan, factors: Factors | None, observers: Iterable[Observer]
+    ) -> None:
+        self.env = simpy.Environment()
+        self.scenario = scenario
+        self.plan = plan
+        self.factors = factors
+        self.observers = tuple(observers)
+        self.log: list[Event] = []
+        self.outcomes: list[UAVOutcome] = []
+
+    def emit(self, kind: str, entity: str, **data: Any) -> None:
+        event = Event(self.env.now, kind, entity, data)
+        self.log.append(event)
+        for observer in self.observers:
+            observer(event)
+
+
+class UAV:
+    """One UAV process: carried until its launch event fires, then flying to its task."""
+
+    def __init__(self, mission: _Mission, uav: int, task: int, stop: int, position: Point2) -> None:
+        self.mission = mission
+        self.uav, self.task, self.stop, self.position = uav, task, stop, position
+        self.launched = mission.env.event()
+        self.process = mission.env.process(self.run())
+
+    def run(self) -> Generator[simpy.Event, Any, None]:
+        mission, env = self.mission, self.mission.env
+        scenario = mission.scenario
+        factor = 1.0 if mission.factors is None else float(mission.factors.flight[self.task])
+        speed = scenario.uav.speed * factor
+        yield self.launched
+        launch = env.now
+        battery = Battery(scenario, speed)
+        target = scenario.tasks[self.task]
+        distance = flight_distance(self.position, target)
+        entity = uav_entity(self.uav)
+        mission.emit(
+            "launch",
+            entity,
+            task=self.task,
+            stop=self.stop,
+            position=[self.position[0], self.position[1], 0.0],
+            target=list(target),
+            speed=speed,
+            drain_rate=battery.drain_rate,
+        )
+        if distance <= battery.max_distance:
+            flight = distance / speed
+            yield env.timeout(flight)
+            battery.drain(flight)
+            mission.emit(
+                "arrival", entity, task=self.task, position=list(target), energy_left=battery.level
+            )
+            outcome = UAVOutcome(
+                self.uav, self.task, self.stop, launch, env.now, None, None, battery.level
+            )
+        else:
+            yield env.timeout(battery.max_time)
+            battery.level = 0.0
+            where = flight_position(self.position, target, battery.max_distance)
+            mission.emit("depleted", entity, task=self.task, position=list(where))
+            outcome = UAVOutcome(self.uav, self.task, self.stop, launch, None, env.now, where, 0.0)
+        mission.outcomes.append(outcome)
+
+
+class Carrier:
+    """The carrier process: for each stop, turn, drive (three phases), arrive, unload."""
+
+    def __init__(
+        self,
+        mission: _Mission,
+        legs: list[LegProfile],
+        uavs: list[list[UAV]],
+        unload_factors: list[list[float]],
+    ) -> None:
+        self.mission = mission
+        self.legs, self.uavs, self.unload_factors = legs, uavs, unload_factors
+        self.process = mission.env.process(self.run())
+
+    def run(self) -> Generator[simpy.Event, Any, None]:
+        mission, env = self.mission, self.mission.env
+        carrier = mission.scenario.carrier
+        for index, leg in enumerate(self.legs):
+            mission.emit(
+                "leg",
+                CARRIER,
+                leg=index,
+                start=list(leg.start),
+                end=list(leg.end),
+                distance=leg.distance,
+                start_heading=leg.start_heading,
+                heading=leg.heading,
+                turn_time=leg.turn_time,
+                accelerate_time=leg.accelerate_time,
+                cruise_time=leg.cruise_time,
+                decelerate_time=leg.decelerate_time,
+                peak_speed=leg.peak_speed,
+                acceleration=leg.acceleration,
+            )
+            for phase, duration in (
+                ("turn", leg.turn_time),
+                ("accelerate", leg.accelerate_time),
+                ("cruise", leg.cruise_time),
+                ("decelerate", leg.decelerate_time),
+            ):
+                if duration > 0.0:
+                    mission.emit(phase, CARRIER, leg=index, duration=duration)
+                    yield env.timeout(duration)
+            mission.emit("arrive", CARRIER, stop=index, position=list(leg.end))
+            stop_uavs = self.uavs[index]
+            factors = self.unload_factors[index]
+            if carrier.unload == "per_stop":
+                duration = carrier.unload_time * factors[0]
+                mission.emit(
+                    "unload",
+                    CARRIER,
+                    stop=index,
+                    uavs=[u.uav for u in stop_uavs],
+                    duration=duration,
+                )
+                yield env.timeout(duration)
+                for uav in stop_uavs:
+                    uav.launched.succeed()
+            else:
+                for uav, factor in zip(stop_uavs, factors, strict=True):
+                    duration = carrier.unload_time * factor
+                    mission.emit("unload", CARRIER, stop=index, uavs=[uav.uav], duration=duration)
+                    yield env.timeout(duration)
+                    uav.launched.succeed()
+            mission.emit("depart", CARRIER, stop=index)
+
+
+def simulate(
+    scenario: Scenario,
+    plan: Plan,
+    factors: Factors | None = None,
+    observers: Iterable[Observer] = (),
+) -> Outcome:
+    """Run the mission in SimPy; ``factors=None`` means no noise.
+
+    ``observers`` are called with every :class:`~dessim.events.Event` as it
+    happens; the outcome always carries the full event log too.
+    """
+    mission = _Mission(scenario, plan, factors, observers)
+    env = mission.env
+    mission.emit(
+        "start",
+        MISSION,
+        scenario=scenario.name,
+        planner=plan.planner,
+        stops=len(plan.stops),
+        uavs=scenario.task_count,
+    )
+    uavs: list[list[UAV]] = []
+    count = 0
+    for index, stop in enumerate(plan.stops):
+        uavs.append(
+            [
+                UAV(mission, count + k, task, index, stop.position)
+                for k, task in enumerate(stop.tasks)
+            ]
+        )
+        count += len(stop.tasks)
+    legs = leg_profiles(scenario, plan, factors)
+    Carrier(mission, legs, uavs, stop_unload_factors(scenario, plan, factors))
+    env.run(until=env.all_of([u.process for stop_uavs in uavs for u in stop_uavs]))
+    outcomes = tuple(sorted(mission.outcomes, key=lambda o: o.uav))
+    success = all(o.arrival is not None for o in outcomes)
+    mission.emit(
+        "end",
+        MISSION,
+        makespan=env.now,
+        success=success,
+        failed=[o.uav for o in outcomes if o.arrival is None],
+    )
+    return Outcome(
+        makespan=env.now,
+        carrier_distance=sum(leg.distance for leg in legs),
+        success=success,
+        uavs=outcomes,
+        events=tuple(mission.log),
+    )

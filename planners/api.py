@@ -1,0 +1,80 @@
+"""Planning as a service to the rest of dessim: name + parameters → a checked Plan.
+
+:func:`make_plan` is the single place that validates parameters, applies the
+planning margin (an effective range of d_max·(1 − margin)), times the planner,
+checks that every task is served once and every flight is within range, and
+fills ``predicted`` with the closed-form makespan, carrier distance and the
+lower bound.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from typing import Any
+
+from dessim.errors import InputError
+from dessim.plan import Plan, Stop, check_plan, flights_out_of_range
+from dessim.scenario import Scenario
+from dessim.schedule import evaluate
+from planners.base import PlannerParams, build_params, params_to_dict
+from planners.bounds import lower_bound
+from planners.registry import get_planner
+
+
+class PlannerError(RuntimeError):
+    """A planner broke its contract (a task missed, a flight out of range): a bug."""
+
+
+def finish_plan(
+    scenario: Scenario, planner: str, params: PlannerParams, stops: list[Stop], seconds: float
+) -> Plan:
+    """Check stops from a planner and wrap them in a Plan with its predicted figures."""
+    draft = Plan(scenario.name, planner, tuple(stops), params_to_dict(params))
+    try:
+        check_plan(draft, scenario, f"planner {planner}")
+    except InputError as error:
+        raise PlannerError(str(error)) from None
+    too_long = flights_out_of_range(draft, scenario)
+    if too_long:
+        task, distance = too_long[0]
+        raise PlannerError(
+            f"planner {planner}: flight to task {task} is {distance} m, beyond {scenario.uav.range}"
+        )
+    schedule = evaluate(scenario, draft)
+    predicted = {
+        "makespan": schedule.makespan,
+        "carrier_distance": schedule.carrier_distance,
+        "lower_bound": lower_bound(scenario),
+    }
+    return Plan(
+        scenario.name,
+        planner,
+        draft.stops,
+        draft.params,
+        predicted,
+        {"planning_seconds": seconds, "stops": float(len(stops))},
+    )
+
+
+def make_plan(
+    scenario: Scenario,
+    planner: str,
+    params: Mapping[str, Any] | None = None,
+    source: str = "--param",
+) -> Plan:
+    """Plan ``scenario`` with the named planner and raw parameter values."""
+    implementation = get_planner(planner)
+    typed = build_params(implementation, params or {}, source)
+    effective = scenario.with_range(scenario.uav.range * (1.0 - typed.margin))
+    for index, task in enumerate(effective.tasks):
+        if task[2] > effective.uav.range:
+            raise InputError(
+                source,
+                f"task {index} ({task[2]} m high) is out of reach with margin {typed.margin}",
+                ["margin"],
+            )
+    started = time.perf_counter()
+    stops = implementation.stops(effective, typed)
+    seconds = time.perf_counter() - started
+    return finish_plan(scenario, planner, typed, stops, seconds)

@@ -1,0 +1,1 @@
+"""Monte-Carlo studies of deployment planners: spec, grid, executors, store, statistics."""
