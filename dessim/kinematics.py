@@ -16,7 +16,12 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+import numpy.typing as npt
+
 from dessim.scenario import Point2, Point3
+
+FloatArray = npt.NDArray[np.float64]
 
 #: Relative slack when comparing a flight with the battery: a planner that puts a
 #: stop exactly at d_max must not fail on the last bit of a float.
@@ -39,6 +44,25 @@ def drive_time(distance: float, max_speed: float, acceleration: float) -> float:
     if distance >= max_speed * max_speed / acceleration:
         return distance / max_speed + max_speed / acceleration
     return 2.0 * math.sqrt(distance / acceleration)
+
+
+def drive_phases_array(
+    distance: float, max_speed: FloatArray, acceleration: float
+) -> tuple[FloatArray, FloatArray]:
+    """Vectorised drive phases of one leg over an array of v_max values (the batch engine).
+
+    Returns (ramp, cruise) in seconds, element for element the ``accelerate_time``
+    (= ``decelerate_time``) and ``cruise_time`` that :func:`carrier_leg` computes:
+    trapezoidal ``ramp = v/a, cruise = d/v - v/a`` if ``d ≥ v²/a``, else triangular
+    ``ramp = sqrt(d/a), cruise = 0``; a zero-length leg has no phases.
+    """
+    speed = np.asarray(max_speed, dtype=float)
+    if distance <= 0.0:
+        return np.zeros_like(speed), np.zeros_like(speed)
+    trapezoid = distance >= speed * speed / acceleration
+    ramp = np.where(trapezoid, speed / acceleration, math.sqrt(distance / acceleration))
+    cruise = np.where(trapezoid, distance / speed - speed / acceleration, 0.0)
+    return ramp, cruise
 
 
 def turn_time(heading: float, bearing: float, turn_rate: float) -> float:
@@ -175,11 +199,24 @@ def flight_endurance(
     ``distance`` battery: energy per metre, the range is a distance whatever the
     speed. ``endurance`` battery: energy per second, ``range / nominal_speed``
     seconds of flight, so a slower UAV covers less ground before it runs dry.
+    Whether a flight fits is decided by :func:`within_range` on the distance.
     """
     if battery == "distance":
-        return range_ * (1.0 + RANGE_TOLERANCE), range_ * (1.0 + RANGE_TOLERANCE) / actual_speed
-    seconds = range_ / nominal_speed * (1.0 + RANGE_TOLERANCE)
+        return range_, range_ / actual_speed
+    seconds = range_ / nominal_speed
     return seconds * actual_speed, seconds
+
+
+def flight_endurance_array(
+    battery: str, range_: float, nominal_speed: float, actual_speed: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Vectorised :func:`flight_endurance` over an array of actual speeds (same floats)."""
+    speed = np.asarray(actual_speed, dtype=float)
+    if battery == "distance":
+        reach = range_ * (1.0 + RANGE_TOLERANCE)
+        return np.full_like(speed, reach), reach / speed
+    seconds = range_ / nominal_speed * (1.0 + RANGE_TOLERANCE)
+    return seconds * speed, np.full_like(speed, seconds)
 
 
 def battery_drain_rate(battery: str, range_: float, nominal_speed: float, speed: float) -> float:

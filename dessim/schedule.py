@@ -22,6 +22,7 @@ from dessim.kinematics import (
     flight_endurance,
     flight_position,
     unload_offsets,
+    within_range,
 )
 from dessim.noise import Factors
 from dessim.plan import Plan
@@ -123,7 +124,7 @@ def fly(
     speed = uav.speed * speed_factor
     distance = flight_distance(stop, task)
     max_distance, max_time = flight_endurance(uav.battery, uav.range, uav.speed, speed)
-    if distance <= max_distance:
+    if within_range(distance, max_distance):
         used = (
             distance / uav.range
             if uav.battery == "distance"

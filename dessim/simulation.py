@@ -26,6 +26,7 @@ from dessim.kinematics import (
     flight_distance,
     flight_endurance,
     flight_position,
+    within_range,
 )
 from dessim.noise import Factors
 from dessim.plan import Plan
@@ -151,7 +152,7 @@ class UAV:
             speed=speed,
             drain_rate=battery.drain_rate,
         )
-        if distance <= battery.max_distance:
+        if within_range(distance, battery.max_distance):
             flight = distance / speed
             yield env.timeout(flight)
             battery.drain(flight)
