@@ -213,10 +213,14 @@ def flight_endurance_array(
     """Vectorised :func:`flight_endurance` over an array of actual speeds (same floats)."""
     speed = np.asarray(actual_speed, dtype=float)
     if battery == "distance":
-        reach = range_ * (1.0 + RANGE_TOLERANCE)
-        return np.full_like(speed, reach), reach / speed
-    seconds = range_ / nominal_speed * (1.0 + RANGE_TOLERANCE)
+        return np.full_like(speed, range_), range_ / speed
+    seconds = range_ / nominal_speed
     return seconds * speed, np.full_like(speed, seconds)
+
+
+def within_range_array(distance: FloatArray, range_: FloatArray) -> npt.NDArray[np.bool_]:
+    """Vectorised :func:`within_range` (the same :data:`RANGE_TOLERANCE` slack)."""
+    return np.asarray(distance <= range_ * (1.0 + RANGE_TOLERANCE))
 
 
 def battery_drain_rate(battery: str, range_: float, nominal_speed: float, speed: float) -> float:
