@@ -21,7 +21,7 @@ from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 from scipy.special import ndtr, ndtri
 
 from dessim.boundary import load_yaml_mapping, validate_model
@@ -172,14 +172,19 @@ class _DistributionModel(BaseModel):
     cv: float = Field(default=0.0, ge=0.0)
     value: float = Field(default=1.0, gt=0.0)
 
-    @model_validator(mode="after")
-    def _check(self) -> _DistributionModel:
-        if self.dist not in DISTRIBUTIONS:
-            close = difflib.get_close_matches(self.dist, DISTRIBUTIONS, n=1)
+    @field_validator("dist")
+    @classmethod
+    def _known(cls, dist: str) -> str:
+        if dist not in DISTRIBUTIONS:
+            close = difflib.get_close_matches(dist, DISTRIBUTIONS, n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
             raise ValueError(
-                f"unknown distribution {self.dist!r} (one of {', '.join(DISTRIBUTIONS)}){hint}"
+                f"unknown distribution {dist!r} (one of {', '.join(DISTRIBUTIONS)}){hint}"
             )
+        return dist
+
+    @model_validator(mode="after")
+    def _check(self) -> _DistributionModel:
         if self.dist == "truncnorm" and self.cv >= TRUNCNORM_MAX_CV:
             raise ValueError(
                 f"truncnorm needs cv < {TRUNCNORM_MAX_CV:.3f} to stay positive; use lognormal"

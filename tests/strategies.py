@@ -1,0 +1,72 @@
+"""Hypothesis strategies for scenarios, plans and noise factors."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import strategies as st
+
+from dessim.noise import Factors
+from dessim.plan import Plan, Stop
+from dessim.scenario import CarrierSpec, Scenario, UAVSpec
+
+coordinate = st.floats(-100.0, 100.0, allow_nan=False)
+positive = st.floats(0.2, 20.0, allow_nan=False)
+
+
+@st.composite
+def scenarios(draw: st.DrawFn, max_tasks: int = 6) -> Scenario:
+    """Random scenarios of 1..max_tasks tasks, either unload mode, either battery."""
+    m = draw(st.integers(1, max_tasks))
+    range_ = draw(st.floats(5.0, 40.0))
+    spread = draw(st.sampled_from([2.0, 10.0, 30.0, 100.0]))  # small: groups can share a stop
+    near = st.floats(-spread, spread, allow_nan=False)
+    tasks = tuple((draw(near), draw(near), draw(st.floats(0.0, range_))) for _ in range(m))
+    carrier = CarrierSpec(
+        start=(draw(coordinate), draw(coordinate)),
+        heading=draw(st.floats(-math.pi, math.pi)),
+        max_speed=draw(positive),
+        acceleration=draw(positive),
+        turn_rate=draw(positive),
+        unload_time=draw(st.floats(0.0, 10.0)),
+        unload=draw(st.sampled_from(["per_stop", "per_uav"])),
+        uavs=m,
+    )
+    uav = UAVSpec(
+        speed=draw(positive),
+        range=range_,
+        battery=draw(st.sampled_from(["distance", "endurance"])),
+    )
+    return Scenario("hypothesis", carrier, uav, tasks)
+
+
+@st.composite
+def plans(draw: st.DrawFn, scenario: Scenario) -> Plan:
+    """Any grouping and order of the tasks, stops anywhere near them (some out of range)."""
+    m = scenario.task_count
+    order = draw(st.permutations(range(m)))
+    cuts = sorted(draw(st.sets(st.integers(1, max(m - 1, 1)), max_size=m - 1))) if m > 1 else []
+    groups = [order[a:b] for a, b in zip([0, *cuts], [*cuts, m], strict=True) if order[a:b]]
+    stops = []
+    for group in groups:
+        anchor = scenario.tasks[group[0]]
+        reach = (scenario.uav.range**2 - anchor[2] ** 2) ** 0.5
+        stretch = draw(st.sampled_from([0.5, 1.0, 1.0, 1.0, 1.3]))  # > 1: may run dry
+        offset = draw(st.floats(0.0, 1.0)) * reach * stretch
+        angle = draw(st.floats(-math.pi, math.pi))
+        position = (anchor[0] + offset * math.cos(angle), anchor[1] + offset * math.sin(angle))
+        if draw(st.booleans()):  # sometimes stop exactly where the carrier already is
+            position = stops[-1].position if stops else scenario.carrier.start
+        stops.append(Stop(position, tuple(group)))
+    return Plan(scenario.name, "hypothesis", tuple(stops))
+
+
+@st.composite
+def factors(draw: st.DrawFn, task_count: int) -> Factors:
+    """Positive factors, as the noise module would draw them."""
+
+    def array() -> np.ndarray:
+        return np.array([draw(st.floats(0.5, 1.5)) for _ in range(task_count)])
+
+    return Factors(array(), array(), array())
