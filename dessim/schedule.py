@@ -14,6 +14,7 @@ with it to 1e-9 s.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from dessim.kinematics import (
     LegProfile,
@@ -39,8 +40,11 @@ class StopTiming:
 
 
 @dataclass(frozen=True)
-class UAVTiming:
-    """One UAV's flight: launch, arrival (None if it ran dry) and where it failed."""
+class UAVResult:
+    """One UAV's flight: launch, arrival (None if it ran dry) and where it failed.
+
+    The closed form and the SimPy model both report their UAVs in this type.
+    """
 
     uav: int
     task: int
@@ -56,6 +60,20 @@ class UAVTiming:
         """When this UAV's flight ended, by arrival or by depletion."""
         return self.arrival if self.arrival is not None else float(self.failed_at or 0.0)
 
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "uav": self.uav,
+            "task": self.task,
+            "stop": self.stop,
+            "launch": self.launch,
+            "arrival": self.arrival,
+            "failed_at": self.failed_at,
+            "failure_position": (
+                list(self.failure_position) if self.failure_position is not None else None
+            ),
+            "energy_left": self.energy_left,
+        }
+
 
 @dataclass(frozen=True)
 class Schedule:
@@ -63,7 +81,7 @@ class Schedule:
 
     legs: tuple[LegProfile, ...]
     stops: tuple[StopTiming, ...]
-    uavs: tuple[UAVTiming, ...]
+    uavs: tuple[UAVResult, ...]
     makespan: float  # latest arrival, or the latest depletion if that is later
     carrier_distance: float
     success: bool
@@ -141,7 +159,7 @@ def evaluate(scenario: Scenario, plan: Plan, factors: Factors | None = None) -> 
     unloads = stop_unload_factors(scenario, plan, factors)
     clock = 0.0
     stops: list[StopTiming] = []
-    uavs: list[UAVTiming] = []
+    uavs: list[UAVResult] = []
     for index, (stop, leg) in enumerate(zip(plan.stops, legs, strict=True)):
         # Phases in the SimPy model's order, so both sum the same floats.
         arrive = clock + leg.turn_time + leg.accelerate_time + leg.cruise_time + leg.decelerate_time
@@ -153,7 +171,7 @@ def evaluate(scenario: Scenario, plan: Plan, factors: Factors | None = None) -> 
             factor = 1.0 if factors is None else float(factors.flight[task])
             arrival, failed_at, where, energy = fly(scenario, stop.position, task, launch, factor)
             uavs.append(
-                UAVTiming(len(uavs), task, index, launch, arrival, failed_at, where, energy)
+                UAVResult(len(uavs), task, index, launch, arrival, failed_at, where, energy)
             )
         clock = arrive + offsets[-1]
         stops.append(StopTiming(stop.position, arrive, clock))

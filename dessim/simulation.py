@@ -30,36 +30,8 @@ from dessim.kinematics import (
 )
 from dessim.noise import Factors
 from dessim.plan import Plan
-from dessim.scenario import Point2, Point3, Scenario
-from dessim.schedule import leg_profiles, stop_unload_factors
-
-
-@dataclass(frozen=True)
-class UAVOutcome:
-    """What became of one UAV: launch, arrival or failure, energy left (fraction)."""
-
-    uav: int
-    task: int
-    stop: int
-    launch: float
-    arrival: float | None
-    failed_at: float | None
-    failure_position: Point3 | None
-    energy_left: float
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "uav": self.uav,
-            "task": self.task,
-            "stop": self.stop,
-            "launch": self.launch,
-            "arrival": self.arrival,
-            "failed_at": self.failed_at,
-            "failure_position": (
-                list(self.failure_position) if self.failure_position is not None else None
-            ),
-            "energy_left": self.energy_left,
-        }
+from dessim.scenario import Point2, Scenario
+from dessim.schedule import UAVResult, leg_profiles, stop_unload_factors
 
 
 @dataclass(frozen=True)
@@ -69,7 +41,7 @@ class Outcome:
     makespan: float
     carrier_distance: float
     success: bool
-    uavs: tuple[UAVOutcome, ...]
+    uavs: tuple[UAVResult, ...]
     events: tuple[Event, ...] = field(repr=False)
 
     @property
@@ -113,7 +85,7 @@ class _Mission:
         self.factors = factors
         self.observers = tuple(observers)
         self.log: list[Event] = []
-        self.outcomes: list[UAVOutcome] = []
+        self.outcomes: list[UAVResult] = []
 
     def emit(self, kind: str, entity: str, **data: Any) -> None:
         event = Event(self.env.now, kind, entity, data)
@@ -159,7 +131,7 @@ class UAV:
             mission.emit(
                 "arrival", entity, task=self.task, position=list(target), energy_left=battery.level
             )
-            outcome = UAVOutcome(
+            outcome = UAVResult(
                 self.uav, self.task, self.stop, launch, env.now, None, None, battery.level
             )
         else:
@@ -167,7 +139,7 @@ class UAV:
             battery.level = 0.0
             where = flight_position(self.position, target, battery.max_distance)
             mission.emit("depleted", entity, task=self.task, position=list(where))
-            outcome = UAVOutcome(self.uav, self.task, self.stop, launch, None, env.now, where, 0.0)
+            outcome = UAVResult(self.uav, self.task, self.stop, launch, None, env.now, where, 0.0)
         mission.outcomes.append(outcome)
 
 
