@@ -12,13 +12,15 @@ docs/formats.md lists the data fields of each kind.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 
-@dataclass(frozen=True, slots=True)
-class Event:
-    """One thing that happened at a simulation time (seconds from mission start)."""
+class Event(NamedTuple):
+    """One thing that happened at a simulation time (seconds from mission start).
+
+    A named tuple rather than a frozen dataclass: the model creates one per
+    event, and tuple construction is several times cheaper.
+    """
 
     time: float
     kind: str

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Generator, Iterable
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import simpy
@@ -42,7 +43,12 @@ class Outcome:
     carrier_distance: float
     success: bool
     uavs: tuple[UAVResult, ...]
-    events: tuple[Event, ...] = field(repr=False)
+    raw_events: tuple[tuple[float, str, str, dict[str, Any]], ...] = field(repr=False)
+
+    @cached_property
+    def events(self) -> tuple[Event, ...]:
+        """The full event log (built on first use: studies that never read it pay nothing)."""
+        return tuple(Event(*raw) for raw in self.raw_events)
 
     @property
     def failed_uavs(self) -> int:
@@ -84,14 +90,16 @@ class _Mission:
         self.plan = plan
         self.factors = factors
         self.observers = tuple(observers)
-        self.log: list[Event] = []
+        self.log: list[tuple[float, str, str, dict[str, Any]]] = []
         self.outcomes: list[UAVResult] = []
 
     def emit(self, kind: str, entity: str, **data: Any) -> None:
-        event = Event(self.env.now, kind, entity, data)
-        self.log.append(event)
-        for observer in self.observers:
-            observer(event)
+        raw = (self.env.now, kind, entity, data)
+        self.log.append(raw)
+        if self.observers:
+            event = Event(*raw)
+            for observer in self.observers:
+                observer(event)
 
 
 class UAV:
@@ -258,5 +266,5 @@ def simulate(
         carrier_distance=sum(leg.distance for leg in legs),
         success=success,
         uavs=outcomes,
-        events=tuple(mission.log),
+        raw_events=tuple(mission.log),
     )
