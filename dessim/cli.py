@@ -20,7 +20,11 @@ from typing import NoReturn
 from dessim.errors import InputError
 
 #: Modules that add subcommands, in the order ``dessim --help`` lists them.
-COMMAND_MODULES: tuple[str, ...] = ("dessim.commands.mission", "dessim.commands.importing")
+COMMAND_MODULES: tuple[str, ...] = (
+    "dessim.commands.mission",
+    "dessim.commands.importing",
+    "studies.commands",
+)
 
 
 class UsageError(Exception):

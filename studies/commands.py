@@ -1,0 +1,57 @@
+"""``dessim study`` and ``dessim report``: a thin command line over :mod:`studies.runner`."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+
+def run_study_command(args: argparse.Namespace) -> int:
+    from studies.runner import run_study
+    from studies.spec import load_study
+
+    spec = load_study(args.study)
+    run_study(
+        spec,
+        out=args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        resume=args.resume,
+        force=args.force,
+    )
+    return 0
+
+
+def run_report_command(args: argparse.Namespace) -> int:
+    from studies.report import rebuild_report
+
+    path = rebuild_report(args.directory)
+    print(f"report written to {path}")
+    return 0
+
+
+def register(subparsers: Any) -> None:
+    study = subparsers.add_parser(
+        "study", help="run a Monte-Carlo study (planners × sweep × replications)"
+    )
+    study.add_argument("study", metavar="STUDY.yaml", help="study file (see docs/studies.md)")
+    study.add_argument("--out", metavar="DIR", help="results directory (default results/NAME)")
+    study.add_argument(
+        "--workers", type=int, metavar="N", help="local worker processes (default: all cores)"
+    )
+    study.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on this Dask scheduler, e.g. tcp://HOST:8786 (overrides executor: in the file)",
+    )
+    study.add_argument(
+        "--resume", action="store_true", help="continue an interrupted study in DIR"
+    )
+    study.add_argument(
+        "--force", action="store_true", help="delete the results already in DIR and start over"
+    )
+    study.set_defaults(handler=run_study_command)
+
+    report = subparsers.add_parser("report", help="rebuild a study's report from its stored runs")
+    report.add_argument("directory", metavar="DIR", help="a study's results directory")
+    report.set_defaults(handler=run_report_command)

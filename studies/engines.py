@@ -1,0 +1,174 @@
+"""Running one chunk of a study: whole blocks of replications of one cell, every planner.
+
+A chunk carries everything a worker needs (scenario, noise, the cell's plans,
+seed and block indices), so it runs the same in this process, in a local
+process pool or on a Dask worker. Each block's factors are drawn once and fed
+to every planner (common random numbers). The ``simpy`` engine, the reference,
+runs :func:`dessim.simulation.simulate` per replication; the ``batch`` engine
+evaluates a whole block at once with :func:`dessim.batch.evaluate_block`.
+Results are rows of seconds (makespan), metres (carrier distance), success and
+the number of UAVs that ran dry.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pandas as pd
+
+from dessim.noise import FactorBlock, NoiseSpec
+from dessim.plan import Plan
+from dessim.scenario import Scenario
+from dessim.simulation import Outcome, simulate
+from studies.grid import BLOCK_SIZE, block_factors, block_rows
+
+if TYPE_CHECKING:
+    from studies.spec import Scalar
+
+#: The result columns every part and runs.parquet hold after the sweep columns.
+RESULT_COLUMNS: tuple[str, ...] = (
+    "planner",
+    "replication",
+    "seed",
+    "makespan",
+    "carrier_distance",
+    "success",
+    "failed_uavs",
+    "planned_makespan",
+)
+
+
+@dataclass(frozen=True)
+class ChunkTask:
+    """Consecutive blocks of one cell to simulate for every planner."""
+
+    cell: int
+    cell_label: str
+    values: tuple[tuple[str, Scalar], ...]
+    blocks: tuple[int, ...]
+    scenario: Scenario
+    noise: NoiseSpec
+    labels: tuple[str, ...]
+    plans: tuple[Plan, ...]
+    seed: int
+    replications: int
+    engine: str = "simpy"
+    trace_replications: tuple[int, ...] = ()
+    trace_dir: str | None = None
+
+    @property
+    def size(self) -> int:
+        """Replications in this chunk (per planner)."""
+        return sum(block_rows(self.replications, block) for block in self.blocks)
+
+
+@dataclass(frozen=True)
+class ChunkResult:
+    """The rows of one chunk (cell, sweep columns, then :data:`RESULT_COLUMNS`)."""
+
+    cell: int
+    blocks: tuple[int, ...]
+    rows: pd.DataFrame
+
+
+@dataclass(frozen=True)
+class BlockRuns:
+    """One planner's results over the rows of one block."""
+
+    makespan: np.ndarray[Any, np.dtype[np.float64]]
+    carrier_distance: np.ndarray[Any, np.dtype[np.float64]]
+    success: np.ndarray[Any, np.dtype[np.bool_]]
+    failed_uavs: np.ndarray[Any, np.dtype[np.int64]]
+
+
+def _simpy_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockRuns:
+    outcomes = [simulate(scenario, plan, block.row(i)) for i in range(block.replications)]
+    return BlockRuns(
+        makespan=np.array([o.makespan for o in outcomes], dtype=float),
+        carrier_distance=np.array([o.carrier_distance for o in outcomes], dtype=float),
+        success=np.array([o.success for o in outcomes], dtype=bool),
+        failed_uavs=np.array([o.failed_uavs for o in outcomes], dtype=np.int64),
+    )
+
+
+def _batch_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockRuns:
+    from dessim.batch import evaluate_block  # written separately; only needed for engine: batch
+
+    outcome = evaluate_block(scenario, plan, block)
+    count = block.replications
+    return BlockRuns(
+        makespan=np.asarray(outcome.makespan, dtype=float),
+        carrier_distance=np.full(count, float(outcome.carrier_distance)),
+        success=np.asarray(outcome.success, dtype=bool),
+        failed_uavs=np.asarray(outcome.failed_uavs, dtype=np.int64),
+    )
+
+
+ENGINE_FUNCTIONS: dict[str, Callable[[Scenario, Plan, FactorBlock], BlockRuns]] = {
+    "simpy": _simpy_block,
+    "batch": _batch_block,
+}
+
+
+def trace_path(trace_dir: str | Path, cell_label: str, planner: str, replication: int) -> Path:
+    """Where the MCAP trace of one replication goes: ``<cell>-<planner>-r<rep>.mcap``."""
+    return Path(trace_dir) / f"{cell_label}-{planner}-r{replication}.mcap"
+
+
+def write_trace(
+    task: ChunkTask, label: str, plan: Plan, replication: int, block: FactorBlock, row: int
+) -> Outcome:
+    """Simulate one replication again with a trace observer; written atomically."""
+    from dessim.trace import TraceWriter  # written separately; only needed for traces
+
+    assert task.trace_dir is not None
+    final = trace_path(task.trace_dir, task.cell_label, label, replication)
+    temporary = final.with_name(f".tmp-{os.getpid()}-{final.name}")
+    writer = TraceWriter(
+        temporary, task.scenario, plan, seed=task.seed, noise=task.noise, rate=10.0
+    )
+    outcome = simulate(task.scenario, plan, block.row(row), [writer.observe])
+    writer.close(outcome)
+    os.replace(temporary, final)
+    return outcome
+
+
+def run_chunk(task: ChunkTask) -> ChunkResult:
+    """Simulate every replication of the chunk's blocks for every planner of the cell."""
+    evaluate = ENGINE_FUNCTIONS[task.engine]
+    m = task.scenario.task_count
+    frames: list[pd.DataFrame] = []
+    for block_index in task.blocks:
+        rows = block_rows(task.replications, block_index)
+        block = block_factors(task.noise, task.seed, task.cell, block_index, m).rows(0, rows)
+        first = block_index * BLOCK_SIZE
+        replications = np.arange(first, first + rows, dtype=np.int64)
+        for label, plan in zip(task.labels, task.plans, strict=True):
+            runs = evaluate(task.scenario, plan, block)
+            frame = pd.DataFrame(
+                {
+                    "planner": label,
+                    "replication": replications,
+                    "seed": np.int64(task.seed),
+                    "makespan": runs.makespan,
+                    "carrier_distance": runs.carrier_distance,
+                    "success": runs.success,
+                    "failed_uavs": runs.failed_uavs,
+                    "planned_makespan": float(plan.predicted["makespan"]),
+                }
+            )
+            frames.append(frame)
+            if task.trace_dir is not None:
+                for replication in task.trace_replications:
+                    if first <= replication < first + rows:
+                        write_trace(task, label, plan, replication, block, replication - first)
+    rows_frame = pd.concat(frames, ignore_index=True)
+    for position, (path, value) in enumerate(task.values):
+        rows_frame.insert(position, path, value)
+    rows_frame.insert(0, "cell", np.int64(task.cell))
+    return ChunkResult(task.cell, task.blocks, rows_frame)

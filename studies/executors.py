@@ -1,0 +1,139 @@
+"""Where chunks run: in this process, in a local process pool, or on a Dask cluster.
+
+Every executor takes the same chunk tasks and yields their results as they
+finish, in any order; the results store puts rows in order, so the study's
+output is the same whatever runs it. Chunks are whole blocks of 256
+replications: a local pool gets one block per task (≥ 100 replications keeps
+the pool overhead small), Dask four blocks per task (its per-task cost is
+higher, so ≥ 1,000 replications per task).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import sys
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from typing import Any, Protocol, TypeVar
+
+from dessim.errors import InputError
+
+TaskT = TypeVar("TaskT")
+ResultT = TypeVar("ResultT")
+
+LOCAL_BLOCKS_PER_CHUNK = 1
+DASK_BLOCKS_PER_CHUNK = 4
+DASK_CONNECT_TIMEOUT = "10s"
+
+
+class Executor(Protocol):
+    """Runs chunk tasks and yields their results as they complete."""
+
+    description: str
+    blocks_per_chunk: int
+
+    def run(
+        self, function: Callable[[TaskT], ResultT], tasks: Sequence[TaskT]
+    ) -> Iterator[ResultT]: ...
+
+    def close(self) -> None: ...
+
+
+def available_cores() -> int:
+    """Cores this process may use (its CPU affinity where the OS reports it)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+class InProcessExecutor:
+    """One worker: run the chunks here, one after another (no process start-up at all)."""
+
+    blocks_per_chunk = LOCAL_BLOCKS_PER_CHUNK
+
+    def __init__(self) -> None:
+        self.description = "1 worker (in process)"
+
+    def run(self, function: Callable[[TaskT], ResultT], tasks: Sequence[TaskT]) -> Iterator[ResultT]:
+        for task in tasks:
+            yield function(task)
+
+    def close(self) -> None:
+        pass
+
+
+class LocalPoolExecutor:
+    """A pool of worker processes on this machine (fork where the OS has it: fastest start)."""
+
+    blocks_per_chunk = LOCAL_BLOCKS_PER_CHUNK
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self.description = f"{workers} local worker processes"
+        method = "fork" if sys.platform.startswith("linux") else None
+        self._pool = ProcessPoolExecutor(
+            max_workers=workers, mp_context=multiprocessing.get_context(method)
+        )
+
+    def run(self, function: Callable[[TaskT], ResultT], tasks: Sequence[TaskT]) -> Iterator[ResultT]:
+        futures: list[Future[ResultT]] = [self._pool.submit(function, task) for task in tasks]
+        try:
+            for future in as_completed(futures):
+                yield future.result()
+        finally:
+            for future in futures:
+                future.cancel()
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+class DaskExecutor:
+    """Chunks sent to an existing Dask distributed scheduler (``tcp://HOST:PORT``)."""
+
+    blocks_per_chunk = DASK_BLOCKS_PER_CHUNK
+
+    def __init__(self, address: str) -> None:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise InputError(
+                "--scheduler", "Dask is not installed: pip install 'dessim[dask]'"
+            ) from None
+        try:
+            self._client: Any = Client(address, timeout=DASK_CONNECT_TIMEOUT)
+        except (OSError, TimeoutError, ValueError) as error:
+            raise InputError(
+                "--scheduler", f"cannot reach the Dask scheduler {address}: {error}"
+            ) from None
+        workers = len(self._client.scheduler_info().get("workers", {}))
+        self.description = f"Dask scheduler {address} ({workers} workers)"
+
+    def run(self, function: Callable[[TaskT], ResultT], tasks: Sequence[TaskT]) -> Iterator[ResultT]:
+        from distributed import as_completed as dask_as_completed
+
+        futures = self._client.map(function, list(tasks), pure=False)
+        try:
+            for future in dask_as_completed(futures):
+                yield future.result()
+        finally:
+            self._client.cancel(futures)
+
+    def close(self) -> None:
+        self._client.close()
+
+
+def make_executor(workers: int | None, scheduler: str | None, chunks: int) -> Executor:
+    """The executor for a run: Dask when a scheduler is given, else a local pool of
+    ``workers`` processes (default all cores, never more than there are chunks)."""
+    if scheduler is not None and scheduler != "local":
+        return DaskExecutor(scheduler)
+    if workers is not None and workers < 1:
+        raise InputError("--workers", f"must be at least 1 (got {workers})")
+    count = min(workers if workers is not None else available_cores(), max(chunks, 1))
+    if count <= 1:
+        return InProcessExecutor()
+    return LocalPoolExecutor(count)
+

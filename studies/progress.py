@@ -1,0 +1,103 @@
+"""Progress of a running study, counted in simulated runs (cell × planner × replication).
+
+On a terminal a tqdm bar shows the count, the rate (runs/s) and the time left;
+otherwise (a log file, CI) a plain line is printed at most every
+:data:`LINE_INTERVAL` seconds. Either way a study ends with one summary line
+saying where the results are.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any, TextIO
+
+LINE_INTERVAL = 5.0
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 60:
+        return f"{seconds:.1f} s"
+    minutes, rest = divmod(int(round(seconds)), 60)
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours}h{minutes:02d}m{rest:02d}s" if hours else f"{minutes}m{rest:02d}s"
+
+
+class Progress:
+    """Counts finished runs out of ``total``; ``done`` were already there (a resume)."""
+
+    def __init__(
+        self,
+        name: str,
+        total: int,
+        done: int = 0,
+        stream: TextIO | None = None,
+        enabled: bool = True,
+    ) -> None:
+        self.name = name
+        self.total = total
+        self.count = done
+        self.start_count = done
+        self.stream = stream if stream is not None else sys.stderr
+        self.enabled = enabled
+        self.started = time.perf_counter()
+        self._last_line = self.started
+        self._bar: Any = None
+        if enabled and self.stream.isatty():
+            from tqdm import tqdm
+
+            self._bar = tqdm(
+                total=total,
+                initial=done,
+                unit="run",
+                unit_scale=True,
+                desc=name,
+                file=self.stream,
+                dynamic_ncols=True,
+            )
+
+    @property
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.started
+
+    def update(self, runs: int) -> None:
+        self.count += runs
+        if not self.enabled:
+            return
+        if self._bar is not None:
+            self._bar.update(runs)
+            return
+        now = time.perf_counter()
+        if now - self._last_line >= LINE_INTERVAL or self.count >= self.total:
+            self._last_line = now
+            self.stream.write(self.line() + "\n")
+            self.stream.flush()
+
+    def line(self) -> str:
+        """``name: 8192/21000 runs (39%), 2100 runs/s, 6.1 s left``."""
+        fresh = self.count - self.start_count
+        rate = fresh / self.elapsed if self.elapsed > 0 else 0.0
+        left = (self.total - self.count) / rate if rate > 0 else float("nan")
+        share = self.count / self.total if self.total else 1.0
+        eta = _duration(left) if left == left else "?"
+        return (
+            f"{self.name}: {self.count}/{self.total} runs ({share:.0%}), "
+            f"{rate:.0f} runs/s, {eta} left"
+        )
+
+    def close(self, summary: str | None = None) -> None:
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+        if summary and self.enabled:
+            self.stream.write(summary + "\n")
+            self.stream.flush()
+
+    def summary(self, where: str) -> str:
+        """The one-line end of a study."""
+        fresh = self.count - self.start_count
+        resumed = f" ({self.start_count} from an earlier run)" if self.start_count else ""
+        return (
+            f"{self.name}: {fresh} runs in {_duration(self.elapsed)}{resumed}; "
+            f"results in {where}"
+        )

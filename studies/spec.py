@@ -1,0 +1,345 @@
+"""The study file: which scenario, which planners, which sweep, how much noise, how many runs.
+
+A study compares deployment planners on one scenario across a cartesian sweep of
+parameters, each cell replicated under random speed and unload-time factors
+(dimensionless, mean 1; see :mod:`dessim.noise`). The YAML is validated once,
+here, with pydantic at the boundary; every problem (unknown keys, a bad dotted
+sweep path, an unknown planner or distribution, a bad planner parameter, a
+scenario file that is missing) becomes one :class:`~dessim.errors.InputError`
+naming the file and the field. Inside, the study is a frozen
+:class:`StudySpec`; every cell of the sweep is also resolved once at load time
+so that a value that breaks the scenario is reported before anything runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import math
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from dessim.boundary import known_dotted_path, load_yaml_mapping, validate_model
+from dessim.errors import InputError
+from dessim.noise import SOURCES, noise_from_mapping
+from dessim.scenario_file import ScenarioModel, scenario_from_mapping
+from studies import grid
+
+#: A value a sweep axis can take (one column of the results).
+Scalar = bool | int | float | str
+
+Engine = Literal["simpy", "batch"]
+ENGINES: tuple[str, ...] = ("simpy", "batch")
+
+PARAMS_PREFIX = "params."
+NOISE_PREFIX = "noise."
+NOISE_FIELDS: tuple[str, ...] = ("dist", "cv", "value")
+
+_NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+_STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
+
+
+class _PlannerEntryModel(BaseModel):
+    model_config = _STRICT
+    name: str = Field(min_length=1)
+    params: dict[str, Any] = Field(default_factory=dict)
+    label: str | None = Field(default=None, pattern=_NAME_PATTERN)
+
+
+class _TracesModel(BaseModel):
+    model_config = _STRICT
+    replications: list[int] = Field(default_factory=list)
+
+
+class StudyModel(BaseModel):
+    """The study file layout (docs/studies.md)."""
+
+    model_config = _STRICT
+    name: str | None = Field(default=None, pattern=_NAME_PATTERN)
+    scenario: str | dict[str, Any]
+    set: dict[str, Any] = Field(default_factory=dict)
+    planners: list[str | _PlannerEntryModel] = Field(min_length=1)
+    sweep: dict[str, Any] = Field(default_factory=dict)
+    noise: dict[str, Any] | None = None
+    replications: int = Field(gt=0)
+    seed: int = Field(default=0, ge=0)
+    traces: _TracesModel | None = None
+    engine: Engine = "simpy"
+    executor: str | None = None
+    provenance: dict[str, str] | None = None
+
+
+@dataclass(frozen=True)
+class PlannerEntry:
+    """One compared planner: its column label, registry name and fixed parameters."""
+
+    label: str
+    name: str
+    params: Mapping[str, Any]
+
+
+@dataclass(frozen=True)
+class SweepAxis:
+    """One swept parameter: a dotted path (scenario, ``params.NAME`` or ``noise.SRC.FIELD``)."""
+
+    path: str
+    values: tuple[Scalar, ...]
+
+    @property
+    def kind(self) -> Literal["scenario", "params", "noise"]:
+        if self.path.startswith(PARAMS_PREFIX):
+            return "params"
+        if self.path.startswith(NOISE_PREFIX):
+            return "noise"
+        return "scenario"
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    """A validated study. ``scenario_data`` is the raw scenario mapping; ``overrides`` the
+    fixed ``set:`` assignments applied before each cell's sweep values."""
+
+    name: str
+    source: str
+    scenario_source: str
+    scenario_data: Mapping[str, Any]
+    overrides: tuple[tuple[str, Any], ...]
+    planners: tuple[PlannerEntry, ...]
+    sweep: tuple[SweepAxis, ...]
+    noise_data: Mapping[str, Any] | None
+    replications: int
+    seed: int
+    trace_replications: tuple[int, ...] = ()
+    engine: Engine = "simpy"
+    executor: str | None = None
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        return tuple(entry.label for entry in self.planners)
+
+    @property
+    def sweep_paths(self) -> tuple[str, ...]:
+        return tuple(axis.path for axis in self.sweep)
+
+    @property
+    def reference(self) -> str:
+        """The planner others are compared with: the first listed."""
+        return self.planners[0].label
+
+    def to_mapping(self, provenance: Mapping[str, str] | None = None) -> dict[str, Any]:
+        """The resolved study as a study-file mapping, with the scenario inline, so the
+        results directory is self-contained and its ``study.yaml`` can be run again."""
+        data: dict[str, Any] = {
+            "name": self.name,
+            "scenario": _plain(self.scenario_data),
+        }
+        if self.overrides:
+            data["set"] = {path: _plain(value) for path, value in self.overrides}
+        data["planners"] = [
+            {"name": p.name, "params": _plain(p.params), "label": p.label} for p in self.planners
+        ]
+        data["sweep"] = {axis.path: list(axis.values) for axis in self.sweep}
+        data["noise"] = _plain(self.noise_data) if self.noise_data is not None else None
+        data["replications"] = self.replications
+        data["seed"] = self.seed
+        data["traces"] = {"replications": list(self.trace_replications)}
+        data["engine"] = self.engine
+        data["executor"] = self.executor
+        if provenance:
+            data["provenance"] = dict(provenance)
+        return data
+
+
+def _plain(value: Any) -> Any:
+    """A deep copy made of plain dicts and lists (for YAML output)."""
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _relocated(error: InputError, source: str, prefix: list[str | int]) -> InputError:
+    """The same problem reported against the study file at ``prefix`` (+ the error's field)."""
+    location: list[str | int] = [*prefix, error.field] if error.field else prefix
+    return InputError(source, error.problem, location)
+
+
+def _load_scenario_data(
+    model: StudyModel, study_path: Path, source: str
+) -> tuple[dict[str, Any], str]:
+    if isinstance(model.scenario, dict):
+        return dict(model.scenario), f"{source}: scenario"
+    path = Path(model.scenario)
+    if not path.is_absolute():
+        path = study_path.parent / path
+    if not path.is_file():
+        raise InputError(source, f"no such scenario file {str(path)!r}", ["scenario"])
+    return load_yaml_mapping(path), str(path)
+
+
+def _check_scenario_path(dotted: str, source: str, where: list[str | int]) -> None:
+    if not known_dotted_path(dotted, ScenarioModel):
+        raise InputError(
+            source,
+            f"{dotted!r} is not a scenario path (e.g. uav.range, carrier.unload_time), "
+            "a planner parameter (params.NAME) or a noise field (noise.SOURCE.cv)",
+            where,
+        )
+
+
+def _planner_entries(model: StudyModel, source: str) -> tuple[PlannerEntry, ...]:
+    from planners.base import build_params
+    from planners.registry import get_planner
+
+    entries: list[PlannerEntry] = []
+    for index, raw in enumerate(model.planners):
+        entry = _PlannerEntryModel(name=raw) if isinstance(raw, str) else raw
+        where: list[str | int] = ["planners", index]
+        try:
+            implementation = get_planner(entry.name, source)
+        except InputError as error:
+            raise _relocated(error, source, [*where, "name"]) from None
+        try:
+            build_params(implementation, entry.params, source)
+        except InputError as error:
+            raise _relocated(error, source, [*where, "params"]) from None
+        label = entry.label or entry.name
+        if label in {e.label for e in entries}:
+            raise InputError(
+                source,
+                f"planner {label!r} is listed twice; give each entry a distinct 'label'",
+                where,
+            )
+        entries.append(PlannerEntry(label, entry.name, dict(entry.params)))
+    return tuple(entries)
+
+
+def _axis_values(path: str, raw: Any, source: str) -> tuple[Scalar, ...]:
+    where: list[str | int] = ["sweep", path]
+    values = list(raw) if isinstance(raw, list) else [raw]
+    if not values:
+        raise InputError(source, "a sweep axis must list at least one value", where)
+    for index, value in enumerate(values):
+        if not isinstance(value, bool | int | float | str):
+            raise InputError(
+                source, f"sweep values must be numbers or strings (got {value!r})", [*where, index]
+            )
+        if isinstance(value, float) and not math.isfinite(value):
+            raise InputError(source, f"must be a finite number (got {value})", [*where, index])
+    if len(set(values)) != len(values):
+        raise InputError(source, "a sweep axis lists the same value twice", where)
+    numeric = all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
+    if numeric and any(isinstance(v, float) for v in values):
+        values = [float(v) for v in values]  # one column type per axis
+    return tuple(values)
+
+
+def _sweep_axes(
+    model: StudyModel, planners: tuple[PlannerEntry, ...], source: str
+) -> tuple[SweepAxis, ...]:
+    from planners.registry import get_planner
+
+    axes: list[SweepAxis] = []
+    for path, raw in model.sweep.items():
+        where: list[str | int] = ["sweep", path]
+        if path.startswith(PARAMS_PREFIX):
+            name = path.removeprefix(PARAMS_PREFIX)
+            having = [
+                p.label
+                for p in planners
+                if name in {f.name for f in dataclasses.fields(get_planner(p.name).Params)}
+            ]
+            if not having:
+                raise InputError(source, f"no listed planner has a parameter {name!r}", where)
+            fixed = [p.label for p in planners if name in p.params]
+            if fixed:
+                raise InputError(
+                    source, f"{name!r} is swept, so planner {fixed[0]!r} must not also set it", where
+                )
+        elif path.startswith(NOISE_PREFIX):
+            parts = path.split(".")
+            if len(parts) != 3 or parts[1] not in SOURCES or parts[2] not in NOISE_FIELDS:
+                raise InputError(
+                    source,
+                    f"a noise sweep path is noise.SOURCE.FIELD with SOURCE one of "
+                    f"{', '.join(SOURCES)} and FIELD one of {', '.join(NOISE_FIELDS)}",
+                    where,
+                )
+        else:
+            _check_scenario_path(path, source, where)
+        axes.append(SweepAxis(path, _axis_values(path, raw, source)))
+    return tuple(axes)
+
+
+def _executor(value: str | None, source: str) -> str | None:
+    if value is None or value == "local":
+        return value
+    if re.match(r"^[a-z]+://\S+$", value):
+        return value
+    raise InputError(
+        source, f"must be 'local' or a Dask scheduler address such as tcp://HOST:8786 (got {value!r})",
+        ["executor"],
+    )
+
+
+def study_from_mapping(data: Mapping[str, Any], source: str, path: Path | None = None) -> StudySpec:
+    """Validate a study mapping; ``path`` locates a relative scenario file."""
+    model = validate_model(StudyModel, dict(data), source)
+    study_path = path if path is not None else Path(source)
+    scenario_data, scenario_source = _load_scenario_data(model, study_path, source)
+    overrides: list[tuple[str, Any]] = []
+    for dotted, value in model.set.items():
+        _check_scenario_path(dotted, source, ["set", dotted])
+        overrides.append((dotted, value))
+    try:
+        scenario_from_mapping(scenario_data, scenario_source, overrides)
+    except InputError as error:
+        if scenario_source.startswith(source):
+            raise _relocated(error, source, ["scenario"]) from None
+        raise
+    noise_from_mapping(model.noise, source, prefix=["noise"])
+    planners = _planner_entries(model, source)
+    sweep = _sweep_axes(model, planners, source)
+    traces = tuple(model.traces.replications) if model.traces else ()
+    for index, replication in enumerate(traces):
+        if not 0 <= replication < model.replications:
+            raise InputError(
+                source,
+                f"replication {replication} does not exist (0 to {model.replications - 1})",
+                ["traces", "replications", index],
+            )
+    if model.engine == "batch" and importlib.util.find_spec("dessim.batch") is None:
+        raise InputError(
+            source, "the batch engine (dessim.batch) is not available in this installation",
+            ["engine"],
+        )
+    default_name = study_path.stem if study_path.stem != "study" else "study"
+    spec = StudySpec(
+        name=model.name or default_name,
+        source=source,
+        scenario_source=scenario_source,
+        scenario_data=scenario_data,
+        overrides=tuple(overrides),
+        planners=planners,
+        sweep=sweep,
+        noise_data=dict(model.noise) if model.noise is not None else None,
+        replications=model.replications,
+        seed=model.seed,
+        trace_replications=tuple(sorted(set(traces))),
+        engine=model.engine,
+        executor=_executor(model.executor, source),
+    )
+    grid.cells(spec)  # every cell must give a valid scenario, noise and planner parameters
+    return spec
+
+
+def load_study(path: str | Path) -> StudySpec:
+    """Read and validate a study file."""
+    path = Path(path)
+    return study_from_mapping(load_yaml_mapping(path), str(path), path)

@@ -1,0 +1,170 @@
+"""Statistics of a study: per cell × planner summaries and paired planner comparisons.
+
+Makespans are in seconds and include failed runs (a run where a UAV ran dry
+ends when the last UAV's flight ends, by arrival or depletion). The mean's 95 %
+interval is Student's t interval, mean ± t(0.975, n − 1)·s/√n; the success
+rate's is the Wilson score interval; percentiles interpolate linearly between
+order statistics (numpy's default). A comparison pairs replication r of a
+planner with replication r of the reference planner (the first listed), which
+saw the same random draws, and gives the mean paired difference with its t
+interval.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+from scipy import stats as scipy_stats
+
+CONFIDENCE = 0.95
+_Z = float(scipy_stats.norm.ppf(0.5 + CONFIDENCE / 2.0))
+
+SUMMARY_COLUMNS: tuple[str, ...] = (
+    "n",
+    "makespan_mean",
+    "makespan_std",
+    "makespan_ci95_low",
+    "makespan_ci95_high",
+    "makespan_p50",
+    "makespan_p95",
+    "success_rate",
+    "success_ci95_low",
+    "success_ci95_high",
+    "failed_uavs_mean",
+    "carrier_distance_mean",
+    "planned_makespan",
+)
+
+COMPARISON_COLUMNS: tuple[str, ...] = (
+    "reference",
+    "n",
+    "makespan_diff_mean",
+    "makespan_diff_std",
+    "makespan_diff_ci95_low",
+    "makespan_diff_ci95_high",
+    "success_rate_diff",
+)
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A point estimate and its two-sided interval."""
+
+    estimate: float
+    low: float
+    high: float
+
+
+def mean_interval(values: npt.ArrayLike, confidence: float = CONFIDENCE) -> Interval:
+    """Student's t interval for the mean (NaN bounds for fewer than two values)."""
+    data = np.asarray(values, dtype=float)
+    n = data.size
+    mean = float(data.mean()) if n else math.nan
+    if n < 2:
+        return Interval(mean, math.nan, math.nan)
+    half = float(scipy_stats.t.ppf(0.5 + confidence / 2.0, n - 1)) * float(data.std(ddof=1))
+    half /= math.sqrt(n)
+    return Interval(mean, mean - half, mean + half)
+
+
+def wilson_interval(successes: int, n: int, confidence: float = CONFIDENCE) -> Interval:
+    """The Wilson score interval for a proportion (stays inside [0, 1], fine at 0 and n)."""
+    if n == 0:
+        return Interval(math.nan, math.nan, math.nan)
+    z = _Z if confidence == CONFIDENCE else float(scipy_stats.norm.ppf(0.5 + confidence / 2.0))
+    p = successes / n
+    denominator = 1.0 + z * z / n
+    centre = (p + z * z / (2.0 * n)) / denominator
+    half = z * math.sqrt(p * (1.0 - p) / n + z * z / (4.0 * n * n)) / denominator
+    return Interval(p, max(0.0, centre - half), min(1.0, centre + half))
+
+
+def _summarise(group: pd.DataFrame) -> dict[str, float]:
+    makespan = group["makespan"].to_numpy(dtype=float)
+    success = group["success"].to_numpy(dtype=bool)
+    n = makespan.size
+    mean = mean_interval(makespan)
+    rate = wilson_interval(int(success.sum()), n)
+    return {
+        "n": n,
+        "makespan_mean": mean.estimate,
+        "makespan_std": float(makespan.std(ddof=1)) if n > 1 else math.nan,
+        "makespan_ci95_low": mean.low,
+        "makespan_ci95_high": mean.high,
+        "makespan_p50": float(np.percentile(makespan, 50)),
+        "makespan_p95": float(np.percentile(makespan, 95)),
+        "success_rate": rate.estimate,
+        "success_ci95_low": rate.low,
+        "success_ci95_high": rate.high,
+        "failed_uavs_mean": float(group["failed_uavs"].mean()),
+        "carrier_distance_mean": float(group["carrier_distance"].mean()),
+        "planned_makespan": float(group["planned_makespan"].iloc[0]),
+    }
+
+
+def summarise(runs: pd.DataFrame, sweep: Sequence[str], planners: Sequence[str]) -> pd.DataFrame:
+    """summary.csv: one row per cell × planner (cells in order, planners as listed)."""
+    rows = []
+    for (cell, planner), group in runs.groupby(["cell", "planner"], sort=False):
+        first = group.iloc[0]
+        rows.append(
+            {
+                "cell": int(cell),
+                **{path: first[path] for path in sweep},
+                "planner": planner,
+                **_summarise(group),
+            }
+        )
+    summary = pd.DataFrame(rows, columns=["cell", *sweep, "planner", *SUMMARY_COLUMNS])
+    return _ordered(summary, planners)
+
+
+def compare(runs: pd.DataFrame, sweep: Sequence[str], planners: Sequence[str]) -> pd.DataFrame:
+    """comparisons.csv: per cell, every planner minus the reference (the first listed),
+    paired by replication."""
+    reference = planners[0]
+    rows = []
+    for cell, group in runs.groupby("cell", sort=True):
+        by_planner = {
+            name: frame.set_index("replication").sort_index()
+            for name, frame in group.groupby("planner", sort=False)
+        }
+        base = by_planner[reference]
+        first = group.iloc[0]
+        for planner in planners[1:]:
+            other = by_planner[planner]
+            difference = (other["makespan"] - base["makespan"]).to_numpy(dtype=float)
+            interval = mean_interval(difference)
+            success_diff = other["success"].astype(float) - base["success"].astype(float)
+            rows.append(
+                {
+                    "cell": int(cell),
+                    **{path: first[path] for path in sweep},
+                    "planner": planner,
+                    "reference": reference,
+                    "n": difference.size,
+                    "makespan_diff_mean": interval.estimate,
+                    "makespan_diff_std": (
+                        float(difference.std(ddof=1)) if difference.size > 1 else math.nan
+                    ),
+                    "makespan_diff_ci95_low": interval.low,
+                    "makespan_diff_ci95_high": interval.high,
+                    "success_rate_diff": float(success_diff.mean()),
+                }
+            )
+    comparisons = pd.DataFrame(rows, columns=["cell", *sweep, "planner", *COMPARISON_COLUMNS])
+    return _ordered(comparisons, planners)
+
+
+def _ordered(frame: pd.DataFrame, planners: Sequence[str]) -> pd.DataFrame:
+    order = {name: index for index, name in enumerate(planners)}
+    return frame.sort_values(
+        ["cell", "planner"],
+        key=lambda column: column.map(order) if column.name == "planner" else column,
+        kind="stable",
+    ).reset_index(drop=True)
