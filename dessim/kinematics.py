@@ -70,6 +70,29 @@ def turn_time(heading: float, bearing: float, turn_rate: float) -> float:
     return abs(wrap_angle(bearing - heading)) / turn_rate
 
 
+def drive_times(distances: FloatArray, max_speed: float, acceleration: float) -> FloatArray:
+    """Vectorised :func:`drive_time` over an array of leg lengths (planners' route search)."""
+    d = np.maximum(np.asarray(distances, dtype=float), 0.0)
+    trapezoid = d >= max_speed * max_speed / acceleration
+    triangle = 2.0 * np.sqrt(d / acceleration)
+    return np.asarray(np.where(trapezoid, d / max_speed + max_speed / acceleration, triangle))
+
+
+def drive_time_slopes(distances: FloatArray, max_speed: float, acceleration: float) -> FloatArray:
+    """d(drive_time)/d(distance): 1/v when trapezoidal, 1/sqrt(a·d) when triangular.
+
+    Continuous at d = v²/a; unbounded as d → 0 (callers keep d away from 0).
+    """
+    d = np.maximum(np.asarray(distances, dtype=float), 1e-12)
+    trapezoid = d >= max_speed * max_speed / acceleration
+    return np.asarray(np.where(trapezoid, 1.0 / max_speed, 1.0 / np.sqrt(acceleration * d)))
+
+
+def turn_angles(headings: FloatArray, bearings: FloatArray) -> FloatArray:
+    """Vectorised signed smallest angle from each heading to its bearing, in [-π, π)."""
+    return np.asarray(np.remainder(bearings - headings + math.pi, math.tau) - math.pi)
+
+
 @dataclass(frozen=True)
 class LegProfile:
     """One carrier leg split into its timed phases (seconds) and speeds (m/s)."""
