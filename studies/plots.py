@@ -67,8 +67,9 @@ def plot_makespan_sweep(
             linewidth=0,
         )
         ax.plot(x, rows["planned_makespan"], linestyle="--", color=line.get_color(), alpha=0.7)
+    ax.plot([], [], linestyle="--", color="grey", label="planned (no noise)")
     ax.set_xlabel(parameter)
-    ax.set_ylabel("makespan (s): mean, 95 % CI; dashed: planned")
+    ax.set_ylabel("makespan (s), mean and 95 % CI")
     ax.grid(alpha=0.3)
     ax.legend(fontsize="small")
     return ax

@@ -19,10 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 import pandas as pd
-from scipy import stats as scipy_stats
+from scipy.special import ndtri, stdtrit
 
 CONFIDENCE = 0.95
-_Z = float(scipy_stats.norm.ppf(0.5 + CONFIDENCE / 2.0))
+_Z = float(ndtri(0.5 + CONFIDENCE / 2.0))
 
 SUMMARY_COLUMNS: tuple[str, ...] = (
     "n",
@@ -67,7 +67,7 @@ def mean_interval(values: npt.ArrayLike, confidence: float = CONFIDENCE) -> Inte
     mean = float(data.mean()) if n else math.nan
     if n < 2:
         return Interval(mean, math.nan, math.nan)
-    half = float(scipy_stats.t.ppf(0.5 + confidence / 2.0, n - 1)) * float(data.std(ddof=1))
+    half = float(stdtrit(n - 1, 0.5 + confidence / 2.0)) * float(data.std(ddof=1))
     half /= math.sqrt(n)
     return Interval(mean, mean - half, mean + half)
 
@@ -76,12 +76,14 @@ def wilson_interval(successes: int, n: int, confidence: float = CONFIDENCE) -> I
     """The Wilson score interval for a proportion (stays inside [0, 1], fine at 0 and n)."""
     if n == 0:
         return Interval(math.nan, math.nan, math.nan)
-    z = _Z if confidence == CONFIDENCE else float(scipy_stats.norm.ppf(0.5 + confidence / 2.0))
+    z = _Z if confidence == CONFIDENCE else float(ndtri(0.5 + confidence / 2.0))
     p = successes / n
     denominator = 1.0 + z * z / n
     centre = (p + z * z / (2.0 * n)) / denominator
     half = z * math.sqrt(p * (1.0 - p) / n + z * z / (4.0 * n * n)) / denominator
-    return Interval(p, max(0.0, centre - half), min(1.0, centre + half))
+    low = 0.0 if successes == 0 else max(0.0, centre - half)
+    high = 1.0 if successes == n else min(1.0, centre + half)  # exact at the ends
+    return Interval(p, low, high)
 
 
 def _summarise(group: pd.DataFrame) -> dict[str, float]:

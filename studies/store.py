@@ -132,7 +132,7 @@ class ResultsStore:
             stale.unlink(missing_ok=True)
         for stale in store.traces.glob(".tmp-*"):
             stale.unlink(missing_ok=True)
-        atomic_write_text(root / STUDY_FILE, yaml.safe_dump(study, sort_keys=False))
+        atomic_write_text(root / STUDY_FILE, yaml.safe_dump(study, sort_keys=False, default_flow_style=None))
         return store
 
     @classmethod
