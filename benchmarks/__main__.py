@@ -1,0 +1,169 @@
+"""``make bench``: run the benchmark suite of issue 7 and write docs/benchmarks.md from scratch.
+
+Runs, in this order and side by side on this machine: plan quality, planning
+time against m, SimPy simulation cost and profile, the batch engine against
+SimPy, and study throughput. Every table of the document is generated from
+this run's measurements. Other scripts in ``benchmarks/`` (paper_fig7.py,
+trace_speed.py, …) belong to other issues and are not run here.
+
+Usage: ``python -m benchmarks [--quick] [--only NAME ...] [--out PATH]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import importlib
+import os
+import platform
+import subprocess
+import sys
+import time
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+from benchmarks.common import ROOT, Config, Goal, Section, table
+
+#: This suite's benchmark modules, in the order they run and appear.
+BENCHMARKS: tuple[str, ...] = (
+    "benchmarks.plan_quality",
+    "benchmarks.planning_time",
+    "benchmarks.simulation_cost",
+    "benchmarks.batch_speed",
+    "benchmarks.study_throughput",
+)
+DEFAULT_OUT = ROOT / "docs" / "benchmarks.md"
+QUICK_OUT = Path("/tmp/dessim-benchmarks-quick.md")
+PACKAGES = ("dessim", "numpy", "scipy", "simpy", "fast-tsp", "pandas", "dask", "distributed")
+
+CHOICES = """\
+- **Machine sharing.** The suite measures wall-clock time on whatever else the machine is
+  doing; the load average is printed with the throughput figures. Ratios measured side by
+  side in one run (bare loop vs model, batch vs SimPy, 1 vs 2 workers) are more robust than
+  the absolute numbers.
+- **Random scenarios.** Plan quality uses `dessim.generate.random_scenario(m, seed=1)` as
+  it is (100 m field). Planning time and simulation cost use constant density (a 10·√m m
+  square) so that the structure of a mission, and so the growth exponent, does not change
+  with m; the planning section also times m = 10,000 in the dense 100 m field.
+- **Importer defaults.** Imported scenarios get the paper's Fig. 7 rates (v_C^max 15 m/s,
+  a_C 10 m/s², ω_C 3 rad/s, τ 4 s per stop, v_R 1 m/s, distance battery, heading +x, one
+  UAV per task). Coordinates are read as metres. CETSP: the depot comment
+  (`//Depot: x, y, 0` or `//Depot is x, y, 0`) is the carrier start, the radius the range
+  (the smallest if they differ), the demand column is ignored. Behdani `tp-*`: first line
+  the depot, no radius, so `--range` is required. TSP-D: `/* */` comments ignored,
+  `#MAXFLY` is the range (else `--range` is required), the drone's cost per distance against
+  the truck's sets the UAV speed (0.5 vs 1.0: the UAV flies at 2 × v_C^max = 30 m/s); the
+  first node is the depot. A range below the highest target's z is refused (exit 2), naming
+  the targets and the minimum feasible range; kroD100 and rat195 hold 99 and 194 targets
+  plus their depot (the TSPLIB node counts 100 and 195 include it).
+- **Planners** run with their default parameters (`refine`: its default time limit);
+  `exact` only where m ≤ 7. Each planning runs in a forked child and is stopped after
+  its time limit, so one slow planner cannot sink the suite.
+"""
+
+
+def machine(started: float, load: tuple[float, float, float]) -> str:
+    """The machine and software this run measured, as markdown."""
+    cpu = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:
+        cores = os.cpu_count() or 1
+    versions = []
+    for name in PACKAGES:
+        try:
+            versions.append(f"{name} {version(name)}")
+        except PackageNotFoundError:
+            versions.append(f"{name} (not installed)")
+    try:
+        commit = subprocess.run(
+            ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=False,
+        ).stdout.strip()
+    except OSError:
+        commit = "unknown"
+    now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    rows = [
+        ["date", now],
+        ["git commit", commit or "unknown"],
+        ["platform", platform.platform()],
+        ["CPU", f"{cpu}, {os.cpu_count()} logical cores ({cores} usable)"],
+        ["Python", f"{platform.python_implementation()} {platform.python_version()}"],
+        ["packages", ", ".join(versions)],
+        ["load average at start (1/5/15 min)", " / ".join(f"{x:.2f}" for x in load)],
+        ["suite wall time", f"{time.perf_counter() - started:.0f} s"],
+    ]
+    return table(["", ""], rows)
+
+
+def goal_table(goals: list[Goal]) -> str:
+    rows = [
+        [goal.name, goal.target, goal.measured, "met" if goal.met else "**missed**", goal.note]
+        for goal in goals
+    ]
+    return table(["goal (issue 7)", "target", "measured", "", "note"], rows)
+
+
+def render(sections: list[Section], goals: list[Goal], header: str, quick: bool) -> str:
+    parts = [
+        "# Benchmarks",
+        "",
+        "Generated by `make bench` (`python -m benchmarks`, see `benchmarks/__main__.py`); "
+        "every number below comes from one run of that command on the machine described "
+        "here. Do not edit by hand: rerun it.",
+        "",
+    ]
+    if quick:
+        parts += ["**QUICK RUN (`--quick`): reduced sizes, not the reference figures.**", ""]
+    parts += ["## Machine", "", header, "", "## Goals", "", goal_table(goals), ""]
+    for section in sections:
+        parts += [f"## {section.title}", "", section.body, "", f"*({section.seconds:.0f} s)*", ""]
+    parts += ["## Choices made for these benchmarks", "", CHOICES]
+    return "\n".join(parts)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="small sizes (a smoke test)")
+    parser.add_argument(
+        "--only", nargs="+", metavar="NAME", help="run only these (e.g. batch_speed)"
+    )
+    parser.add_argument("--out", type=Path, default=None, help="where to write the markdown")
+    args = parser.parse_args(argv)
+    out: Path = args.out or (QUICK_OUT if args.quick else DEFAULT_OUT)
+    config = Config(quick=args.quick)
+    started = time.perf_counter()
+    load = os.getloadavg()
+    sections: list[Section] = []
+    goals: list[Goal] = []
+    for name in BENCHMARKS:
+        short = name.rsplit(".", 1)[1]
+        if args.only and short not in args.only:
+            continue
+        print(f"[bench] {short} …", file=sys.stderr, flush=True)
+        section_started = time.perf_counter()
+        section: Section = importlib.import_module(name).run(config)
+        section.seconds = time.perf_counter() - section_started
+        print(f"[bench] {short}: {section.seconds:.1f} s", file=sys.stderr, flush=True)
+        sections.append(section)
+        goals += section.goals
+    text = render(sections, goals, machine(started, load), args.quick)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    temporary = out.with_name(f".{out.name}.tmp")
+    temporary.write_text(text, encoding="utf-8")
+    temporary.replace(out)
+    print(f"[bench] wrote {out} in {time.perf_counter() - started:.0f} s", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
