@@ -39,8 +39,8 @@ class StudyRun:
     report: Path | None
 
 
-def plan_cells(spec: StudySpec, study_cells: list[Cell], store: ResultsStore) -> list[list[Plan]]:
-    """Every planner's plan at every cell (also written to plans/)."""
+def plan_cells(spec: StudySpec, study_cells: list[Cell]) -> list[list[Plan]]:
+    """Every planner's plan at every cell; a cell a planner cannot plan is an InputError."""
     from planners import make_plan
 
     plans: list[list[Plan]] = []
@@ -55,7 +55,6 @@ def plan_cells(spec: StudySpec, study_cells: list[Cell], store: ResultsStore) ->
                     f"planner {entry.label} at {cell.describe()}: {error.problem}",
                     ["planners"],
                 ) from None
-            store.save_plan(cell.label, entry.label, plan)
             row.append(plan)
         plans.append(row)
     return plans
@@ -89,8 +88,11 @@ def run_study(
         "source": spec.source,
         "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
     }
+    plans = plan_cells(spec, study_cells)  # before touching the output directory
     store = ResultsStore.prepare(root, spec, provenance, resume=resume, force=force)
-    plans = plan_cells(spec, study_cells, store)
+    for cell, row in zip(study_cells, plans, strict=True):
+        for label, plan in zip(spec.labels, row, strict=True):
+            store.save_plan(cell.label, label, plan)
     done = store.done_blocks()
     missing = missing_blocks(spec, len(study_cells), done)
     total = len(study_cells) * len(spec.planners) * spec.replications

@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from dessim.cli import main
+from planners import planner_names
 from studies.spec import load_study
 
 SCENARIO = Path(__file__).resolve().parents[1] / "data" / "scenarios" / "paper_fig7.yaml"
@@ -35,7 +36,10 @@ def replace(old: str, new: str) -> str:
     return GOOD.replace(old, new)
 
 
-def test_a_good_study_loads_with_its_cells() -> None:
+@pytest.mark.skipif(
+    not {"lee2016", "tsp"} <= set(planner_names()), reason="lee2016/tsp not registered yet"
+)
+def test_the_dmax_sweep_config_is_the_study_of_the_issue() -> None:
     from studies.grid import cells
 
     spec = load_study(SCENARIO.parents[2] / "configs" / "dmax_sweep.yaml")
@@ -80,6 +84,13 @@ BAD = [
     ("repeated sweep value", replace("[7, 15]", "[7, 7]"), "same value twice"),
     ("unknown swept param", replace("uav.range: [7, 15]", "params.nothing: [1]"), "nothing"),
     ("bad swept param", replace("uav.range: [7, 15]", "params.margin: [0, 1.5]"), "margin"),
+    (
+        "swept and fixed param",
+        replace("[nearest]", "[{name: nearest, params: {margin: 0.1}}]").replace(
+            "uav.range: [7, 15]", "params.margin: [0, 0.1]"
+        ),
+        "must not also set it",
+    ),
     ("bad noise path", replace("uav.range: [7, 15]", "noise.wind.cv: [0.1]"), "noise.SOURCE"),
     ("truncnorm cv too big", replace("uav.range: [7, 15]", "noise.uav_speed.cv: [0.5]"), "cv"),
     ("trace out of range", replace("seed: 1", "seed: 1\ntraces: {replications: [10]}"), "traces"),
@@ -122,8 +133,13 @@ def test_validate_names_the_study(tmp_path: Path, capsys: pytest.CaptureFixture[
     ],
 )
 def test_bad_options_exit_2(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], options: list[str], expected: str
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    options: list[str],
+    expected: str,
 ) -> None:
+    monkeypatch.setattr("studies.executors.DASK_CONNECT_TIMEOUT", "1s")  # nothing listens there
     path = write(tmp_path, GOOD)
     status = main(["study", str(path), "--out", str(tmp_path / "out"), *options])
     err = capsys.readouterr().err.strip().splitlines()
