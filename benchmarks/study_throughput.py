@@ -24,6 +24,7 @@ TASKS = 20
 BLOCKS = 32
 QUICK_BLOCKS = 4
 SEED = 5
+ROUNDS = 3
 
 
 def chunk_tasks(blocks_per_chunk: int, blocks: int, engine: str) -> list[Any]:
@@ -74,28 +75,22 @@ def run(config: Config) -> Section:
             [Goal("2 workers", f"≥ {GOAL_SPEEDUP}×", "not measured", False, message)],
         )
     blocks = QUICK_BLOCKS if config.quick else BLOCKS
-    rows: list[list[object]] = []
+    rounds = 1 if config.quick else ROUNDS
     notes: list[str] = []
     load_before = os.getloadavg()
 
     local_tasks = chunk_tasks(1, blocks, "simpy")
     count = _replications(local_tasks)
     inprocess = InProcessExecutor()
-    one = timed_run(inprocess, run_chunk, local_tasks)
-    rows.append(["simpy", "1 worker, in process", "256", 0.0, one, count / one, 1.0])
-
     started = time.perf_counter()
     pool = LocalPoolExecutor(2)
-    timed_run(pool, run_chunk, local_tasks[:2])  # start both workers
+    timed_run(pool, run_chunk, local_tasks[:2])  # fork both workers
     pool_start = time.perf_counter() - started
-    two = timed_run(pool, run_chunk, local_tasks)
-    pool.close()
-    rows.append(
-        ["simpy", "2 local worker processes", "256", pool_start, two, count / two, one / two]
-    )
-    two_speedup = one / two
 
-    dask_speedup = math.nan
+    dask: Any = None
+    cluster: Any = None
+    dask_start = math.nan
+    dask_tasks: list[Any] = []
     try:
         from distributed import LocalCluster
 
@@ -113,27 +108,48 @@ def run(config: Config) -> Section:
         dask_tasks = chunk_tasks(dask.blocks_per_chunk, blocks, "simpy")
         timed_run(dask, run_chunk, dask_tasks[:2])  # warm both workers
         dask_start = time.perf_counter() - started
-        seconds = timed_run(dask, run_chunk, dask_tasks)
+    except ImportError as error:
+        notes.append(f"Dask is not installed ({error}); no Dask row.")
+
+    # Interleaved rounds, best of each: the 2 cores are shared, and load that comes and
+    # goes should not favour whichever executor happened to run in a quiet moment.
+    one = two = dask_seconds = math.inf
+    cpu_share = 0.0
+    for _ in range(rounds):
+        cpu_started = time.process_time()
+        seconds = timed_run(inprocess, run_chunk, local_tasks)
+        if seconds < one:
+            one, cpu_share = seconds, (time.process_time() - cpu_started) / seconds
+        two = min(two, timed_run(pool, run_chunk, local_tasks))
+        if dask is not None:
+            dask_seconds = min(dask_seconds, timed_run(dask, run_chunk, dask_tasks))
+    pool.close()
+    if dask is not None:
+        dask.close()
+        cluster.close()
+
+    rows: list[list[object]] = [
+        ["simpy", "1 worker, in process", "256", 0.0, one, count / one, 1.0],
+        ["simpy", "2 local worker processes", "256", pool_start, two, count / two, one / two],
+    ]
+    two_speedup = one / two
+    dask_speedup = math.nan
+    if dask is not None:
         dask_count = _replications(dask_tasks)
-        dask_speedup = one / seconds * dask_count / count
+        dask_speedup = one / dask_seconds * dask_count / count
         rows.append(
             [
                 "simpy",
                 "Dask LocalCluster, 2 workers",
                 f"{256 * dask.blocks_per_chunk}",
                 dask_start,
-                seconds,
-                dask_count / seconds,
+                dask_seconds,
+                dask_count / dask_seconds,
                 dask_speedup,
             ]
         )
-        dask.close()
-        cluster.close()
-    except ImportError as error:
-        notes.append(f"Dask is not installed ({error}); no Dask row.")
-
     batch_tasks = chunk_tasks(1, blocks, "batch")
-    batch_one = timed_run(inprocess, run_chunk, batch_tasks)
+    batch_one = min(timed_run(inprocess, run_chunk, batch_tasks) for _ in range(rounds))
     rows.append(
         ["batch", "1 worker, in process", "256", 0.0, batch_one, count / batch_one, one / batch_one]
     )
@@ -169,8 +185,10 @@ def run(config: Config) -> Section:
             rows,
         ),
         "",
-        f"Load average (1 min) {load_before[0]:.2f} before and {load_after[0]:.2f} after "
-        f"these runs, on {os.cpu_count()} cores.",
+        f"Best of {rounds} interleaved rounds. Load average (1 min) {load_before[0]:.2f} "
+        f"before and {load_after[0]:.2f} after these runs, on {os.cpu_count()} cores; the "
+        f"in-process run got {cpu_share:.0%} of a core (CPU time / wall time), so other work "
+        "on the machine took the rest.",
     ]
     if notes:
         parts += ["", *notes]
