@@ -23,6 +23,7 @@ from dessim.errors import InputError
 COMMAND_MODULES: tuple[str, ...] = (
     "dessim.commands.mission",
     "dessim.commands.importing",
+    "dessim.commands.trace",
     "studies.commands",
 )
 

@@ -1,0 +1,195 @@
+"""Reading dessim MCAP traces back: summary, metadata, decoded messages and the event log.
+
+Everything goes through the ``mcap`` reader with the ``mcap-protobuf-support``
+decoder, the same path the tests use, so what ``dessim trace info`` reports is
+what a viewer gets. Times in the results are seconds from the mission start
+(the trace epoch, see :mod:`dessim.trace`) unless a name ends in ``_ns``.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from mcap.exceptions import McapError
+from mcap.reader import McapReader, make_reader
+from mcap.writer import MCAP0_MAGIC
+from mcap_protobuf.decoder import DecoderFactory
+
+from dessim.errors import InputError
+from dessim.trace import TOPIC_EVENTS
+
+EVENT_COLUMNS: tuple[str, ...] = ("time", "kind", "entity", "uav", "task", "stop", "data")
+
+
+@dataclass(frozen=True)
+class ChannelSummary:
+    """One topic of a trace: its schema and how many messages it holds."""
+
+    topic: str
+    schema: str
+    encoding: str
+    messages: int
+
+
+@dataclass(frozen=True)
+class TraceInfo:
+    """What ``dessim trace info`` prints: header, topics, message counts, span, metadata."""
+
+    path: str
+    library: str
+    profile: str
+    channels: tuple[ChannelSummary, ...]
+    message_count: int
+    start_ns: int
+    end_ns: int
+    metadata: dict[str, dict[str, str]]
+
+    @property
+    def duration(self) -> float:
+        return (self.end_ns - self.start_ns) / 1e9
+
+
+@dataclass(frozen=True)
+class DecodedMessage:
+    """One decoded message: its topic, schema name, log time (ns) and protobuf object."""
+
+    topic: str
+    schema: str
+    log_time_ns: int
+    publish_time_ns: int
+    message: Any
+
+
+def _open(path: str | Path) -> Any:
+    path = Path(path)
+    if not path.exists():
+        raise InputError(str(path), "no such file")
+    if path.is_dir():
+        raise InputError(str(path), "is a directory, not an MCAP file")
+    try:
+        return path.open("rb")
+    except OSError as error:
+        raise InputError(str(path), f"cannot read: {error.strerror}") from None
+
+
+def _reader(stream: Any, path: str | Path) -> McapReader:
+    if stream.read(len(MCAP0_MAGIC)) != MCAP0_MAGIC:
+        raise InputError(str(path), "not an MCAP file (it does not start with the MCAP magic)")
+    stream.seek(0)
+    try:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        reader.get_header()
+    except (McapError, ValueError, EOFError, struct.error) as error:
+        raise InputError(str(path), f"not an MCAP file ({error})") from None
+    return reader
+
+
+def _reading(path: str | Path, action: str) -> InputError:
+    return InputError(str(path), f"damaged MCAP file: {action} failed")
+
+
+def read_info(path: str | Path) -> TraceInfo:
+    """Summarise a trace: topics with schemas and message counts, time span and metadata."""
+    with _open(path) as stream:
+        reader = _reader(stream, path)
+        try:
+            header = reader.get_header()
+            summary = reader.get_summary()
+            metadata = {record.name: dict(record.metadata) for record in reader.iter_metadata()}
+        except (McapError, ValueError, EOFError, struct.error, KeyError):
+            raise _reading(path, "reading the summary") from None
+    if summary is None or summary.statistics is None:
+        raise InputError(str(path), "the MCAP file has no summary section (not written by dessim)")
+    stats = summary.statistics
+    channels = tuple(
+        ChannelSummary(
+            topic=channel.topic,
+            schema=summary.schemas[channel.schema_id].name if channel.schema_id else "",
+            encoding=channel.message_encoding,
+            messages=stats.channel_message_counts.get(channel_id, 0),
+        )
+        for channel_id, channel in sorted(summary.channels.items())
+    )
+    return TraceInfo(
+        path=str(path),
+        library=header.library,
+        profile=header.profile,
+        channels=channels,
+        message_count=stats.message_count,
+        start_ns=stats.message_start_time,
+        end_ns=stats.message_end_time,
+        metadata=metadata,
+    )
+
+
+def iter_messages(
+    path: str | Path, topics: Sequence[str] | None = None
+) -> Iterator[DecodedMessage]:
+    """Every message (or those of ``topics``), decoded with its schema, in log-time order."""
+    with _open(path) as stream:
+        reader = _reader(stream, path)
+        try:
+            for schema, channel, message, decoded in reader.iter_decoded_messages(
+                topics=list(topics) if topics is not None else None
+            ):
+                yield DecodedMessage(
+                    topic=channel.topic,
+                    schema=schema.name if schema is not None else "",
+                    log_time_ns=message.log_time,
+                    publish_time_ns=message.publish_time,
+                    message=decoded,
+                )
+        except (McapError, ValueError, EOFError, struct.error) as error:
+            raise InputError(str(path), f"damaged MCAP file ({error})") from None
+
+
+def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
+    """The metadata records of a trace by name (scenario, plan, run, outcome)."""
+    with _open(path) as stream:
+        reader = _reader(stream, path)
+        try:
+            return {record.name: dict(record.metadata) for record in reader.iter_metadata()}
+        except (McapError, ValueError, EOFError, struct.error):
+            raise _reading(path, "reading the metadata") from None
+
+
+def _optional_int(value: Any) -> Any:
+    return int(value) if isinstance(value, int | float) and not isinstance(value, bool) else None
+
+
+def read_events(path: str | Path) -> pd.DataFrame:
+    """The mission's event log as a table, one row per event, in time order.
+
+    Columns: ``time`` (s), ``kind``, ``entity``, ``uav``, ``task``, ``stop``
+    (nullable integers where the event names them) and ``data`` (the event's
+    fields as JSON).
+    """
+    rows: list[dict[str, Any]] = []
+    for decoded in iter_messages(path, [TOPIC_EVENTS]):
+        event = decoded.message
+        data = json.loads(event.data_json) if event.data_json else {}
+        entity = event.entity
+        uav = int(entity.split("/")[1]) if entity.startswith("uav/") else None
+        rows.append(
+            {
+                "time": event.time,
+                "kind": event.kind,
+                "entity": entity,
+                "uav": uav,
+                "task": _optional_int(data.get("task")),
+                "stop": _optional_int(data.get("stop")),
+                "data": event.data_json,
+            }
+        )
+    if not rows:
+        raise InputError(str(path), f"not a dessim trace: no messages on {TOPIC_EVENTS}")
+    frame = pd.DataFrame(rows, columns=list(EVENT_COLUMNS))
+    for column in ("uav", "task", "stop"):
+        frame[column] = frame[column].astype("Int64")
+    return frame
