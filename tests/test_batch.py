@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from dessim.batch import evaluate_block
 from dessim.generate import random_scenario
-from dessim.kinematics import drive_phases_array, flight_endurance_array
+from dessim.kinematics import drive_phases_array, flight_distance, flight_endurance_array
 from dessim.noise import FactorBlock, FactorDistribution, NoiseSpec, draw_block
 from dessim.plan import Plan, Stop
 from dessim.scenario import Scenario
@@ -28,21 +28,33 @@ from tests.conftest import make_scenario
 
 
 def random_plan(scenario: Scenario, rng: np.random.Generator) -> Plan:
-    """Tasks shuffled into groups; each stop at a random ground point around its first task."""
+    """Tasks shuffled into groups of 1–3; each stop near its group's centroid on the ground,
+    or at the previous stop's position (a zero-length leg)."""
     order = rng.permutation(scenario.task_count).tolist()
     stops: list[Stop] = []
     while order:
         size = int(rng.integers(1, 4))
         group, order = order[:size], order[size:]
-        x, y, _ = scenario.tasks[group[0]]
         if stops and rng.random() < 0.15:
-            position = stops[-1].position  # a zero-length leg
+            position = stops[-1].position
         else:
-            reach = scenario.reach_radius(group[0])
-            angle, radius = rng.uniform(0, 2 * math.pi), reach * rng.uniform(0.0, 1.3)
-            position = (x + radius * math.cos(angle), y + radius * math.sin(angle))
-        stops.append(Stop((float(position[0]), float(position[1])), tuple(group)))
+            xy = np.array([scenario.tasks[t][:2] for t in group]).mean(axis=0)
+            xy = xy + rng.normal(0.0, 2.0, size=2)
+            position = (float(xy[0]), float(xy[1]))
+        stops.append(Stop(position, tuple(group)))
     return Plan(scenario.name, "random", tuple(stops))
+
+
+def near_limit(scenario: Scenario, plan: Plan, factor: float) -> Scenario:
+    """The scenario with its range set to ``factor`` × the plan's longest flight (but never
+    below the highest task), so flights end close to the battery limit."""
+    longest = max(
+        flight_distance(stop.position, scenario.tasks[task])
+        for stop in plan.stops
+        for task in stop.tasks
+    )
+    highest = max(z for _, _, z in scenario.tasks)
+    return scenario.with_range(max(longest * factor, highest))
 
 
 def assert_rows_match(scenario: Scenario, plan: Plan, block: FactorBlock) -> int:
@@ -74,16 +86,17 @@ def assert_rows_match(scenario: Scenario, plan: Plan, block: FactorBlock) -> int
     return failures
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(
     seed=st.integers(0, 2**31 - 1),
     task_count=st.integers(1, 12),
     unload=st.sampled_from(["per_stop", "per_uav"]),
     battery=st.sampled_from(["distance", "endurance"]),
     cv=st.sampled_from([0.0, 0.1, 0.3]),
+    factor=st.sampled_from([0.9, 1.0, 1.05, 1.5]),
 )
 def test_batch_equals_closed_form_and_simpy(
-    seed: int, task_count: int, unload: str, battery: str, cv: float
+    seed: int, task_count: int, unload: str, battery: str, cv: float, factor: float
 ) -> None:
     scenario = random_scenario(
         task_count,
@@ -96,6 +109,7 @@ def test_batch_equals_closed_form_and_simpy(
     )
     rng = np.random.default_rng(seed)
     plan = random_plan(scenario, rng)
+    scenario = near_limit(scenario, plan, factor)
     dist = FactorDistribution("lognormal", cv)
     noise = NoiseSpec(carrier_speed=dist, uav_speed=dist, unload_time=dist)
     assert_rows_match(scenario, plan, draw_block(noise, rng, 6, task_count))
