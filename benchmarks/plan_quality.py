@@ -25,7 +25,9 @@ FIG7_RANGES = (7.0, 15.0, 25.0, 35.0)
 RANDOM_SIZES = (6, 20, 100, 1000)
 RANDOM_SEED = 1
 #: A planner that takes longer than this on one scenario is stopped and reported.
-PLAN_TIMEOUT = 90.0
+PLAN_TIMEOUT = 60.0
+#: The whole section stops planning after this many seconds (the suite must end in 15 min).
+SECTION_BUDGET = 360.0
 #: Beyond this many tasks the ``exact`` planner is not asked (it refuses larger missions).
 EXACT_LIMIT = 7
 #: Range chosen for rat195: its own radius (5.78 m) is below 56 targets' height.
@@ -146,12 +148,19 @@ def run(config: Config) -> Section:
     public, import_rows, public_note = public_scenarios()
     scenarios += [("public", label, scenario) for label, scenario in public]
     results: dict[tuple[str, str], Guarded] = {}
+    started = time.perf_counter()
     for _, label, scenario in scenarios:
         for name in names:
             if name == "exact" and scenario.task_count > EXACT_LIMIT:
                 results[label, name] = Guarded(error=f"not run (m > {EXACT_LIMIT})")
                 continue
-            timeout = 10.0 if config.quick else PLAN_TIMEOUT
+            left = SECTION_BUDGET - (time.perf_counter() - started)
+            if left < 5.0:
+                results[label, name] = Guarded(
+                    error=f"not run: the section's {SECTION_BUDGET:g} s budget was spent"
+                )
+                continue
+            timeout = 10.0 if config.quick else min(PLAN_TIMEOUT, left)
             results[label, name] = guarded(_plan_once, (scenario, name), timeout)
 
     bounds = {label: lower_bound(scenario) for _, label, scenario in scenarios}
@@ -172,7 +181,7 @@ def run(config: Config) -> Section:
             if outcome.value is None:
                 row.append("–")
                 times.append("–")
-                if outcome.error and not outcome.error.startswith("not run"):
+                if outcome.error and not outcome.error.startswith("not run (m >"):
                     notes.append(f"`{name}` on {label}: {outcome.error}")
                 continue
             makespan, _distance, stops, wall = outcome.value
