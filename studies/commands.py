@@ -44,9 +44,7 @@ def register(subparsers: Any) -> None:
         metavar="ADDRESS",
         help="run on this Dask scheduler, e.g. tcp://HOST:8786 (overrides executor: in the file)",
     )
-    study.add_argument(
-        "--resume", action="store_true", help="continue an interrupted study in DIR"
-    )
+    study.add_argument("--resume", action="store_true", help="continue an interrupted study in DIR")
     study.add_argument(
         "--force", action="store_true", help="delete the results already in DIR and start over"
     )

@@ -56,7 +56,9 @@ class InProcessExecutor:
     def __init__(self) -> None:
         self.description = "1 worker (in process)"
 
-    def run(self, function: Callable[[TaskT], ResultT], tasks: Sequence[TaskT]) -> Iterator[ResultT]:
+    def run(
+        self, function: Callable[[TaskT], ResultT], tasks: Sequence[TaskT]
+    ) -> Iterator[ResultT]:
         for task in tasks:
             yield function(task)
 
@@ -77,7 +79,9 @@ class LocalPoolExecutor:
             max_workers=workers, mp_context=multiprocessing.get_context(method)
         )
 
-    def run(self, function: Callable[[TaskT], ResultT], tasks: Sequence[TaskT]) -> Iterator[ResultT]:
+    def run(
+        self, function: Callable[[TaskT], ResultT], tasks: Sequence[TaskT]
+    ) -> Iterator[ResultT]:
         futures: list[Future[ResultT]] = [self._pool.submit(function, task) for task in tasks]
         try:
             for future in as_completed(futures):
@@ -103,7 +107,9 @@ class DaskExecutor:
                 "--scheduler", "Dask is not installed: pip install 'dessim[dask]'"
             ) from None
         try:
-            self._client: Any = Client(address, timeout=DASK_CONNECT_TIMEOUT)
+            self._client: Any = Client(  # type: ignore[no-untyped-call]
+                address, timeout=DASK_CONNECT_TIMEOUT
+            )
         except (OSError, TimeoutError, ValueError) as error:
             raise InputError(
                 "--scheduler", f"cannot reach the Dask scheduler {address}: {error}"
@@ -111,12 +117,14 @@ class DaskExecutor:
         workers = len(self._client.scheduler_info().get("workers", {}))
         self.description = f"Dask scheduler {address} ({workers} workers)"
 
-    def run(self, function: Callable[[TaskT], ResultT], tasks: Sequence[TaskT]) -> Iterator[ResultT]:
+    def run(
+        self, function: Callable[[TaskT], ResultT], tasks: Sequence[TaskT]
+    ) -> Iterator[ResultT]:
         from distributed import as_completed as dask_as_completed
 
         futures = self._client.map(function, list(tasks), pure=False)
         try:
-            for future in dask_as_completed(futures):
+            for future in dask_as_completed(futures):  # type: ignore[no-untyped-call]
                 yield future.result()
         finally:
             self._client.cancel(futures)
@@ -136,4 +144,3 @@ def make_executor(workers: int | None, scheduler: str | None, chunks: int) -> Ex
     if count <= 1:
         return InProcessExecutor()
     return LocalPoolExecutor(count)
-

@@ -130,7 +130,9 @@ def block_generator(seed: int, cell: int, block: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([seed, cell, block]))
 
 
-def block_factors(noise: NoiseSpec, seed: int, cell: int, block: int, task_count: int) -> FactorBlock:
+def block_factors(
+    noise: NoiseSpec, seed: int, cell: int, block: int, task_count: int
+) -> FactorBlock:
     """The factors of all BLOCK_SIZE rows of one block (drawn in full even when the study
     uses only part of the last block, so a replication's draws never depend on the count)."""
     return draw_block(noise, block_generator(seed, cell, block), BLOCK_SIZE, task_count)

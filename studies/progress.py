@@ -18,7 +18,7 @@ LINE_INTERVAL = 5.0
 def _duration(seconds: float) -> str:
     if seconds < 60:
         return f"{seconds:.1f} s"
-    minutes, rest = divmod(int(round(seconds)), 60)
+    minutes, rest = divmod(round(seconds), 60)
     hours, minutes = divmod(minutes, 60)
     return f"{hours}h{minutes:02d}m{rest:02d}s" if hours else f"{minutes}m{rest:02d}s"
 
@@ -44,7 +44,7 @@ class Progress:
         self._last_line = self.started
         self._bar: Any = None
         if enabled and self.stream.isatty():
-            from tqdm import tqdm
+            from tqdm import tqdm  # type: ignore[import-untyped]
 
             self._bar = tqdm(
                 total=total,
@@ -98,6 +98,5 @@ class Progress:
         fresh = self.count - self.start_count
         resumed = f" ({self.start_count} from an earlier run)" if self.start_count else ""
         return (
-            f"{self.name}: {fresh} runs in {_duration(self.elapsed)}{resumed}; "
-            f"results in {where}"
+            f"{self.name}: {fresh} runs in {_duration(self.elapsed)}{resumed}; results in {where}"
         )

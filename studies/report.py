@@ -112,8 +112,10 @@ def draw_figures(
     plots.plot_risk_tradeoff(summary, ax=ax)
     plots.save_figure(figure, store.plots / "risk_tradeoff.png")
     figures.append(
-        ("Risk trade-off: success rate against mean makespan, one point per cell",
-         "plots/risk_tradeoff.png")
+        (
+            "Risk trade-off: success rate against mean makespan, one point per cell",
+            "plots/risk_tradeoff.png",
+        )
     )
     return figures
 
@@ -122,7 +124,9 @@ def draw_plan_figures(
     store: ResultsStore, spec: StudySpec, study_cells: Sequence[Cell]
 ) -> list[tuple[str, str, str]]:
     """The plan plot of every planner at every cell: (cell, planner, relative path)."""
-    from dessim.plots import save_plan_figure  # the plan plot lives with the mission model
+    from dessim.plots import (  # type: ignore[import-not-found, unused-ignore]
+        save_plan_figure,  # the plan plot lives with the mission model
+    )
 
     directory = store.plots / "plans"
     directory.mkdir(parents=True, exist_ok=True)
@@ -164,7 +168,10 @@ def _summary_table(summary: pd.DataFrame, sweep: Sequence[str]) -> str:
     table["success [95 % CI]"] = [
         f"{p:.3f} [{lo:.3f}, {hi:.3f}]"
         for p, lo, hi in zip(
-            table["success_rate"], table["success_ci95_low"], table["success_ci95_high"], strict=True
+            table["success_rate"],
+            table["success_ci95_low"],
+            table["success_ci95_high"],
+            strict=True,
         )
     ]
     columns = [
@@ -253,7 +260,10 @@ def render_report(
     lines += ["## Plans", ""]
     if plan_figures:
         described = {cell.label: cell.describe() for cell in study_cells}
-        lines += ["| cell | " + " | ".join(spec.labels) + " |", "|" + "---|" * (1 + len(spec.labels))]
+        lines += [
+            "| cell | " + " | ".join(spec.labels) + " |",
+            "|" + "---|" * (1 + len(spec.labels)),
+        ]
         for cell_label, group in itertools.groupby(plan_figures, key=lambda item: item[0]):
             images = " | ".join(f"![{label}]({path})" for _, label, path in group)
             lines.append(f"| {cell_label}: {described[cell_label]} | {images} |")

@@ -260,7 +260,9 @@ def _sweep_axes(
             fixed = [p.label for p in planners if name in p.params]
             if fixed:
                 raise InputError(
-                    source, f"{name!r} is swept, so planner {fixed[0]!r} must not also set it", where
+                    source,
+                    f"{name!r} is swept, so planner {fixed[0]!r} must not also set it",
+                    where,
                 )
         elif path.startswith(NOISE_PREFIX):
             parts = path.split(".")
@@ -283,7 +285,8 @@ def _executor(value: str | None, source: str) -> str | None:
     if re.match(r"^[a-z]+://\S+$", value):
         return value
     raise InputError(
-        source, f"must be 'local' or a Dask scheduler address such as tcp://HOST:8786 (got {value!r})",
+        source,
+        f"must be 'local' or a Dask scheduler address such as tcp://HOST:8786 (got {value!r})",
         ["executor"],
     )
 
@@ -316,7 +319,8 @@ def study_from_mapping(data: Mapping[str, Any], source: str, path: Path | None =
             )
     if model.engine == "batch" and importlib.util.find_spec("dessim.batch") is None:
         raise InputError(
-            source, "the batch engine (dessim.batch) is not available in this installation",
+            source,
+            "the batch engine (dessim.batch) is not available in this installation",
             ["engine"],
         )
     default_name = study_path.stem if study_path.stem != "study" else "study"

@@ -112,8 +112,9 @@ def _summarise(group: pd.DataFrame) -> dict[str, float]:
 def summarise(runs: pd.DataFrame, sweep: Sequence[str], planners: Sequence[str]) -> pd.DataFrame:
     """summary.csv: one row per cell × planner (cells in order, planners as listed)."""
     rows = []
-    for (cell, planner), group in runs.groupby(["cell", "planner"], sort=False):
+    for _, group in runs.groupby(["cell", "planner"], sort=False):
         first = group.iloc[0]
+        cell, planner = first["cell"], first["planner"]
         rows.append(
             {
                 "cell": int(cell),
@@ -131,13 +132,14 @@ def compare(runs: pd.DataFrame, sweep: Sequence[str], planners: Sequence[str]) -
     paired by replication."""
     reference = planners[0]
     rows = []
-    for cell, group in runs.groupby("cell", sort=True):
+    for _, group in runs.groupby("cell", sort=True):
         by_planner = {
             name: frame.set_index("replication").sort_index()
             for name, frame in group.groupby("planner", sort=False)
         }
         base = by_planner[reference]
         first = group.iloc[0]
+        cell = first["cell"]
         for planner in planners[1:]:
             other = by_planner[planner]
             difference = (other["makespan"] - base["makespan"]).to_numpy(dtype=float)

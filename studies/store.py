@@ -47,7 +47,7 @@ _PART_NAME = re.compile(r"^cell(\d+)-b(\d+)-(\d+)\.parquet$")
 _NOT_RESULTS = ("executor", "provenance")
 
 
-def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
     """Write ``path`` through ``write(temporary)`` and move it into place in one step."""
     temporary = path.with_name(f".tmp-{os.getpid()}-{path.name}")
     try:
@@ -132,7 +132,9 @@ class ResultsStore:
             stale.unlink(missing_ok=True)
         for stale in store.traces.glob(".tmp-*"):
             stale.unlink(missing_ok=True)
-        atomic_write_text(root / STUDY_FILE, yaml.safe_dump(study, sort_keys=False, default_flow_style=None))
+        atomic_write_text(
+            root / STUDY_FILE, yaml.safe_dump(study, sort_keys=False, default_flow_style=None)
+        )
         return store
 
     @classmethod
@@ -206,7 +208,9 @@ class ResultsStore:
         return path
 
 
-def missing_blocks(spec: StudySpec, cell_count: int, done: set[tuple[int, int]]) -> list[tuple[int, int]]:
+def missing_blocks(
+    spec: StudySpec, cell_count: int, done: set[tuple[int, int]]
+) -> list[tuple[int, int]]:
     """The (cell, block) pairs still to compute."""
     return [
         (cell, block)

@@ -26,9 +26,10 @@ NOISE = {
 }
 #: Every built-in planner present (lee2016 and tsp join nearest when registered), plus
 #: nearest with a margin so a paired comparison always exists.
-PLANNERS: list[Any] = [
-    name for name in ("lee2016", "tsp", "refine") if name in planner_names()
-] + ["nearest", {"name": "nearest", "params": {"margin": 0.1}, "label": "nearest-m10"}]
+PLANNERS: list[Any] = [name for name in ("lee2016", "tsp", "refine") if name in planner_names()] + [
+    "nearest",
+    {"name": "nearest", "params": {"margin": 0.1}, "label": "nearest-m10"},
+]
 
 
 def study(**changes: Any) -> StudySpec:
@@ -78,7 +79,8 @@ def test_one_and_two_workers_give_identical_runs(
 ) -> None:
     run_study(study(), tmp_path, workers=2, report=False, progress=False)
     pd.testing.assert_frame_equal(
-        pd.read_parquet(tmp_path / "runs.parquet"), reference[1].drop(columns="_run"),
+        pd.read_parquet(tmp_path / "runs.parquet"),
+        reference[1].drop(columns="_run"),
         check_exact=True,
     )
 
@@ -96,7 +98,8 @@ def test_a_dask_cluster_gives_identical_runs(
         )
     assert result.executor.startswith("Dask scheduler tcp://127.0.0.1")
     pd.testing.assert_frame_equal(
-        pd.read_parquet(tmp_path / "runs.parquet"), reference[1].drop(columns="_run"),
+        pd.read_parquet(tmp_path / "runs.parquet"),
+        reference[1].drop(columns="_run"),
         check_exact=True,
     )
 
@@ -117,7 +120,9 @@ def test_replications_use_the_rows_of_their_block_for_every_planner(
         for label in spec.labels:
             plan = load_plan(out / "plans" / f"cell001-{label}.json")
             outcome = simulate(cell.scenario, plan, block.row(replication % BLOCK_SIZE))
-            row = runs[(runs.cell == 1) & (runs.planner == label) & (runs.replication == replication)]
+            row = runs[
+                (runs.cell == 1) & (runs.planner == label) & (runs.replication == replication)
+            ]
             assert row["makespan"].item() == outcome.makespan
             assert row["success"].item() == outcome.success
 
@@ -186,7 +191,9 @@ def test_comparisons_are_paired_differences_from_the_first_planner(
         base = cell[cell.planner == reference_label].sort_values("replication")["makespan"]
         test = scipy_stats.ttest_rel(mine.to_numpy(), base.to_numpy())
         interval = test.confidence_interval(0.95)
-        assert row["makespan_diff_mean"] == pytest.approx((mine.to_numpy() - base.to_numpy()).mean())
+        assert row["makespan_diff_mean"] == pytest.approx(
+            (mine.to_numpy() - base.to_numpy()).mean()
+        )
         assert (row["makespan_diff_ci95_low"], row["makespan_diff_ci95_high"]) == pytest.approx(
             (interval.low, interval.high), rel=1e-9
         )

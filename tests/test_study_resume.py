@@ -1,0 +1,90 @@
+"""A study killed with SIGKILL part-way and resumed gives exactly the uninterrupted rows."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from studies.grid import BLOCK_SIZE
+from studies.runner import run_study
+from studies.spec import load_study
+
+SCENARIO = Path(__file__).resolve().parents[1] / "data" / "scenarios" / "paper_fig7.yaml"
+BLOCKS = 4
+CELLS = 3
+STUDY = f"""
+name: killed
+scenario: {SCENARIO}
+planners: [nearest, {{name: nearest, params: {{margin: 0.2}}, label: safe}}]
+set: {{uav.battery: endurance}}
+sweep:
+  uav.range: [10, 15, 25]
+noise:
+  carrier_speed: {{dist: truncnorm, cv: 0.1}}
+  uav_speed: {{dist: truncnorm, cv: 0.1}}
+  unload_time: {{dist: lognormal, cv: 0.2}}
+replications: {BLOCKS * BLOCK_SIZE}
+seed: 11
+"""
+
+
+def dessim(*args: str) -> list[str]:
+    return [sys.executable, "-m", "dessim.cli", *args]
+
+
+def test_kill_9_then_resume_gives_the_rows_of_an_uninterrupted_run(tmp_path: Path) -> None:
+    study_file = tmp_path / "killed.yaml"
+    study_file.write_text(STUDY, encoding="utf-8")
+    out = tmp_path / "out"
+    parts = out / "parts"
+    total = CELLS * BLOCKS
+    process = subprocess.Popen(
+        dessim("study", str(study_file), "--out", str(out), "--workers", "2"),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,  # its own process group: the pool workers die with it
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and process.poll() is None:
+            if parts.is_dir() and len(list(parts.glob("cell*.parquet"))) >= 3:
+                break
+            time.sleep(0.02)
+        assert process.poll() is None, "the study ended before it could be killed"
+        os.killpg(process.pid, signal.SIGKILL)
+    finally:
+        process.wait(timeout=30)
+    assert process.returncode == -signal.SIGKILL
+    kept = sorted(p.name for p in parts.glob("cell*.parquet"))
+    assert 3 <= len(kept) < total
+    assert not (out / "runs.parquet").exists()
+    for name in kept:  # whole files only: every part reads back with all its rows
+        assert len(pd.read_parquet(parts / name)) == 2 * BLOCK_SIZE
+
+    again = subprocess.run(
+        dessim("study", str(study_file), "--out", str(out), "--resume", "--workers", "1"),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert again.returncode == 0, again.stderr
+    last = again.stderr.strip().splitlines()[-1]
+    assert f"from an earlier run); results in {out}" in last
+    fresh = 2 * (total - len(kept)) * BLOCK_SIZE
+    assert last.startswith(f"killed: {fresh} runs in ")
+    for name in kept:  # the resume computed only what was missing
+        assert (parts / name).stat().st_mtime_ns <= (out / "study.yaml").stat().st_mtime_ns
+
+    resumed = pd.read_parquet(out / "runs.parquet")
+    uninterrupted = tmp_path / "uninterrupted"
+    run_study(load_study(study_file), uninterrupted, workers=2, report=False, progress=False)
+    expected = pd.read_parquet(uninterrupted / "runs.parquet")
+    assert len(resumed) == 2 * CELLS * BLOCKS * BLOCK_SIZE
+    assert not resumed.duplicated(["cell", "planner", "replication"]).any()
+    pd.testing.assert_frame_equal(resumed, expected, check_exact=True)
