@@ -12,12 +12,15 @@ from __future__ import annotations
 
 import math
 import os
+import tempfile
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 from benchmarks.common import Config, Goal, Section, table
 from benchmarks.simulation_cost import NOISE, mission, reference_planner
+from dessim.scenario_file import scenario_to_mapping
 
 GOAL_SPEEDUP = 1.8
 TASKS = 20
@@ -61,6 +64,52 @@ def timed_run(executor: Any, function: Callable[[Any], Any], tasks: Sequence[Any
     for _ in executor.run(function, tasks):
         pass
     return time.perf_counter() - started
+
+
+def study_rows(blocks: int, scheduler: str | None) -> list[list[object]]:
+    """Whole studies through ``studies.runner.run_study``: plan, simulate, store (no report)."""
+    try:
+        from studies.runner import run_study
+        from studies.spec import study_from_mapping
+    except ImportError as error:
+        return [["–", f"studies.runner is not importable here ({error})", None, None, None]]
+    from studies.grid import BLOCK_SIZE
+
+    scenario, plan = mission(TASKS, SEED)
+    rows: list[list[object]] = []
+    runs: list[tuple[str, str, int | None, str | None]] = [
+        ("simpy", "--workers 1", 1, None),
+        ("simpy", "--workers 2", 2, None),
+    ]
+    if scheduler is not None:
+        runs.append(("simpy", "--scheduler (LocalCluster, 2 workers)", None, scheduler))
+    runs.append(("batch", "--workers 1", 1, None))
+    with tempfile.TemporaryDirectory(prefix="dessim-bench-") as folder:
+        for index, (engine, how, workers, address) in enumerate(runs):
+            spec = study_from_mapping(
+                {
+                    "name": "throughput",
+                    "scenario": scenario_to_mapping(scenario),
+                    "planners": [plan.planner],
+                    "noise": NOISE.to_dict(),
+                    "replications": blocks * BLOCK_SIZE,
+                    "seed": SEED,
+                    "engine": engine,
+                },
+                "<benchmark study>",
+            )
+            started = time.perf_counter()
+            result = run_study(
+                spec,
+                Path(folder) / f"run{index}",
+                workers=workers,
+                scheduler=address,
+                report=False,
+                progress=False,
+            )
+            seconds = time.perf_counter() - started
+            rows.append([engine, how, result.runs, seconds, result.runs / seconds])
+    return rows
 
 
 def run(config: Config) -> Section:
@@ -126,7 +175,6 @@ def run(config: Config) -> Section:
     pool.close()
     if dask is not None:
         dask.close()
-        cluster.close()
 
     rows: list[list[object]] = [
         ["simpy", "1 worker, in process", "256", 0.0, one, count / one, 1.0],
@@ -153,6 +201,9 @@ def run(config: Config) -> Section:
     rows.append(
         ["batch", "1 worker, in process", "256", 0.0, batch_one, count / batch_one, one / batch_one]
     )
+    end_to_end = study_rows(blocks, None if cluster is None else cluster.scheduler_address)
+    if cluster is not None:
+        cluster.close()
     load_after = os.getloadavg()
 
     goals = [
@@ -189,6 +240,14 @@ def run(config: Config) -> Section:
         f"before and {load_after[0]:.2f} after these runs, on {os.cpu_count()} cores; the "
         f"in-process run got {cpu_share:.0%} of a core (CPU time / wall time), so other work "
         "on the machine took the rest.",
+    ]
+    parts += [
+        "",
+        "End to end through `studies.runner.run_study` (one cell, the same replications; "
+        "planning, executor start-up and the results store included, the report with its "
+        "plots left out), one run each:",
+        "",
+        table(["engine", "how", "runs", "seconds", "runs / s"], end_to_end),
     ]
     if notes:
         parts += ["", *notes]
