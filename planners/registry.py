@@ -17,9 +17,11 @@ ENTRY_POINT_GROUP = "dessim.planners"
 
 
 def _builtins() -> list[type[Planner]]:
+    from planners.lee2016 import Lee2016Planner
     from planners.nearest import NearestPlanner
+    from planners.tsp import TSPPlanner
 
-    found: list[type[Planner]] = [NearestPlanner]
+    found: list[type[Planner]] = [Lee2016Planner, NearestPlanner, TSPPlanner]
     return found
 
 
