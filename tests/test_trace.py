@@ -1,0 +1,400 @@
+"""MCAP traces: written by the SimPy observer, read back with the mcap reader and decoded.
+
+Every trace here is a real file in tmp_path, read with ``mcap.reader`` and the
+``mcap-protobuf-support`` decoder (the path ``dessim trace`` uses).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pytest
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+from PIL import Image
+
+from dessim import __version__
+from dessim.cli import main
+from dessim.errors import InputError
+from dessim.generate import random_scenario
+from dessim.noise import NO_NOISE, FactorDistribution, NoiseSpec, draw_factors
+from dessim.plan import Plan, plan_from_dict
+from dessim.scenario import Scenario
+from dessim.scenario_file import load_scenario, parse_scenario_text
+from dessim.simulation import Outcome, simulate
+from dessim.trace import (
+    TOPIC_DONE_SCENE,
+    TOPIC_EVENTS,
+    TOPIC_LOG,
+    TOPIC_RECENT_SCENE,
+    TOPIC_TF,
+    UAV_STATES,
+    TraceWriter,
+    to_nanoseconds,
+    uav_status_topic,
+)
+from dessim.trace_read import read_events, read_info
+from planners import make_plan
+from tests.conftest import SCENARIOS
+
+FIG7 = SCENARIOS / "paper_fig7.yaml"
+
+
+@dataclasses.dataclass
+class Read:
+    """Every message of a trace, decoded, grouped by topic: (log ns, publish ns, message)."""
+
+    schemas: dict[str, str]
+    messages: dict[str, list[tuple[int, int, Any]]]
+    metadata: dict[str, dict[str, str]]
+    library: str
+
+    def times(self, topic: str) -> list[int]:
+        return [log for log, _, _ in self.messages[topic]]
+
+
+def read_all(path: Path) -> Read:
+    schemas: dict[str, str] = {}
+    messages: dict[str, list[tuple[int, int, Any]]] = defaultdict(list)
+    with path.open("rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
+            assert schema is not None and schema.encoding == "protobuf"
+            assert decoded.DESCRIPTOR.full_name == schema.name
+            schemas[channel.topic] = schema.name
+            messages[channel.topic].append((message.log_time, message.publish_time, decoded))
+        metadata = {record.name: dict(record.metadata) for record in reader.iter_metadata()}
+        library = reader.get_header().library
+    return Read(schemas, dict(messages), metadata, library)
+
+
+def write(
+    path: Path,
+    scenario: Scenario,
+    plan: Plan,
+    *,
+    noise: NoiseSpec = NO_NOISE,
+    seed: int = 0,
+    rate: float = 10.0,
+) -> Outcome:
+    factors = (
+        None
+        if noise == NO_NOISE
+        else draw_factors(noise, np.random.default_rng(seed), scenario.task_count)
+    )
+    writer = TraceWriter(path, scenario, plan, seed=seed, noise=noise, rate=rate)
+    outcome = simulate(scenario, plan, factors, [writer.observe])
+    writer.close(outcome)
+    return outcome
+
+
+@pytest.fixture(scope="module")
+def fig7() -> tuple[Scenario, Plan]:
+    scenario = load_scenario(FIG7)
+    return scenario, make_plan(scenario, "nearest", {})
+
+
+@pytest.fixture(scope="module")
+def fig7_trace(
+    fig7: tuple[Scenario, Plan], tmp_path_factory: pytest.TempPathFactory
+) -> tuple[Path, Outcome, Read]:
+    scenario, plan = fig7
+    path = tmp_path_factory.mktemp("trace") / "fig7.mcap"
+    outcome = write(path, scenario, plan, seed=3)
+    return path, outcome, read_all(path)
+
+
+def _stamp_ns(message: Any) -> int:
+    return int(message.timestamp.seconds) * 1_000_000_000 + int(message.timestamp.nanos)
+
+
+def test_uses_foxglove_well_known_schemas(fig7_trace: tuple[Path, Outcome, Read]) -> None:
+    _, _, read = fig7_trace
+    assert read.schemas["/scene/static"] == "foxglove.SceneUpdate"
+    assert read.schemas["/scene/uavs"] == "foxglove.SceneUpdate"
+    assert read.schemas[TOPIC_TF] == "foxglove.FrameTransforms"
+    assert read.schemas[TOPIC_LOG] == "foxglove.Log"
+    assert read.schemas["/carrier/status"] == "dessim.CarrierStatus"
+    assert read.schemas[uav_status_topic(0)] == "dessim.UAVStatus"
+    assert read.library == f"dessim/{__version__}"
+
+
+def test_times_are_simulation_nanoseconds_and_span_the_mission(
+    fig7_trace: tuple[Path, Outcome, Read],
+) -> None:
+    _, outcome, read = fig7_trace
+    every: list[int] = []
+    for topic, rows in read.messages.items():
+        logs = [log for log, _, _ in rows]
+        assert logs == sorted(logs), f"{topic}: log times go back"
+        for log, publish, message in rows:
+            assert publish == log
+            if message.DESCRIPTOR.fields_by_name.get("timestamp") is not None:
+                assert _stamp_ns(message) == log, topic
+            for child in getattr(message, "transforms", ()):
+                assert _stamp_ns(child) == log
+            for entity in getattr(message, "entities", ()):
+                assert _stamp_ns(entity) == log
+        every += logs
+    assert min(every) == 0
+    assert max(every) == to_nanoseconds(outcome.makespan)
+    info = read_info(fig7_trace[0])
+    assert (info.start_ns, info.end_ns) == (0, to_nanoseconds(outcome.makespan))
+
+
+def test_every_event_and_every_uav_appears(fig7_trace: tuple[Path, Outcome, Read]) -> None:
+    path, outcome, read = fig7_trace
+    traced = [message for _, _, message in read.messages[TOPIC_EVENTS]]
+    assert [(e.time, e.kind, e.entity) for e in traced] == [
+        (e.time, e.kind, e.entity) for e in outcome.events
+    ]
+    assert [json.loads(e.data_json) for e in traced] == [
+        json.loads(json.dumps(dict(e.data))) for e in outcome.events
+    ]
+    logs = [message for _, _, message in read.messages[TOPIC_LOG]]
+    assert len(logs) == len(outcome.events)
+    assert {log.name for log in logs} >= {f"uav/{u.uav}" for u in outcome.uavs}
+    assert logs[-1].message.startswith("mission end")
+    frames = {
+        tf.child_frame_id for _, _, message in read.messages[TOPIC_TF] for tf in message.transforms
+    }
+    assert frames == {"carrier"} | {f"uav/{u.uav}" for u in outcome.uavs}
+    for uav in outcome.uavs:
+        states = [m.state for _, _, m in read.messages[uav_status_topic(uav.uav)]]
+        assert states == ["carried", "unloading", "flying", "arrived"]
+        final = read.messages[uav_status_topic(uav.uav)][-1]
+        assert final[0] == to_nanoseconds(uav.arrival or 0.0)
+        assert final[2].energy == pytest.approx(uav.energy_left, abs=1e-12)
+    events = read_events(path)
+    assert len(events) == len(outcome.events)
+    assert list(events["kind"]) == [e.kind for e in outcome.events]
+    launches = events[events["kind"] == "launch"]
+    assert sorted(launches["uav"]) == [u.uav for u in outcome.uavs]
+
+
+def test_carrier_motion_rebuilt_from_the_leg_profiles(
+    fig7: tuple[Scenario, Plan], fig7_trace: tuple[Path, Outcome, Read]
+) -> None:
+    _, plan = fig7
+    _, outcome, read = fig7_trace
+    carrier = {
+        log: tf
+        for log, _, message in read.messages[TOPIC_TF]
+        for tf in message.transforms
+        if tf.child_frame_id == "carrier"
+    }
+    arrivals = [e for e in outcome.events if e.kind == "arrive"]
+    for event, stop in zip(arrivals, plan.stops, strict=True):
+        tf = carrier[to_nanoseconds(event.time)]
+        assert (tf.translation.x, tf.translation.y) == pytest.approx(stop.position, abs=1e-9)
+    # sampled at 10 Hz while the carrier drives to the first stop
+    period = 100_000_000
+    first = to_nanoseconds(arrivals[0].time)
+    assert all(k * period in carrier for k in range(first // period + 1))
+    speeds = [m.speed for _, _, m in read.messages["/carrier/status"]]
+    leg = next(e for e in outcome.events if e.kind == "leg")
+    assert max(speeds) == pytest.approx(
+        max(e.data["peak_speed"] for e in outcome.events if e.kind == "leg")
+    )
+    assert min(speeds) == 0.0 and leg.data["peak_speed"] > 0.0
+
+
+def test_rate_sets_the_sampling(fig7: tuple[Scenario, Plan], tmp_path: Path) -> None:
+    scenario, plan = fig7
+    write(tmp_path / "slow.mcap", scenario, plan, rate=2.0)
+    write(tmp_path / "fast.mcap", scenario, plan, rate=20.0)
+    slow = read_all(tmp_path / "slow.mcap").times(TOPIC_TF)
+    fast = read_all(tmp_path / "fast.mcap").times(TOPIC_TF)
+    assert 5 * len(slow) < len(fast)
+    with pytest.raises(InputError, match="trace-rate"):
+        TraceWriter(tmp_path / "bad.mcap", scenario, plan, seed=0, noise=NO_NOISE, rate=0.0)
+
+
+def test_metadata_records_the_run(
+    fig7: tuple[Scenario, Plan], fig7_trace: tuple[Path, Outcome, Read]
+) -> None:
+    scenario, plan = fig7
+    _, outcome, read = fig7_trace
+    meta = read.metadata
+    assert set(meta) == {"scenario", "plan", "run", "outcome"}
+    assert parse_scenario_text(meta["scenario"]["yaml"]) == scenario
+    assert plan_from_dict(json.loads(meta["plan"]["json"])) == plan
+    assert meta["run"]["planner"] == "nearest"
+    assert meta["run"]["seed"] == "3"
+    assert json.loads(meta["run"]["noise"]) == NO_NOISE.to_dict()
+    assert meta["run"]["dessim_version"] == __version__
+    assert "mission start" in meta["run"]["epoch"]
+    assert float(meta["outcome"]["makespan"]) == outcome.makespan
+
+
+def _endurance_failure() -> tuple[Scenario, Plan, NoiseSpec]:
+    """Fig. 7 under the endurance battery with UAVs 20 % slower: the flights run dry."""
+    scenario = load_scenario(FIG7, ["uav.battery=endurance"])
+    plan = make_plan(scenario, "nearest", {})
+    slow = NoiseSpec(uav_speed=FactorDistribution("fixed", value=0.8))
+    return scenario, plan, slow
+
+
+def test_failed_mission_is_traced_to_the_moment_of_failure(tmp_path: Path) -> None:
+    scenario, plan, noise = _endurance_failure()
+    path = tmp_path / "dry.mcap"
+    outcome = write(path, scenario, plan, noise=noise, seed=1)
+    assert not outcome.success
+    read = read_all(path)
+    last_failure = max(u.failed_at for u in outcome.uavs if u.failed_at is not None)
+    assert max(max(read.times(topic)) for topic in read.messages) == to_nanoseconds(last_failure)
+    for uav in outcome.uavs:
+        assert uav.failed_at is not None and uav.failure_position is not None
+        final_log, _, final = read.messages[uav_status_topic(uav.uav)][-1]
+        assert (final.state, final.energy) == ("depleted", 0.0)
+        assert final_log == to_nanoseconds(uav.failed_at)
+        assert (final.x, final.y, final.z) == pytest.approx(uav.failure_position, abs=1e-9)
+    # the dry UAVs are drawn red where they stopped, in the newest finished-flights message
+    finished = [read.messages[TOPIC_RECENT_SCENE][-1][2]]
+    if TOPIC_DONE_SCENE in read.messages:
+        finished.append(read.messages[TOPIC_DONE_SCENE][-1][2])
+    red = [
+        (c.pose.position.x, c.pose.position.y, c.pose.position.z)
+        for update in finished
+        for entity in update.entities
+        for c in entity.cubes
+        if c.color.r > 0.9 and c.color.g < 0.2
+    ]
+    expected = sorted(u.failure_position for u in outcome.uavs if u.failure_position)
+    assert np.allclose(sorted(red), expected, atol=1e-9)
+    levels = [m.level for _, _, m in read.messages[TOPIC_LOG]]
+    assert levels.count(3) == len(outcome.uavs)  # one WARNING per depletion
+    assert levels[-1] == 4  # mission end, failed: ERROR
+
+
+def test_same_seed_same_bytes(tmp_path: Path) -> None:
+    scenario, plan, _ = _endurance_failure()
+    noise = NoiseSpec(
+        carrier_speed=FactorDistribution("lognormal", 0.1),
+        uav_speed=FactorDistribution("gamma", 0.1),
+        unload_time=FactorDistribution("uniform", 0.2),
+    )
+    write(tmp_path / "a.mcap", scenario, plan, noise=noise, seed=7)
+    write(tmp_path / "b.mcap", scenario, plan, noise=noise, seed=7)
+    write(tmp_path / "c.mcap", scenario, plan, noise=noise, seed=8)
+    a = (tmp_path / "a.mcap").read_bytes()
+    assert a == (tmp_path / "b.mcap").read_bytes()
+    assert a != (tmp_path / "c.mcap").read_bytes()
+
+
+def test_finished_flights_survive_a_seek(tmp_path: Path) -> None:
+    """The newest /scene/done plus the newest /scene/recent hold every finished flight."""
+    scenario = random_scenario(60, seed=5, unload="per_uav")
+    plan = make_plan(scenario, "nearest", {})
+    outcome = write(tmp_path / "m60.mcap", scenario, plan)
+    read = read_all(tmp_path / "m60.mcap")
+    assert len(read.messages[TOPIC_DONE_SCENE]) >= 2
+    for topic in read.messages:
+        times = read.times(topic)
+        assert times == sorted(times)
+    done = read.messages[TOPIC_DONE_SCENE][-1][2].entities[0]
+    recent = read.messages[TOPIC_RECENT_SCENE][-1][2].entities[0]
+    lines = [point for entity in (done, recent) for line in entity.lines for point in line.points]
+    assert len(lines) == 2 * len(outcome.uavs)
+    spheres = [s.pose.position for entity in (done, recent) for s in entity.spheres]
+    reached = sorted((p.x, p.y, p.z) for p in spheres)
+    assert np.allclose(reached, sorted(scenario.tasks[u.task] for u in outcome.uavs))
+    states = {m.state for u in outcome.uavs for _, _, m in read.messages[uav_status_topic(u.uav)]}
+    assert states == set(UAV_STATES) - {"depleted"}
+
+
+# --- command line -------------------------------------------------------------------------
+
+
+def test_simulate_trace_then_inspect(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    trace = tmp_path / "run.mcap"
+    args = ["simulate", str(FIG7), "--planner", "nearest", "--trace", str(trace), "--json"]
+    assert main(args) == 0
+    makespan = json.loads(capsys.readouterr().out)["makespan"]
+
+    assert main(["trace", "info", str(trace)]) == 0
+    out = capsys.readouterr().out
+    assert "foxglove.SceneUpdate" in out and "foxglove.FrameTransforms" in out
+    assert f"{makespan:.3f} s" in out
+    assert "metadata run:" in out and "seed: 0" in out
+
+    assert main(["trace", "events", str(trace), "--kind", "arrival"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("arrival") == 6
+
+    csv = tmp_path / "events.csv"
+    assert main(["trace", "events", str(trace), "--csv", str(csv)]) == 0
+    table = pd.read_csv(csv)
+    assert list(table.columns) == ["time", "kind", "entity", "uav", "task", "stop", "data"]
+    assert table["kind"].iloc[0] == "start" and table["kind"].iloc[-1] == "end"
+    assert table["time"].iloc[-1] == pytest.approx(makespan)
+
+    png = tmp_path / "mission.png"
+    assert main(["trace", "render", str(trace), "-o", str(png)]) == 0
+    with Image.open(png) as image:
+        assert image.format == "PNG" and min(image.size) > 300
+    gif = tmp_path / "mission.gif"
+    assert main(["trace", "render", str(trace), "-o", str(gif), "--frames", "3"]) == 0
+    with Image.open(gif) as image:
+        assert image.format == "GIF" and image.n_frames == 3
+
+
+def _one_line_error(capsys: pytest.CaptureFixture[str]) -> str:
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+@pytest.mark.parametrize("command", ["info", "events", "render"])
+def test_bad_trace_files_exit_2(
+    command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    extra = ["-o", str(tmp_path / "x.png")] if command == "render" else []
+    missing = tmp_path / "missing.mcap"
+    assert main(["trace", command, str(missing), *extra]) == 2
+    assert "no such file" in _one_line_error(capsys)
+
+    text = tmp_path / "notes.mcap"
+    text.write_text("not an mcap file\n")
+    assert main(["trace", command, str(text), *extra]) == 2
+    assert "not an MCAP file" in _one_line_error(capsys)
+
+    assert main(["trace", command, str(tmp_path), *extra]) == 2
+    assert "directory" in _one_line_error(capsys)
+
+
+def test_bad_render_and_trace_options_exit_2(
+    fig7_trace: tuple[Path, Outcome, Read], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = fig7_trace[0]
+    assert main(["trace", "render", str(path), "-o", str(tmp_path / "x.jpg")]) == 2
+    assert ".png or .gif" in _one_line_error(capsys)
+    assert main(["trace", "render", str(path), "-o", str(tmp_path / "no" / "x.png")]) == 2
+    assert "cannot write" in _one_line_error(capsys)
+    assert main(["trace", "events", str(path), "--csv", str(tmp_path / "no" / "e.csv")]) == 2
+    assert "cannot write" in _one_line_error(capsys)
+    bad = ["simulate", str(FIG7), "--planner", "nearest", "--trace", str(tmp_path / "no/r.mcap")]
+    assert main(bad) == 2
+    assert "cannot write the trace" in _one_line_error(capsys)
+    assert main([*bad[:-1], str(tmp_path / "r.mcap"), "--trace-rate", "-1"]) == 2
+    assert "trace-rate" in _one_line_error(capsys)
+
+
+def test_truncated_trace_exit_2(
+    fig7_trace: tuple[Path, Outcome, Read], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cut = tmp_path / "cut.mcap"
+    data = fig7_trace[0].read_bytes()
+    cut.write_bytes(data[: len(data) // 2])
+    assert main(["trace", "info", str(cut)]) == 2
+    assert "damaged" in _one_line_error(capsys)
+    assert main(["trace", "events", str(cut)]) == 2
+    assert "damaged" in _one_line_error(capsys)
