@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
@@ -66,6 +67,11 @@ class InProcessExecutor:
         pass
 
 
+def _ignore_interrupts() -> None:
+    """Workers leave Ctrl-C to the main process, which stops the pool and reports once."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class LocalPoolExecutor:
     """A pool of worker processes on this machine (fork where the OS has it: fastest start)."""
 
@@ -76,7 +82,9 @@ class LocalPoolExecutor:
         self.description = f"{workers} local worker processes"
         method = "fork" if sys.platform.startswith("linux") else None
         self._pool = ProcessPoolExecutor(
-            max_workers=workers, mp_context=multiprocessing.get_context(method)
+            max_workers=workers,
+            mp_context=multiprocessing.get_context(method),
+            initializer=_ignore_interrupts,
         )
 
     def run(
