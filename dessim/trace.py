@@ -16,6 +16,7 @@ docs/traces.md lists the topics.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from collections.abc import Iterable, Mapping
@@ -28,6 +29,7 @@ from foxglove_schemas_protobuf.ArrowPrimitive_pb2 import ArrowPrimitive
 from foxglove_schemas_protobuf.Color_pb2 import Color
 from foxglove_schemas_protobuf.CubePrimitive_pb2 import CubePrimitive
 from foxglove_schemas_protobuf.CylinderPrimitive_pb2 import CylinderPrimitive
+from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
 from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
 from foxglove_schemas_protobuf.Log_pb2 import Log
@@ -283,15 +285,15 @@ class _UAVTrack:
     position: Point3D = (0.0, 0.0, 0.0)
     heading: float = 0.0  # of the flight's ground track (0 for a vertical climb)
     energy: float = 1.0
+    transform: FrameTransform = dataclasses.field(default_factory=FrameTransform)
+    start_point: Point3 = dataclasses.field(default_factory=Point3)
 
-    def advance(self, t: float) -> None:
-        """Move a flying UAV to time ``t`` (straight flight at constant speed)."""
-        elapsed = t - self.launch_time
-        self.position = flight_position(
-            (self.start[0], self.start[1]), self.target, self.speed * elapsed
+    def set_pose_template(self, heading: float) -> None:
+        """Fix the parts of this UAV's ``world → uav/N`` transform that do not change."""
+        self.heading = heading
+        self.transform = FrameTransform(
+            parent_frame_id=WORLD, child_frame_id=uav_frame(self.uav), rotation=_yaw(heading)
         )
-        # drain_rate is the fraction of a full battery used per second of flight
-        self.energy = max(0.0, 1.0 - self.drain_rate * elapsed)
 
 
 @dataclass(frozen=True)
@@ -730,16 +732,21 @@ class TraceWriter:
         transforms = FrameTransforms()
         self._add_transform(transforms, stamp, CARRIER_FRAME, x, y, 0.0, heading)
         flying: list[_UAVTrack] = []
-        for uav in self._finished_now:
-            track = self._uavs[uav]
-            self._add_transform(transforms, stamp, uav_frame(uav), *track.position, track.heading)
+        poses = transforms.transforms
+        live = [self._uavs[uav] for uav in self._finished_now]
         for track in self._active.values():
             if track.state == "flying":
-                track.advance(t)
+                # straight flight at constant speed: the kinematics' flight_position
+                travelled = track.speed * (t - track.launch_time)
+                track.position = flight_position(track.start[:2], track.target, travelled)
                 flying.append(track)
-            self._add_transform(
-                transforms, stamp, uav_frame(track.uav), *track.position, track.heading
-            )
+            live.append(track)
+        for track in live:
+            tf = poses.add()
+            tf.CopyFrom(track.transform)
+            tf.timestamp.CopyFrom(stamp)
+            translation = tf.translation
+            translation.x, translation.y, translation.z = track.position
         self._write(TOPIC_TF, transforms, ns)
         if flying or self._finished_now:
             # the flown part of every flight in progress, one line list for all
@@ -751,10 +758,11 @@ class TraceWriter:
                     thickness=0.08 * self._scale,
                     color=_FLYING,
                 )
+                points = line.points
                 for track in flying:
-                    line.points.add(x=track.start[0], y=track.start[1], z=track.start[2])
+                    points.append(track.start_point)
                     px, py, pz = track.position
-                    line.points.add(x=px, y=py, z=pz)
+                    points.add(x=px, y=py, z=pz)
             self._write(TOPIC_PATH_SCENE, SceneUpdate(entities=[paths]), ns)
         if at_event:
             for uav in sorted(self._changed):
@@ -811,7 +819,7 @@ class TraceWriter:
             for uav in d["uavs"]:
                 track = self._uavs[uav]
                 track.position = (x, y, 0.0)
-                track.heading = heading
+                track.set_pose_template(heading)
                 self._active[uav] = track
                 self._set_state(track, "unloading")
             self._write_carrier_scene(ns)
@@ -827,8 +835,9 @@ class TraceWriter:
             track.speed = float(d["speed"])
             track.drain_rate = float(d["drain_rate"])
             track.position = track.start
+            track.start_point = _point(track.start)
             dx, dy = track.target[0] - track.start[0], track.target[1] - track.start[1]
-            track.heading = math.atan2(dy, dx) if (dx or dy) else 0.0
+            track.set_pose_template(math.atan2(dy, dx) if (dx or dy) else 0.0)
             self._active[track.uav] = track
             self._set_state(track, "flying")
         elif kind in ("arrival", "depleted"):

@@ -342,7 +342,7 @@ def test_simulate_trace_then_inspect(tmp_path: Path, capsys: pytest.CaptureFixtu
     gif = tmp_path / "mission.gif"
     assert main(["trace", "render", str(trace), "-o", str(gif), "--frames", "3"]) == 0
     with Image.open(gif) as image:
-        assert image.format == "GIF" and image.n_frames == 3
+        assert image.format == "GIF" and image.n_frames == 3  # type: ignore[attr-defined]
 
 
 def _one_line_error(capsys: pytest.CaptureFixture[str]) -> str:
