@@ -44,6 +44,9 @@ after its arrival and before it leaves:
 
 I is chosen greedily for a few separations δ (multiples of d_max), and the best
 of these bounds is kept; any choice of I gives a valid bound.
+
+Every "within range" above uses d_max·(1 + RANGE_TOLERANCE), the range the plan
+checker accepts, so the bounds hold for every plan it lets through.
 """
 
 from __future__ import annotations
@@ -54,7 +57,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
 
-from dessim.kinematics import drive_time, drive_times
+from dessim.kinematics import RANGE_TOLERANCE, drive_time, drive_times
 from dessim.scenario import Scenario
 
 FloatArray = npt.NDArray[np.float64]
@@ -64,6 +67,11 @@ GRID_CELLS = 256
 BLOCK = 1024
 #: Separations δ tried by the separated-tasks bound, as multiples of d_max.
 SEPARATIONS = (0.0, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0)
+
+
+def _checked_range(scenario: Scenario) -> float:
+    """The longest flight the plan checker accepts."""
+    return scenario.uav.range * (1.0 + RANGE_TOLERANCE)
 
 
 def task_lower_bounds(scenario: Scenario) -> FloatArray:
@@ -78,7 +86,7 @@ def task_lower_bounds(scenario: Scenario) -> FloatArray:
         dy = block[:, 1] - carrier.start[1]
         gap = np.hypot(dx, dy)
         z = block[:, 2]
-        radius = np.sqrt(np.maximum(uav.range**2 - z**2, 0.0))
+        radius = np.sqrt(np.maximum(_checked_range(scenario) ** 2 - z**2, 0.0))
         reach = np.minimum(gap, radius)
         bearing = np.arctan2(dy, dx)
         theta = np.abs(np.remainder(bearing - carrier.heading + math.pi, math.tau) - math.pi)
@@ -108,7 +116,7 @@ def separated_tasks(scenario: Scenario, separation: float) -> npt.NDArray[np.int
     """
     tasks = np.asarray(scenario.task_array, dtype=float)
     ground = tasks[:, :2]
-    radius = np.sqrt(np.maximum(scenario.uav.range**2 - tasks[:, 2] ** 2, 0.0))
+    radius = np.sqrt(np.maximum(_checked_range(scenario) ** 2 - tasks[:, 2] ** 2, 0.0))
     tree = cKDTree(ground)
     widest = float(radius.max())
     blocked = np.zeros(len(tasks), dtype=bool)
@@ -129,7 +137,7 @@ def separated_tasks_bound(scenario: Scenario) -> float:
     """The best separated-tasks bound over :data:`SEPARATIONS` (see the module docstring)."""
     carrier, uav = scenario.carrier, scenario.uav
     tasks = np.asarray(scenario.task_array, dtype=float)
-    radius = np.sqrt(np.maximum(uav.range**2 - tasks[:, 2] ** 2, 0.0))
+    radius = np.sqrt(np.maximum(_checked_range(scenario) ** 2 - tasks[:, 2] ** 2, 0.0))
     gap = np.hypot(tasks[:, 0] - carrier.start[0], tasks[:, 1] - carrier.start[1])
     best = 0.0
     for factor in SEPARATIONS:
