@@ -14,7 +14,8 @@ import math
 import os
 import tempfile
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -59,11 +60,35 @@ def _replications(tasks: Sequence[Any]) -> int:
     return sum(int(task.size) for task in tasks)
 
 
-def timed_run(executor: Any, function: Callable[[Any], Any], tasks: Sequence[Any]) -> float:
+def measured_chunk(task: Any) -> tuple[Any, float]:
+    """``run_chunk`` plus the CPU seconds the worker spent on it (module level: picklable)."""
+    from studies.engines import run_chunk
+
+    started = time.process_time()
+    result = run_chunk(task)
+    return result, time.process_time() - started
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Wall seconds of a run and the CPU seconds its workers got (cores = cpu / wall)."""
+
+    wall: float
+    cpu: float
+
+    @property
+    def cores(self) -> float:
+        return self.cpu / self.wall
+
+
+def timed_run(executor: Any, tasks: Sequence[Any]) -> Timing:
     started = time.perf_counter()
-    for _ in executor.run(function, tasks):
-        pass
-    return time.perf_counter() - started
+    cpu = sum(seconds for _, seconds in executor.run(measured_chunk, tasks))
+    return Timing(time.perf_counter() - started, cpu)
+
+
+def _best(current: Timing | None, new: Timing) -> Timing:
+    return new if current is None or new.wall < current.wall else current
 
 
 def study_rows(blocks: int, scheduler: str | None) -> list[list[object]]:
@@ -114,7 +139,6 @@ def study_rows(blocks: int, scheduler: str | None) -> list[list[object]]:
 
 def run(config: Config) -> Section:
     try:
-        from studies.engines import run_chunk
         from studies.executors import InProcessExecutor, LocalPoolExecutor
     except ImportError as error:
         message = f"The studies package's executor layer is not importable here ({error})."
@@ -133,7 +157,7 @@ def run(config: Config) -> Section:
     inprocess = InProcessExecutor()
     started = time.perf_counter()
     pool = LocalPoolExecutor(2)
-    timed_run(pool, run_chunk, local_tasks[:2])  # fork both workers
+    timed_run(pool, local_tasks[:2])  # fork both workers
     pool_start = time.perf_counter() - started
 
     dask: Any = None
@@ -155,52 +179,50 @@ def run(config: Config) -> Section:
         )
         dask = DaskExecutor(cluster.scheduler_address)
         dask_tasks = chunk_tasks(dask.blocks_per_chunk, blocks, "simpy")
-        timed_run(dask, run_chunk, dask_tasks[:2])  # warm both workers
+        timed_run(dask, dask_tasks[:2])  # warm both workers
         dask_start = time.perf_counter() - started
     except ImportError as error:
         notes.append(f"Dask is not installed ({error}); no Dask row.")
 
     # Interleaved rounds, best of each: the 2 cores are shared, and load that comes and
     # goes should not favour whichever executor happened to run in a quiet moment.
-    one = two = dask_seconds = math.inf
-    cpu_share = 0.0
+    one: Timing | None = None
+    two: Timing | None = None
+    on_dask: Timing | None = None
     for _ in range(rounds):
-        cpu_started = time.process_time()
-        seconds = timed_run(inprocess, run_chunk, local_tasks)
-        if seconds < one:
-            one, cpu_share = seconds, (time.process_time() - cpu_started) / seconds
-        two = min(two, timed_run(pool, run_chunk, local_tasks))
+        one = _best(one, timed_run(inprocess, local_tasks))
+        two = _best(two, timed_run(pool, local_tasks))
         if dask is not None:
-            dask_seconds = min(dask_seconds, timed_run(dask, run_chunk, dask_tasks))
+            on_dask = _best(on_dask, timed_run(dask, dask_tasks))
     pool.close()
     if dask is not None:
         dask.close()
+    assert one is not None and two is not None
 
-    rows: list[list[object]] = [
-        ["simpy", "1 worker, in process", "256", 0.0, one, count / one, 1.0],
-        ["simpy", "2 local worker processes", "256", pool_start, two, count / two, one / two],
+    def row(
+        engine: str, how: str, chunk: int, start: float, timing: Timing, n: int
+    ) -> list[object]:
+        speedup = (n / timing.wall) / (count / one.wall)
+        return [engine, how, chunk, start, timing.wall, n / timing.wall, speedup, timing.cores]
+
+    rows = [
+        row("simpy", "1 worker, in process", 256, 0.0, one, count),
+        row("simpy", "2 local worker processes", 256, pool_start, two, count),
     ]
-    two_speedup = one / two
+    two_speedup = one.wall / two.wall
     dask_speedup = math.nan
-    if dask is not None:
+    if on_dask is not None:
         dask_count = _replications(dask_tasks)
-        dask_speedup = one / dask_seconds * dask_count / count
+        dask_speedup = (dask_count / on_dask.wall) / (count / one.wall)
         rows.append(
-            [
-                "simpy",
-                "Dask LocalCluster, 2 workers",
-                f"{256 * dask.blocks_per_chunk}",
-                dask_start,
-                dask_seconds,
-                dask_count / dask_seconds,
-                dask_speedup,
-            ]
+            row("simpy", "Dask LocalCluster, 2 workers", 1024, dask_start, on_dask, dask_count)
         )
     batch_tasks = chunk_tasks(1, blocks, "batch")
-    batch_one = min(timed_run(inprocess, run_chunk, batch_tasks) for _ in range(rounds))
-    rows.append(
-        ["batch", "1 worker, in process", "256", 0.0, batch_one, count / batch_one, one / batch_one]
-    )
+    batch: Timing | None = None
+    for _ in range(rounds):
+        batch = _best(batch, timed_run(inprocess, batch_tasks))
+    assert batch is not None
+    rows.append(row("batch", "1 worker, in process", 256, 0.0, batch, count))
     end_to_end = study_rows(blocks, None if cluster is None else cluster.scheduler_address)
     if cluster is not None:
         cluster.close()
@@ -232,14 +254,16 @@ def run(config: Config) -> Section:
                 "seconds",
                 "replications / s",
                 "speed-up",
+                "cores obtained",
             ],
             rows,
         ),
         "",
-        f"Best of {rounds} interleaved rounds. Load average (1 min) {load_before[0]:.2f} "
-        f"before and {load_after[0]:.2f} after these runs, on {os.cpu_count()} cores; the "
-        f"in-process run got {cpu_share:.0%} of a core (CPU time / wall time), so other work "
-        "on the machine took the rest.",
+        f"Best of {rounds} interleaved rounds. *Cores obtained* = CPU seconds the workers "
+        "spent in `run_chunk` per wall second of the run: 1 (or 2) when the machine is ours "
+        "alone, less when other work on the shared cores takes its share, which caps the "
+        f"speed-up. Load average (1 min) {load_before[0]:.2f} before and "
+        f"{load_after[0]:.2f} after these runs, on {os.cpu_count()} cores.",
     ]
     parts += [
         "",
