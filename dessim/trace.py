@@ -429,7 +429,10 @@ class TraceWriter:
             scenario_to_mapping(self.scenario), sort_keys=False, default_flow_style=None
         )
         self._mcap.add_metadata("scenario", {"name": self.scenario.name, "yaml": scenario_yaml})
-        self._mcap.add_metadata("plan", {"planner": self.plan.planner, "json": self.plan.to_json()})
+        # the plan's stats hold wall-clock figures (planning_seconds): left out so that
+        # the same run always gives the same bytes
+        plan_json = dataclasses.replace(self.plan, stats={}).to_json()
+        self._mcap.add_metadata("plan", {"planner": self.plan.planner, "json": plan_json})
         self._mcap.add_metadata(
             "run",
             {

@@ -220,7 +220,7 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
                 f"uav/{flight.uav} dry",
                 (end[0], end[1]),
                 textcoords="offset points",
-                xytext=(6, 6),
+                xytext=(6, -11),
                 fontsize=7,
                 color=_DEPLETED,
             )

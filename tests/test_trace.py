@@ -224,7 +224,7 @@ def test_metadata_records_the_run(
     meta = read.metadata
     assert set(meta) == {"scenario", "plan", "run", "outcome"}
     assert parse_scenario_text(meta["scenario"]["yaml"]) == scenario
-    assert plan_from_dict(json.loads(meta["plan"]["json"])) == plan
+    assert plan_from_dict(json.loads(meta["plan"]["json"])) == dataclasses.replace(plan, stats={})
     assert meta["run"]["planner"] == "nearest"
     assert meta["run"]["seed"] == "3"
     assert json.loads(meta["run"]["noise"]) == NO_NOISE.to_dict()
@@ -343,6 +343,15 @@ def test_simulate_trace_then_inspect(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert main(["trace", "render", str(trace), "-o", str(gif), "--frames", "3"]) == 0
     with Image.open(gif) as image:
         assert image.format == "GIF" and image.n_frames == 3  # type: ignore[attr-defined]
+
+
+def test_same_command_same_bytes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Planning again (a new wall-clock planning time) still gives the same file."""
+    for name in ("a.mcap", "b.mcap"):
+        args = ["simulate", str(FIG7), "--planner", "nearest", "--seed", "4"]
+        assert main([*args, "--trace", str(tmp_path / name)]) == 0
+    capsys.readouterr()
+    assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
 
 
 def _one_line_error(capsys: pytest.CaptureFixture[str]) -> str:
