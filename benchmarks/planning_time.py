@@ -105,12 +105,18 @@ def run(config: Config) -> Section:
                 and math.isfinite(local)
                 and local <= GOAL_EXPONENT + 0.05
             )
+            shortfalls = []
+            if at_top is not None and at_top[0] >= GOAL_SECONDS:
+                shortfalls.append(f"{at_top[0] / GOAL_SECONDS:.1f}× the {GOAL_SECONDS:g} s")
+            if math.isfinite(local) and local > GOAL_EXPONENT + 0.05:
+                shortfalls.append(f"exponent {local:.2f} above {GOAL_EXPONENT}")
             goals.append(
                 Goal(
                     f"`{name}` plans 10,000 tasks fast",
                     f"< {GOAL_SECONDS:g} s at m = 10,000, ≤ ~m^{GOAL_EXPONENT} from 1k to 10k",
                     measured_text,
                     met,
+                    "missed by " + " and ".join(shortfalls) if shortfalls else "",
                 )
             )
     for name in GOAL_PLANNERS:

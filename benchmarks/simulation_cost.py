@@ -139,10 +139,14 @@ def run(config: Config) -> Section:
     raw: dict[Any, Any] = stats.stats  # type: ignore[attr-defined]
     shares: dict[str, float] = {}
     functions: list[tuple[float, int, str]] = []
+    ours: list[tuple[float, str]] = []
     for (filename, line, function), (_, calls, tottime, _, _) in raw.items():
         shares[_category(filename)] = shares.get(_category(filename), 0.0) + tottime
         short = Path(filename).name if not filename.startswith("~") else ""
-        functions.append((tottime, calls, f"{short}:{line} {function}" if short else function))
+        label = f"{short}:{line} {function}" if short else function
+        functions.append((tottime, calls, label))
+        if _category(filename).startswith("dessim"):
+            ours.append((tottime, label))
     total = sum(shares.values())
     share_rows = [
         [name, seconds, 100.0 * seconds / total]
@@ -150,16 +154,22 @@ def run(config: Config) -> Section:
     ]
     top = sorted(functions, reverse=True)[:12]
     top_rows = [[name, calls, seconds, 100.0 * seconds / total] for seconds, calls, name in top]
+    ours_top = [f"`{name}` {100.0 * seconds / total:.0f} %" for seconds, name in sorted(ours)[::-1]]
     simpy_share = shares.get("SimPy", 0.0) / total
     ours_share = shares.get("dessim (our model)", 0.0) / total
 
+    why_missed = (
+        f"missed by {ours_share - simpy_share:.0%} of the time; ours mostly in "
+        f"{', '.join(ours_top[:3])} (bookkeeping per phase and per event); built-ins called "
+        "by SimPy (heapq, generator send) are counted apart"
+    )
     goals = [
         Goal(
             "the SimPy model spends most of its time in SimPy",
             "SimPy's share of the profile > ours (no per-event overhead of ours above SimPy's)",
             f"SimPy {simpy_share:.0%}, ours {ours_share:.0%} at m = {profile_m:,}",
             simpy_share > ours_share,
-            "built-ins called by SimPy (heapq) are counted apart; see the table",
+            ("" if simpy_share > ours_share else why_missed),
         )
     ]
     parts = [
