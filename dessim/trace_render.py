@@ -176,12 +176,10 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
     many = len(plan.stops) > 60
 
     for index, stop in enumerate(plan.stops):
-        ax.add_patch(
-            Circle(
-                stop.position, d_max, facecolor="#4c8cff", edgecolor="#4c8cff", alpha=0.06, lw=0.5
+        if not many:  # past 60 stops the d_max discs and labels would hide everything
+            ax.add_patch(
+                Circle(stop.position, d_max, facecolor="#4c8cff", edgecolor="#4c8cff", alpha=0.06)
             )
-        )
-        if not many:
             ax.annotate(
                 f"S{index}",
                 stop.position,
@@ -198,7 +196,7 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
     shown = trace.carrier_t <= now
     path = trace.carrier_xy[shown]
     if len(path):
-        ax.plot(path[:, 0], path[:, 1], lw=1.6, color=_CARRIER, zorder=3)
+        ax.plot(path[:, 0], path[:, 1], lw=1.6, color=_CARRIER, zorder=6)
         x, y = path[-1]
         ax.scatter([x], [y], marker="o", s=60, color=_CARRIER, edgecolor="white", zorder=6)
 
@@ -212,7 +210,11 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
             end = _uav_position(trace, flight.uav, now) or flight.start
         colour = (_ARRIVED if flight.arrived else _DEPLETED) if finished else _FLYING
         ax.plot(
-            [flight.start[0], end[0]], [flight.start[1], end[1]], lw=1.2, color=colour, zorder=5
+            [flight.start[0], end[0]],
+            [flight.start[1], end[1]],
+            lw=0.6 if many else 1.2,
+            color=colour,
+            zorder=5,
         )
         if finished and not flight.arrived:
             ax.scatter([end[0]], [end[1]], marker="x", s=70, color=_DEPLETED, lw=2, zorder=8)
@@ -267,7 +269,13 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
         Line2D([], [], ls="--", color=_PLAN, label="planned carrier path"),
         Line2D([], [], color=_CARRIER, label="carrier path (traced)"),
         Line2D([], [], marker="s", ls="", color=_STOP, label="stop"),
-        Circle((0, 0), 1, facecolor="#4c8cff", alpha=0.15, label=f"d_max = {d_max:g} m"),
+        Circle(
+            (0, 0),
+            1,
+            facecolor="#4c8cff",
+            alpha=0.15,
+            label=f"d_max = {d_max:.4g} m" + (" (discs not drawn)" if many else ""),
+        ),
         Line2D([], [], color=_ARRIVED, marker="o", label="flight, task reached"),
         Line2D([], [], color=_DEPLETED, marker="x", label="flight, ran dry"),
     ]
