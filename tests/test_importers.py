@@ -245,3 +245,10 @@ def test_cli_refuses_unknown_format_and_bad_range(
     # a range given by --set alone is enough too
     assert main(["import", "behdani", str(good), "-o", out, "--set", "uav.range=3"]) == 0
     assert math.isclose(load_scenario(out).uav.range, 3.0)
+
+
+def test_unwritable_output_is_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    good = tmp_path / "tp"
+    good.write_text("0 0\n3 4\n")
+    assert main(["import", "behdani", str(good), "-o", str(tmp_path), "--range", "2"]) == 2
+    assert "cannot write the scenario" in capsys.readouterr().err

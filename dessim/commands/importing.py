@@ -6,13 +6,17 @@ import argparse
 import sys
 from typing import Any
 
+from dessim.errors import InputError
 from dessim.importers import FORMATS, import_scenario
 from dessim.scenario_file import dump_scenario
 
 
 def run_import(args: argparse.Namespace) -> int:
     scenario, comment = import_scenario(args.format, args.file, args.range, args.overrides)
-    dump_scenario(scenario, args.output, comment)
+    try:
+        dump_scenario(scenario, args.output, comment)
+    except OSError as error:
+        raise InputError(args.output, f"cannot write the scenario ({error.strerror})") from None
     print(
         f"{scenario.name}: {scenario.task_count} tasks, range {scenario.uav.range:g} m, "
         f"start {list(scenario.carrier.start)} -> {args.output}",
