@@ -281,7 +281,6 @@ class _UAVTrack:
     start: Point3D = (0.0, 0.0, 0.0)
     target: Point3D = (0.0, 0.0, 0.0)
     speed: float = 0.0
-    drain_rate: float = 0.0
     position: Point3D = (0.0, 0.0, 0.0)
     heading: float = 0.0  # of the flight's ground track (0 for a vertical climb)
     energy: float = 1.0
@@ -350,12 +349,10 @@ class TraceWriter:
         self._phase = "idle"
         self._carrier_pose = (scenario.carrier.start[0], scenario.carrier.start[1])
         self._carrier_heading = scenario.carrier.heading
-        stop_of: dict[int, int] = {}
-        self._uavs: list[_UAVTrack] = []
-        for index, stop in enumerate(plan.stops):
-            for task in stop.tasks:
-                stop_of[len(self._uavs)] = index
-                self._uavs.append(_UAVTrack(uav=len(self._uavs), task=task))
+        aboard = (scenario.carrier.start[0], scenario.carrier.start[1], 0.0)
+        self._uavs = [
+            _UAVTrack(uav, task, position=aboard) for uav, task in enumerate(plan.task_order)
+        ]
         self._active: dict[int, _UAVTrack] = {}  # unloading or flying
         self._changed: set[int] = set()  # UAVs whose state changed since the last sample
         self._finished_now: list[int] = []
@@ -364,10 +361,10 @@ class TraceWriter:
         self._keyframe_every = max(8, math.isqrt(max(1, len(self._uavs))))
         self._counts = dict.fromkeys(UAV_STATES, 0)
         self._counts["carried"] = len(self._uavs)
+        self._last_counts: tuple[int, ...] = ()
         self._next_sample_ns = self.period_ns
         self._pending_ns: int | None = None
         self._last_sample_ns = -1
-        self._end_ns = 0
         self._scale = self._marker_scale()
 
         self._write_metadata(seed, noise, rate, __version__)
@@ -697,6 +694,10 @@ class TraceWriter:
 
     def _write_progress(self, ns: int) -> None:
         c = self._counts
+        counts = tuple(c.values())
+        if counts == self._last_counts:
+            return
+        self._last_counts = counts
         self._write(
             TOPIC_PROGRESS,
             MissionProgress(
@@ -836,7 +837,6 @@ class TraceWriter:
             track.target = (float(target[0]), float(target[1]), float(target[2]))
             track.launch_time = event.time
             track.speed = float(d["speed"])
-            track.drain_rate = float(d["drain_rate"])
             track.position = track.start
             track.start_point = _point(track.start)
             dx, dy = track.target[0] - track.start[0], track.target[1] - track.start[1]
@@ -885,7 +885,6 @@ class TraceWriter:
         self._advance(ns)
         self._apply(event, ns)
         self._pending_ns = ns
-        self._end_ns = max(self._end_ns, ns)
 
     def close(self, outcome: Outcome) -> None:
         """Write the last sample, the outcome metadata and the MCAP summary; close the file."""
