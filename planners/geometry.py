@@ -223,3 +223,42 @@ def minimum_bounding_sphere(points: FloatArray) -> Sphere:
     # Rounding in a circumsphere can leave an interior point a hair outside: grow to cover.
     farthest = float(np.sqrt(((array - np.array(ball.center)) ** 2).sum(axis=1)).max())
     return Sphere(ball.center, max(ball.radius, farthest))
+
+
+def nearest_point_in_discs(
+    origin: Point2, centres: FloatArray, radii: FloatArray, slack: float = 1e-12
+) -> Point2 | None:
+    """The point of the intersection of discs nearest to ``origin``, or None if it is empty.
+
+    The intersection is convex, so its nearest point is ``origin`` itself, or the
+    projection of ``origin`` on one boundary circle, or a crossing of two circles;
+    every such candidate inside all discs (relative ``slack``) is tried and the
+    nearest kept. O(k³) for k discs: meant for the small groups of one stop.
+    """
+    c = np.asarray(centres, dtype=float).reshape(-1, 2)
+    r = np.asarray(radii, dtype=float).reshape(-1)
+    o = np.asarray(origin, dtype=float)
+    candidates = [o[None, :]]
+    gaps = np.hypot(*(o - c).T)
+    safe = np.where(gaps > 0.0, gaps, 1.0)
+    candidates.append(c + (o - c) * (r / safe)[:, None])
+    i, j = np.triu_indices(len(c), k=1)
+    if len(i):
+        delta = c[j] - c[i]
+        d = np.hypot(*delta.T)
+        ok = (d > 0.0) & (d <= r[i] + r[j]) & (d >= np.abs(r[i] - r[j]))
+        d_ok = np.where(ok, d, 1.0)
+        a = (r[i] ** 2 - r[j] ** 2 + d_ok**2) / (2.0 * d_ok)
+        h = np.sqrt(np.maximum(r[i] ** 2 - a**2, 0.0))
+        base = c[i] + delta * (a / d_ok)[:, None]
+        normal = np.column_stack([-delta[:, 1], delta[:, 0]]) / d_ok[:, None]
+        candidates.append((base + normal * h[:, None])[ok])
+        candidates.append((base - normal * h[:, None])[ok])
+    points = np.vstack(candidates)
+    distance = np.sqrt(((points[:, None, :] - c[None, :, :]) ** 2).sum(axis=2))
+    inside = (distance <= r[None, :] * (1.0 + slack) + slack).all(axis=1)
+    if not inside.any():
+        return None
+    valid = points[inside]
+    best = valid[int(np.argmin(np.hypot(*(valid - o).T)))]
+    return (float(best[0]), float(best[1]))

@@ -2,10 +2,12 @@
 
 The tasks' ground projections are ordered by an open travelling-salesman path
 from the carrier's start (no return; :mod:`planners.tour`, solved by fast-tsp).
-The carrier then follows that order: for each task it drives towards the task's
-projection and stops where the task first comes within range (the reachable
-ground point nearest its position), unless the current stop already reaches the
-task, in which case that task's UAV is unloaded there too. Metres, seconds.
+The carrier then follows that order. Each task is reachable from a disc of
+ground points around its projection; consecutive tasks are merged into one stop
+while their discs still share a point (at most :data:`MAX_GROUP` per stop), and
+the stop is the shared point nearest to the carrier's previous stop — for a
+single task, the point where the task first comes within range on the way to
+it. Metres, seconds.
 """
 
 from __future__ import annotations
@@ -19,11 +21,13 @@ from dessim.kinematics import flight_distance
 from dessim.plan import Stop
 from dessim.scenario import Point2, Scenario
 from planners.base import PlannerParams
-from planners.geometry import nearest_reachable_point
+from planners.geometry import nearest_point_in_discs, nearest_reachable_point, reach_radii
 from planners.tour import BUDGET_PER_POINT, open_path
 
-#: Slack of the "current stop reaches the next task" test, far inside RANGE_TOLERANCE.
-MERGE_SLACK = 1e-12
+#: Slack of the planned in-range checks, far inside kinematics.RANGE_TOLERANCE.
+PLAN_SLACK = 1e-12
+#: Largest group of one stop (the shared-point search is cubic in the group size).
+MAX_GROUP = 32
 
 
 @dataclass(frozen=True)
@@ -41,30 +45,42 @@ class TSPParams(PlannerParams):
 class TSPPlanner:
     name: ClassVar[str] = "tsp"
     description: ClassVar[str] = (
-        "baseline: tasks in open-TSP order (fast-tsp), stop where each comes into range, "
-        "merge when one stop reaches the next"
+        "baseline: tasks in open-TSP order (fast-tsp), consecutive tasks share a stop "
+        "while one point reaches them all"
     )
     Params: ClassVar[type[PlannerParams]] = TSPParams
 
     def stops(self, scenario: Scenario, params: PlannerParams) -> list[Stop]:
         assert isinstance(params, TSPParams)
         tasks = scenario.tasks
+        array = np.asarray(scenario.task_array, dtype=float)
         range_ = scenario.uav.range
-        order = open_path(
-            scenario.task_array[:, :2], scenario.carrier.start, params.seconds_per_point
-        )
-        position: Point2 = scenario.carrier.start
+        radii = reach_radii(array, range_)
+        order = [
+            int(t)
+            for t in open_path(array[:, :2], scenario.carrier.start, params.seconds_per_point)
+        ]
+        previous: Point2 = scenario.carrier.start  # where the carrier was before this stop
         groups: list[tuple[Point2, list[int]]] = []
-        for task in (int(t) for t in order):
-            if groups and flight_distance(position, tasks[task]) <= range_ * (1.0 + MERGE_SLACK):
-                groups[-1][1].append(task)
-                continue
-            position = nearest_reachable_point(position, tasks[task], range_)
-            groups.append((position, [task]))
+        for task in order:
+            if groups and len(groups[-1][1]) < MAX_GROUP:
+                position, members = groups[-1]
+                if flight_distance(position, tasks[task]) <= range_ * (1.0 + PLAN_SLACK):
+                    members.append(task)
+                    continue
+                joint = [*members, task]
+                shared = nearest_point_in_discs(previous, array[joint, :2], radii[joint])
+                if shared is not None and all(
+                    flight_distance(shared, tasks[t]) <= range_ * (1.0 + PLAN_SLACK) for t in joint
+                ):
+                    groups[-1] = (shared, joint)
+                    continue
+                previous = position
+            groups.append((nearest_reachable_point(previous, tasks[task], range_), [task]))
         stops = []
         for point, members in groups:
             # Farthest first: under per_uav unloading the longest flight should launch first.
-            flights = [flight_distance(point, tasks[t]) for t in members]
-            ranked = [members[i] for i in np.lexsort((np.array(members), -np.array(flights)))]
+            flights = np.array([flight_distance(point, tasks[t]) for t in members])
+            ranked = [members[i] for i in np.lexsort((np.array(members), -flights))]
             stops.append(Stop(point, tuple(ranked)))
         return stops
