@@ -407,3 +407,38 @@ def test_truncated_trace_exit_2(
     assert "damaged" in _one_line_error(capsys)
     assert main(["trace", "events", str(cut)]) == 2
     assert "damaged" in _one_line_error(capsys)
+
+
+def _panel_ids(node: Any) -> list[str]:
+    if isinstance(node, str):
+        return [node]
+    return _panel_ids(node["first"]) + _panel_ids(node["second"])
+
+
+def test_layout_names_the_topics_a_trace_has(fig7_trace: tuple[Path, Outcome, Read]) -> None:
+    """configs/foxglove-layout.json: every panel configured, every path on a written topic."""
+    layout = json.loads((SCENARIOS.parents[1] / "configs" / "foxglove-layout.json").read_text())
+    assert set(layout) >= {"configById", "layout", "globalVariables", "userNodes"}
+    panels = _panel_ids(layout["layout"])
+    assert sorted(panels) == sorted(layout["configById"])
+    kinds = sorted(panel.split("!")[0] for panel in panels)
+    assert kinds == ["3D", "Plot", "Plot", "RosOut", "StateTransitions"]
+    path, _, read = fig7_trace
+    config = layout["configById"]
+    three_d = config["3D!mission"]
+    assert three_d["followTf"] == "carrier"
+    scenes = {c.topic for c in read_info(path).channels if c.schema == "foxglove.SceneUpdate"}
+    assert set(three_d["topics"]) == scenes
+    assert config["RosOut!log"]["topicToRender"] == TOPIC_LOG
+    paths = [
+        path["value"]
+        for panel, settings in config.items()
+        if panel.startswith(("Plot", "StateTransitions"))
+        for path in settings["paths"]
+    ]
+    assert any(path.endswith(".energy") for path in paths)
+    assert "/carrier/status.speed" in paths and "/uav/0/status.state" in paths
+    for value in paths:
+        topic, field = value.split(".")
+        assert topic in read.messages, value
+        assert field in read.messages[topic][0][2].DESCRIPTOR.fields_by_name, value
