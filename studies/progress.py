@@ -85,10 +85,14 @@ class Progress:
             f"{rate:.0f} runs/s, {eta} left"
         )
 
-    def close(self, summary: str | None = None) -> None:
+    def finish_bar(self) -> None:
+        """Close the terminal bar (the runs are done; storing and reporting follow)."""
         if self._bar is not None:
             self._bar.close()
             self._bar = None
+
+    def close(self, summary: str | None = None) -> None:
+        self.finish_bar()
         if summary and self.enabled:
             self.stream.write(summary + "\n")
             self.stream.flush()

@@ -39,14 +39,23 @@ class StudyRun:
     report: Path | None
 
 
-def plan_cells(spec: StudySpec, study_cells: list[Cell]) -> list[list[Plan]]:
-    """Every planner's plan at every cell; a cell a planner cannot plan is an InputError."""
+def plan_cells(
+    spec: StudySpec, study_cells: list[Cell], stored: ResultsStore | None = None
+) -> list[list[Plan]]:
+    """Every planner's plan at every cell; a cell a planner cannot plan is an InputError.
+
+    With ``stored`` (a resume) the plans already in its plans/ are reused, so the runs
+    of a resumed study all simulate the same plans even if a planner is time-limited.
+    """
     from planners import make_plan
 
     plans: list[list[Plan]] = []
     for cell in study_cells:
         row = []
         for entry, params in zip(spec.planners, cell.params, strict=True):
+            if stored is not None and stored.plan_path(cell.label, entry.label).is_file():
+                row.append(stored.load_plan(cell.label, entry.label))
+                continue
             try:
                 plan = make_plan(cell.scenario, entry.name, params, spec.source)
             except InputError as error:
@@ -88,7 +97,9 @@ def run_study(
         "source": spec.source,
         "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
     }
-    plans = plan_cells(spec, study_cells)  # before touching the output directory
+    ResultsStore.check_target(root, spec, resume=resume, force=force)
+    previous = ResultsStore(root) if resume else None
+    plans = plan_cells(spec, study_cells, previous)  # before touching the output directory
     store = ResultsStore.prepare(root, spec, provenance, resume=resume, force=force)
     for cell, row in zip(study_cells, plans, strict=True):
         for label, plan in zip(spec.labels, row, strict=True):
@@ -127,6 +138,7 @@ def run_study(
     except KeyboardInterrupt:
         meter.close(f"{spec.name}: interrupted; continue with --resume --out {root}")
         raise
+    meter.finish_bar()
     runs = store.collect_runs(spec, len(study_cells))
     report_path = write_report(store, spec, study_cells, runs) if report else None
     where = str(report_path) if report_path is not None else str(root)

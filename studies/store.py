@@ -97,45 +97,53 @@ class ResultsStore:
         force: bool = False,
     ) -> ResultsStore:
         """Create the directory (or reopen it with ``resume``) and write study.yaml."""
-        if resume and force:
-            raise InputError("--resume", "give --resume or --force, not both")
         store = cls(root)
-        study = spec.to_mapping(provenance)
-        occupied = root.exists() and any(root.iterdir())
-        if occupied and force:
-            if not (root / STUDY_FILE).is_file():
-                raise InputError(
-                    "--out", f"{root} is not a dessim results directory; refusing to delete it"
-                )
+        if cls.check_target(root, spec, resume=resume, force=force):
             shutil.rmtree(root)
-        elif occupied and resume:
-            stored_path = root / STUDY_FILE
-            if not stored_path.is_file():
-                raise InputError("--out", f"{root} has no {STUDY_FILE}: nothing to resume")
-            stored = _results_identity(load_yaml_mapping(stored_path))
-            current = _results_identity(study)
-            if stored != current:
-                key = _first_difference(stored, current)
-                raise InputError(
-                    str(stored_path),
-                    f"holds a different study ({key!r} differs); use --force to start over "
-                    "or another --out",
-                )
-        elif occupied:
-            raise InputError(
-                "--out",
-                f"{root} already holds results; add --resume to continue or --force to start over",
-            )
         for directory in (root, store.parts, store.plans, store.traces, store.plots):
             directory.mkdir(parents=True, exist_ok=True)
         for stale in store.parts.glob(".tmp-*"):
             stale.unlink(missing_ok=True)
         for stale in store.traces.glob(".tmp-*"):
             stale.unlink(missing_ok=True)
+        study = spec.to_mapping(provenance)
         atomic_write_text(
             root / STUDY_FILE, yaml.safe_dump(study, sort_keys=False, default_flow_style=None)
         )
         return store
+
+    @staticmethod
+    def check_target(root: Path, spec: StudySpec, *, resume: bool, force: bool) -> bool:
+        """Refuse an output directory the run may not use; True when ``--force`` must
+        delete it first. Nothing is changed on disk."""
+        if resume and force:
+            raise InputError("--resume", "give --resume or --force, not both")
+        if not (root.exists() and any(root.iterdir())):
+            return False
+        stored_path = root / STUDY_FILE
+        if force:
+            if not stored_path.is_file():
+                raise InputError(
+                    "--out", f"{root} is not a dessim results directory; refusing to delete it"
+                )
+            return True
+        if not resume:
+            raise InputError(
+                "--out",
+                f"{root} already holds results; add --resume to continue or --force to start over",
+            )
+        if not stored_path.is_file():
+            raise InputError("--out", f"{root} has no {STUDY_FILE}: nothing to resume")
+        stored = _results_identity(load_yaml_mapping(stored_path))
+        current = _results_identity(spec.to_mapping())
+        if stored != current:
+            key = _first_difference(stored, current)
+            raise InputError(
+                str(stored_path),
+                f"holds a different study ({key!r} differs); use --force to start over "
+                "or another --out",
+            )
+        return False
 
     @classmethod
     def existing(cls, root: Path) -> ResultsStore:
