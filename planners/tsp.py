@@ -4,10 +4,11 @@ The tasks' ground projections are ordered by an open travelling-salesman path
 from the carrier's start (no return; :mod:`planners.tour`, solved by fast-tsp).
 The carrier then follows that order. Each task is reachable from a disc of
 ground points around its projection; consecutive tasks are merged into one stop
-while their discs still share a point (at most :data:`MAX_GROUP` per stop), and
-the stop is the shared point nearest to the carrier's previous stop — for a
-single task, the point where the task first comes within range on the way to
-it. Metres, seconds.
+while their discs still share a point, and the stop is the shared point nearest
+to the carrier's previous stop — for a single task, the point where the task
+first comes within range on the way to it. Beyond :data:`MAX_GROUP` tasks a
+stop is no longer moved, but still takes every next task it already reaches.
+Metres, seconds.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from planners.tour import BUDGET_PER_POINT, open_path
 
 #: Slack of the planned in-range checks, far inside kinematics.RANGE_TOLERANCE.
 PLAN_SLACK = 1e-12
-#: Largest group of one stop (the shared-point search is cubic in the group size).
+#: Largest group whose stop is still moved (the shared-point search is cubic in its size).
 MAX_GROUP = 32
 
 
@@ -63,13 +64,17 @@ class TSPPlanner:
         previous: Point2 = scenario.carrier.start  # where the carrier was before this stop
         groups: list[tuple[Point2, list[int]]] = []
         for task in order:
-            if groups and len(groups[-1][1]) < MAX_GROUP:
+            if groups:
                 position, members = groups[-1]
                 if flight_distance(position, tasks[task]) <= range_ * (1.0 + PLAN_SLACK):
                     members.append(task)
                     continue
                 joint = [*members, task]
-                shared = nearest_point_in_discs(previous, array[joint, :2], radii[joint])
+                shared = (
+                    nearest_point_in_discs(previous, array[joint, :2], radii[joint])
+                    if len(joint) <= MAX_GROUP
+                    else None
+                )
                 if shared is not None and all(
                     flight_distance(shared, tasks[t]) <= range_ * (1.0 + PLAN_SLACK) for t in joint
                 ):
