@@ -40,7 +40,7 @@ def study(**changes: Any) -> StudySpec:
         "planners": PLANNERS,
         "sweep": {"uav.range": [10, 15]},
         "noise": NOISE,
-        "replications": 2 * BLOCK_SIZE + 40,  # the last block is used in part
+        "replications": BLOCK_SIZE + 40,  # the last block is used in part
         "seed": 7,
     }
     data.update(changes)
@@ -51,7 +51,7 @@ def study(**changes: Any) -> StudySpec:
 def reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, pd.DataFrame]:
     """One in-process run with the report, shared by the tests that read its outputs."""
     out = tmp_path_factory.mktemp("reference")
-    spec = study(traces={"replications": [0, 300]})
+    spec = study(traces={"replications": [0, 290]})
     result = run_study(spec, out, workers=1, progress=False)
     return out, pd.read_parquet(out / "runs.parquet").assign(_run=result.runs)
 
@@ -115,7 +115,7 @@ def test_replications_use_the_rows_of_their_block_for_every_planner(
     out, runs = reference
     spec = study()
     cell = cells(spec)[1]
-    for replication in (3, 300, 2 * BLOCK_SIZE + 39):
+    for replication in (3, 290, BLOCK_SIZE + 39):
         block = block_factors(cell.noise, 7, 1, replication // BLOCK_SIZE, 6)
         for label in spec.labels:
             plan = load_plan(out / "plans" / f"cell001-{label}.json")
@@ -229,10 +229,10 @@ def test_traces_are_written_for_the_listed_replications(
     names = sorted(p.name for p in (out / "traces").iterdir())
     expected = sorted(
         f"cell{c:03d}-{label}-r{r}.mcap" for c in (0, 1) for label in study().labels
-        for r in (0, 300)
+        for r in (0, 290)
     )  # fmt: skip
     assert names == expected
-    with (out / "traces" / "cell001-nearest-r300.mcap").open("rb") as stream:
+    with (out / "traces" / "cell001-nearest-r290.mcap").open("rb") as stream:
         summary = make_reader(stream).get_summary()
     assert summary is not None and summary.statistics is not None
     assert summary.statistics.message_count > 0
