@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import tempfile
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
@@ -15,6 +16,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 from PIL import Image
@@ -442,3 +445,37 @@ def test_layout_names_the_topics_a_trace_has(fig7_trace: tuple[Path, Outcome, Re
         topic, field = value.split(".")
         assert topic in read.messages, value
         assert field in read.messages[topic][0][2].DESCRIPTOR.fields_by_name, value
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    tasks=st.integers(min_value=1, max_value=7),
+    seed=st.integers(min_value=0, max_value=10_000),
+    unload=st.sampled_from(["per_stop", "per_uav"]),
+    battery=st.sampled_from(["distance", "endurance"]),
+    cv=st.sampled_from([0.0, 0.2]),
+    rate=st.sampled_from([3.0, 10.0]),
+)
+def test_any_mission_is_traced_whole(
+    tasks: int, seed: int, unload: str, battery: str, cv: float, rate: float
+) -> None:
+    scenario = random_scenario(tasks, seed, unload=unload, battery=battery)  # type: ignore[arg-type]
+    plan = make_plan(scenario, "nearest", {})
+    noise = NoiseSpec(
+        carrier_speed=FactorDistribution("lognormal", cv),
+        uav_speed=FactorDistribution("lognormal", cv),
+        unload_time=FactorDistribution("lognormal", cv),
+    )
+    with tempfile.TemporaryDirectory() as directory:
+        path = Path(directory) / "run.mcap"
+        outcome = write(path, scenario, plan, noise=noise, seed=seed, rate=rate)
+        read = read_all(path)
+    for topic in read.messages:
+        assert read.times(topic) == sorted(read.times(topic)), topic
+    assert min(min(read.times(t)) for t in read.messages) == 0
+    assert max(max(read.times(t)) for t in read.messages) == to_nanoseconds(outcome.makespan)
+    assert len(read.messages[TOPIC_EVENTS]) == len(outcome.events)
+    for uav in outcome.uavs:
+        final = read.messages[uav_status_topic(uav.uav)][-1][2]
+        assert final.state == ("arrived" if uav.arrival is not None else "depleted")
+        assert final.energy == pytest.approx(uav.energy_left, abs=1e-12)
