@@ -144,3 +144,11 @@ def test_bad_options_exit_2(
     status = main(["study", str(path), "--out", str(tmp_path / "out"), *options])
     err = capsys.readouterr().err.strip().splitlines()
     assert status == 2 and len(err) == 1 and expected in err[0], err
+
+
+def test_report_of_a_directory_without_results_exits_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["report", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not a study results directory" in err[0]
