@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from dessim.noise import FactorBlock, NoiseSpec
+from dessim.noise import FactorBlock, Factors, NoiseSpec
 from dessim.plan import Plan
 from dessim.scenario import Scenario
 from dessim.simulation import Outcome, simulate
@@ -121,18 +121,17 @@ def trace_path(trace_dir: str | Path, cell_label: str, planner: str, replication
 
 
 def write_trace(
-    task: ChunkTask, label: str, plan: Plan, replication: int, block: FactorBlock, row: int
+    task: ChunkTask, trace_dir: str, label: str, plan: Plan, replication: int, factors: Factors
 ) -> Outcome:
     """Simulate one replication again with a trace observer; written atomically."""
     from dessim.trace import TraceWriter  # written separately; only needed for traces
 
-    assert task.trace_dir is not None
-    final = trace_path(task.trace_dir, task.cell_label, label, replication)
+    final = trace_path(trace_dir, task.cell_label, label, replication)
     temporary = final.with_name(f".tmp-{os.getpid()}-{final.name}")
     writer = TraceWriter(
         temporary, task.scenario, plan, seed=task.seed, noise=task.noise, rate=10.0
     )
-    outcome = simulate(task.scenario, plan, block.row(row), [writer.observe])
+    outcome = simulate(task.scenario, plan, factors, [writer.observe])
     writer.close(outcome)
     os.replace(temporary, final)
     return outcome
@@ -166,7 +165,8 @@ def run_chunk(task: ChunkTask) -> ChunkResult:
             if task.trace_dir is not None:
                 for replication in task.trace_replications:
                     if first <= replication < first + rows:
-                        write_trace(task, label, plan, replication, block, replication - first)
+                        factors = block.row(replication - first)
+                        write_trace(task, task.trace_dir, label, plan, replication, factors)
     rows_frame = pd.concat(frames, ignore_index=True)
     for position, (path, value) in enumerate(task.values):
         rows_frame.insert(position, path, value)

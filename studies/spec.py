@@ -323,9 +323,8 @@ def study_from_mapping(data: Mapping[str, Any], source: str, path: Path | None =
             "the batch engine (dessim.batch) is not available in this installation",
             ["engine"],
         )
-    default_name = study_path.stem if study_path.stem != "study" else "study"
     spec = StudySpec(
-        name=model.name or default_name,
+        name=model.name or study_path.stem,
         source=source,
         scenario_source=scenario_source,
         scenario_data=scenario_data,
