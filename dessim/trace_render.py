@@ -1,8 +1,8 @@
 """A top view of a traced mission, drawn from the trace file alone.
 
 For reports and for readers without Foxglove: the scenario and plan come from
-the trace's metadata records, the carrier's path from its ``world → carrier``
-transforms and the UAV flights from the ``/events`` topic, all read back with
+the trace's metadata records, the carrier's path from ``/carrier/status``
+(sampled like its transform) and the UAV flights from ``/events``, read back with
 :mod:`dessim.trace_read`. Axes are the ``world`` frame's x and y in metres;
 the picture shows the mission at its end (PNG) or as it unfolds (GIF, one frame
 per step of simulation time, written with matplotlib's PillowWriter).
@@ -20,15 +20,17 @@ import numpy as np
 import numpy.typing as npt
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
 from dessim.errors import InputError
+from dessim.kinematics import flight_position
 from dessim.plan import Plan, plan_from_dict
 from dessim.scenario import Scenario
 from dessim.scenario_file import parse_scenario_text
-from dessim.trace import CARRIER_FRAME, TOPIC_EVENTS, TOPIC_TF
+from dessim.trace import TOPIC_CARRIER_STATUS, TOPIC_EVENTS
 from dessim.trace_read import iter_messages, read_metadata
 
 FloatArray = npt.NDArray[np.float64]
@@ -50,6 +52,7 @@ class Flight:
     task: int
     stop: int
     launch: float
+    speed: float
     start: tuple[float, float, float]
     target: tuple[float, float, float]
     end_time: float | None
@@ -66,7 +69,6 @@ class TraceData:
     run: dict[str, str]
     carrier_t: FloatArray
     carrier_xy: FloatArray  # shape (n, 2)
-    uav_poses: dict[int, tuple[FloatArray, FloatArray]]  # uav -> (t, xyz (n, 3))
     flights: tuple[Flight, ...]
     end_time: float
 
@@ -85,21 +87,14 @@ def load_trace(path: str | Path) -> TraceData:
     scenario = parse_scenario_text(metadata["scenario"]["yaml"], f"{path}: scenario metadata")
     plan = plan_from_dict(json.loads(metadata["plan"]["json"]), f"{path}: plan metadata")
     carrier: list[tuple[float, float, float]] = []
-    poses: dict[int, list[tuple[float, float, float, float]]] = {}
     launches: dict[int, dict[str, Any]] = {}
     endings: dict[int, tuple[float, dict[str, Any], bool]] = {}
     end_time = 0.0
-    for decoded in iter_messages(path, [TOPIC_TF, TOPIC_EVENTS]):
+    for decoded in iter_messages(path, [TOPIC_CARRIER_STATUS, TOPIC_EVENTS]):
         t = decoded.log_time_ns / 1e9
         end_time = max(end_time, t)
-        if decoded.topic == TOPIC_TF:
-            for tf in decoded.message.transforms:
-                v = tf.translation
-                if tf.child_frame_id == CARRIER_FRAME:
-                    carrier.append((t, v.x, v.y))
-                elif tf.child_frame_id.startswith("uav/"):
-                    uav = int(tf.child_frame_id.split("/")[1])
-                    poses.setdefault(uav, []).append((t, v.x, v.y, v.z))
+        if decoded.topic == TOPIC_CARRIER_STATUS:
+            carrier.append((t, decoded.message.x, decoded.message.y))
             continue
         event = decoded.message
         if event.kind not in ("launch", "arrival", "depleted"):
@@ -111,7 +106,7 @@ def load_trace(path: str | Path) -> TraceData:
         else:
             endings[uav] = (event.time, data, event.kind == "arrival")
     if not carrier:
-        raise InputError(str(path), f"not a dessim trace: no carrier transforms on {TOPIC_TF}")
+        raise InputError(str(path), f"not a dessim trace: nothing on {TOPIC_CARRIER_STATUS}")
     flights = []
     for uav in sorted(launches):
         launch = launches[uav]
@@ -122,6 +117,7 @@ def load_trace(path: str | Path) -> TraceData:
                 task=int(launch["task"]),
                 stop=int(launch["stop"]),
                 launch=float(launch["time"]),
+                speed=float(launch["speed"]),
                 start=_xyz(launch["position"]),
                 target=_xyz(launch["target"]),
                 end_time=ending[0] if ending else None,
@@ -136,9 +132,6 @@ def load_trace(path: str | Path) -> TraceData:
         run=metadata.get("run", {}),
         carrier_t=track[:, 0],
         carrier_xy=track[:, 1:3],
-        uav_poses={
-            uav: (np.array(rows)[:, 0], np.array(rows)[:, 1:4]) for uav, rows in poses.items()
-        },
         flights=tuple(flights),
         end_time=end_time,
     )
@@ -148,15 +141,10 @@ def _xyz(values: Any) -> tuple[float, float, float]:
     return (float(values[0]), float(values[1]), float(values[2]))
 
 
-def _uav_position(trace: TraceData, uav: int, time: float) -> tuple[float, float, float] | None:
-    """The UAV's last traced position at or before ``time``."""
-    if uav not in trace.uav_poses:
-        return None
-    t, xyz = trace.uav_poses[uav]
-    index = int(np.searchsorted(t, time, side="right")) - 1
-    if index < 0:
-        return None
-    return (float(xyz[index, 0]), float(xyz[index, 1]), float(xyz[index, 2]))
+def _flight_position(flight: Flight, time: float) -> tuple[float, float, float]:
+    """Where a flight in progress is at ``time`` (the kinematics' straight flight)."""
+    travelled = flight.speed * max(0.0, time - flight.launch)
+    return flight_position((flight.start[0], flight.start[1]), flight.target, travelled)
 
 
 def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
@@ -200,22 +188,17 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
         x, y = path[-1]
         ax.scatter([x], [y], marker="o", s=60, color=_CARRIER, edgecolor="white", zorder=6)
 
+    segments: list[tuple[tuple[float, float], tuple[float, float]]] = []
+    segment_colours: list[str] = []
+    flying: list[tuple[float, float]] = []
     for flight in trace.flights:
         if flight.launch > now:
             continue
         finished = flight.end_time is not None and flight.end_time <= now
-        if finished and flight.end is not None:
-            end = flight.end
-        else:
-            end = _uav_position(trace, flight.uav, now) or flight.start
-        colour = (_ARRIVED if flight.arrived else _DEPLETED) if finished else _FLYING
-        ax.plot(
-            [flight.start[0], end[0]],
-            [flight.start[1], end[1]],
-            lw=0.6 if many else 1.2,
-            color=colour,
-            zorder=5,
-        )
+        final = flight.end if finished else None
+        end = final if final is not None else _flight_position(flight, now)
+        segments.append(((flight.start[0], flight.start[1]), (end[0], end[1])))
+        segment_colours.append((_ARRIVED if flight.arrived else _DEPLETED) if finished else _FLYING)
         if finished and not flight.arrived:
             ax.scatter([end[0]], [end[1]], marker="x", s=70, color=_DEPLETED, lw=2, zorder=8)
             ax.annotate(
@@ -227,7 +210,14 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
                 color=_DEPLETED,
             )
         elif not finished:
-            ax.scatter([end[0]], [end[1]], marker="^", s=30, color=_FLYING, zorder=8)
+            flying.append((end[0], end[1]))
+    # one collection for all flights: thousands of them draw in one call
+    ax.add_collection(
+        LineCollection(segments, colors=segment_colours, linewidths=0.6 if many else 1.2, zorder=5)
+    )
+    if flying:
+        xs, ys = [p[0] for p in flying], [p[1] for p in flying]
+        ax.scatter(xs, ys, marker="^", s=30, color=_FLYING, zorder=8)
 
     colours = [
         _ARRIVED if q in reached else _DEPLETED if q in failed else "#888888"
