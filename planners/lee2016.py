@@ -6,7 +6,8 @@ being solvable; (2) order the clusters (the paper is silent: nearest-neighbour
 or an open TSP path over the centres' projections); (3) place each deployment
 point on the perpendicular of eq. (12), Δe of eq. (13) from the cluster centre's
 projection towards the line of eq. (11), so no task is farther than d_max; (4)
-adjust the last two stops so their UAVs arrive together, eq. (3)–(6). Metres,
+adjust the last two stops so their UAVs arrive together, eq. (3)–(6); a lone
+last cluster stops where its latest arrival is earliest on the way to its centre. Metres,
 seconds, radians; every interpretation is listed in docs/paper.md.
 """
 
@@ -18,7 +19,7 @@ from typing import ClassVar, Literal
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import brentq
+from scipy.optimize import brentq, minimize_scalar
 
 from dessim.kinematics import carrier_leg, unload_offsets
 from dessim.plan import Stop
@@ -252,7 +253,7 @@ class Lee2016Planner:
         if adjusted == 2:
             positions.extend(self._last_two(scenario, clusters[-2], clusters[-1], pose, tasks))
         else:
-            positions.append(clusters[-1].ground_center)  # the last stop: under the centre
+            positions.append(self._last_alone(scenario, clusters[-1], pose, tasks))
         stops: list[Stop] = []
         for cluster, point in zip(clusters, positions, strict=True):
             stops.extend(self._cluster_stops(cluster, point, tasks, range_))
@@ -348,6 +349,47 @@ class Lee2016Planner:
         if farthest_flight(w1, first_points) > uav.range * (1.0 + PLAN_SLACK):
             w1 = centre  # rounding at the entry point: the centre always reaches every task
         return [w1, final]
+
+    def _last_alone(
+        self, scenario: Scenario, cluster: Cluster, pose: _Pose, tasks: FloatArray
+    ) -> FloatArray:
+        """The last stop when it is not adjusted together with another (one cluster, or
+        ``last_two`` off): on the segment from the carrier to the cluster centre's
+        projection, at the Δd in [entry, ξ] that minimises the stop's latest arrival
+        (bounded Brent search, compared with both ends). ξ gives the paper's "directly
+        below" stop; stopping earlier trades a shorter drive for longer flights."""
+        carrier = scenario.carrier
+        points = tasks[cluster.tasks]
+        centre = cluster.ground_center
+        xi = float(np.hypot(*(centre - pose.position)))
+        if xi == 0.0:
+            return centre
+        direction = (centre - pose.position) / xi
+        low = entry_distance(pose.position, direction, xi, points, scenario.uav.range)
+
+        def latest(delta_d: float) -> float:
+            w = pose.position + delta_d * direction
+            leg = carrier_leg(
+                (float(pose.position[0]), float(pose.position[1])),
+                (float(w[0]), float(w[1])),
+                pose.heading,
+                carrier.max_speed,
+                carrier.acceleration,
+                carrier.turn_rate,
+            )
+            return self._stop_times(scenario, w, points, leg.duration)[0]
+
+        candidates = [xi, low]
+        if low < xi:
+            found = minimize_scalar(
+                latest, bounds=(low, xi), method="bounded", options={"xatol": 1e-9}
+            )
+            candidates.append(float(found.x))
+        best = min(candidates, key=latest)
+        point = pose.position + best * direction
+        if farthest_flight(point, points) > scenario.uav.range * (1.0 + PLAN_SLACK):
+            return centre  # rounding at the entry point: the centre reaches every task
+        return point
 
     @staticmethod
     def _stop_times(

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 
 from dessim.errors import InputError
 from dessim.generate import random_scenario
+from dessim.kinematics import flight_distance
 from dessim.scenario_file import load_scenario
 from dessim.schedule import evaluate
 from planners import make_plan
@@ -170,8 +171,13 @@ def test_bad_parameters_are_input_errors() -> None:
         make_plan(scenario, "lee2016", {"last_two": "yes"})
 
 
-def test_single_cluster_stops_under_its_centre() -> None:
-    scenario = make_scenario([(30.0, 30.0, 2.0), (32.0, 30.0, 2.0)], range_=10.0)
-    plan = make_plan(scenario, "lee2016")
+def test_a_lone_cluster_stops_where_its_latest_arrival_is_earliest() -> None:
+    tasks = [(30.0, 30.0, 2.0), (32.0, 30.0, 2.0)]
+    slow_uav = make_scenario(tasks, range_=10.0)  # v_R 2 m/s ≪ v_C 10 m/s: drive to the centre
+    plan = make_plan(slow_uav, "lee2016")
     assert len(plan.stops) == 1
     assert plan.stops[0].position == pytest.approx((31.0, 30.0))
+    fast_uav = make_scenario(tasks, range_=10.0, speed=50.0, max_speed=1.0)
+    plan = make_plan(fast_uav, "lee2016")
+    flights = [flight_distance(plan.stops[0].position, t) for t in tasks]
+    assert max(flights) == pytest.approx(10.0)  # stops as soon as both are in range
