@@ -17,11 +17,19 @@ ENTRY_POINT_GROUP = "dessim.planners"
 
 
 def _builtins() -> list[type[Planner]]:
+    from planners.exact import ExactPlanner
     from planners.lee2016 import Lee2016Planner
     from planners.nearest import NearestPlanner
+    from planners.refine import RefinePlanner
     from planners.tsp import TSPPlanner
 
-    found: list[type[Planner]] = [Lee2016Planner, NearestPlanner, TSPPlanner]
+    found: list[type[Planner]] = [
+        Lee2016Planner,
+        NearestPlanner,
+        TSPPlanner,
+        RefinePlanner,
+        ExactPlanner,
+    ]
     return found
 
 

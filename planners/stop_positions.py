@@ -45,6 +45,8 @@ Group = tuple[int, ...]
 #: Stops are pulled into range with this relative slack on the squared reach, so that
 #: floating-point rounding never puts a flight beyond d_max.
 RANGE_SLACK = 1e-12
+#: A first stop this close (m) to the carrier's start is also tried exactly at the start.
+PIN_DISTANCE = 5.0
 
 
 @contextmanager
@@ -287,6 +289,9 @@ class _ChainProblem:
         self.speed = scenario.uav.speed
         self.range2 = scenario.uav.range**2
         self.size = 2 * len(self.free_index) + n + 1
+        self.lower = np.tril(np.ones((n, n))) / carrier.turn_rate
+        self.eye = np.eye(n)
+        self.columns = (2 * self.free_index[:, None] + np.array([0, 1])[None, :]).ravel()
         self._x: FloatArray | None = None
         self._values: FloatArray = np.empty(0)
         self._jacobian: FloatArray = np.empty((0, 0))
@@ -360,9 +365,8 @@ class _ChainProblem:
         gap = points[stop] - self.task_xy
         flight = np.sqrt(np.sum(gap**2, axis=1) + self.task_z2)
         finish = arrive[stop] + self.offsets + flight / self.speed
-        lower = np.tril(np.ones((n, n))) / self.omega
+        lower, eye, cols = self.lower, self.eye, self.columns
         m = len(stop)
-        cols = (2 * free[:, None] + np.array([0, 1])[None, :]).ravel()
 
         # Arrival rows: t - finish_q >= 0.
         d_flight = np.zeros((m, 2 * n))
@@ -378,7 +382,6 @@ class _ChainProblem:
             blocks_t.append(np.ones(1))
             values.append(np.array([t - arrive[-1] - self.chain.tail]))
         # Lifted turns: s_k - angle_k >= 0 and s_k + angle_k >= 0.
-        eye = np.eye(n)
         blocks_pos += [-d_angle, d_angle]
         blocks_lift += [eye, eye]
         blocks_t += [np.zeros(n), np.zeros(n)]
@@ -406,7 +409,9 @@ class _ChainProblem:
         return self._jacobian
 
 
-def optimise_chain(scenario: Scenario, chain: Chain, max_iterations: int = 100) -> FloatArray:
+def optimise_chain(
+    scenario: Scenario, chain: Chain, max_iterations: int = 100, tolerance: float = 1e-10
+) -> FloatArray:
     """Locally optimal positions (n, 2) of the chain's free stops, fixed ones unchanged.
 
     The start positions of free stops must reach their tasks: a result that SLSQP
@@ -424,7 +429,7 @@ def optimise_chain(scenario: Scenario, chain: Chain, max_iterations: int = 100) 
         jac=lambda x: objective,
         constraints=[{"type": "ineq", "fun": problem.constraints, "jac": problem.jacobian}],
         method="SLSQP",
-        options={"ftol": 1e-10, "maxiter": max_iterations},
+        options={"ftol": tolerance, "maxiter": max_iterations},
     )
     points = problem.positions(np.asarray(result.x, dtype=float))
     if not np.all(np.isfinite(points)):
@@ -443,8 +448,10 @@ def optimise_route(
     """Best positions for the whole route from several feasible start layouts.
 
     Each start is optimised with every stop free, and — when the first group can
-    be served from the carrier's start — once more with the first stop pinned
-    there (a zero-length first leg, which SLSQP cannot reach by itself). The
+    be served from the carrier's start and the first stop ends up within
+    :data:`PIN_DISTANCE` of it — once more with the first stop pinned there (a
+    zero-length first leg, which SLSQP cannot reach by itself: the drive time
+    has an infinite slope at 0 and the bearing is undefined). The
     starts themselves are candidates too, so the result is never worse than the
     best start. Returns (positions, exact makespan).
     """
@@ -455,18 +462,19 @@ def optimise_route(
     best = route_times(scenario, groups, best_points).makespan
     pin_first = reaches(scenario, groups[0], carrier.start)
     for start in starts:
-        layouts = [np.asarray(start, dtype=float)]
-        if pin_first:
-            pinned = np.array(start, dtype=float)
+        free = np.ones(count, dtype=bool)
+        layout = np.asarray(start, dtype=float)
+        chain = Chain(origin, carrier.heading, 0.0, tuple(groups), layout, free, -math.inf)
+        candidates = [layout, optimise_chain(scenario, chain, max_iterations)]
+        first_leg = min(float(np.hypot(*(c[0] - origin))) for c in candidates)
+        if pin_first and first_leg < PIN_DISTANCE:
+            pinned = np.array(candidates[1])
             pinned[0] = origin
-            layouts.append(pinned)
-        for index, layout in enumerate(layouts):
-            free = np.ones(count, dtype=bool)
-            if index == 1:
-                free[0] = False
-            chain = Chain(origin, carrier.heading, 0.0, tuple(groups), layout, free, -math.inf)
-            for candidate in (layout, optimise_chain(scenario, chain, max_iterations)):
-                value = route_times(scenario, groups, candidate).makespan
-                if value < best:
-                    best, best_points = value, np.array(candidate)
+            free[0] = False
+            chain = Chain(origin, carrier.heading, 0.0, tuple(groups), pinned, free, -math.inf)
+            candidates += [pinned, optimise_chain(scenario, chain, max_iterations)]
+        for candidate in candidates:
+            value = route_times(scenario, groups, candidate).makespan
+            if value < best:
+                best, best_points = value, np.array(candidate)
     return best_points, best

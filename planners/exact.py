@@ -1,0 +1,237 @@
+"""``exact``: branch and bound over every stop structure of a small mission.
+
+A structure is an ordered partition of the tasks into stops (which tasks share a
+stop, and the order of the stops). ``exact`` enumerates them depth first, one
+stop at a time, and for each complete structure optimises the stop positions
+continuously (:func:`planners.stop_positions.optimise_route`, SLSQP from two
+start layouts). Branches are cut with a lower bound that holds for every
+completion of a partial structure (see :func:`ExactSearch.extend`), against an
+incumbent from ``refine``.
+
+What it guarantees:
+
+- every ordered partition whose stops can each reach all their tasks is either
+  position-optimised or proven by a valid lower bound to be no better than the
+  incumbent;
+- the result is never worse than ``refine`` run with ``incumbent_iterations``
+  iterations, and so never worse than the best of lee2016, tsp and nearest;
+- it refuses missions of more than ``max_tasks`` tasks (default 7: 47,293
+  ordered partitions) with an :class:`~dessim.errors.InputError`.
+
+What it does NOT guarantee: global optimality. For a fixed structure the
+position problem is non-convex (turn angles, the concave drive time), and SLSQP
+finds a local optimum from each start, so the figure is the best known, not a
+certified optimum. With ``per_uav`` unloading the UAVs of a stop leave
+longest-flight-first at the found positions, which is optimal for those
+positions only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from dessim.errors import InputError
+from dessim.kinematics import drive_time
+from dessim.plan import Stop
+from dessim.scenario import Scenario
+from planners.base import PlannerParams
+from planners.refine import (
+    RefineParams,
+    best_baseline,
+    plan_makespan,
+    refine_route,
+    stops_in_range,
+)
+from planners.stop_positions import (
+    FloatArray,
+    Group,
+    minimax_point,
+    optimise_route,
+    retreat,
+    single_threaded,
+    unload_duration,
+    unloading_order,
+)
+
+
+@dataclass(frozen=True)
+class ExactParams(PlannerParams):
+    """``max_tasks``: refuse larger missions; ``incumbent_iterations``: refine iterations for
+    the first incumbent; ``position_iterations``: SLSQP iterations per structure and start."""
+
+    max_tasks: int = 7
+    incumbent_iterations: int = 300
+    position_iterations: int = 60
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.max_tasks < 1:
+            raise ValueError(f"max_tasks must be ≥ 1, got {self.max_tasks}")
+        if self.incumbent_iterations < 0 or self.position_iterations < 1:
+            raise ValueError("incumbent_iterations must be ≥ 0 and position_iterations ≥ 1")
+
+
+def members(mask: int) -> Group:
+    return tuple(q for q in range(mask.bit_length()) if mask >> q & 1)
+
+
+class ExactSearch:
+    """Depth-first branch and bound over ordered partitions (tasks as bit masks)."""
+
+    def __init__(self, scenario: Scenario, params: ExactParams) -> None:
+        self.scenario = scenario
+        self.params = params
+        carrier, uav = scenario.carrier, scenario.uav
+        tasks = scenario.task_array
+        m = scenario.task_count
+        self.m = m
+        xy, z = tasks[:, :2], tasks[:, 2]
+        self.z = z
+        reach = np.sqrt(np.maximum(uav.range**2 - z**2, 0.0))
+        centre_gap = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
+        # Least ground distance between any point that reaches task i and any that reaches j.
+        self.disc_gap = np.maximum(centre_gap - reach[:, None] - reach[None, :], 0.0)
+        start = np.asarray(carrier.start, dtype=float)
+        self.start_gap = np.maximum(np.hypot(*(xy - start).T) - reach, 0.0)
+        self.anchor: dict[int, FloatArray] = {}
+        self.spread: dict[int, float] = {}
+        for mask in sorted(range(1, 1 << m), key=lambda s: s.bit_count()):
+            group = members(mask)
+            if len(group) > 1:
+                if any((mask & ~(1 << q)) not in self.anchor for q in group):
+                    continue  # a sub-group already cannot share a stop
+                if np.any(self.disc_gap[np.ix_(group, group)] > 0.0):
+                    continue
+            point, farthest = minimax_point(scenario, group)
+            if farthest <= uav.range:
+                self.anchor[mask] = point
+                self.spread[mask] = farthest
+        self.groups_by_task: dict[int, list[int]] = {
+            q: sorted((s for s in self.anchor if s >> q & 1), key=lambda s: -s.bit_count())
+            for q in range(m)
+        }
+        self.incumbent = math.inf
+        self.best: list[Stop] = []
+        self.structures = 0
+        self.optimised = 0
+        self.pruned = 0
+
+    def offer(self, stops: list[Stop]) -> None:
+        if not stops_in_range(self.scenario, stops):
+            return
+        value = plan_makespan(self.scenario, stops)
+        if value < self.incumbent:
+            self.incumbent, self.best = value, stops
+
+    def stop_finish_bound(self, mask: int, arrive: float) -> float:
+        """Least latest-UAV-arrival of a stop serving ``mask`` that the carrier reaches at
+        ``arrive``: the first launch is τ after arrival, the longest flight is at least the
+        group's minimax flight, and (per_uav) the last UAV leaves after |group|·τ."""
+        carrier, speed = self.scenario.carrier, self.scenario.uav.speed
+        bound = arrive + carrier.unload_time + self.spread[mask] / speed
+        if carrier.unload == "per_uav":
+            group = members(mask)
+            bound = max(
+                bound,
+                arrive
+                + len(group) * carrier.unload_time
+                + float(self.z[list(group)].min()) / speed,
+            )
+        return bound
+
+    def extend(self, prefix: list[int], remaining: int, depart: float, finish: float) -> None:
+        """Try every feasible next stop after ``prefix`` (the carrier leaves its last stop
+        no earlier than ``depart``; the prefix's UAVs finish no earlier than ``finish``).
+
+        Lower bound for a child with next group S and tasks R left after it: the carrier
+        reaches S's stop no earlier than depart + drive_time(g), g the least distance
+        between the previous stop's and S's reach regions (drive time grows with distance,
+        and over several legs it is at least that of the straight run, by concavity);
+        every r in R is reached no earlier than S's departure plus the drive to r's reach
+        disc, one τ and its height z_r / v_R. Turns are bounded below by 0.
+        """
+        carrier = self.scenario.carrier
+        v_max, accel = carrier.max_speed, carrier.acceleration
+        last = prefix[-1] if prefix else 0
+        last_tasks = members(last)
+        candidates = [s for s in self.anchor if s & remaining == s]
+        for mask in candidates:
+            group = members(mask)
+            if prefix:
+                gap = float(self.disc_gap[np.ix_(last_tasks, group)].max())
+            else:
+                gap = float(self.start_gap[list(group)].max())
+            arrive = depart + drive_time(gap, v_max, accel)
+            bound = max(finish, self.stop_finish_bound(mask, arrive))
+            left = remaining & ~mask
+            leave = arrive + unload_duration(self.scenario, len(group))
+            if left:
+                rest = list(members(left))
+                gaps = self.disc_gap[np.ix_(group, rest)].max(axis=0)
+                for r, g in zip(rest, gaps, strict=True):
+                    reach_r = leave + drive_time(float(g), v_max, accel) + carrier.unload_time
+                    bound = max(bound, reach_r + float(self.z[r]) / self.scenario.uav.speed)
+            if bound >= self.incumbent - 1e-9:
+                self.pruned += 1
+                continue
+            structure = [*prefix, mask]
+            if left:
+                self.extend(structure, left, leave, bound)
+            else:
+                self.structures += 1
+                self.optimise(structure)
+
+    def optimise(self, structure: list[int]) -> None:
+        """Optimise the positions of one complete structure from two start layouts."""
+        scenario = self.scenario
+        groups = [members(mask) for mask in structure]
+        anchors = np.array([self.anchor[mask] for mask in structure])
+        pulled = anchors.copy()
+        previous = np.asarray(scenario.carrier.start, dtype=float)
+        for k, group in enumerate(groups):
+            pulled[k] = retreat(scenario, group, previous, anchors[k])
+            previous = pulled[k]
+        self.optimised += 1
+        positions, _ = optimise_route(
+            scenario, groups, [pulled, anchors], max_iterations=self.params.position_iterations
+        )
+        ordered = [unloading_order(scenario, g, p) for g, p in zip(groups, positions, strict=True)]
+        self.offer(
+            [Stop((float(p[0]), float(p[1])), g) for g, p in zip(ordered, positions, strict=True)]
+        )
+
+    def run(self) -> list[Stop]:
+        self.extend([], (1 << self.m) - 1, 0.0, 0.0)
+        return self.best
+
+
+class ExactPlanner:
+    name: ClassVar[str] = "exact"
+    description: ClassVar[str] = (
+        "reference for small missions (m ≤ max_tasks): branch and bound over all stop structures"
+    )
+    Params: ClassVar[type[PlannerParams]] = ExactParams
+
+    def stops(self, scenario: Scenario, params: PlannerParams) -> list[Stop]:
+        assert isinstance(params, ExactParams)
+        if scenario.task_count > params.max_tasks:
+            raise InputError(
+                "planner exact",
+                f"the scenario has {scenario.task_count} tasks, more than max_tasks="
+                f"{params.max_tasks} (the enumeration grows like the ordered Bell numbers; "
+                "use refine, or raise max_tasks)",
+                ["max_tasks"],
+            )
+        with single_threaded():
+            search = ExactSearch(scenario, params)
+            _, start = best_baseline(scenario)
+            search.offer(start)
+            found, _ = refine_route(
+                scenario, start, RefineParams(max_iterations=params.incumbent_iterations)
+            )
+            search.offer(found)
+            return search.run()

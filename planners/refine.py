@@ -1,0 +1,688 @@
+"""``refine``: local search on the true makespan, starting from the best baseline.
+
+The start is the best (noiseless makespan, eq. 2) of the registered baselines
+``lee2016``, ``tsp`` and ``nearest``. The search then changes the discrete
+structure — move a task to another stop, give a task its own stop, merge two
+stops, split a stop in two, move a stop elsewhere in the order (relocate), reverse
+a run of stops (2-opt) — and re-optimises the positions of the stops each move
+touches (:mod:`planners.stop_positions`, with the rest of the route fixed).
+A move is kept when it lowers the makespan, or leaves it unchanged and lowers the
+sum of the stops' finishing times (which keeps the search moving on plateaus
+where one early, long flight sets the makespan). After a run of failed moves the
+search restarts from a random perturbation of the best route (iterated local
+search). All random choices come from one ``numpy`` generator seeded with
+``seed``. Times in seconds, positions in metres.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from dessim.kinematics import within_range
+from dessim.plan import Plan, Stop
+from dessim.scenario import Scenario
+from dessim.schedule import evaluate
+from planners.base import PlannerParams
+from planners.geometry import nearest_reachable_point
+from planners.stop_positions import (
+    Chain,
+    FloatArray,
+    Group,
+    flights,
+    optimise_chain,
+    optimise_route,
+    retreat,
+    route_times,
+    single_threaded,
+    stop_lateness,
+    unloading_order,
+)
+
+#: The baselines refine starts from, when registered.
+BASELINES = ("lee2016", "tsp", "nearest")
+#: Routes up to this many stops get a whole-route position optimisation first.
+WHOLE_ROUTE_STOPS = 12
+#: Most free stops in one window re-optimisation.
+WINDOW_STOPS = 4
+#: A move whose quick makespan is worse by more than this (s) is not re-optimised.
+GATE = 0.5
+#: On short routes, moves whose quick makespan is within this fraction are re-optimised.
+SMALL_GATE = 1.0
+#: SLSQP iterations for a whole short route.
+WHOLE_ITERATIONS = 30
+#: SLSQP iterations for one window.
+WINDOW_ITERATIONS = 20
+#: Most tasks one ruin-and-recreate move takes out.
+RUIN_TASKS = 3
+#: How many nearby stops a move considers as partners.
+NEIGHBOURS = 5
+
+
+@dataclass(frozen=True)
+class RefineParams(PlannerParams):
+    """``time_limit`` s of search (ignored when ``max_iterations`` is set, so that a run is
+    reproducible whatever the machine); ``max_iterations`` move attempts; ``seed``."""
+
+    time_limit: float = 1.0
+    max_iterations: int | None = None
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not self.time_limit >= 0.0 or not math.isfinite(self.time_limit):
+            raise ValueError(f"time_limit must be a finite number ≥ 0, got {self.time_limit}")
+        if self.max_iterations is not None and self.max_iterations < 0:
+            raise ValueError(f"max_iterations must be ≥ 0, got {self.max_iterations}")
+
+
+@dataclass
+class Route:
+    """A structure with positions and each stop's lateness (mutable only inside refine)."""
+
+    groups: list[Group]
+    positions: FloatArray
+    lateness: FloatArray
+
+    def copy(self) -> Route:
+        return Route(list(self.groups), self.positions.copy(), self.lateness.copy())
+
+
+def route_from_stops(scenario: Scenario, stops: list[Stop]) -> Route:
+    groups = [tuple(stop.tasks) for stop in stops]
+    positions = np.array([stop.position for stop in stops], dtype=float).reshape(-1, 2)
+    lateness = np.array(
+        [stop_lateness(scenario, g, p) for g, p in zip(groups, positions, strict=True)]
+    )
+    return Route(groups, positions, lateness)
+
+
+def route_to_stops(route: Route) -> list[Stop]:
+    return [
+        Stop((float(p[0]), float(p[1])), tuple(g))
+        for g, p in zip(route.groups, route.positions, strict=True)
+    ]
+
+
+def plan_makespan(scenario: Scenario, stops: list[Stop]) -> float:
+    """The closed-form makespan (:func:`dessim.schedule.evaluate`), the one true score."""
+    return evaluate(scenario, Plan(scenario.name, "refine", tuple(stops))).makespan
+
+
+def stops_in_range(scenario: Scenario, stops: list[Stop]) -> bool:
+    return all(
+        within_range(float(d), scenario.uav.range)
+        for stop in stops
+        for d in flights(scenario, stop.tasks, stop.position)
+    )
+
+
+def best_baseline(scenario: Scenario) -> tuple[str, list[Stop]]:
+    """The registered baseline with the lowest makespan on ``scenario`` (margin applied)."""
+    from planners.registry import registry
+
+    planners = registry()
+    best: tuple[float, str, list[Stop]] | None = None
+    for name in BASELINES:
+        if name not in planners:
+            continue
+        planner = planners[name]
+        stops = planner().stops(scenario, planner.Params())
+        if not stops_in_range(scenario, stops):
+            continue
+        value = plan_makespan(scenario, stops)
+        if best is None or value < best[0]:
+            best = (value, name, stops)
+    if best is None:
+        raise RuntimeError("refine: no baseline planner produced a plan")
+    return best[1], best[2]
+
+
+class RouteSearch:
+    """The local search state: the scenario, the current route and its score."""
+
+    def __init__(self, scenario: Scenario, route: Route, rng: np.random.Generator) -> None:
+        self.scenario = scenario
+        self.rng = rng
+        self.xy = scenario.task_array[:, :2]
+        self.reach = np.sqrt(
+            np.maximum(scenario.uav.range**2 * (1.0 - 1e-12) - scenario.task_array[:, 2] ** 2, 0.0)
+        )
+        self.gate = GATE
+        self.current = route
+        self.score = self.measure(route)
+
+    # -- scoring ---------------------------------------------------------------
+
+    def measure(self, route: Route) -> tuple[float, float]:
+        """(makespan, sum of stop finishing times): lexicographic, lower is better."""
+        times = route_times(self.scenario, route.groups, route.positions, route.lateness)
+        finish = times.finish
+        return float(np.max(finish)), float(np.sum(finish))
+
+    def settle(self, route: Route, touched: list[int]) -> None:
+        """Re-order the touched stops' UAVs (per_uav) and refresh their lateness."""
+        for k in touched:
+            group = unloading_order(self.scenario, route.groups[k], route.positions[k])
+            route.groups[k] = group
+            route.lateness[k] = stop_lateness(self.scenario, group, route.positions[k])
+
+    def pulled(self, route: Route) -> Route:
+        """Each stop moved (within reach of its tasks) towards the one before it."""
+        result = route.copy()
+        previous = np.asarray(self.scenario.carrier.start, dtype=float)
+        for k, group in enumerate(route.groups):
+            result.positions[k] = retreat(self.scenario, group, previous, route.positions[k])
+            previous = result.positions[k]
+        self.settle(result, list(range(len(result.groups))))
+        return result
+
+    def optimise_whole(self, route: Route) -> Route:
+        """Re-optimise every stop position of a short route."""
+        pulled = route.positions.copy()
+        previous = np.asarray(self.scenario.carrier.start, dtype=float)
+        for k, group in enumerate(route.groups):
+            pulled[k] = retreat(self.scenario, group, previous, route.positions[k])
+            previous = pulled[k]
+        positions, _ = optimise_route(
+            self.scenario,
+            route.groups,
+            [route.positions, pulled],
+            max_iterations=WHOLE_ITERATIONS,
+        )
+        result = Route(list(route.groups), positions, route.lateness.copy())
+        self.settle(result, list(range(len(result.groups))))
+        return result
+
+    def optimise_window(self, route: Route, touched: list[int]) -> Route:
+        """Re-optimise the positions of the stops around ``touched``, the rest fixed."""
+        count = len(route.groups)
+        if not touched:
+            return route
+        first = max(min(touched) - 1, 0)
+        last_free = min(max(touched) + 1, count - 1, first + WINDOW_STOPS - 1)
+        last = min(last_free + 2, count - 1)
+        times = route_times(self.scenario, route.groups, route.positions, route.lateness)
+        carrier = self.scenario.carrier
+        if first == 0:
+            origin = np.asarray(carrier.start, dtype=float)
+            heading, clock = carrier.heading, 0.0
+        else:
+            origin = route.positions[first - 1]
+            heading, clock = float(times.heading[first - 1]), float(times.depart[first - 1])
+        tail = (
+            float(np.max(times.finish[last + 1 :]) - times.arrive[last])
+            if last < count - 1
+            else -math.inf
+        )
+        free = np.zeros(last - first + 1, dtype=bool)
+        free[: last_free - first + 1] = True
+        chain = Chain(
+            origin,
+            heading,
+            clock,
+            tuple(route.groups[first : last + 1]),
+            route.positions[first : last + 1].copy(),
+            free,
+            tail,
+        )
+        points = optimise_chain(
+            self.scenario, chain, max_iterations=WINDOW_ITERATIONS, tolerance=1e-7
+        )
+        result = route.copy()
+        result.positions[first : last + 1] = points
+        self.settle(result, list(range(first, last_free + 1)))
+        return result
+
+    def consider(self, candidate: Route, touched: list[int]) -> bool:
+        """Keep ``candidate`` (quick positions, then re-optimised) if it scores better."""
+        self.settle(candidate, touched)
+        quick = self.measure(candidate)
+        if quick < self.score:
+            self.current, self.score = candidate, quick
+            return True
+        small = len(candidate.groups) <= WHOLE_ROUTE_STOPS
+        gate = SMALL_GATE * self.score[0] if small else self.gate
+        if quick[0] > self.score[0] + gate:
+            return False
+        polished = (
+            self.optimise_whole(candidate) if small else self.optimise_window(candidate, touched)
+        )
+        score = self.measure(polished)
+        if score < self.score:
+            self.current, self.score = polished, score
+            return True
+        return False
+
+    # -- geometry helpers ------------------------------------------------------
+
+    def near_stops(self, point: FloatArray, exclude: int, count: int = NEIGHBOURS) -> list[int]:
+        gaps = np.hypot(*(self.current.positions - point).T)
+        if len(gaps) <= WHOLE_ROUTE_STOPS:
+            count = len(gaps)
+        if 0 <= exclude < len(gaps):
+            gaps[exclude] = np.inf
+        order = np.argsort(gaps, kind="stable")[:count]
+        return [int(k) for k in order if np.isfinite(gaps[k])]
+
+    def joined_position(self, group: Group, position: FloatArray, task: int) -> FloatArray | None:
+        """A position reaching ``group`` and ``task``: from ``position`` towards the task."""
+        if self.reaches_task(task, position):
+            return position
+        target = self.xy[task]
+        gap = float(np.hypot(*(position - target)))
+        toward = target + (position - target) * (self.reach[task] * (1.0 - 1e-9) / gap)
+        moved = retreat(self.scenario, group, toward, position)
+        return moved if self.reaches_task(task, moved) else None
+
+    def reaches_task(self, task: int, position: FloatArray) -> bool:
+        return bool(np.hypot(*(position - self.xy[task])) <= self.reach[task])
+
+    def common_position(
+        self, first: Group, at_first: FloatArray, second: Group, at_second: FloatArray
+    ) -> FloatArray | None:
+        """A point of the segment between two stops that reaches both groups, if any."""
+        span = float(np.hypot(*(at_second - at_first)))
+        if span == 0.0:
+            return at_first.copy()
+        reach_first = retreat(self.scenario, first, at_second, at_first)
+        reach_second = retreat(self.scenario, second, at_first, at_second)
+        high = float(np.hypot(*(reach_first - at_first))) / span
+        low = 1.0 - float(np.hypot(*(reach_second - at_second))) / span
+        if high < low:
+            return None
+        return np.asarray(at_first + 0.5 * (low + high) * (at_second - at_first))
+
+    # -- moves -----------------------------------------------------------------
+
+    def stop_of(self, task: int) -> int:
+        for k, group in enumerate(self.current.groups):
+            if task in group:
+                return k
+        raise KeyError(task)
+
+    def relocate_task(self) -> bool:
+        """Move one task to a nearby stop (its old stop disappears if left empty)."""
+        route = self.current
+        task = int(self.rng.integers(self.scenario.task_count))
+        source = self.stop_of(task)
+        for target in self.near_stops(self.xy[task], source):
+            position = self.joined_position(route.groups[target], route.positions[target], task)
+            if position is None:
+                continue
+            candidate = route.copy()
+            candidate.groups[target] = (*candidate.groups[target], task)
+            candidate.positions[target] = position
+            rest = tuple(q for q in candidate.groups[source] if q != task)
+            touched = [target]
+            if rest:
+                candidate.groups[source] = rest
+                touched.append(source)
+            else:
+                del candidate.groups[source]
+                candidate.positions = np.delete(candidate.positions, source, axis=0)
+                candidate.lateness = np.delete(candidate.lateness, source)
+                touched = [k - (k > source) for k in touched]
+                touched += [k for k in (source - 1, source) if 0 <= k < len(candidate.groups)]
+            if self.consider(candidate, sorted(set(touched))):
+                return True
+        return False
+
+    def isolate_task(self) -> bool:
+        """Serve one task from a stop of its own, next to its old stop."""
+        route = self.current
+        task = int(self.rng.integers(self.scenario.task_count))
+        source = self.stop_of(task)
+        if len(route.groups[source]) < 2:
+            return False
+        for slot in (source, source + 1):
+            before = (
+                route.positions[slot - 1]
+                if slot > 0
+                else np.asarray(self.scenario.carrier.start, dtype=float)
+            )
+            point = np.array(
+                nearest_reachable_point(
+                    (float(before[0]), float(before[1])),
+                    self.scenario.tasks[task],
+                    self.scenario.uav.range * (1.0 - 1e-12),
+                )
+            )
+            candidate = route.copy()
+            candidate.groups[source] = tuple(q for q in route.groups[source] if q != task)
+            candidate.groups.insert(slot, (task,))
+            candidate.positions = np.insert(candidate.positions, slot, point, axis=0)
+            candidate.lateness = np.insert(candidate.lateness, slot, 0.0)
+            moved_source = source + (slot <= source)
+            if self.consider(candidate, sorted({slot, moved_source})):
+                return True
+        return False
+
+    def merge_stops(self) -> bool:
+        """Serve two nearby stops' tasks from one stop."""
+        route = self.current
+        count = len(route.groups)
+        if count < 2:
+            return False
+        first = int(self.rng.integers(count))
+        for second in self.near_stops(route.positions[first], first, 3):
+            a, b = sorted((first, second))
+            point = self.common_position(
+                route.groups[a], route.positions[a], route.groups[b], route.positions[b]
+            )
+            if point is None:
+                continue
+            for keep in (a, b):
+                candidate = route.copy()
+                candidate.groups[keep] = route.groups[a] + route.groups[b]
+                candidate.positions[keep] = point
+                drop = b if keep == a else a
+                del candidate.groups[drop]
+                candidate.positions = np.delete(candidate.positions, drop, axis=0)
+                candidate.lateness = np.delete(candidate.lateness, drop)
+                index = keep - (drop < keep)
+                touched = {index} | {k for k in (drop - 1, drop) if 0 <= k < len(candidate.groups)}
+                if self.consider(candidate, sorted(touched)):
+                    return True
+        return False
+
+    def split_stop(self) -> bool:
+        """Split a stop's tasks in two by their two farthest-apart tasks."""
+        route = self.current
+        big = [k for k, g in enumerate(route.groups) if len(g) > 1]
+        if not big:
+            return False
+        k = big[int(self.rng.integers(len(big)))]
+        group = route.groups[k]
+        points = self.xy[list(group)]
+        gaps = np.hypot(
+            points[:, None, 0] - points[None, :, 0], points[:, None, 1] - points[None, :, 1]
+        )
+        i, j = np.unravel_index(int(np.argmax(gaps)), gaps.shape)
+        near_i = np.hypot(*(points - points[i]).T) <= np.hypot(*(points - points[j]).T)
+        parts = [
+            tuple(q for q, s in zip(group, near_i, strict=True) if s),
+            tuple(q for q, s in zip(group, near_i, strict=True) if not s),
+        ]
+        position = route.positions[k]
+        places = [
+            retreat(self.scenario, part, self.xy[list(part)].mean(axis=0), position)
+            for part in parts
+        ]
+        for order in ((0, 1), (1, 0)):
+            candidate = route.copy()
+            candidate.groups[k : k + 1] = [parts[order[0]], parts[order[1]]]
+            candidate.positions = np.insert(candidate.positions, k + 1, places[order[1]], axis=0)
+            candidate.positions[k] = places[order[0]]
+            candidate.lateness = np.insert(candidate.lateness, k, 0.0)
+            if self.consider(candidate, [k, k + 1]):
+                return True
+        return False
+
+    def relocate_stop(self) -> bool:
+        """Move one stop to just before or after one of its nearest stops."""
+        route = self.current
+        count = len(route.groups)
+        if count < 3:
+            return False
+        k = int(self.rng.integers(count))
+        for other in self.near_stops(route.positions[k], k, 3):
+            for slot in (other, other + 1):
+                if slot in (k, k + 1):
+                    continue
+                order = [s for s in range(count) if s != k]
+                insert_at = order.index(other) + (slot == other + 1)
+                order.insert(insert_at, k)
+                candidate = Route(
+                    [route.groups[s] for s in order],
+                    route.positions[order].copy(),
+                    route.lateness[order].copy(),
+                )
+                new_k = order.index(k)
+                touched = {new_k} | {order.index(s) for s in (k - 1, k + 1) if 0 <= s < count}
+                if self.consider(candidate, sorted(touched)):
+                    return True
+        return False
+
+    def reverse_run(self) -> bool:
+        """2-opt: reverse the stops between a stop and one of its nearest stops."""
+        route = self.current
+        count = len(route.groups)
+        if count < 3:
+            return False
+        k = int(self.rng.integers(count))
+        for other in self.near_stops(route.positions[k], k, 3):
+            a, b = sorted((k, other))
+            order = list(range(a)) + list(range(b, a - 1, -1)) + list(range(b + 1, count))
+            candidate = Route(
+                [route.groups[s] for s in order],
+                route.positions[order].copy(),
+                route.lateness[order].copy(),
+            )
+            if self.consider(candidate, [a, b]):
+                return True
+        return False
+
+    def polish(self) -> bool:
+        """Re-optimise the positions around the stop that finishes last, or a random one."""
+        route = self.current
+        count = len(route.groups)
+        times = route_times(self.scenario, route.groups, route.positions, route.lateness)
+        if self.rng.random() < 0.5:
+            k = int(np.argmax(times.finish))
+        else:
+            k = int(self.rng.integers(count))
+        if count <= WHOLE_ROUTE_STOPS:
+            candidate = self.optimise_whole(route)
+        else:
+            candidate = self.optimise_window(route, [max(k - 1, 0), min(k + 1, count - 1)])
+        score = self.measure(candidate)
+        if score < self.score:
+            self.current, self.score = candidate, score
+            return True
+        return False
+
+    def insert_task(self, route: Route, task: int) -> Route:
+        """Greedy insertion: the best (quick score) of joining each stop or a new stop anywhere."""
+        best: tuple[tuple[float, float], Route] | None = None
+        start = np.asarray(self.scenario.carrier.start, dtype=float)
+        count = len(route.groups)
+        options: list[Route] = []
+        for target in range(count):
+            position = self.joined_position(route.groups[target], route.positions[target], task)
+            if position is None:
+                continue
+            option = route.copy()
+            option.groups[target] = (*option.groups[target], task)
+            option.positions[target] = position
+            self.settle(option, [target])
+            options.append(option)
+        for slot in range(count + 1):
+            before = route.positions[slot - 1] if slot > 0 else start
+            point = np.array(
+                nearest_reachable_point(
+                    (float(before[0]), float(before[1])),
+                    self.scenario.tasks[task],
+                    self.scenario.uav.range * (1.0 - 1e-12),
+                )
+            )
+            option = route.copy()
+            option.groups.insert(slot, (task,))
+            option.positions = np.insert(option.positions, slot, point, axis=0)
+            option.lateness = np.insert(option.lateness, slot, 0.0)
+            self.settle(option, [slot])
+            options.append(option)
+        for option in options:
+            score = self.measure(option)
+            if best is None or score < best[0]:
+                best = (score, option)
+        assert best is not None
+        return best[1]
+
+    def ruin_recreate(self) -> bool:
+        """Take out a task and its nearest neighbours, then reinsert them greedily."""
+        route = self.current
+        m = self.scenario.task_count
+        seed = int(self.rng.integers(m))
+        size = min(m, 1 + int(self.rng.integers(RUIN_TASKS)))
+        gaps = np.hypot(*(self.xy - self.xy[seed]).T)
+        removed = [int(q) for q in np.argsort(gaps, kind="stable")[:size]]
+        kept = [
+            (tuple(q for q in g if q not in removed), p)
+            for g, p in zip(route.groups, route.positions, strict=True)
+        ]
+        kept = [(g, p) for g, p in kept if g]
+        if not kept:
+            return False
+        partial = Route(
+            [g for g, _ in kept],
+            np.array([p for _, p in kept], dtype=float),
+            np.zeros(len(kept)),
+        )
+        self.settle(partial, list(range(len(kept))))
+        self.rng.shuffle(removed)
+        for task in removed:
+            partial = self.insert_task(partial, task)
+        touched = [k for k, g in enumerate(partial.groups) if set(g) & set(removed)]
+        return self.consider(partial, touched)
+
+    def perturb(self, route: Route, moves: int) -> Route:
+        """A random kick from ``route``: a few random moves kept whatever their score
+        (a task to a random nearby stop, a stop to a random place in the order, a stop
+        split in two), then the positions re-optimised on short routes."""
+        kicked = route.copy()
+        for _ in range(moves):
+            kind = int(self.rng.integers(3))
+            count = len(kicked.groups)
+            if kind == 1 and count >= 2:
+                k, slot = (int(v) for v in self.rng.integers(count, size=2))
+                order = [s for s in range(count) if s != k]
+                order.insert(slot, k)
+                kicked = Route(
+                    [kicked.groups[s] for s in order],
+                    kicked.positions[order].copy(),
+                    kicked.lateness[order].copy(),
+                )
+                continue
+            big = [k for k, g in enumerate(kicked.groups) if len(g) > 1]
+            if kind == 2 and big:
+                k = big[int(self.rng.integers(len(big)))]
+                group = list(kicked.groups[k])
+                self.rng.shuffle(group)
+                cut = 1 + int(self.rng.integers(len(group) - 1))
+                kicked.groups[k : k + 1] = [tuple(group[:cut]), tuple(group[cut:])]
+                kicked.positions = np.insert(kicked.positions, k, kicked.positions[k], axis=0)
+                kicked.lateness = np.insert(kicked.lateness, k, 0.0)
+                continue
+            task = int(self.rng.integers(self.scenario.task_count))
+            source = next(k for k, g in enumerate(kicked.groups) if task in g)
+            gaps = np.hypot(*(kicked.positions - self.xy[task]).T)
+            gaps[source] = np.inf
+            options = [
+                int(k) for k in np.argsort(gaps, kind="stable")[:NEIGHBOURS] if np.isfinite(gaps[k])
+            ]
+            self.rng.shuffle(options)
+            for target in options:
+                position = self.joined_position(
+                    kicked.groups[target], kicked.positions[target], task
+                )
+                if position is None:
+                    continue
+                kicked.groups[target] = (*kicked.groups[target], task)
+                kicked.positions[target] = position
+                rest = tuple(q for q in kicked.groups[source] if q != task)
+                if rest:
+                    kicked.groups[source] = rest
+                else:
+                    del kicked.groups[source]
+                    kicked.positions = np.delete(kicked.positions, source, axis=0)
+                    kicked.lateness = np.delete(kicked.lateness, source)
+                break
+        self.settle(kicked, list(range(len(kicked.groups))))
+        if len(kicked.groups) <= WHOLE_ROUTE_STOPS:
+            kicked = self.optimise_whole(kicked)
+        return kicked
+
+
+MOVES = (
+    ("relocate_task", 3.0),
+    ("merge_stops", 2.0),
+    ("isolate_task", 1.0),
+    ("split_stop", 1.0),
+    ("relocate_stop", 1.0),
+    ("reverse_run", 1.0),
+    ("polish", 1.0),
+    ("ruin_recreate", 2.0),
+)
+
+
+def refine_route(
+    scenario: Scenario, start: list[Stop], params: RefineParams
+) -> tuple[list[Stop], dict[str, float]]:
+    """Run the search from ``start``; returns the best stops found and search figures."""
+    started = time.perf_counter()
+    rng = np.random.default_rng(params.seed)
+    route = route_from_stops(scenario, start)
+    if len(route.groups) <= WHOLE_ROUTE_STOPS:
+        positions, _ = optimise_route(scenario, route.groups, [route.positions], max_iterations=60)
+        route = Route(route.groups, positions, route.lateness.copy())
+        route.lateness = np.array(
+            [stop_lateness(scenario, g, p) for g, p in zip(route.groups, positions, strict=True)]
+        )
+    search = RouteSearch(scenario, route, rng)
+    best, best_score = search.current.copy(), search.score
+    names = [name for name, _ in MOVES]
+    weights = np.array([w for _, w in MOVES])
+    weights /= weights.sum()
+    stale_limit = 3 * len(route.groups) + 30
+    stale = iterations = accepted = restarts = 0
+    while True:
+        if params.max_iterations is not None:
+            if iterations >= params.max_iterations:
+                break
+        elif time.perf_counter() - started >= params.time_limit:
+            break
+        iterations += 1
+        move = names[int(rng.choice(len(names), p=weights))]
+        if getattr(search, move)():
+            accepted += 1
+            stale = 0
+            if search.score < best_score:
+                best, best_score = search.current.copy(), search.score
+        else:
+            stale += 1
+        if stale >= stale_limit:
+            restarts += 1
+            stale = 0
+            kicked = search.perturb(best, 1 + int(rng.integers(3)))
+            search.current, search.score = kicked, search.measure(kicked)
+    stops = route_to_stops(best)
+    figures = {
+        "iterations": float(iterations),
+        "accepted": float(accepted),
+        "restarts": float(restarts),
+    }
+    return stops, figures
+
+
+class RefinePlanner:
+    name: ClassVar[str] = "refine"
+    description: ClassVar[str] = (
+        "best of lee2016/tsp/nearest, improved by local search on the true makespan"
+    )
+    Params: ClassVar[type[PlannerParams]] = RefineParams
+
+    def stops(self, scenario: Scenario, params: PlannerParams) -> list[Stop]:
+        assert isinstance(params, RefineParams)
+        with single_threaded():
+            _, start = best_baseline(scenario)
+            found, _ = refine_route(scenario, start, params)
+            if stops_in_range(scenario, found) and plan_makespan(scenario, found) < plan_makespan(
+                scenario, start
+            ):
+                return found
+            return start
