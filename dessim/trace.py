@@ -286,6 +286,8 @@ class _UAVTrack:
     energy: float = 1.0
     transform: FrameTransform = dataclasses.field(default_factory=FrameTransform)
     start_point: Point3 = dataclasses.field(default_factory=Point3)
+    body: SceneEntity = dataclasses.field(default_factory=SceneEntity)
+    body_state: str = ""
 
     def set_pose_template(self, heading: float) -> None:
         """Fix the parts of this UAV's ``world → uav/N`` transform that do not change."""
@@ -297,13 +299,14 @@ class _UAVTrack:
 
 @dataclass(frozen=True)
 class _Finished:
-    """A UAV whose flight is over: its straight path and whether it reached its task."""
+    """A UAV whose flight is over, as drawn: its straight path and its end marker."""
 
     uav: int
-    task: int
-    start: Point3D
-    end: Point3D
-    arrived: bool
+    segment: tuple[Point3, Point3]
+    colour: Color
+    spheres: tuple[SpherePrimitive, ...] = ()
+    cubes: tuple[CubePrimitive, ...] = ()
+    texts: tuple[TextPrimitive, ...] = ()
 
 
 class TraceWriter:
@@ -606,18 +609,13 @@ class TraceWriter:
         rotation = tf.rotation
         rotation.z, rotation.w = math.sin(0.5 * heading), math.cos(0.5 * heading)
 
-    def _uav_bodies(self, ns: int) -> SceneUpdate:
-        """Every UAV being unloaded or flying, drawn in its own frame (replaces the last set)."""
-        s = self._scale
-        stamp = _stamp(ns)
-        update = SceneUpdate()
-        update.deletions.append(SceneEntityDeletion(timestamp=stamp, type=SceneEntityDeletion.ALL))
-        for uav in sorted(self._active):
-            track = self._active[uav]
+    def _body(self, track: _UAVTrack) -> SceneEntity:
+        """The UAV's marker in its own frame, for its current state (built once per state)."""
+        if track.body_state != track.state:
+            s = self._scale
             colour = _FLYING if track.state == "flying" else _UNLOADING
-            body = update.entities.add(
-                timestamp=stamp, frame_id=uav_frame(uav), id=uav_frame(uav), frame_locked=True
-            )
+            frame = uav_frame(track.uav)
+            body = SceneEntity(frame_id=frame, id=frame, frame_locked=True)
             body.cubes.append(
                 CubePrimitive(
                     pose=_IDENTITY, size=Vector3(x=0.6 * s, y=0.6 * s, z=0.2 * s), color=colour
@@ -630,51 +628,63 @@ class TraceWriter:
                     font_size=12.0,
                     scale_invariant=True,
                     color=colour,
-                    text=f"uav/{uav} → T{track.task}",
+                    text=f"{frame} → T{track.task}",
                 )
             )
+            track.body, track.body_state = body, track.state
+        return track.body
+
+    def _uav_bodies(self, ns: int) -> SceneUpdate:
+        """Every UAV being unloaded or flying, drawn in its own frame (replaces the last set)."""
+        stamp = _stamp(ns)
+        update = SceneUpdate()
+        update.deletions.append(SceneEntityDeletion(timestamp=stamp, type=SceneEntityDeletion.ALL))
+        entities = update.entities
+        for uav in sorted(self._active):
+            entity = entities.add()
+            entity.CopyFrom(self._body(self._active[uav]))
+            entity.timestamp.CopyFrom(stamp)
         return update
+
+    def _finished(self, track: _UAVTrack, arrived: bool) -> _Finished:
+        """The drawing of a flight that has just ended, kept for every later keyframe."""
+        s = self._scale
+        end = track.position
+        if arrived:
+            # the task marker turns green once its UAV is there
+            sphere = SpherePrimitive(
+                pose=_pose(*end), size=Vector3(x=1.0 * s, y=1.0 * s, z=1.0 * s), color=_ARRIVED
+            )
+            return _Finished(track.uav, (track.start_point, _point(end)), _ARRIVED, (sphere,))
+        # the UAV turns red where it ran dry
+        cube = CubePrimitive(
+            pose=_pose(*end), size=Vector3(x=0.8 * s, y=0.8 * s, z=0.3 * s), color=_DEPLETED
+        )
+        text = TextPrimitive(
+            pose=_pose(end[0], end[1], end[2] + 0.8 * s),
+            billboard=True,
+            font_size=13.0,
+            scale_invariant=True,
+            color=_DEPLETED,
+            text=f"uav/{track.uav} ran dry (task {track.task})",
+        )
+        return _Finished(
+            track.uav, (track.start_point, _point(end)), _DEPLETED, (), (cube,), (text,)
+        )
 
     def _finished_entity(self, ns: int, entity_id: str, items: list[_Finished]) -> SceneEntity:
         """All finished flights of ``items`` in one entity: paths, reached tasks, dry UAVs."""
-        s = self._scale
         entity = SceneEntity(timestamp=_stamp(ns), frame_id=WORLD, id=entity_id)
         if not items:
             return entity
-        line = entity.lines.add(type=LinePrimitive.LINE_LIST, pose=_IDENTITY, thickness=0.08 * s)
-        for item in items:
-            colour = _ARRIVED if item.arrived else _DEPLETED
-            line.points.add(x=item.start[0], y=item.start[1], z=item.start[2])
-            line.points.add(x=item.end[0], y=item.end[1], z=item.end[2])
-            line.colors.extend((colour, colour))
-            if item.arrived:
-                # the task marker turns green once its UAV is there
-                entity.spheres.append(
-                    SpherePrimitive(
-                        pose=_pose(*item.end),
-                        size=Vector3(x=1.0 * s, y=1.0 * s, z=1.0 * s),
-                        color=_ARRIVED,
-                    )
-                )
-            else:
-                # the UAV turns red where it ran dry
-                entity.cubes.append(
-                    CubePrimitive(
-                        pose=_pose(*item.end),
-                        size=Vector3(x=0.8 * s, y=0.8 * s, z=0.3 * s),
-                        color=_DEPLETED,
-                    )
-                )
-                entity.texts.append(
-                    TextPrimitive(
-                        pose=_pose(item.end[0], item.end[1], item.end[2] + 0.8 * s),
-                        billboard=True,
-                        font_size=13.0,
-                        scale_invariant=True,
-                        color=_DEPLETED,
-                        text=f"uav/{item.uav} ran dry (task {item.task})",
-                    )
-                )
+        line = entity.lines.add(
+            type=LinePrimitive.LINE_LIST, pose=_IDENTITY, thickness=0.08 * self._scale
+        )
+        line.points.extend(point for item in items for point in item.segment)
+        line.colors.extend(item.colour for item in items for _ in item.segment)
+        entity.spheres.extend(sphere for item in items for sphere in item.spheres)
+        entity.cubes.extend(cube for item in items for cube in item.cubes)
+        entity.texts.extend(text for item in items for text in item.texts)
         return entity
 
     def _write_finished(self, ns: int) -> None:
@@ -851,9 +861,7 @@ class TraceWriter:
             self._set_state(track, "arrived" if kind == "arrival" else "depleted")
             self._active.pop(track.uav, None)
             self._finished_now.append(track.uav)
-            self._recent.append(
-                _Finished(track.uav, track.task, track.start, track.position, kind == "arrival")
-            )
+            self._recent.append(self._finished(track, kind == "arrival"))
         elif kind == "end":
             self._phase = "done"
         stamp = _stamp(ns)
