@@ -283,7 +283,7 @@ def render_trace(
         raise InputError(
             str(output), f"unknown picture type {suffix or '(none)'!r}; use .png or .gif"
         )
-    if frames < 2:
+    if suffix == ".gif" and frames < 2:
         raise InputError("--frames", f"a GIF needs at least 2 frames, not {frames}")
     trace = load_trace(trace_path)
     figure = Figure(figsize=(7.0, 6.4), layout="constrained")

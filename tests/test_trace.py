@@ -389,6 +389,8 @@ def test_bad_render_and_trace_options_exit_2(
     path = fig7_trace[0]
     assert main(["trace", "render", str(path), "-o", str(tmp_path / "x.jpg")]) == 2
     assert ".png or .gif" in _one_line_error(capsys)
+    assert main(["trace", "render", str(path), "-o", str(tmp_path / "x.gif"), "--frames", "1"]) == 2
+    assert "at least 2 frames" in _one_line_error(capsys)
     assert main(["trace", "render", str(path), "-o", str(tmp_path / "no" / "x.png")]) == 2
     assert "cannot write" in _one_line_error(capsys)
     assert main(["trace", "events", str(path), "--csv", str(tmp_path / "no" / "e.csv")]) == 2
