@@ -312,8 +312,9 @@ class _Finished:
 class TraceWriter:
     """Write one mission's events as an MCAP trace; pass :meth:`observe` to ``simulate``.
 
-    ``rate`` is the sampling rate in Hz of simulation time between events. Call
-    :meth:`close` with the outcome once the simulation has returned.
+    ``rate`` is the sampling rate in Hz of simulation time between events; ``run``
+    adds entries (e.g. a study's cell and replication) to the ``run`` metadata
+    record. Call :meth:`close` with the outcome once the simulation has returned.
     """
 
     def __init__(
@@ -325,6 +326,7 @@ class TraceWriter:
         seed: int,
         noise: NoiseSpec,
         rate: float = 10.0,
+        run: Mapping[str, str] | None = None,
     ) -> None:
         if not (math.isfinite(rate) and rate > 0.0):
             raise InputError("--trace-rate", f"must be a positive number of Hz, not {rate}")
@@ -370,7 +372,7 @@ class TraceWriter:
         self._last_sample_ns = -1
         self._scale = self._marker_scale()
 
-        self._write_metadata(seed, noise, rate, __version__)
+        self._write_metadata(seed, noise, rate, __version__, dict(run or {}))
         self._register_channels()
         self._write_static(0)
         self._write_carrier_scene(0)
@@ -424,7 +426,9 @@ class TraceWriter:
             sequence=sequence,
         )
 
-    def _write_metadata(self, seed: int, noise: NoiseSpec, rate: float, version: str) -> None:
+    def _write_metadata(
+        self, seed: int, noise: NoiseSpec, rate: float, version: str, run: dict[str, str]
+    ) -> None:
         scenario_yaml = yaml.safe_dump(
             scenario_to_mapping(self.scenario), sort_keys=False, default_flow_style=None
         )
@@ -443,6 +447,7 @@ class TraceWriter:
                 "dessim_version": version,
                 "epoch": EPOCH,
                 "frame": f"{WORLD}: x, y metres on the ground, z up",
+                **{str(key): str(value) for key, value in run.items()},
             },
         )
 

@@ -276,6 +276,17 @@ def test_failed_mission_is_traced_to_the_moment_of_failure(tmp_path: Path) -> No
     assert levels[-1] == 4  # mission end, failed: ERROR
 
 
+def test_run_metadata_takes_extra_entries(fig7: tuple[Scenario, Plan], tmp_path: Path) -> None:
+    scenario, plan = fig7
+    path = tmp_path / "study.mcap"
+    writer = TraceWriter(
+        path, scenario, plan, seed=5, noise=NO_NOISE, run={"cell": "2", "replication": "17"}
+    )
+    writer.close(simulate(scenario, plan, None, [writer.observe]))
+    run = read_all(path).metadata["run"]
+    assert (run["cell"], run["replication"], run["seed"]) == ("2", "17", "5")
+
+
 def test_same_seed_same_bytes(tmp_path: Path) -> None:
     scenario, plan, _ = _endurance_failure()
     noise = NoiseSpec(
