@@ -25,7 +25,7 @@ def run_study_command(args: argparse.Namespace) -> int:
 def run_report_command(args: argparse.Namespace) -> int:
     from studies.report import rebuild_report
 
-    path = rebuild_report(args.directory)
+    path = rebuild_report(args.directory, args.workers)
     print(f"report written to {path}")
     return 0
 
@@ -52,4 +52,7 @@ def register(subparsers: Any) -> None:
 
     report = subparsers.add_parser("report", help="rebuild a study's report from its stored runs")
     report.add_argument("directory", metavar="DIR", help="a study's results directory")
+    report.add_argument(
+        "--workers", type=int, metavar="N", help="processes drawing plan plots (default: all cores)"
+    )
     report.set_defaults(handler=run_report_command)

@@ -13,7 +13,7 @@ the number of UAVs that ran dry.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
+from dessim.errors import InputError
 from dessim.noise import FactorBlock, Factors, NoiseSpec
 from dessim.plan import Plan
 from dessim.scenario import Scenario
@@ -84,6 +85,39 @@ class BlockRuns:
     carrier_distance: np.ndarray[Any, np.dtype[np.float64]]
     success: np.ndarray[Any, np.dtype[np.bool_]]
     failed_uavs: np.ndarray[Any, np.dtype[np.int64]]
+
+
+@dataclass(frozen=True)
+class PlanTask:
+    """Plan one cell with one planner entry (planning runs on the executor too)."""
+
+    cell: int
+    entry: int
+    planner: str
+    params: Mapping[str, Any]
+    scenario: Scenario
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """A plan, or the one-line problem (bad input) that stopped the planner."""
+
+    cell: int
+    entry: int
+    plan: Plan | None
+    problem: str | None = None
+
+
+def plan_cell(task: PlanTask) -> PlanResult:
+    """Plan one cell; bad input is returned as text (exceptions with fields do not
+    survive the trip back from a worker process intact)."""
+    from planners import make_plan
+
+    try:
+        plan = make_plan(task.scenario, task.planner, task.params)
+    except InputError as error:
+        return PlanResult(task.cell, task.entry, None, error.problem)
+    return PlanResult(task.cell, task.entry, plan)
 
 
 def _simpy_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockRuns:

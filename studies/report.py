@@ -7,6 +7,7 @@ report without simulating anything. Times are seconds, distances metres.
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import itertools
 import math
@@ -18,7 +19,10 @@ import matplotlib.pyplot as plt
 import pandas as pd
 import yaml
 
+from dessim.plan import load_plan
+from dessim.scenario import Scenario
 from studies import plots
+from studies.executors import LocalPoolExecutor, available_cores
 from studies.grid import Cell, cells
 from studies.spec import StudySpec, load_study
 from studies.stats import compare, summarise
@@ -120,24 +124,40 @@ def draw_figures(
     return figures
 
 
-def draw_plan_figures(
-    store: ResultsStore, spec: StudySpec, study_cells: Sequence[Cell]
-) -> list[tuple[str, str, str]]:
-    """The plan plot of every planner at every cell: (cell, planner, relative path)."""
+def _save_plan_figure(job: tuple[Scenario, Path, Path]) -> None:
     from dessim.plots import (  # type: ignore[import-not-found, unused-ignore]
         save_plan_figure,  # the plan plot lives with the mission model
     )
 
+    scenario, plan_path, png_path = job
+    save_plan_figure(scenario, load_plan(plan_path), png_path)
+    plt.close("all")
+
+
+def draw_plan_figures(
+    store: ResultsStore, spec: StudySpec, study_cells: Sequence[Cell], workers: int | None = None
+) -> list[tuple[str, str, str]]:
+    """The plan plot of every planner at every cell: (cell, planner, relative path).
+
+    A plan figure (3D and top view) takes a good part of a second to render, so they are
+    drawn on ``workers`` processes (default all cores)."""
     directory = store.plots / "plans"
     directory.mkdir(parents=True, exist_ok=True)
+    jobs: list[tuple[Scenario, Path, Path]] = []
     drawn = []
     for cell in study_cells:
         for label in spec.labels:
-            plan = store.load_plan(cell.label, label)
-            path = directory / f"{cell.label}-{label}.png"
-            save_plan_figure(cell.scenario, plan, path)
-            plt.close("all")
-            drawn.append((cell.label, label, f"plots/plans/{path.name}"))
+            png = directory / f"{cell.label}-{label}.png"
+            jobs.append((cell.scenario, store.plan_path(cell.label, label), png))
+            drawn.append((cell.label, label, f"plots/plans/{png.name}"))
+    count = min(workers or available_cores(), len(jobs))
+    if count <= 1:
+        for job in jobs:
+            _save_plan_figure(job)
+    else:
+        with contextlib.closing(LocalPoolExecutor(count)) as pool:
+            for _ in pool.run(_save_plan_figure, jobs):
+                pass
     return drawn
 
 
@@ -274,17 +294,29 @@ def render_report(
     return "\n".join(lines)
 
 
-def write_report(
-    store: ResultsStore, spec: StudySpec, study_cells: Sequence[Cell], runs: pd.DataFrame
-) -> Path:
-    """Write summary.csv, comparisons.csv, the plots and report.md; returns report.md."""
+def write_statistics(
+    store: ResultsStore, spec: StudySpec, runs: pd.DataFrame
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Write summary.csv and comparisons.csv; returns (summary, comparisons)."""
     summary = summarise(runs, spec.sweep_paths, spec.labels)
     comparisons = compare(runs, spec.sweep_paths, spec.labels)
     store.write_csv(SUMMARY_FILE, summary)
     store.write_csv(COMPARISONS_FILE, comparisons)
+    return summary, comparisons
+
+
+def write_report(
+    store: ResultsStore,
+    spec: StudySpec,
+    study_cells: Sequence[Cell],
+    runs: pd.DataFrame,
+    workers: int | None = None,
+) -> Path:
+    """Write summary.csv, comparisons.csv, the plots and report.md; returns report.md."""
+    summary, comparisons = write_statistics(store, spec, runs)
     figures = draw_figures(store, spec, study_cells, summary, runs)
     plan_figures = (
-        draw_plan_figures(store, spec, study_cells)
+        draw_plan_figures(store, spec, study_cells, workers)
         if importlib.util.find_spec("dessim.plots") is not None
         else []
     )
@@ -298,8 +330,8 @@ def write_report(
     return path
 
 
-def rebuild_report(root: str | Path) -> Path:
+def rebuild_report(root: str | Path, workers: int | None = None) -> Path:
     """``dessim report DIR``: recompute the statistics, plots and report from stored runs."""
     store = ResultsStore.existing(Path(root))
     spec = load_study(store.study_file)
-    return write_report(store, spec, cells(spec), store.read_runs())
+    return write_report(store, spec, cells(spec), store.read_runs(), workers)

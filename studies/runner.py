@@ -1,6 +1,6 @@
 """Running a study end to end: plan every cell, simulate the missing chunks, store, report.
 
-Each planner plans once per cell (plans are deterministic); the chunks still
+Each planner plans once per cell (in parallel on the executor); the chunks still
 missing from the results directory are sent to the executor, and each finished
 chunk is written as it arrives, so an interrupted study resumes where it
 stopped. When every run is stored the parts are joined into runs.parquet and
@@ -16,11 +16,11 @@ from pathlib import Path
 
 from dessim.errors import InputError
 from dessim.plan import Plan
-from studies.engines import ChunkTask, run_chunk
-from studies.executors import make_executor
+from studies.engines import ChunkTask, PlanTask, plan_cell, run_chunk
+from studies.executors import Executor, make_executor
 from studies.grid import Cell, block_rows, cells, chunk_blocks
 from studies.progress import Progress
-from studies.report import write_report
+from studies.report import write_report, write_statistics
 from studies.spec import StudySpec
 from studies.store import ResultsStore, missing_blocks
 
@@ -40,33 +40,37 @@ class StudyRun:
 
 
 def plan_cells(
-    spec: StudySpec, study_cells: list[Cell], stored: ResultsStore | None = None
+    spec: StudySpec,
+    study_cells: list[Cell],
+    executor: Executor,
+    stored: ResultsStore | None = None,
 ) -> list[list[Plan]]:
-    """Every planner's plan at every cell; a cell a planner cannot plan is an InputError.
+    """Every planner's plan at every cell, planned in parallel on ``executor``; a cell a
+    planner cannot plan is an InputError.
 
-    With ``stored`` (a resume) the plans already in its plans/ are reused, so the runs
-    of a resumed study all simulate the same plans even if a planner is time-limited.
+    With ``stored`` (a resume) the plans already in its plans/ are reused, so every run
+    of a resumed study simulates the same plans even if a planner is time-limited.
     """
-    from planners import make_plan
-
-    plans: list[list[Plan]] = []
+    plans: dict[tuple[int, int], Plan] = {}
+    jobs: list[PlanTask] = []
     for cell in study_cells:
-        row = []
-        for entry, params in zip(spec.planners, cell.params, strict=True):
+        for index, (entry, params) in enumerate(zip(spec.planners, cell.params, strict=True)):
             if stored is not None and stored.plan_path(cell.label, entry.label).is_file():
-                row.append(stored.load_plan(cell.label, entry.label))
-                continue
-            try:
-                plan = make_plan(cell.scenario, entry.name, params, spec.source)
-            except InputError as error:
-                raise InputError(
-                    spec.source,
-                    f"planner {entry.label} at {cell.describe()}: {error.problem}",
-                    ["planners"],
-                ) from None
-            row.append(plan)
-        plans.append(row)
-    return plans
+                plans[cell.index, index] = stored.load_plan(cell.label, entry.label)
+            else:
+                jobs.append(PlanTask(cell.index, index, entry.name, params, cell.scenario))
+    for result in executor.run(plan_cell, jobs):
+        if result.plan is None:
+            cell = study_cells[result.cell]
+            raise InputError(
+                spec.source,
+                f"planner {spec.labels[result.entry]} at {cell.describe()}: {result.problem}",
+                ["planners", result.entry],
+            )
+        plans[result.cell, result.entry] = result.plan
+    return [
+        [plans[cell.index, index] for index in range(len(spec.planners))] for cell in study_cells
+    ]
 
 
 def run_study(
@@ -81,6 +85,9 @@ def run_study(
     progress: bool = True,
 ) -> StudyRun:
     """Run (or resume) a study into ``out`` (default ``results/<name>``).
+
+    The runs and summary.csv/comparisons.csv are always written; ``report=False`` skips
+    the plots and report.md (``dessim report DIR`` draws them later).
 
     ``scheduler`` (or the study's ``executor:``) is a Dask scheduler address; without
     one the chunks run on a local pool of ``workers`` processes (default all cores).
@@ -99,48 +106,53 @@ def run_study(
     }
     ResultsStore.check_target(root, spec, resume=resume, force=force)
     previous = ResultsStore(root) if resume else None
-    plans = plan_cells(spec, study_cells, previous)  # before touching the output directory
-    store = ResultsStore.prepare(root, spec, provenance, resume=resume, force=force)
-    for cell, row in zip(study_cells, plans, strict=True):
-        for label, plan in zip(spec.labels, row, strict=True):
-            store.save_plan(cell.label, label, plan)
-    done = store.done_blocks()
+    done = previous.done_blocks() if previous is not None else set()
     missing = missing_blocks(spec, len(study_cells), done)
+    plan_jobs = len(study_cells) * len(spec.planners)
     total = len(study_cells) * len(spec.planners) * spec.replications
     already = sum(block_rows(spec.replications, b) for c, b in done if c < len(study_cells))
+    executor = make_executor(workers, address, max(len(missing), plan_jobs))
     meter = Progress(spec.name, total, already * len(spec.planners), enabled=progress)
-    executor = make_executor(workers, address, len(missing))
-    tasks = [
-        ChunkTask(
-            cell=cell,
-            cell_label=study_cells[cell].label,
-            values=study_cells[cell].values,
-            blocks=blocks,
-            scenario=study_cells[cell].scenario,
-            noise=study_cells[cell].noise,
-            labels=spec.labels,
-            plans=tuple(plans[cell]),
-            seed=spec.seed,
-            replications=spec.replications,
-            engine=spec.engine,
-            trace_replications=spec.trace_replications,
-            trace_dir=str(store.traces) if spec.trace_replications else None,
-        )
-        for cell, blocks in chunk_blocks(missing, executor.blocks_per_chunk)
-    ]
-    computed = 0
-    try:
-        with contextlib.closing(executor):
+    with contextlib.closing(executor):
+        plans = plan_cells(spec, study_cells, executor, previous)  # before writing anything
+        store = ResultsStore.prepare(root, spec, provenance, resume=resume, force=force)
+        for cell, row in zip(study_cells, plans, strict=True):
+            for label, plan in zip(spec.labels, row, strict=True):
+                store.save_plan(cell.label, label, plan)
+        tasks = [
+            ChunkTask(
+                cell=cell,
+                cell_label=study_cells[cell].label,
+                values=study_cells[cell].values,
+                blocks=blocks,
+                scenario=study_cells[cell].scenario,
+                noise=study_cells[cell].noise,
+                labels=spec.labels,
+                plans=tuple(plans[cell]),
+                seed=spec.seed,
+                replications=spec.replications,
+                engine=spec.engine,
+                trace_replications=spec.trace_replications,
+                trace_dir=str(store.traces) if spec.trace_replications else None,
+            )
+            for cell, blocks in chunk_blocks(missing, executor.blocks_per_chunk)
+        ]
+        computed = 0
+        try:
             for result in executor.run(run_chunk, tasks):
                 store.write_part(result)
                 computed += len(result.rows)
                 meter.update(len(result.rows))
-    except KeyboardInterrupt:
-        meter.close(f"{spec.name}: interrupted; continue with --resume --out {root}")
-        raise
+        except KeyboardInterrupt:
+            meter.close(f"{spec.name}: interrupted; continue with --resume --out {root}")
+            raise
     meter.finish_bar()
     runs = store.collect_runs(spec, len(study_cells))
-    report_path = write_report(store, spec, study_cells, runs) if report else None
+    if report:
+        report_path: Path | None = write_report(store, spec, study_cells, runs, workers)
+    else:
+        write_statistics(store, spec, runs)
+        report_path = None
     where = str(report_path) if report_path is not None else str(root)
     meter.close(meter.summary(where))
     return StudyRun(root, len(runs), computed, meter.elapsed, executor.description, report_path)

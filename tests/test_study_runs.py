@@ -26,10 +26,10 @@ NOISE = {
 }
 #: Every built-in planner present (lee2016 and tsp join nearest when registered), plus
 #: nearest with a margin so a paired comparison always exists.
-PLANNERS: list[Any] = [name for name in ("lee2016", "tsp", "refine") if name in planner_names()] + [
-    "nearest",
-    {"name": "nearest", "params": {"margin": 0.1}, "label": "nearest-m10"},
-]
+PLANNERS: list[Any] = [name for name in ("lee2016", "tsp") if name in planner_names()]
+if "refine" in planner_names():  # an iteration limit, not a time limit: reproducible plans
+    PLANNERS.append({"name": "refine", "params": {"max_iterations": 20}})
+PLANNERS += ["nearest", {"name": "nearest", "params": {"margin": 0.1}, "label": "nearest-m10"}]
 
 
 def study(**changes: Any) -> StudySpec:
@@ -49,10 +49,10 @@ def study(**changes: Any) -> StudySpec:
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, pd.DataFrame]:
-    """One in-process run with the report, shared by the tests that read its outputs."""
+    """One in-process run (no plots), shared by the tests that read its outputs."""
     out = tmp_path_factory.mktemp("reference")
     spec = study(traces={"replications": [0, 290]})
-    result = run_study(spec, out, workers=1, progress=False)
+    result = run_study(spec, out, workers=1, report=False, progress=False)
     return out, pd.read_parquet(out / "runs.parquet").assign(_run=result.runs)
 
 
@@ -91,7 +91,7 @@ def test_a_dask_cluster_gives_identical_runs(
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-        dashboard_address=None,
+        dashboard_address=":0",
     ) as cluster:  # fmt: skip
         result = run_study(
             study(), tmp_path, scheduler=cluster.scheduler_address, report=False, progress=False
@@ -199,24 +199,23 @@ def test_comparisons_are_paired_differences_from_the_first_planner(
         )
 
 
-def test_the_report_links_existing_plots_and_rebuilds_from_runs(
+def test_the_report_is_built_from_stored_runs_and_links_existing_plots(
     reference: tuple[Path, pd.DataFrame], capsys: pytest.CaptureFixture[str]
 ) -> None:
     out, _ = reference
-    text = (out / "report.md").read_text()
-    links = [line.split("](")[1].rstrip(")") for line in text.splitlines() if "![" in line]
-    images = [p for line in text.splitlines() for p in line.split("](")[1:]]
-    assert "plots/makespan_vs_uav.range.png" in links
-    assert "plots/risk_tradeoff.png" in links
-    for image in images:
-        assert (out / image.split(")")[0]).is_file(), image
+    assert not (out / "report.md").exists()  # the run skipped the report
     before = (out / "summary.csv").read_text()
-    (out / "summary.csv").unlink()
-    (out / "report.md").unlink()
-    assert main(["report", str(out)]) == 0
-    assert (out / "summary.csv").read_text() == before
-    assert "## Summary" in (out / "report.md").read_text()
+    assert main(["report", str(out), "--workers", "2"]) == 0
     assert "report written to" in capsys.readouterr().out
+    assert (out / "summary.csv").read_text() == before
+    text = (out / "report.md").read_text()
+    assert "## Summary" in text and "## Paired comparisons with" in text
+    images = [part.split(")")[0] for line in text.splitlines() for part in line.split("](")[1:]]
+    assert "plots/makespan_vs_uav.range.png" in images
+    assert "plots/risk_tradeoff.png" in images
+    assert "plots/plans/cell001-nearest.png" in images
+    for image in images:
+        assert (out / image).is_file(), image
 
 
 @pytest.mark.skipif(importlib.util.find_spec("dessim.trace") is None, reason="no dessim.trace")
@@ -263,7 +262,7 @@ def test_an_existing_directory_is_not_overwritten(
 
 
 def test_swept_margin_and_noise_reach_plans_and_draws(tmp_path: Path) -> None:
-    names = [p for p in PLANNERS if isinstance(p, str)]
+    names = [p for p in PLANNERS if isinstance(p, str)]  # those that leave margin free
     spec = study(
         planners=names,
         set={"uav.range": 15},
