@@ -1,6 +1,6 @@
 """Reproduce the paper's Figure 7 and check its two-task optimality claim; rewrite docs/paper.md.
 
-Run as ``.venv/bin/python -m benchmarks.paper_fig7``. Three generated regions of
+Run as ``.venv/bin/python -m benchmarks.paper_fig7``. Four generated regions of
 docs/paper.md are rewritten between their markers, nothing else:
 
 - ``fig7``: for d_max ∈ {7, 15, 25, 35} on data/scenarios/paper_fig7.yaml, the
@@ -10,6 +10,8 @@ docs/paper.md are rewritten between their markers, nothing else:
 - ``fig7-start``: the start-pose search — the paper does not give the carrier's
   start, so a small set of natural poses is scored by how close ``lee2016`` comes
   to the paper's 201.24 m and 52.95 s at d_max = 7;
+- ``tour-fallback``: the open-path solver's k-d leaf decomposition (used above
+  1,000 points) against fast-tsp on the full matrix and against nearest neighbour;
 - ``twotask-bruteforce``: on random two-task scenarios (the Fig. 3 rates), the
   makespan of ``lee2016`` (whose last two stops follow eq. 3–6) against a brute
   force over stop positions (a polar grid over each task's reach disc for both
@@ -20,7 +22,9 @@ docs/paper.md are rewritten between their markers, nothing else:
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,7 +38,7 @@ from dessim.plots import save_plan_figure
 from dessim.scenario import CarrierSpec, Scenario, UAVSpec
 from dessim.scenario_file import load_scenario
 from dessim.schedule import evaluate
-from planners import make_plan
+from planners import make_plan, tour
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "paper.md"
@@ -48,6 +52,9 @@ PAPER = {
     25.0: "4 clusters (two more tasks merged); distance and makespan fall",
     35.0: "(plot only, no figures given)",
 }
+TOUR_SIZES = (1_001, 2_000, 5_000, 10_000)
+TOUR_SEED = 7
+FULL_COMPARISON_LIMIT = 2_000
 TWO_TASK_CASES = 60
 TWO_TASK_SEED = 2016
 
@@ -65,8 +72,9 @@ def replace_region(text: str, name: str, body: str) -> str:
 # --- Figure 7 ------------------------------------------------------------------------------
 
 
-def fig7_scenario(range_: float, start: tuple[float, float] | None = None,
-                  heading: float | None = None) -> Scenario:
+def fig7_scenario(
+    range_: float, start: tuple[float, float] | None = None, heading: float | None = None
+) -> Scenario:
     overrides = [f"uav.range={range_}"]
     if start is not None:
         overrides.append(f"carrier.start=[{start[0]}, {start[1]}]")
@@ -94,17 +102,45 @@ def fig7_section() -> str:
             plan = make_plan(scenario, planner)
             distance = plan.predicted["carrier_distance"]
             makespan = plan.predicted["makespan"]
-            rows.append([f"{range_:g}", planner, len(plan.stops), distance, makespan,
-                         plan.predicted["lower_bound"]])
+            rows.append(
+                [
+                    f"{range_:g}",
+                    planner,
+                    len(plan.stops),
+                    f"{distance:.2f}",
+                    f"{makespan:.2f}",
+                    f"{plan.predicted['lower_bound']:.2f}",
+                ]
+            )
             if planner == "lee2016":
-                falls = "" if previous is None else (
-                    "both fall" if distance < previous[0] and makespan < previous[1]
-                    else "distance falls" if distance < previous[0]
-                    else "makespan falls" if makespan < previous[1] else "neither falls"
+                falls = (
+                    ""
+                    if previous is None
+                    else (
+                        "both fall"
+                        if distance < previous[0] and makespan < previous[1]
+                        else "distance falls"
+                        if distance < previous[0]
+                        else "makespan falls"
+                        if makespan < previous[1]
+                        else "neither falls"
+                    )
                 )
                 previous = (distance, makespan)
-                lee_rows.append([f"{range_:g}", len(plan.stops), f"{distance:.2f}",
-                                 f"{makespan:.2f}", falls, describe_stops(plan), PAPER[range_]])
+                nearest_order = make_plan(scenario, "lee2016", {"order": "nearest"})
+                same = nearest_order.stops == plan.stops
+                lee_rows.append(
+                    [
+                        f"{range_:g}",
+                        len(plan.stops),
+                        f"{distance:.2f}",
+                        f"{makespan:.2f}",
+                        falls,
+                        describe_stops(plan),
+                        same,
+                        PAPER[range_],
+                    ]
+                )
                 FIGURES.mkdir(parents=True, exist_ok=True)
                 save_plan_figure(scenario, plan, FIGURES / f"fig7_d{int(range_)}.png")
     seven = fig7_scenario(7.0)
@@ -114,8 +150,19 @@ def fig7_section() -> str:
         f"{seven.carrier.heading:.4g} rad), `lee2016` with its default parameters. Tasks are "
         "numbered 1–6 in the paper's order; `w1{2,5}` means the first stop serves tasks 2 and 5.",
         "",
-        table(["d_max (m)", "clusters", "distance (m)", "makespan (s)", "vs previous d_max",
-               "stops {tasks}", "paper"], lee_rows),
+        table(
+            [
+                "d_max (m)",
+                "clusters",
+                "distance (m)",
+                "makespan (s)",
+                "vs previous d_max",
+                "stops {tasks}",
+                "same with order=nearest",
+                "paper",
+            ],
+            lee_rows,
+        ),
         "",
         f"At d_max = 7 m: distance {lee7['carrier_distance']:.2f} m vs the paper's "
         f"{PAPER_DISTANCE} m ({100 * (lee7['carrier_distance'] / PAPER_DISTANCE - 1):+.1f} %), "
@@ -124,8 +171,10 @@ def fig7_section() -> str:
         "",
         "All three planners (lower bound from `planners.bounds`):",
         "",
-        table(["d_max (m)", "planner", "stops", "distance (m)", "makespan (s)",
-               "lower bound (s)"], rows),
+        table(
+            ["d_max (m)", "planner", "stops", "distance (m)", "makespan (s)", "lower bound (s)"],
+            rows,
+        ),
         "",
         "Plan plots (`lee2016`; 3D view and top view, d_max sphere/circle per stop):",
         "",
@@ -171,29 +220,110 @@ def start_pose_section() -> str:
         counts = [len(p.stops) for p in figures]
         falls = all(
             b.predicted[key] < a.predicted[key]
-            for a, b in zip(figures, figures[1:], strict=False)
+            for a, b in itertools.pairwise(figures)
             for key in ("carrier_distance", "makespan")
         )
         scored.append((error, pose, seven, counts == [6, 5, 4], merged15, falls))
+    merged_any = sum(1 for item in scored if item[4])
     scored.sort(key=lambda item: item[0])
+    shown = scored[:12] + [item for item in scored[12:] if item[1].label == "(0, 0), 0"]
     rows = [
-        [pose.label, f"{s['carrier_distance']:.2f}", f"{s['makespan']:.2f}", f"{100 * e:.2f}",
-         counts, merged, falls]
-        for e, pose, s, counts, merged, falls in scored[:12]
+        [
+            pose.label,
+            f"{s['carrier_distance']:.2f}",
+            f"{s['makespan']:.2f}",
+            f"{100 * e:.2f}",
+            counts,
+            merged,
+            falls,
+        ]
+        for e, pose, s, counts, merged, falls in shown
     ]
     best = scored[0][1]
-    return "\n".join([
-        f"{len(scored)} candidate start poses, scored by |Δdistance|/201.24 + "
-        "|Δmakespan|/52.95 of `lee2016` at d_max = 7 m (the twelve best shown). "
-        "\"6/5/4\": six, five and four clusters at d_max = 7, 15, 25; \"w3+w4 merged\": the "
-        "tasks of the third and fourth stops at d_max = 7 share one stop at 15; \"falls\": "
-        "distance and makespan both fall from 7 to 15 to 25.",
-        "",
-        table(["start, heading", "distance (m)", "makespan (s)", "error (%)", "6/5/4",
-               "w3+w4 merged", "falls"], rows),
-        "",
-        f"Best: {best.label}.",
-    ])
+    return "\n".join(
+        [
+            f"{len(scored)} candidate start poses, scored by |Δdistance|/201.24 + "
+            "|Δmakespan|/52.95 of `lee2016` at d_max = 7 m (the twelve best, and the origin "
+            "corner with heading 0 for comparison). "
+            '"6/5/4": six, five and four clusters at d_max = 7, 15, 25; "w3+w4 merged": the '
+            'tasks of the third and fourth stops at d_max = 7 share one stop at 15; "falls": '
+            "distance and makespan both fall from 7 to 15 to 25.",
+            "",
+            table(
+                [
+                    "start, heading",
+                    "distance (m)",
+                    "makespan (s)",
+                    "error (%)",
+                    "6/5/4",
+                    "w3+w4 merged",
+                    "falls",
+                ],
+                rows,
+            ),
+            "",
+            f"Best: {best.label}. Poses where the tasks of w3 and w4 merge at d_max = 15: "
+            f"{merged_any} of {len(scored)}.",
+        ]
+    )
+
+
+# --- The open-path solver's large-m fallback --------------------------------------------------
+
+
+def tour_fallback_section() -> str:
+    """Leaf decomposition against fast-tsp on the full matrix, and against nearest neighbour."""
+    rows = []
+    rng = np.random.default_rng(TOUR_SEED)
+    for n in TOUR_SIZES:
+        points = rng.uniform(0.0, 100.0 * math.sqrt(n / 1000.0), size=(n, 2))
+        start = (0.0, 0.0)
+        began = time.perf_counter()
+        leaves = tour._path_by_leaves(points, start, tour.BUDGET_PER_POINT)
+        leaf_seconds = time.perf_counter() - began
+        leaf_length = tour.path_length(points, start, leaves)
+        greedy = tour.path_length(points, start, tour.nearest_neighbour_path(points, start))
+        full_length: float | None = None
+        full_seconds: float | None = None
+        if n <= FULL_COMPARISON_LIMIT:
+            began = time.perf_counter()
+            coords = np.vstack([np.asarray(start), points])
+            full = np.asarray(tour._solve_matrix(coords, None, tour.BUDGET_PER_POINT)) - 1
+            full_seconds = time.perf_counter() - began
+            full_length = tour.path_length(points, start, full)
+        rows.append(
+            [
+                n,
+                f"{full_length:.1f}" if full_length is not None else "–",
+                f"{full_seconds:.2f}" if full_seconds is not None else "–",
+                f"{leaf_length:.1f}",
+                f"{leaf_seconds:.2f}",
+                f"{100 * (leaf_length / full_length - 1):+.1f} %" if full_length else "–",
+                f"{100 * (leaf_length / greedy - 1):+.1f} %",
+            ]
+        )
+    return "\n".join(
+        [
+            f"Uniform points at constant density (n points in a square of side 100·√(n/1000) m, "
+            f"seed {TOUR_SEED}), open path from the corner; one core, wall-clock seconds of this "
+            f"run. Above {tour.FULL_MATRIX_LIMIT} points `planners.tour.open_path` uses the k-d "
+            f"leaves (≤ {tour.LEAF_SIZE} points each) — here both are run on every size where the "
+            "full matrix fits.",
+            "",
+            table(
+                [
+                    "points",
+                    "full matrix (m)",
+                    "full (s)",
+                    "k-d leaves (m)",
+                    "leaves (s)",
+                    "leaves vs full",
+                    "leaves vs nearest neighbour",
+                ],
+                rows,
+            ),
+        ]
+    )
 
 
 # --- The two-task claim (Sec. 3.1 and 4.2) ----------------------------------------------------
@@ -223,8 +353,9 @@ def _disc_grid(scenario: Scenario, task: int, rings: int = 14, spokes: int = 36)
     return np.array(points)
 
 
-def _leg_times(scenario: Scenario, start: np.ndarray, heading: np.ndarray,
-               end: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _leg_times(
+    scenario: Scenario, start: np.ndarray, heading: np.ndarray, end: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Vectorised turn + drive time of legs start→end and the heading on arrival."""
     carrier = scenario.carrier
     delta = end - start
@@ -245,8 +376,9 @@ def _plan(scenario: Scenario, stops: list[tuple[tuple[float, float], tuple[int, 
     return Plan(scenario.name, "brute-force", tuple(Stop(p, t) for p, t in stops))
 
 
-def brute_force(scenario: Scenario) -> float:
-    """Best makespan found over stop positions: grids, then Nelder–Mead on the closed form."""
+def brute_force(scenario: Scenario) -> tuple[float, str]:
+    """Best makespan found over stop positions (grids, then Nelder–Mead on the closed form)
+    and the structure that achieved it: "1 stop" or "2 stops"."""
     carrier, uav = scenario.carrier, scenario.uav
     tau, speed = carrier.unload_time, uav.speed
     start = np.asarray(carrier.start, dtype=float)
@@ -261,17 +393,23 @@ def brute_force(scenario: Scenario) -> float:
         makespan = np.maximum(arrive1[:, None], arrive2)
         for flat in np.argsort(makespan, axis=None)[:3]:
             i, j = np.unravel_index(flat, makespan.shape)
-            candidates.append(_plan(scenario, [(tuple(grid1[i]), (first,)),
-                                               (tuple(grid2[j]), (second,))]))
+            candidates.append(
+                _plan(scenario, [(tuple(grid1[i]), (first,)), (tuple(grid2[j]), (second,))])
+            )
     shared = np.vstack([_disc_grid(scenario, 0), _disc_grid(scenario, 1)])
     reach = np.maximum(_flight(scenario, shared, 0), _flight(scenario, shared, 1))
     shared = shared[reach <= uav.range]
     if len(shared):
         t, _ = _leg_times(scenario, start[None, :], np.full(len(shared), heading0), shared)
-        one = t + tau + np.maximum(_flight(scenario, shared, 0), _flight(scenario, shared, 1)) / speed
+        one = (
+            t + tau + np.maximum(_flight(scenario, shared, 0), _flight(scenario, shared, 1)) / speed
+        )
         best = shared[int(np.argmin(one))]
         candidates.append(_plan(scenario, [((float(best[0]), float(best[1])), (0, 1))]))
-    return min(refine(scenario, plan) for plan in candidates)
+    return min(
+        (refine(scenario, plan), f"{len(plan.stops)} stop" + "s" * (len(plan.stops) > 1))
+        for plan in candidates
+    )
 
 
 def refine(scenario: Scenario, plan: Plan) -> float:
@@ -287,8 +425,9 @@ def refine(scenario: Scenario, plan: Plan) -> float:
             return math.inf
         return evaluate(scenario, candidate).makespan
 
-    result = minimize(cost, x0, method="Nelder-Mead",
-                      options={"xatol": 1e-7, "fatol": 1e-9, "maxiter": 4000})
+    result = minimize(
+        cost, x0, method="Nelder-Mead", options={"xatol": 1e-7, "fatol": 1e-9, "maxiter": 4000}
+    )
     return float(min(cost(x0), result.fun))
 
 
@@ -300,44 +439,72 @@ def two_task_section() -> str:
         scenario = two_task_scenario(rng, index)
         plan = make_plan(scenario, "lee2016")
         ours = plan.predicted["makespan"]
-        best = brute_force(scenario)
+        best, structure = brute_force(scenario)
         gap = ours / best - 1.0
         gaps.append(gap)
         arrivals = [u.arrival or 0.0 for u in evaluate(scenario, plan).uavs]
         together = len(plan.stops) == 2 and abs(arrivals[0] - arrivals[1]) < 1e-6
-        rows.append((gap, index, len(plan.stops), together, ours, best))
+        rows.append((gap, index, len(plan.stops), together, ours, best, structure))
     gaps_array = np.array(gaps)
     worst = sorted(rows, reverse=True)[:8]
     two_stop = [r for r in rows if r[2] == 2]
     equal = [r for r in rows if r[3]]
     equal_gaps = np.array([r[0] for r in equal]) if equal else np.array([math.nan])
+    best_two = sum(1 for r in rows if r[6] == "2 stops")
     summary = table(
-        ["cases", "lee2016 within 0.1 %", "within 1 %", "median gap", "worst gap",
-         "brute force worse (grid too coarse)"],
-        [[len(rows), int((gaps_array <= 1e-3).sum()), int((gaps_array <= 1e-2).sum()),
-          f"{100 * float(np.median(gaps_array)):.2f} %", f"{100 * float(gaps_array.max()):.2f} %",
-          int((gaps_array < -1e-6).sum())]],
+        [
+            "cases",
+            "lee2016 within 0.1 %",
+            "within 1 %",
+            "median gap",
+            "worst gap",
+            "brute force worse (grid too coarse)",
+        ],
+        [
+            [
+                len(rows),
+                int((gaps_array <= 1e-3).sum()),
+                int((gaps_array <= 1e-2).sum()),
+                f"{100 * float(np.median(gaps_array)):.2f} %",
+                f"{100 * float(gaps_array.max()):.2f} %",
+                int((gaps_array < -1e-6).sum()),
+            ]
+        ],
     )
     detail = table(
-        ["case", "lee2016 stops", "equal arrival", "lee2016 (s)", "brute force (s)", "gap"],
-        [[i, stops, together, ours, best, f"{100 * g:.2f} %"]
-         for g, i, stops, together, ours, best in worst],
+        [
+            "case",
+            "lee2016 stops",
+            "equal arrival",
+            "lee2016 (s)",
+            "brute force (s)",
+            "brute-force structure",
+            "gap",
+        ],
+        [
+            [i, stops, together, f"{ours:.3f}", f"{best:.3f}", structure, f"{100 * g:.2f} %"]
+            for g, i, stops, together, ours, best, structure in worst
+        ],
     )
-    return "\n".join([
-        f"{len(rows)} random two-task scenarios (seed {TWO_TASK_SEED}): tasks uniform in the "
-        "Fig. 3 space 50 × 50 × 30 m, d_max uniform in [z_max + 1, z_max + 25] m, the Fig. 3 "
-        "rates (v_C^max 10 m/s, a_C 5 m/s², ω_C 2 rad/s, τ 1 s, v_R 2 m/s), start (0, 0) "
-        "heading 0, per_stop unloading. Gap = lee2016 makespan / best brute-force makespan − 1.",
-        "",
-        summary,
-        "",
-        f"lee2016 used two stops in {len(two_stop)} cases and reached equal arrival (a root of "
-        f"eq. 6 inside the bracket) in {len(equal)}; in those the median gap is "
-        f"{100 * float(np.nanmedian(equal_gaps)):.2f} % and the worst "
-        f"{100 * float(np.nanmax(equal_gaps)):.2f} %. The eight largest gaps:",
-        "",
-        detail,
-    ])
+    return "\n".join(
+        [
+            f"{len(rows)} random two-task scenarios (seed {TWO_TASK_SEED}): tasks uniform in the "
+            "Fig. 3 space 50 × 50 × 30 m, d_max uniform in [z_max + 1, z_max + 25] m, the Fig. 3 "
+            "rates (v_C^max 10 m/s, a_C 5 m/s², ω_C 2 rad/s, τ 1 s, v_R 2 m/s), start (0, 0) "
+            "heading 0, per_stop unloading. "
+            "Gap = lee2016 makespan / best brute-force makespan − 1.",
+            "",
+            summary,
+            "",
+            f"lee2016 used two stops in {len(two_stop)} cases and reached equal arrival (a root of "
+            f"eq. 6 inside the bracket) in {len(equal)}; in those the median gap is "
+            f"{100 * float(np.nanmedian(equal_gaps)):.2f} % and the worst "
+            f"{100 * float(np.nanmax(equal_gaps)):.2f} %. The best plan found had two stops in "
+            f"{best_two} cases. The eight largest gaps:",
+            "",
+            detail,
+        ]
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -347,6 +514,7 @@ def main(argv: list[str] | None = None) -> int:
     text = DOC.read_text(encoding="utf-8")
     text = replace_region(text, "fig7", fig7_section())
     text = replace_region(text, "fig7-start", start_pose_section())
+    text = replace_region(text, "tour-fallback", tour_fallback_section())
     if not args.skip_two_task:
         text = replace_region(text, "twotask-bruteforce", two_task_section())
     DOC.write_text(text, encoding="utf-8")
