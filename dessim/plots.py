@@ -99,9 +99,9 @@ def plot_plan(scenario: Scenario, plan: Plan, ax: Axes | None = None) -> Axes:
         points = np.vstack([tasks, np.column_stack([path, np.zeros(len(path))])])
         low, high = points.min(axis=0), points.max(axis=0)
         span = np.maximum(high - low, 1.0)
-        ceiling = float(max(high[2], range_))
-        depth = max(ceiling, 0.3 * float(max(span[0], span[1])))  # keep z readable
-        view.set_box_aspect((float(span[0]), float(span[1]), depth))
+        # true scale on all axes (spheres look round), z at least 0.3 of the ground span
+        ceiling = max(float(high[2]), range_, 0.3 * float(max(span[0], span[1])))
+        view.set_box_aspect((float(span[0]), float(span[1]), ceiling))
         view.set_zlim(0.0, ceiling)
     ax.set_title(plan_title(scenario, plan), fontsize=9)
     return ax
