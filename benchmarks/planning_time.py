@@ -10,6 +10,7 @@ A planner is skipped at a size where its measured growth predicts more than
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -22,6 +23,8 @@ SIZES = (10, 100, 1_000, 10_000)
 QUICK_SIZES = (10, 100, 300)
 SEED = 7
 SKIP_SECONDS = 60.0
+#: Growth assumed for the first prediction, from one measured size only.
+ONE_POINT_EXPONENT = 1.5
 TIMEOUT = 120.0
 #: issue 7: lee2016 and tsp plan 10,000 tasks in under 10 s, growing ≤ about m^1.3 (1k → 10k).
 GOAL_PLANNERS = ("lee2016", "tsp")
@@ -33,6 +36,17 @@ def scenario_of(m: int, dense: bool = False) -> Scenario:
     """The benchmark scenario of m tasks (``dense``: the default 100 m field instead)."""
     size = 100.0 if dense else 10.0 * math.sqrt(m)
     return random_scenario(m, SEED, size=size)
+
+
+def time_limited(names: list[str]) -> list[tuple[str, float]]:
+    """Planners with a ``time_limit`` parameter and its default (seconds)."""
+    planners = registry()
+    found = []
+    for name in names:
+        for param in dataclasses.fields(planners[name].Params):
+            if param.name == "time_limit" and isinstance(param.default, int | float):
+                found.append((name, float(param.default)))
+    return found
 
 
 def _plan_seconds(scenario: Scenario, name: str, repeat: int) -> tuple[float, float, int]:
@@ -62,7 +76,7 @@ def run(config: Config) -> Section:
                     k = growth_exponent([previous, last], [done[previous][0], done[last][0]])
                     k = max(k, 1.0)
                 else:
-                    k = 2.0  # one point: assume quadratic growth, to be safe
+                    k = ONE_POINT_EXPONENT
                 predicted = done[last][0] * (m / last) ** k
                 if predicted > SKIP_SECONDS:
                     reasons[name, m] = (
@@ -155,6 +169,14 @@ def run(config: Config) -> Section:
     ]
     if reasons:
         parts += ["", *[f"- `{name}` at m = {m:,}: {why}" for (name, m), why in reasons.items()]]
+    limited = time_limited(names)
+    if limited:
+        parts += [
+            "",
+            "Time-limited planners (their time is mostly the limit, not a growth measure): "
+            + ", ".join(f"`{name}` (`time_limit` = {limit:g} s)" for name, limit in limited)
+            + ".",
+        ]
     if dense_rows:
         parts += [
             "",
