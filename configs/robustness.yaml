@@ -9,7 +9,11 @@ scenario: ../data/scenarios/paper_fig7.yaml
 set:                                   # fixed changes to the scenario, like --set
   uav.battery: endurance
   uav.range: 15
-planners: [lee2016, nearest, tsp]      # add refine once it is registered (dessim planners)
+planners:                              # lee2016 is the reference of comparisons.csv
+  - lee2016
+  - nearest
+  - tsp
+  - {name: refine, params: {max_iterations: 100}}   # an iteration limit keeps plans reproducible
 sweep:
   noise.uav_speed.cv: [0.0, 0.1, 0.2, 0.3]
   params.margin: [0.0, 0.05, 0.1, 0.2]
