@@ -12,6 +12,7 @@ time per function) between SimPy's code, ours and the rest.
 from __future__ import annotations
 
 import cProfile
+import gc
 import math
 import pstats
 import time
@@ -69,27 +70,60 @@ def bare_loop_rate(events: int) -> float:
     return (events + 2) / best  # + the process's Initialize and its end
 
 
-def time_replications(scenario: Scenario, plan: Plan, budget: float) -> tuple[float, int]:
-    """Seconds per replication (mean over an adaptive count) and the count used."""
+class GarbageClock:
+    """Wall seconds spent in Python's cyclic garbage collector while it is installed."""
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+        self._started = 0.0
+
+    def __call__(self, phase: str, info: dict[str, Any]) -> None:
+        if phase == "start":
+            self._started = time.perf_counter()
+        else:
+            self.seconds += time.perf_counter() - self._started
+
+    def __enter__(self) -> GarbageClock:
+        gc.callbacks.append(self)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        gc.callbacks.remove(self)
+
+
+def time_replications(scenario: Scenario, plan: Plan, budget: float) -> tuple[float, int, float]:
+    """Seconds per replication (mean over an adaptive count), the count used, and the
+    fraction of that time spent in garbage collection."""
     block = draw_block(NOISE, np.random.default_rng(SEED), 1, scenario.task_count)
     started = time.perf_counter()
     simulate(scenario, plan, block.row(0))
     first = time.perf_counter() - started
     count = int(min(max(budget / max(first, 1e-6), 1), 500))
     block = draw_block(NOISE, np.random.default_rng(SEED + 1), count, scenario.task_count)
-    started = time.perf_counter()
-    for row in range(count):
-        simulate(scenario, plan, block.row(row))
-    return (time.perf_counter() - started) / count, count
+    with GarbageClock() as collector:
+        started = time.perf_counter()
+        for row in range(count):
+            simulate(scenario, plan, block.row(row))
+        elapsed = time.perf_counter() - started
+    return elapsed / count, count, collector.seconds / elapsed
 
 
 def profile_replications(scenario: Scenario, plan: Plan, count: int) -> pstats.Stats:
+    """cProfile of ``count`` replications, with the garbage collector paused: its pauses
+    would be charged to whichever function allocates (its share is measured apart)."""
     block = draw_block(NOISE, np.random.default_rng(SEED + 2), count, scenario.task_count)
-    profiler = cProfile.Profile()
-    profiler.enable()
-    for row in range(count):
-        simulate(scenario, plan, block.row(row))
-    profiler.disable()
+    # CPU time, not wall time: on a shared machine a process that is descheduled would
+    # otherwise charge the wait to whatever function happened to be running.
+    profiler = cProfile.Profile(time.process_time)
+    gc.collect()
+    gc.disable()
+    try:
+        profiler.enable()
+        for row in range(count):
+            simulate(scenario, plan, block.row(row))
+        profiler.disable()
+    finally:
+        gc.enable()
     return pstats.Stats(profiler)
 
 
@@ -122,14 +156,24 @@ def run(config: Config) -> Section:
     ratios: dict[int, float] = {}
     for m in sizes:
         scenario, plan = mission(m)
-        seconds, count = time_replications(scenario, plan, budget)
+        seconds, count, garbage = time_replications(scenario, plan, budget)
         events = step_calls(profile_replications(scenario, plan, 1))
         model_rate = events / seconds
         bare = bare_loop_rate(max(events, 1_000))
         ratios[m] = bare / model_rate
         per_rep.append(seconds)
         rows.append(
-            [m, len(plan.stops), count, seconds * 1e3, events, model_rate, bare, bare / model_rate]
+            [
+                m,
+                len(plan.stops),
+                count,
+                seconds * 1e3,
+                100.0 * garbage,
+                events,
+                model_rate,
+                bare,
+                bare / model_rate,
+            ]
         )
     exponent = growth_exponent(list(sizes), per_rep)
 
@@ -178,7 +222,9 @@ def run(config: Config) -> Section:
         "lognormal noise cv 0.1 on all three sources. SimPy events = calls of "
         "`simpy.Environment.step` (counted under cProfile, one replication); events/s = those "
         "events over the unprofiled time. The bare loop is one SimPy process yielding the same "
-        "number of plain `env.timeout(1.0)`, timed in this run (best of 3).",
+        "number of plain `env.timeout(1.0)`, timed in this run (best of 3). *% in GC*: share "
+        "of the replication time spent in Python's cyclic garbage collector (`gc.callbacks`); "
+        "under cProfile that time is charged to whichever function was allocating.",
         "",
         table(
             [
@@ -186,6 +232,7 @@ def run(config: Config) -> Section:
                 "stops",
                 "replications timed",
                 "ms / replication",
+                "% in GC",
                 "SimPy events",
                 "model events/s",
                 "bare loop events/s",
@@ -196,8 +243,9 @@ def run(config: Config) -> Section:
         "",
         f"Cost per replication grows as m^{exponent:.2f} (least squares over these sizes).",
         "",
-        f"Profile (cProfile, own time per function) of {3 if not config.quick else 2} "
-        f"replications at m = {profile_m:,}:",
+        "Profile (cProfile with a CPU-time clock, own time per function) of "
+        f"{3 if not config.quick else 2} replications at m = {profile_m:,}, the garbage collector paused (its share is the "
+        "*% in GC* column above):",
         "",
         table(["where", "seconds", "% of time"], share_rows),
         "",
