@@ -244,8 +244,8 @@ def run(config: Config) -> Section:
         f"Cost per replication grows as m^{exponent:.2f} (least squares over these sizes).",
         "",
         "Profile (cProfile with a CPU-time clock, own time per function) of "
-        f"{3 if not config.quick else 2} replications at m = {profile_m:,}, the garbage collector paused (its share is the "
-        "*% in GC* column above):",
+        f"{3 if not config.quick else 2} replications at m = {profile_m:,}, the garbage "
+        "collector paused (its share is the *% in GC* column above):",
         "",
         table(["where", "seconds", "% of time"], share_rows),
         "",
