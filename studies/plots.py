@@ -121,15 +121,35 @@ def plot_makespan_ecdf(runs: pd.DataFrame, ax: Axes | None = None, title: str = 
     return ax
 
 
-def plot_risk_tradeoff(summary: pd.DataFrame, ax: Axes | None = None) -> Axes:
-    """Success rate against mean makespan: one point per cell, joined per planner in cell
-    order (up and to the left is better: fast and safe)."""
+def plot_risk_tradeoff(
+    summary: pd.DataFrame,
+    along: str | None = None,
+    others: Sequence[str] = (),
+    ax: Axes | None = None,
+) -> Axes:
+    """Success rate against mean makespan, one point per cell and planner (up and to the
+    left is better: fast and safe). Points are joined in the order of the swept column
+    ``along``, one line per planner and combination of the ``others``, all lines of a
+    planner in its colour."""
     ax = _axes(ax)
-    for planner, rows in summary.groupby("planner", sort=False):
-        rows = rows.sort_values("cell")
-        ax.plot(rows["makespan_mean"], rows["success_rate"], marker="o", label=str(planner))
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for index, (planner, rows) in enumerate(summary.groupby("planner", sort=False)):
+        colour = colours[index % len(colours)]
+        groups = rows.groupby(list(others), sort=False) if others else [((), rows)]
+        for number, (_, line) in enumerate(groups):
+            line = line.sort_values(along) if along is not None else line
+            ax.plot(
+                line["makespan_mean"],
+                line["success_rate"],
+                marker="o",
+                color=colour,
+                alpha=0.8,
+                label=str(planner) if number == 0 else None,
+            )
     ax.set_xlabel("mean makespan (s)")
     ax.set_ylabel("success rate")
+    if along is not None:
+        ax.set_title(f"points joined along {along}", fontsize="small")
     ax.set_ylim(-0.03, 1.03)
     ax.grid(alpha=0.3)
     ax.legend(fontsize="small")

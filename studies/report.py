@@ -113,7 +113,8 @@ def draw_figures(
     _ecdf_figure(runs, study_cells, store.plots / "makespan_ecdf.png")
     figures.append((caption, "plots/makespan_ecdf.png"))
     figure, ax = plt.subplots(figsize=(6.4, 4.4))
-    plots.plot_risk_tradeoff(summary, ax=ax)
+    along = sweep[-1] if sweep else None
+    plots.plot_risk_tradeoff(summary, along, list(sweep[:-1]), ax=ax)
     plots.save_figure(figure, store.plots / "risk_tradeoff.png")
     figures.append(
         (
