@@ -118,6 +118,8 @@ class ResultsStore:
         delete it first. Nothing is changed on disk."""
         if resume and force:
             raise InputError("--resume", "give --resume or --force, not both")
+        if root.exists() and not root.is_dir():
+            raise InputError("--out", f"{root} is a file, not a directory")
         if not (root.exists() and any(root.iterdir())):
             return False
         stored_path = root / STUDY_FILE

@@ -130,6 +130,7 @@ def test_validate_names_the_study(tmp_path: Path, capsys: pytest.CaptureFixture[
         (["--workers", "0"], "--workers"),
         (["--resume", "--force"], "not both"),
         (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler"),
+        (["--out", __file__], "is a file, not a directory"),
     ],
 )
 def test_bad_options_exit_2(
