@@ -39,6 +39,7 @@ from dessim.kinematics import drive_time
 from dessim.plan import Stop
 from dessim.scenario import Scenario
 from planners.base import PlannerParams
+from planners.bounds import task_lower_bound
 from planners.refine import (
     RefineParams,
     best_baseline,
@@ -57,6 +58,10 @@ from planners.stop_positions import (
     unloading_order,
 )
 
+#: A structure whose first optimisation comes within this fraction of the incumbent is
+#: optimised again from a second start layout (the minimax points of its stops).
+SECOND_START_WITHIN = 0.05
+
 
 @dataclass(frozen=True)
 class ExactParams(PlannerParams):
@@ -64,7 +69,7 @@ class ExactParams(PlannerParams):
     the first incumbent; ``position_iterations``: SLSQP iterations per structure and start."""
 
     max_tasks: int = 7
-    incumbent_iterations: int = 300
+    incumbent_iterations: int = 100
     position_iterations: int = 60
 
     def __post_init__(self) -> None:
@@ -114,6 +119,8 @@ class ExactSearch:
             q: sorted((s for s in self.anchor if s >> q & 1), key=lambda s: -s.bit_count())
             for q in range(m)
         }
+        # Earliest arrival of each task over every plan, less the unloads (planners.bounds).
+        self.task_bound = np.array([task_lower_bound(scenario, q) for q in range(m)])
         self.incumbent = math.inf
         self.best: list[Stop] = []
         self.structures = 0
@@ -143,16 +150,22 @@ class ExactSearch:
             )
         return bound
 
-    def extend(self, prefix: list[int], remaining: int, depart: float, finish: float) -> None:
+    def extend(
+        self, prefix: list[int], remaining: int, depart: float, finish: float, unloaded: float
+    ) -> None:
         """Try every feasible next stop after ``prefix`` (the carrier leaves its last stop
-        no earlier than ``depart``; the prefix's UAVs finish no earlier than ``finish``).
+        no earlier than ``depart``, after unloads totalling ``unloaded``; the prefix's UAVs
+        finish no earlier than ``finish``).
 
         Lower bound for a child with next group S and tasks R left after it: the carrier
         reaches S's stop no earlier than depart + drive_time(g), g the least distance
         between the previous stop's and S's reach regions (drive time grows with distance,
         and over several legs it is at least that of the straight run, by concavity);
         every r in R is reached no earlier than S's departure plus the drive to r's reach
-        disc, one τ and its height z_r / v_R. Turns are bounded below by 0.
+        disc, one τ and its height z_r / v_R. Turns are bounded below by 0. Besides, a task
+        served after unloads totalling U cannot arrive before U plus its own earliest
+        arrival over all plans (:func:`planners.bounds.task_lower_bound`, which counts one
+        τ), since the unloads only delay the carrier.
         """
         carrier = self.scenario.carrier
         v_max, accel = carrier.max_speed, carrier.acceleration
@@ -167,10 +180,13 @@ class ExactSearch:
                 gap = float(self.start_gap[list(group)].max())
             arrive = depart + drive_time(gap, v_max, accel)
             bound = max(finish, self.stop_finish_bound(mask, arrive))
+            bound = max(bound, unloaded + float(self.task_bound[list(group)].max()))
             left = remaining & ~mask
-            leave = arrive + unload_duration(self.scenario, len(group))
+            stay = unload_duration(self.scenario, len(group))
+            leave = arrive + stay
             if left:
                 rest = list(members(left))
+                bound = max(bound, unloaded + stay + float(self.task_bound[rest].max()))
                 gaps = self.disc_gap[np.ix_(group, rest)].max(axis=0)
                 for r, g in zip(rest, gaps, strict=True):
                     reach_r = leave + drive_time(float(g), v_max, accel) + carrier.unload_time
@@ -180,7 +196,7 @@ class ExactSearch:
                 continue
             structure = [*prefix, mask]
             if left:
-                self.extend(structure, left, leave, bound)
+                self.extend(structure, left, leave, bound, unloaded + stay)
             else:
                 self.structures += 1
                 self.optimise(structure)
@@ -196,16 +212,19 @@ class ExactSearch:
             pulled[k] = retreat(scenario, group, previous, anchors[k])
             previous = pulled[k]
         self.optimised += 1
-        positions, _ = optimise_route(
-            scenario, groups, [pulled, anchors], max_iterations=self.params.position_iterations
-        )
+        iterations = self.params.position_iterations
+        positions, value = optimise_route(scenario, groups, [pulled], max_iterations=iterations)
+        if value < self.incumbent * (1.0 + SECOND_START_WITHIN):
+            positions, _ = optimise_route(
+                scenario, groups, [positions, anchors], max_iterations=iterations
+            )
         ordered = [unloading_order(scenario, g, p) for g, p in zip(groups, positions, strict=True)]
         self.offer(
             [Stop((float(p[0]), float(p[1])), g) for g, p in zip(ordered, positions, strict=True)]
         )
 
     def run(self) -> list[Stop]:
-        self.extend([], (1 << self.m) - 1, 0.0, 0.0)
+        self.extend([], (1 << self.m) - 1, 0.0, 0.0, 0.0)
         return self.best
 
 

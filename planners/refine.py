@@ -16,6 +16,7 @@ search). All random choices come from one ``numpy`` generator seeded with
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -34,6 +35,7 @@ from planners.stop_positions import (
     FloatArray,
     Group,
     flights,
+    minimax_point,
     optimise_chain,
     optimise_route,
     retreat,
@@ -55,8 +57,18 @@ GATE = 0.5
 SMALL_GATE = 1.0
 #: SLSQP iterations for a whole short route.
 WHOLE_ITERATIONS = 30
+WHOLE_BOTH = False
 #: SLSQP iterations for one window.
 WINDOW_ITERATIONS = 20
+#: Failed moves in a row (per stop, plus a base) before a restart from a kicked best route.
+STALE_PER_STOP = 2
+STALE_BASE = 10
+#: Missions up to this many tasks also take best-of-neighbourhood steps (every one-move
+#: structure ranked with stops at their minimax points; the best SHORTLIST re-optimised).
+NEIGHBOURHOOD_TASKS = 8
+SHORTLIST = 3
+#: Missions up to this many tasks also restart from fresh random greedy constructions.
+FRESH_TASKS = 30
 #: Most tasks one ruin-and-recreate move takes out.
 RUIN_TASKS = 3
 #: How many nearby stops a move considers as partners.
@@ -155,6 +167,8 @@ class RouteSearch:
         self.gate = GATE
         self.current = route
         self.score = self.measure(route)
+        self.anchors: dict[frozenset[int], FloatArray] = {}
+        self.fitting: dict[frozenset[int], bool] = {}
 
     # -- scoring ---------------------------------------------------------------
 
@@ -181,18 +195,19 @@ class RouteSearch:
         self.settle(result, list(range(len(result.groups))))
         return result
 
+    def anchor(self, group: Group) -> FloatArray:
+        """The group's minimax point (:func:`minimax_point`), cached by task set."""
+        key = frozenset(group)
+        if key not in self.anchors:
+            self.anchors[key] = minimax_point(self.scenario, group)[0]
+        return self.anchors[key]
+
     def optimise_whole(self, route: Route) -> Route:
         """Re-optimise every stop position of a short route."""
-        pulled = route.positions.copy()
-        previous = np.asarray(self.scenario.carrier.start, dtype=float)
-        for k, group in enumerate(route.groups):
-            pulled[k] = retreat(self.scenario, group, previous, route.positions[k])
-            previous = pulled[k]
+        anchors = np.array([self.anchor(group) for group in route.groups])
+        starts = [anchors, route.positions] if WHOLE_BOTH else [anchors]
         positions, _ = optimise_route(
-            self.scenario,
-            route.groups,
-            [route.positions, pulled],
-            max_iterations=WHOLE_ITERATIONS,
+            self.scenario, route.groups, starts, max_iterations=WHOLE_ITERATIONS
         )
         result = Route(list(route.groups), positions, route.lateness.copy())
         self.settle(result, list(range(len(result.groups))))
@@ -467,6 +482,92 @@ class RouteSearch:
                 return True
         return False
 
+    def fits(self, group: Group) -> bool:
+        """Whether one stop can reach every task of ``group`` (cached minimax test)."""
+        key = frozenset(group)
+        if key not in self.fitting:
+            point, farthest = minimax_point(self.scenario, group)
+            self.fitting[key] = farthest <= self.scenario.uav.range
+            self.anchors[key] = point
+        return self.fitting[key]
+
+    def structures_near(self, groups: list[Group]) -> list[list[Group]]:
+        """Every structure one move away: a task to another or a new stop, two stops
+        merged, a stop split in two, a stop moved in the order, a run reversed."""
+        count = len(groups)
+        found: list[list[Group]] = []
+        for a, group in enumerate(groups):
+            for task in group:
+                rest = tuple(q for q in group if q != task)
+                base = (
+                    [*groups[:a], rest, *groups[a + 1 :]]
+                    if rest
+                    else [*groups[:a], *groups[a + 1 :]]
+                )
+                for b in range(count):
+                    if b == a:
+                        continue
+                    target = b if rest or b < a else b - 1
+                    joined = (*base[target], task)
+                    if self.fits(joined):
+                        found.append([*base[:target], joined, *base[target + 1 :]])
+                if rest:
+                    for slot in range(len(base) + 1):
+                        found.append([*base[:slot], (task,), *base[slot:]])
+            if len(group) > 1:
+                tasks = list(group)
+                for size in range(1, len(tasks) // 2 + 1):
+                    for part in itertools.combinations(tasks, size):
+                        other = tuple(q for q in tasks if q not in part)
+                        for pair in ((part, other), (other, part)):
+                            found.append([*groups[:a], *pair, *groups[a + 1 :]])
+        for a, b in itertools.combinations(range(count), 2):
+            union = groups[a] + groups[b]
+            if self.fits(union):
+                for keep in (a, b):
+                    merged = list(groups)
+                    merged[keep] = union
+                    del merged[b if keep == a else a]
+                    found.append(merged)
+        for a in range(count):
+            rest = [*groups[:a], *groups[a + 1 :]]
+            for slot in range(count):
+                if slot != a:
+                    found.append([*rest[:slot], groups[a], *rest[slot:]])
+        for a, b in itertools.combinations(range(count), 2):
+            found.append([*groups[:a], *groups[a : b + 1][::-1], *groups[b + 1 :]])
+        return found
+
+    def best_neighbour(self) -> bool:
+        """Short missions: rank every one-move structure by its score with each stop at its
+        minimax point, re-optimise the positions of the best few, keep the best if better."""
+        route = self.current
+        ranked: list[tuple[tuple[float, float], int, Route]] = []
+        seen = {tuple(frozenset(g) for g in route.groups)}
+        for index, groups in enumerate(self.structures_near(route.groups)):
+            key = tuple(frozenset(g) for g in groups)
+            if key in seen:
+                continue
+            seen.add(key)
+            positions = np.array([self.anchor(g) for g in groups])
+            option = Route(list(groups), positions, np.zeros(len(groups)))
+            self.settle(option, list(range(len(groups))))
+            ranked.append((self.measure(option), index, option))
+        ranked.sort(key=lambda item: (item[0], item[1]))
+        shortlist = ranked[:SHORTLIST]
+        if len(ranked) > SHORTLIST:
+            shortlist.append(ranked[SHORTLIST + int(self.rng.integers(len(ranked) - SHORTLIST))])
+        best: tuple[tuple[float, float], Route] | None = None
+        for _, _, option in shortlist:
+            polished = self.optimise_whole(option)
+            score = self.measure(polished)
+            if best is None or score < best[0]:
+                best = (score, polished)
+        if best is not None and best[0] < self.score:
+            self.current, self.score = best[1], best[0]
+            return True
+        return False
+
     def polish(self) -> bool:
         """Re-optimise the positions around the stop that finishes last, or a random one."""
         route = self.current
@@ -549,6 +650,25 @@ class RouteSearch:
             partial = self.insert_task(partial, task)
         touched = [k for k, g in enumerate(partial.groups) if set(g) & set(removed)]
         return self.consider(partial, touched)
+
+    def construct(self) -> Route:
+        """A fresh route: every task inserted greedily (:meth:`insert_task`) in random order."""
+        order = [int(q) for q in self.rng.permutation(self.scenario.task_count)]
+        first = order[0]
+        point = np.array(
+            nearest_reachable_point(
+                self.scenario.carrier.start,
+                self.scenario.tasks[first],
+                self.scenario.uav.range * (1.0 - 1e-12),
+            )
+        )
+        route = Route([(first,)], point[None, :], np.zeros(1))
+        self.settle(route, [0])
+        for task in order[1:]:
+            route = self.insert_task(route, task)
+        if len(route.groups) <= WHOLE_ROUTE_STOPS:
+            route = self.optimise_whole(route)
+        return route
 
     def perturb(self, route: Route, moves: int) -> Route:
         """A random kick from ``route``: a few random moves kept whatever their score
@@ -638,7 +758,7 @@ def refine_route(
     names = [name for name, _ in MOVES]
     weights = np.array([w for _, w in MOVES])
     weights /= weights.sum()
-    stale_limit = 3 * len(route.groups) + 30
+    stale_limit = STALE_PER_STOP * len(route.groups) + STALE_BASE
     stale = iterations = accepted = restarts = 0
     while True:
         if params.max_iterations is not None:
@@ -647,7 +767,10 @@ def refine_route(
         elif time.perf_counter() - started >= params.time_limit:
             break
         iterations += 1
-        move = names[int(rng.choice(len(names), p=weights))]
+        if scenario.task_count <= NEIGHBOURHOOD_TASKS and rng.random() < 0.5:
+            move = "best_neighbour"
+        else:
+            move = names[int(rng.choice(len(names), p=weights))]
         if getattr(search, move)():
             accepted += 1
             stale = 0
@@ -658,7 +781,10 @@ def refine_route(
         if stale >= stale_limit:
             restarts += 1
             stale = 0
-            kicked = search.perturb(best, 1 + int(rng.integers(3)))
+            if scenario.task_count <= FRESH_TASKS and restarts % 2 == 0:
+                kicked = search.construct()
+            else:
+                kicked = search.perturb(best, 1 + int(rng.integers(3)))
             search.current, search.score = kicked, search.measure(kicked)
     stops = route_to_stops(best)
     figures = {

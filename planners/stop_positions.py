@@ -251,15 +251,22 @@ class Chain:
 
 
 class _ChainProblem:
-    """Constraints and Jacobian of one chain's epigraph problem (cached per x)."""
+    """Constraints and Jacobian of one chain's epigraph problem (cached per x).
+
+    Variables: the free stops' (x, y), one lifted turn angle per leg, and t. Rows:
+    arrivals (t − finish_q ≥ 0), the tail, the lifted turns (s_k ∓ angle_k ≥ 0) and
+    the ranges of the tasks at free stops (d_max² − flight_q² ≥ 0). Every matrix
+    that does not depend on the positions is built once here.
+    """
 
     def __init__(self, scenario: Scenario, chain: Chain) -> None:
         carrier = scenario.carrier
-        self.scenario = scenario
         self.chain = chain
         n = len(chain.groups)
         self.n = n
-        self.free_index = np.flatnonzero(chain.free)
+        free = np.flatnonzero(chain.free)
+        self.free_index = free
+        nf = len(free)
         self.task_stop = np.array([k for k, g in enumerate(chain.groups) for _ in g], dtype=int)
         tasks = scenario.task_array[[q for g in chain.groups for q in g]]
         self.task_xy = tasks[:, :2]
@@ -267,7 +274,6 @@ class _ChainProblem:
         self.offsets = np.concatenate([launch_offsets(scenario, len(g)) for g in chain.groups])
         unload = np.array([unload_duration(scenario, len(g)) for g in chain.groups])
         self.unload_before = chain.clock + np.concatenate([[0.0], np.cumsum(unload)[:-1]])
-        self.on_free = chain.free[self.task_stop]
         # Legs whose two ends are fixed and equal take no time and keep the heading.
         fixed_points = np.vstack([chain.origin, chain.positions])
         fixed_ends = np.concatenate([[True], ~chain.free])
@@ -281,20 +287,46 @@ class _ChainProblem:
             if not self.still[k]:
                 last = k
         self.reference = reference
-        self.v_max, self.accel, self.omega = (
-            carrier.max_speed,
-            carrier.acceleration,
-            carrier.turn_rate,
-        )
+        self.has_reference = reference >= 0
+        self.reference_safe = np.maximum(reference, 0)
+        self.v_max, self.accel = carrier.max_speed, carrier.acceleration
+        self.omega = carrier.turn_rate
         self.speed = scenario.uav.speed
         self.range2 = scenario.uav.range**2
-        self.size = 2 * len(self.free_index) + n + 1
-        self.lower = np.tril(np.ones((n, n))) / carrier.turn_rate
-        self.eye = np.eye(n)
-        self.columns = (2 * self.free_index[:, None] + np.array([0, 1])[None, :]).ravel()
+        self.size = 2 * nf + n + 1
+        legs = np.arange(n)[:, None]
+        # d(arrival_j)/d(w_f) = [j ≥ f]·g_f − [j ≥ f+1]·g_{f+1}, g_k the drive gradient of leg k.
+        self.reaches_leg = (legs >= free[None, :]).astype(float)
+        self.reaches_next = (legs >= free[None, :] + 1).astype(float)
+        self.next_index = np.minimum(free + 1, n - 1)
+        self.next_exists = (free + 1 < n).astype(float)
+        # d(bearing_k)/d(w_f) = ±normal_k when f is leg k's end (+) or start (−).
+        self.leg_ends = (legs == free[None, :]).astype(float) - (legs - 1 == free[None, :])
+        ref = reference[:, None]
+        self.reference_ends = np.where(
+            ref >= 0, (ref == free[None, :]).astype(float) - (ref - 1 == free[None, :]), 0.0
+        )
+        self.task_on = (self.task_stop[:, None] == free[None, :]).astype(float)
+        self.on_free = chain.free[self.task_stop]
+        m = len(self.task_stop)
+        tail = math.isfinite(chain.tail)
+        ranged = int(self.on_free.sum())
+        self.rows = (m, int(tail), n, n, ranged)
+        jacobian = np.zeros((sum(self.rows), self.size))
+        lower = np.tril(np.ones((n, n))) / self.omega
+        lift = slice(2 * nf, 2 * nf + n)
+        jacobian[:m, lift] = -lower[self.task_stop]
+        jacobian[:m, -1] = 1.0
+        if tail:
+            jacobian[m, lift] = -lower[-1]
+            jacobian[m, -1] = 1.0
+        turns = m + int(tail)
+        jacobian[turns : turns + n, lift] = np.eye(n)
+        jacobian[turns + n : turns + 2 * n, lift] = np.eye(n)
+        self.turns = turns
+        self._jacobian = jacobian
         self._x: FloatArray | None = None
-        self._values: FloatArray = np.empty(0)
-        self._jacobian: FloatArray = np.empty((0, 0))
+        self._values = np.empty(sum(self.rows))
 
     def positions(self, x: FloatArray) -> FloatArray:
         points = np.array(self.chain.positions, dtype=float)
@@ -303,26 +335,31 @@ class _ChainProblem:
 
     def pack(self, points: FloatArray) -> FloatArray:
         """A start vector: free positions, lifted turn angles and the epigraph t."""
-        angle, _, arrive = self._legs(points)
-        flight = np.sqrt(
-            np.sum((points[self.task_stop] - self.task_xy) ** 2, axis=1) + self.task_z2
-        )
+        angle, arrive, flight, _, _, _ = self._geometry(points, None)
         finish = arrive[self.task_stop] + self.offsets + flight / self.speed
         t = max(float(np.max(finish)), float(arrive[-1] + self.chain.tail))
         return np.concatenate([points[self.free_index].ravel(), np.abs(angle), [t]])
 
-    def _legs(self, points: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        previous = np.vstack([self.chain.origin, points[:-1]])
+    def _geometry(
+        self, points: FloatArray, lifted: FloatArray | None
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """(turn angles, arrivals, flights, leg vectors, clipped lengths, task offsets)."""
+        previous = np.empty_like(points)
+        previous[0] = self.chain.origin
+        previous[1:] = points[:-1]
         delta = points - previous
-        distance = np.hypot(delta[:, 0], delta[:, 1])
+        length = np.maximum(np.sqrt(delta[:, 0] ** 2 + delta[:, 1] ** 2), 1e-9)
         bearing = np.arctan2(delta[:, 1], delta[:, 0])
-        before = np.where(
-            self.reference >= 0, bearing[np.maximum(self.reference, 0)], self.chain.heading
-        )
-        angle = np.where(self.still, 0.0, turn_angles(before, bearing))
-        drive = drive_times(distance, self.v_max, self.accel)
-        arrive = self.unload_before + np.cumsum(drive + np.abs(angle) / self.omega)
-        return angle, drive, arrive
+        before = np.where(self.has_reference, bearing[self.reference_safe], self.chain.heading)
+        angle = turn_angles(before, bearing)
+        angle[self.still] = 0.0
+        drive = drive_times(length, self.v_max, self.accel)
+        drive[self.still] = 0.0
+        turn = np.abs(angle) if lifted is None else lifted
+        arrive = self.unload_before + np.cumsum(drive + turn / self.omega)
+        gap = points[self.task_stop] - self.task_xy
+        flight = np.sqrt(gap[:, 0] ** 2 + gap[:, 1] ** 2 + self.task_z2)
+        return angle, arrive, flight, delta, length, gap
 
     def _evaluate(self, x: FloatArray) -> None:
         if self._x is not None and np.array_equal(x, self._x):
@@ -332,81 +369,52 @@ class _ChainProblem:
         points = self.positions(x)
         lifted = x[2 * nf : 2 * nf + n]
         t = x[-1]
-        previous = np.vstack([self.chain.origin, points[:-1]])
-        delta = points - previous
-        distance = np.maximum(np.hypot(delta[:, 0], delta[:, 1]), 1e-9)
-        bearing = np.arctan2(delta[:, 1], delta[:, 0])
-        before = np.where(
-            self.reference >= 0, bearing[np.maximum(self.reference, 0)], self.chain.heading
-        )
-        angle = np.where(self.still, 0.0, turn_angles(before, bearing))
-        drive = np.where(self.still, 0.0, drive_times(distance, self.v_max, self.accel))
-        arrive = self.unload_before + np.cumsum(drive + lifted / self.omega)
-        slope = np.where(self.still, 0.0, drive_time_slopes(distance, self.v_max, self.accel))
-        # Gradients over all 2n position coordinates; free columns are taken at the end.
-        unit = delta / distance[:, None]
-        d_drive = np.zeros((n, 2 * n))
-        d_bearing = np.zeros((n, 2 * n))
-        rows = np.arange(n)
-        normal = np.column_stack([-delta[:, 1], delta[:, 0]]) / (distance**2)[:, None]
+        angle, arrive, flight, delta, length, gap = self._geometry(points, lifted)
+        slope = drive_time_slopes(length, self.v_max, self.accel)
+        slope[self.still] = 0.0
+        drive_grad = delta * (slope / length)[:, None]
+        normal = np.column_stack([-delta[:, 1], delta[:, 0]]) / (length**2)[:, None]
         normal[self.still] = 0.0
-        for axis in (0, 1):
-            d_drive[rows, 2 * rows + axis] = slope * unit[:, axis]
-            d_bearing[rows, 2 * rows + axis] = normal[:, axis]
-            if n > 1:
-                d_drive[rows[1:], 2 * rows[:-1] + axis] = -slope[1:] * unit[1:, axis]
-                d_bearing[rows[1:], 2 * rows[:-1] + axis] = -normal[1:, axis]
-        d_arrive = np.cumsum(d_drive, axis=0)
-        d_angle = d_bearing.copy()
-        has_ref = self.reference >= 0
-        d_angle[has_ref] -= d_bearing[self.reference[has_ref]]
-        d_angle[self.still] = 0.0
         stop = self.task_stop
-        gap = points[stop] - self.task_xy
-        flight = np.sqrt(np.sum(gap**2, axis=1) + self.task_z2)
+        m, tail, _, _, ranged = self.rows
+        jac = self._jacobian
+        values = self._values
         finish = arrive[stop] + self.offsets + flight / self.speed
-        lower, eye, cols = self.lower, self.eye, self.columns
-        m = len(stop)
-
-        # Arrival rows: t - finish_q >= 0.
-        d_flight = np.zeros((m, 2 * n))
-        d_flight[np.arange(m), 2 * stop] = gap[:, 0] / flight
-        d_flight[np.arange(m), 2 * stop + 1] = gap[:, 1] / flight
-        blocks_pos = [-(d_arrive[stop] + d_flight / self.speed)]
-        blocks_lift = [-lower[stop]]
-        blocks_t = [np.ones(m)]
-        values = [t - finish]
-        if math.isfinite(self.chain.tail):
-            blocks_pos.append(-d_arrive[-1:])
-            blocks_lift.append(-lower[-1:])
-            blocks_t.append(np.ones(1))
-            values.append(np.array([t - arrive[-1] - self.chain.tail]))
-        # Lifted turns: s_k - angle_k >= 0 and s_k + angle_k >= 0.
-        blocks_pos += [-d_angle, d_angle]
-        blocks_lift += [eye, eye]
-        blocks_t += [np.zeros(n), np.zeros(n)]
-        values += [lifted - angle, lifted + angle]
-        # Range rows for tasks at free stops: d_max^2 - flight^2 >= 0.
+        values[:m] = t - finish
+        if tail:
+            values[m] = t - arrive[-1] - self.chain.tail
+        turns = self.turns
+        values[turns : turns + n] = lifted - angle
+        values[turns + n : turns + 2 * n] = lifted + angle
         at_free = self.on_free
-        if np.any(at_free):
-            blocks_pos.append(-2.0 * d_flight[at_free] * flight[at_free, None])
-            blocks_lift.append(np.zeros((int(at_free.sum()), n)))
-            blocks_t.append(np.zeros(int(at_free.sum())))
-            values.append(self.range2 - flight[at_free] ** 2)
-        jac_pos = np.vstack(blocks_pos)[:, cols]
-        self._jacobian = np.hstack(
-            [jac_pos, np.vstack(blocks_lift), np.concatenate(blocks_t)[:, None]]
-        )
-        self._values = np.concatenate(values)
+        if ranged:
+            values[turns + 2 * n :] = self.range2 - flight[at_free] ** 2
+        for axis in (0, 1):
+            cols = slice(axis, 2 * nf, 2)
+            d_arrive = self.reaches_leg * drive_grad[free, axis] - self.reaches_next * (
+                drive_grad[self.next_index, axis] * self.next_exists
+            )
+            d_flight = self.task_on * (gap[:, axis] / flight)[:, None]
+            jac[:m, cols] = -(d_arrive[stop] + d_flight / self.speed)
+            if tail:
+                jac[m, cols] = -d_arrive[-1]
+            d_angle = (
+                self.leg_ends * normal[:, axis, None]
+                - self.reference_ends * normal[self.reference_safe, axis, None]
+            )
+            jac[turns : turns + n, cols] = -d_angle
+            jac[turns + n : turns + 2 * n, cols] = d_angle
+            if ranged:
+                jac[turns + 2 * n :, cols] = -2.0 * (d_flight * flight[:, None])[at_free]
         self._x = np.array(x)
 
     def constraints(self, x: FloatArray) -> FloatArray:
         self._evaluate(x)
-        return self._values
+        return self._values.copy()
 
     def jacobian(self, x: FloatArray) -> FloatArray:
         self._evaluate(x)
-        return self._jacobian
+        return self._jacobian.copy()
 
 
 def optimise_chain(
