@@ -91,6 +91,22 @@ def _best(current: Timing | None, new: Timing) -> Timing:
     return new if current is None or new.wall < current.wall else current
 
 
+def throughput_note(one: Timing, two: Timing, load_before: float, load_after: float) -> str:
+    """Why the 2-worker speed-up is what it is: the CPU the workers obtained, and their
+    rate per core obtained against the single worker's (1 = no executor overhead)."""
+    per_core = (one.wall / two.wall) * one.cores / two.cores
+    verdict = (
+        "so a shortfall comes from the machine's load, not from the executor"
+        if per_core >= 0.9
+        else "so the executor itself loses time (pickling, chunk hand-off)"
+    )
+    return (
+        f"the 2 workers obtained {two.cores:.2f} cores of CPU per wall second (of 2; the single "
+        f"worker {one.cores:.2f}); per core obtained they ran at {per_core:.2f}× the single "
+        f"worker's rate, {verdict}; load average {load_before:.2f} before, {load_after:.2f} after"
+    )
+
+
 def study_rows(blocks: int, scheduler: str | None) -> list[list[object]]:
     """Whole studies through ``studies.runner.run_study``: plan, simulate, store (no report)."""
     try:
@@ -234,8 +250,7 @@ def run(config: Config) -> Section:
             f"≥ {GOAL_SPEEDUP}× with chunks of ≥ 100 replications",
             f"{two_speedup:.2f}× (local pool, 256 per chunk); Dask {dask_speedup:.2f}×",
             two_speedup >= GOAL_SPEEDUP,
-            f"load average {load_before[0]:.2f} before, {load_after[0]:.2f} after "
-            "(the 2 cores are shared)",
+            throughput_note(one, two, load_before[0], load_after[0]),
         )
     ]
     parts = [
