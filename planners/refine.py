@@ -530,10 +530,10 @@ class RouteSearch:
                     del merged[b if keep == a else a]
                     found.append(merged)
         for a in range(count):
-            rest = [*groups[:a], *groups[a + 1 :]]
+            others = [*groups[:a], *groups[a + 1 :]]
             for slot in range(count):
                 if slot != a:
-                    found.append([*rest[:slot], groups[a], *rest[slot:]])
+                    found.append([*others[:slot], groups[a], *others[slot:]])
         for a, b in itertools.combinations(range(count), 2):
             found.append([*groups[:a], *groups[a : b + 1][::-1], *groups[b + 1 :]])
         return found
