@@ -19,6 +19,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
+from dessim.errors import InputError
 from dessim.plan import Plan
 from dessim.scenario import Scenario
 from dessim.schedule import evaluate
@@ -108,7 +109,18 @@ def plot_plan(scenario: Scenario, plan: Plan, ax: Axes | None = None) -> Axes:
 
 
 def save_plan_figure(scenario: Scenario, plan: Plan, path: str | Path) -> None:
-    """Write a figure with the 3D view and the top view of ``plan`` (format from the suffix)."""
+    """Write a figure with the 3D view and the top view of ``plan`` (format from the suffix).
+
+    An unknown image format or a path that cannot be written is an
+    :class:`~dessim.errors.InputError` naming the path.
+    """
+    target = Path(path)
+    suffix = target.suffix.lower().lstrip(".")
+    if suffix not in Figure().canvas.get_supported_filetypes():
+        known = ", ".join(sorted(Figure().canvas.get_supported_filetypes()))
+        raise InputError(str(path), f"unknown image format {suffix!r} (known: {known})")
+    if not target.parent.is_dir():
+        raise InputError(str(path), f"directory {str(target.parent)!r} does not exist")
     figure = Figure(figsize=(13, 6), layout="constrained")
     plot_plan(scenario, plan, figure.add_subplot(1, 2, 1, projection="3d")).set_title("3D view")
     top = plot_plan(scenario, plan, figure.add_subplot(1, 2, 2))
@@ -118,4 +130,7 @@ def save_plan_figure(scenario: Scenario, plan: Plan, path: str | Path) -> None:
         f"{scenario.name} (d_max = {scenario.uav.range:g} m, {len(plan.stops)} stops) — "
         + plan_title(scenario, plan)
     )
-    figure.savefig(path, dpi=110)
+    try:
+        figure.savefig(target, dpi=110)
+    except OSError as error:
+        raise InputError(str(path), f"cannot write the figure: {error.strerror or error}") from None

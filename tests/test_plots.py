@@ -8,6 +8,7 @@ import pytest
 from matplotlib.figure import Figure
 
 from dessim.cli import main
+from dessim.errors import InputError
 from dessim.plan import load_plan
 from dessim.plots import plan_title, plot_plan, save_plan_figure
 from dessim.scenario_file import load_scenario
@@ -60,3 +61,18 @@ def test_cli_plot(tmp_path: Path, fig7_path: Path, capsys: pytest.CaptureFixture
     assert "lee2016: 4 stops" in capsys.readouterr().err
     assert image.read_bytes()[:8] == PNG_MAGIC
     assert load_plan(plan_file).planner == "lee2016"
+
+
+@pytest.mark.parametrize(
+    ("name", "message"), [("p.xyz", "unknown image format"), ("missing/p.png", "does not exist")]
+)
+def test_bad_plot_paths_are_input_errors(
+    tmp_path: Path, fig7_path: Path, capsys: pytest.CaptureFixture[str], name: str, message: str
+) -> None:
+    scenario = load_scenario(fig7_path)
+    plan = make_plan(scenario, "nearest")
+    with pytest.raises(InputError, match=message):
+        save_plan_figure(scenario, plan, tmp_path / name)
+    argv = ["plan", str(fig7_path), "-o", str(tmp_path / "p.json"), "--plot", str(tmp_path / name)]
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
