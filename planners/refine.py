@@ -741,10 +741,13 @@ MOVES = (
 
 
 def refine_route(
-    scenario: Scenario, start: list[Stop], params: RefineParams
+    scenario: Scenario, start: list[Stop], params: RefineParams, started: float | None = None
 ) -> tuple[list[Stop], dict[str, float]]:
-    """Run the search from ``start``; returns the best stops found and search figures."""
-    started = time.perf_counter()
+    """Run the search from ``start``; returns the best stops found and search figures.
+
+    The time limit runs from ``started`` (a ``time.perf_counter()`` value; default now).
+    """
+    started = time.perf_counter() if started is None else started
     rng = np.random.default_rng(params.seed)
     route = route_from_stops(scenario, start)
     if len(route.groups) <= WHOLE_ROUTE_STOPS:
@@ -804,9 +807,10 @@ class RefinePlanner:
 
     def stops(self, scenario: Scenario, params: PlannerParams) -> list[Stop]:
         assert isinstance(params, RefineParams)
+        started = time.perf_counter()
         with single_threaded():
             _, start = best_baseline(scenario)
-            found, _ = refine_route(scenario, start, params)
+            found, _ = refine_route(scenario, start, params, started)
             if stops_in_range(scenario, found) and plan_makespan(scenario, found) < plan_makespan(
                 scenario, start
             ):

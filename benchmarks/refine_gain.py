@@ -1,0 +1,171 @@
+"""How much ``refine`` gains over the paper's planner and the other baselines.
+
+A fixed set of seeded random scenarios (:func:`dessim.generate.random_scenario`,
+the paper's Fig. 7 rates, 100 × 100 × 30 m, m from 6 to 100 tasks) is planned
+by ``lee2016``, ``tsp``, ``nearest`` and ``refine`` with its default 1 s time
+limit; gains are relative makespan reductions (noiseless closed form, eq. 2).
+A second table shows refine and lee2016 under planning margins. The tables are
+written into docs/planners.md between ``<!-- refine-gain:begin -->`` and
+``<!-- refine-gain:end -->``. Run: ``.venv/bin/python -m benchmarks.refine_gain``.
+Because refine stops on wall-clock time, its figures depend a little on the
+machine and its load; the run records both.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.common import table
+from dessim.generate import random_scenario
+from planners import make_plan
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC = ROOT / "docs" / "planners.md"
+SIZES = (6, 10, 20, 50, 100)
+SEEDS = (0, 1, 2, 3)
+BASELINES = ("lee2016", "tsp", "nearest")
+MARGINS = (0.0, 0.05, 0.1, 0.2)
+MARGIN_SIZE = 20
+#: Heights up to 15 m and d_max 25 m, so that every task stays reachable with a 20 % margin.
+MARGIN_HEIGHT = 15.0
+MARGIN_RANGE = 25.0
+
+
+def replace_between(path: Path, name: str, body: str) -> None:
+    """Rewrite only what lies between ``<!-- name:begin -->`` and ``<!-- name:end -->``."""
+    text = path.read_text(encoding="utf-8")
+    begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
+    if begin not in text or end not in text:
+        raise SystemExit(f"{path}: markers {begin} … {end} are missing")
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    path.write_text(f"{head}{begin}\n{body.strip()}\n{end}{tail}", encoding="utf-8")
+
+
+def gain_rows() -> tuple[list[list[object]], dict[str, float]]:
+    rows: list[list[object]] = []
+    all_gains: list[float] = []
+    best_gains: list[float] = []
+    worse = 0
+    for m in SIZES:
+        makespans: dict[str, list[float]] = {name: [] for name in (*BASELINES, "refine")}
+        seconds: list[float] = []
+        for seed in SEEDS:
+            scenario = random_scenario(m, seed)
+            for name in BASELINES:
+                makespans[name].append(make_plan(scenario, name).predicted["makespan"])
+            plan = make_plan(scenario, "refine")
+            makespans["refine"].append(plan.predicted["makespan"])
+            seconds.append(plan.stats["planning_seconds"])
+        lee = np.array(makespans["lee2016"])
+        ours = np.array(makespans["refine"])
+        best = np.min([makespans[name] for name in BASELINES], axis=0)
+        gains = 1.0 - ours / lee
+        over_best = 1.0 - ours / best
+        worse += int(np.sum(ours > lee + 1e-9))
+        all_gains += list(gains)
+        best_gains += list(over_best)
+        rows.append(
+            [
+                m,
+                len(SEEDS),
+                *(float(np.mean(makespans[name])) for name in BASELINES),
+                float(np.mean(ours)),
+                f"{100 * float(np.mean(gains)):.1f} %",
+                f"{100 * float(np.min(gains)):.1f} %",
+                f"{100 * float(np.mean(over_best)):.1f} %",
+                float(np.max(seconds)),
+            ]
+        )
+    summary = {
+        "mean_gain": float(np.mean(all_gains)),
+        "min_gain": float(np.min(all_gains)),
+        "mean_over_best": float(np.mean(best_gains)),
+        "worse": float(worse),
+        "cases": float(len(all_gains)),
+    }
+    return rows, summary
+
+
+def margin_rows() -> list[list[object]]:
+    rows: list[list[object]] = []
+    scenarios = [
+        random_scenario(MARGIN_SIZE, s, height=MARGIN_HEIGHT, range_=MARGIN_RANGE) for s in SEEDS
+    ]
+    for margin in MARGINS:
+        lee = [make_plan(s, "lee2016", {"margin": margin}).predicted["makespan"] for s in scenarios]
+        ours = [make_plan(s, "refine", {"margin": margin}).predicted["makespan"] for s in scenarios]
+        rows.append(
+            [
+                f"{margin:g}",
+                float(np.mean(lee)),
+                float(np.mean(ours)),
+                f"{100 * (1 - float(np.mean(ours)) / float(np.mean(lee))):.1f} %",
+            ]
+        )
+    return rows
+
+
+def section() -> str:
+    started = time.perf_counter()
+    rows, summary = gain_rows()
+    margins = margin_rows()
+    elapsed = time.perf_counter() - started
+    headers = [
+        "m",
+        "scenarios",
+        "lee2016 (s)",
+        "tsp (s)",
+        "nearest (s)",
+        "refine (s)",
+        "mean gain vs lee2016",
+        "least gain vs lee2016",
+        "mean gain vs best baseline",
+        "refine planning, max (s)",
+    ]
+    verdict = "never worse" if summary["worse"] == 0 else f"worse in {summary['worse']:g} cases"
+    lines = [
+        f"Generated by `benchmarks/refine_gain.py` ({time.strftime('%Y-%m-%d')}, "
+        f"{platform.machine()}, {os.cpu_count()} CPUs, {elapsed:.0f} s). Scenarios "
+        f"`random_scenario(m, seed)` for m in {', '.join(map(str, SIZES))} and seeds "
+        f"{', '.join(map(str, SEEDS))}: tasks uniform in 100 × 100 × [0, 30] m, Fig. 7 rates, "
+        "d_max = max(15 m, 1.2 × highest task), per_stop unloading, distance battery. "
+        "Mean makespans (noiseless closed form); gain = 1 − refine / other, per scenario, "
+        "then averaged. refine ran with its defaults (time_limit 1 s, seed 0).",
+        "",
+        table(headers, rows),
+        "",
+        f"Over all {summary['cases']:g} scenarios refine is {verdict} than lee2016, with a mean "
+        f"gain of {100 * summary['mean_gain']:.1f} % (least {100 * summary['min_gain']:.1f} %) "
+        f"and {100 * summary['mean_over_best']:.1f} % over the best of the three baselines.",
+        "",
+        f"With a planning margin (m = {MARGIN_SIZE}, the same seeds, heights up to "
+        f"{MARGIN_HEIGHT:g} m and d_max = {MARGIN_RANGE:g} m so every task stays reachable; both "
+        "planners plan with range d_max·(1 − margin)):",
+        "",
+        table(["margin", "lee2016 (s)", "refine (s)", "refine gain"], margins),
+    ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--print", action="store_true", help="print instead of writing the doc")
+    args = parser.parse_args(argv)
+    body = section()
+    if args.print:
+        print(body)
+    else:
+        replace_between(DOC, "refine-gain", body)
+        print(f"wrote {DOC.relative_to(ROOT)} (refine-gain)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
