@@ -6,12 +6,14 @@ structure — move a task to another stop, give a task its own stop, merge two
 stops, split a stop in two, move a stop elsewhere in the order (relocate), reverse
 a run of stops (2-opt) — and re-optimises the positions of the stops each move
 touches (:mod:`planners.stop_positions`, with the rest of the route fixed).
-A move is kept when it lowers the makespan, or leaves it unchanged and lowers the
+Short missions also take best-of-neighbourhood steps (every one-move structure
+ranked with its stops at their minimax points, the best few re-optimised). A
+move is kept when it lowers the makespan, or leaves it unchanged and lowers the
 sum of the stops' finishing times (which keeps the search moving on plateaus
 where one early, long flight sets the makespan). After a run of failed moves the
-search restarts from a random perturbation of the best route (iterated local
-search). All random choices come from one ``numpy`` generator seeded with
-``seed``. Times in seconds, positions in metres.
+search restarts from a random kick of the best route or a fresh greedy
+construction (iterated local search). All random choices come from one
+``numpy`` generator seeded with ``seed``. Times in seconds, positions in metres.
 """
 
 from __future__ import annotations
@@ -53,11 +55,8 @@ WHOLE_ROUTE_STOPS = 12
 WINDOW_STOPS = 4
 #: A move whose quick makespan is worse by more than this (s) is not re-optimised.
 GATE = 0.5
-#: On short routes, moves whose quick makespan is within this fraction are re-optimised.
-SMALL_GATE = 1.0
-#: SLSQP iterations for a whole short route.
+#: SLSQP iterations for a whole short route (every move on one is re-optimised).
 WHOLE_ITERATIONS = 30
-WHOLE_BOTH = False
 #: SLSQP iterations for one window.
 WINDOW_ITERATIONS = 20
 #: Failed moves in a row (per stop, plus a base) before a restart from a kicked best route.
@@ -205,9 +204,8 @@ class RouteSearch:
     def optimise_whole(self, route: Route) -> Route:
         """Re-optimise every stop position of a short route."""
         anchors = np.array([self.anchor(group) for group in route.groups])
-        starts = [anchors, route.positions] if WHOLE_BOTH else [anchors]
         positions, _ = optimise_route(
-            self.scenario, route.groups, starts, max_iterations=WHOLE_ITERATIONS
+            self.scenario, route.groups, [anchors], max_iterations=WHOLE_ITERATIONS
         )
         result = Route(list(route.groups), positions, route.lateness.copy())
         self.settle(result, list(range(len(result.groups))))
@@ -261,8 +259,7 @@ class RouteSearch:
             self.current, self.score = candidate, quick
             return True
         small = len(candidate.groups) <= WHOLE_ROUTE_STOPS
-        gate = SMALL_GATE * self.score[0] if small else self.gate
-        if quick[0] > self.score[0] + gate:
+        if not small and quick[0] > self.score[0] + self.gate:
             return False
         polished = (
             self.optimise_whole(candidate) if small else self.optimise_window(candidate, touched)
