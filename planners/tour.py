@@ -13,14 +13,18 @@ result is checked (the dummy must sit next to the start, else the tour is cut
 at the start and the cheaper direction kept).
 
 Problems of at most 20 nodes (18 points plus start and dummy) are solved
-exactly by fast-tsp and are deterministic. Larger ones get a wall-clock budget
-of :data:`BUDGET_BASE` + :data:`BUDGET_PER_POINT` · n seconds; the local search
-is then time-bounded, so very large instances (≳ 1,000 points) can return
-slightly different paths on different runs. Beyond :data:`FULL_MATRIX_LIMIT`
-points the n×n matrix is too big and slow, so the points are split recursively
-at the median of their wider axis into leaves of at most :data:`LEAF_SIZE`
-points (a k-d tree), the leaves are ordered by an open path over their
-centroids, and each leaf is solved as a fixed-start, fixed-end path from where
+exactly by fast-tsp. Larger ones start from fast-tsp's greedy nearest-neighbour
+tour improved by the deterministic 2-opt/Or-opt search of
+:mod:`planners.tour_search`, so the same points always give the same path.
+With ``seconds_per_point > 0`` fast-tsp's own local search runs instead, with a
+wall-clock budget of :data:`BUDGET_BASE` + ``seconds_per_point`` · n seconds:
+shorter paths (a few per cent), but they depend on the machine's load.
+
+Beyond :data:`FULL_MATRIX_LIMIT` points the n×n matrix is too big and slow, so
+the points are split recursively at the median of their wider axis into leaves
+of at most :data:`LEAF_SIZE` points (a k-d tree), the leaves are ordered by an
+open path over their centroids, and each leaf is solved as a fixed-start,
+fixed-end path from where
 the previous leaf ended to its point nearest the next leaf's centroid.
 """
 
@@ -34,6 +38,7 @@ import numpy.typing as npt
 from scipy.spatial.distance import cdist
 
 from dessim.scenario import Point2
+from planners.tour_search import improve_tour
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
@@ -44,7 +49,8 @@ DUMMY_COST = 65535
 #: fast-tsp solves this many nodes exactly (its own documented threshold).
 EXACT_NODES = 20
 BUDGET_BASE = 0.01
-BUDGET_PER_POINT = 4e-4
+#: Default: 0, the deterministic search; > 0 selects fast-tsp's time-bounded search.
+BUDGET_PER_POINT = 0.0
 FULL_MATRIX_LIMIT = 1000
 LEAF_SIZE = 250
 
@@ -78,8 +84,14 @@ def _solve_matrix(coords: FloatArray, end: int | None, seconds_per_point: float)
     matrix[dummy, 0] = matrix[0, dummy] = 0
     if end is not None:
         matrix[dummy, end] = matrix[end, dummy] = 0
-    budget = BUDGET_BASE + seconds_per_point * n
-    tour = [int(i) for i in fast_tsp.find_tour(matrix.tolist(), duration_seconds=budget)]
+    if n + 1 <= EXACT_NODES:
+        tour = [int(i) for i in fast_tsp.solve_tsp_exact(matrix.tolist())]
+    elif seconds_per_point > 0.0:
+        budget = BUDGET_BASE + seconds_per_point * n
+        tour = [int(i) for i in fast_tsp.find_tour(matrix.tolist(), duration_seconds=budget)]
+    else:
+        greedy = [int(i) for i in fast_tsp.greedy_nearest_neighbor(matrix.tolist())]
+        tour = improve_tour(matrix, greedy)
     at = tour.index(0)
     tour = tour[at:] + tour[:at]
     if tour[1] == dummy:
@@ -135,8 +147,9 @@ def open_path(
 ) -> IntArray:
     """Visiting order of the (n, 2) ``points`` for a short open path from ``start``.
 
-    Exact up to 18 points; fast-tsp's local search (time budget proportional to
-    n) up to :data:`FULL_MATRIX_LIMIT`; k-d leaves solved by fast-tsp beyond.
+    Exact up to 18 points; the deterministic local search (or, with
+    ``seconds_per_point > 0``, fast-tsp's budgeted one) up to
+    :data:`FULL_MATRIX_LIMIT`; k-d leaves solved the same way beyond.
     """
     array = np.asarray(points, dtype=float).reshape(-1, 2)
     n = len(array)

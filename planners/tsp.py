@@ -33,14 +33,16 @@ MAX_GROUP = 32
 
 @dataclass(frozen=True)
 class TSPParams(PlannerParams):
-    """``seconds_per_point``: fast-tsp's time budget per task above 18 tasks (below, exact)."""
+    """``seconds_per_point``: 0 (default) orders the tasks by the deterministic local search;
+    > 0 gives fast-tsp's own search that many seconds per task above 18 tasks — a few
+    per cent shorter paths, but not reproducible under a different load."""
 
     seconds_per_point: float = BUDGET_PER_POINT
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if not self.seconds_per_point > 0.0:
-            raise ValueError(f"seconds_per_point must be > 0, got {self.seconds_per_point}")
+        if not self.seconds_per_point >= 0.0:
+            raise ValueError(f"seconds_per_point must be >= 0, got {self.seconds_per_point}")
 
 
 class TSPPlanner:

@@ -113,4 +113,4 @@ def test_tsp_planner_follows_the_path_order() -> None:
 
 def test_tsp_planner_rejects_a_bad_budget() -> None:
     with pytest.raises(InputError, match="seconds_per_point"):
-        make_plan(random_scenario(3, 0), "tsp", {"seconds_per_point": 0.0})
+        make_plan(random_scenario(3, 0), "tsp", {"seconds_per_point": -1.0})
