@@ -23,6 +23,8 @@ import numpy as np
 
 from benchmarks.common import table
 from dessim.generate import random_scenario
+from dessim.noise import FactorDistribution, NoiseSpec, draw_factors
+from dessim.schedule import evaluate
 from planners import make_plan
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -35,6 +37,13 @@ MARGIN_SIZE = 20
 #: Heights up to 15 m and d_max 25 m, so that every task stays reachable with a 20 % margin.
 MARGIN_HEIGHT = 15.0
 MARGIN_RANGE = 25.0
+#: Speed noise for the margin table: lognormal factors, cv 0.1, on carrier and UAV speeds.
+NOISE = NoiseSpec(
+    carrier_speed=FactorDistribution("lognormal", 0.1),
+    uav_speed=FactorDistribution("lognormal", 0.1),
+)
+NOISE_SEED = 2024
+NOISE_REPLICATIONS = 200
 
 
 def replace_between(path: Path, name: str, body: str) -> None:
@@ -94,21 +103,35 @@ def gain_rows() -> tuple[list[list[object]], dict[str, float]]:
 
 
 def margin_rows() -> list[list[object]]:
+    """Per margin: noiseless makespans, then success rate and mean makespan under noise
+    (closed form with factors; the same factors for both planners)."""
     rows: list[list[object]] = []
     scenarios = [
-        random_scenario(MARGIN_SIZE, s, height=MARGIN_HEIGHT, range_=MARGIN_RANGE) for s in SEEDS
+        random_scenario(
+            MARGIN_SIZE, s, height=MARGIN_HEIGHT, range_=MARGIN_RANGE, battery="endurance"
+        )
+        for s in SEEDS
     ]
     for margin in MARGINS:
-        lee = [make_plan(s, "lee2016", {"margin": margin}).predicted["makespan"] for s in scenarios]
-        ours = [make_plan(s, "refine", {"margin": margin}).predicted["makespan"] for s in scenarios]
-        rows.append(
-            [
-                f"{margin:g}",
-                float(np.mean(lee)),
-                float(np.mean(ours)),
-                f"{100 * (1 - float(np.mean(ours)) / float(np.mean(lee))):.1f} %",
-            ]
-        )
+        row: list[object] = [f"{margin:g}"]
+        noisy: list[object] = []
+        nominal = {}
+        for name in ("lee2016", "refine"):
+            plans = [make_plan(s, name, {"margin": margin}) for s in scenarios]
+            nominal[name] = float(np.mean([p.predicted["makespan"] for p in plans]))
+            successes: list[bool] = []
+            makespans: list[float] = []
+            for index, (scenario, plan) in enumerate(zip(scenarios, plans, strict=True)):
+                rng = np.random.default_rng([NOISE_SEED, index])
+                for _ in range(NOISE_REPLICATIONS):
+                    factors = draw_factors(NOISE, rng, scenario.task_count)
+                    schedule = evaluate(scenario, plan, factors)
+                    successes.append(schedule.success)
+                    makespans.append(schedule.makespan)
+            row.append(nominal[name])
+            noisy += [f"{100 * float(np.mean(successes)):.1f} %", float(np.mean(makespans))]
+        row.append(f"{100 * (1 - nominal['refine'] / nominal['lee2016']):.1f} %")
+        rows.append(row + noisy)
     return rows
 
 
@@ -146,10 +169,26 @@ def section() -> str:
         f"and {100 * summary['mean_over_best']:.1f} % over the best of the three baselines.",
         "",
         f"With a planning margin (m = {MARGIN_SIZE}, the same seeds, heights up to "
-        f"{MARGIN_HEIGHT:g} m and d_max = {MARGIN_RANGE:g} m so every task stays reachable; both "
-        "planners plan with range d_max·(1 − margin)):",
+        f"{MARGIN_HEIGHT:g} m and d_max = {MARGIN_RANGE:g} m so every task stays reachable, "
+        "endurance battery; both planners plan with range d_max·(1 − margin)). Nominal = "
+        f"noiseless makespan; noisy = {NOISE_REPLICATIONS} replications per scenario with "
+        "lognormal speed factors (cv 0.1) on the carrier's legs and the UAVs' flights, the "
+        "same factors for both planners (closed form with factors); success = every UAV "
+        "reached its task; the noisy makespan includes failed runs (their last depletion).",
         "",
-        table(["margin", "lee2016 (s)", "refine (s)", "refine gain"], margins),
+        table(
+            [
+                "margin",
+                "lee2016 nominal (s)",
+                "refine nominal (s)",
+                "refine gain",
+                "lee2016 success",
+                "lee2016 noisy (s)",
+                "refine success",
+                "refine noisy (s)",
+            ],
+            margins,
+        ),
     ]
     return "\n".join(lines)
 
