@@ -69,7 +69,7 @@ class ExactParams(PlannerParams):
     the first incumbent; ``position_iterations``: SLSQP iterations per structure and start."""
 
     max_tasks: int = 7
-    incumbent_iterations: int = 100
+    incumbent_iterations: int = 40
     position_iterations: int = 60
 
     def __post_init__(self) -> None:

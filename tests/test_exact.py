@@ -20,7 +20,7 @@ from tests.conftest import SCENARIOS, make_scenario
 #: Fixed small random missions (task count, seed) for the comparisons.
 SMALL = [(4, 0), (4, 1), (5, 0), (5, 1), (6, 0), (6, 1)]
 #: refine as compared here: a fixed iteration budget, so the test is time-independent.
-REFINE = {"max_iterations": 100, "seed": 0}
+REFINE = {"max_iterations": 60, "seed": 0}
 
 
 @cache

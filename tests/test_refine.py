@@ -153,9 +153,9 @@ def test_optimised_positions_are_no_worse_and_within_range(m: int, seed: int) ->
     found = [Stop((float(p[0]), float(p[1])), g) for p, g in zip(positions, groups, strict=True)]
     assert plan_makespan(scenario, found) == pytest.approx(value, abs=1e-9)
     assert value <= plan_makespan(scenario, stops) + 1e-9
-    for stop in found:
-        for task in stop.tasks:
-            assert flight_distance(stop.position, scenario.tasks[task]) <= scenario.uav.range
+    # Within range as the plan checker counts it (RANGE_TOLERANCE): a start layout from a
+    # baseline may sit a few ulps beyond d_max; optimised positions are pulled inside it.
+    assert all_flights_within(Plan(scenario.name, "x", tuple(found)), scenario, scenario.uav.range)
 
 
 def test_retreat_stops_exactly_at_the_range() -> None:
