@@ -4,7 +4,9 @@ A fixed set of seeded random scenarios (:func:`dessim.generate.random_scenario`,
 the paper's Fig. 7 rates, 100 × 100 × 30 m, m from 6 to 100 tasks) is planned
 by ``lee2016``, ``tsp``, ``nearest`` and ``refine`` with its default 1 s time
 limit; gains are relative makespan reductions (noiseless closed form, eq. 2).
-A second table shows refine and lee2016 under planning margins. The tables are
+A second table shows refine and lee2016 under planning margins (nominal, and
+success and makespan under speed noise), a third refine against ``exact`` on
+missions of 4–7 tasks, a fourth the paper's Figure 7 mission. The tables are
 written into docs/planners.md between ``<!-- refine-gain:begin -->`` and
 ``<!-- refine-gain:end -->``. Run: ``.venv/bin/python -m benchmarks.refine_gain``.
 Because refine stops on wall-clock time, its figures depend a little on the
@@ -24,11 +26,15 @@ import numpy as np
 from benchmarks.common import table
 from dessim.generate import random_scenario
 from dessim.noise import FactorDistribution, NoiseSpec, draw_factors
+from dessim.scenario_file import load_scenario
 from dessim.schedule import evaluate
 from planners import make_plan
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "planners.md"
+FIG7 = ROOT / "data" / "scenarios" / "paper_fig7.yaml"
+FIG7_RANGES = (7.0, 15.0, 25.0, 35.0)
+EXACT_SIZES = (4, 5, 6, 7)
 SIZES = (6, 10, 20, 50, 100)
 SEEDS = (0, 1, 2, 3)
 BASELINES = ("lee2016", "tsp", "nearest")
@@ -135,10 +141,51 @@ def margin_rows() -> list[list[object]]:
     return rows
 
 
+def exact_rows() -> tuple[list[list[object]], float]:
+    """refine with its defaults against exact on small missions; returns rows, mean gap."""
+    rows: list[list[object]] = []
+    gaps_all: list[float] = []
+    for m in EXACT_SIZES:
+        gaps, seconds = [], []
+        for seed in SEEDS:
+            scenario = random_scenario(m, seed)
+            exact = make_plan(scenario, "exact")
+            ours = make_plan(scenario, "refine").predicted["makespan"]
+            gaps.append(ours / exact.predicted["makespan"] - 1.0)
+            seconds.append(exact.stats["planning_seconds"])
+        gaps_all += gaps
+        rows.append(
+            [
+                m,
+                len(SEEDS),
+                f"{100 * float(np.mean(gaps)):.2f} %",
+                f"{100 * float(np.max(gaps)):.2f} %",
+                sum(1 for g in gaps if g <= 1e-6),
+                float(np.max(seconds)),
+            ]
+        )
+    return rows, float(np.mean(gaps_all))
+
+
+def fig7_rows() -> list[list[object]]:
+    """The paper's Figure 7 mission at its four ranges: lee2016, refine and exact."""
+    rows: list[list[object]] = []
+    for range_ in FIG7_RANGES:
+        scenario = load_scenario(FIG7, [f"uav.range={range_}"])
+        row: list[object] = [f"{range_:g}"]
+        for name in ("lee2016", "refine", "exact"):
+            plan = make_plan(scenario, name)
+            row.append(f"{plan.predicted['makespan']:.2f} ({len(plan.stops)})")
+        rows.append(row)
+    return rows
+
+
 def section() -> str:
     started = time.perf_counter()
     rows, summary = gain_rows()
     margins = margin_rows()
+    exact_table, exact_gap = exact_rows()
+    fig7 = fig7_rows()
     elapsed = time.perf_counter() - started
     headers = [
         "m",
@@ -189,6 +236,27 @@ def section() -> str:
             ],
             margins,
         ),
+        "",
+        f"refine with its defaults (1 s, seed 0) against `exact` on `random_scenario(m, seed)`, "
+        f"m = {', '.join(map(str, EXACT_SIZES))}, the same seeds; gap = refine / exact − 1. "
+        f"Mean gap over these {len(EXACT_SIZES) * len(SEEDS)} missions: {100 * exact_gap:.2f} %.",
+        "",
+        table(
+            [
+                "m",
+                "scenarios",
+                "mean gap",
+                "worst gap",
+                "refine = exact",
+                "exact planning, max (s)",
+            ],
+            exact_table,
+        ),
+        "",
+        "The paper's Figure 7 mission (data/scenarios/paper_fig7.yaml) at the paper's four "
+        "ranges, makespan in s (stops); the paper reports 52.95 s for lee2016 at d_max = 7 m:",
+        "",
+        table(["d_max (m)", "lee2016", "refine", "exact"], fig7),
     ]
     return "\n".join(lines)
 
