@@ -14,7 +14,9 @@ What it guarantees:
   position-optimised or proven by a valid lower bound to be no better than the
   incumbent;
 - the result is never worse than ``refine`` run with ``incumbent_iterations``
-  iterations, and so never worse than the best of lee2016, tsp and nearest;
+  iterations, and so never worse than the best of lee2016, tsp and nearest
+  (after the enumeration, ``refine`` is run once more from the best plan found,
+  with another seed, and kept if it improves it);
 - it refuses missions of more than ``max_tasks`` tasks (default 7: 47,293
   ordered partitions) with an :class:`~dessim.errors.InputError`.
 
@@ -22,8 +24,8 @@ What it does NOT guarantee: global optimality. For a fixed structure the
 position problem is non-convex (turn angles, the concave drive time), and SLSQP
 finds a local optimum from each start, so the figure is the best known, not a
 certified optimum. With ``per_uav`` unloading the UAVs of a stop leave
-longest-flight-first at the found positions, which is optimal for those
-positions only.
+longest-flight-first at the found positions (optimal for those positions), and
+positions and order are alternated a few rounds; that is a local method too.
 """
 
 from __future__ import annotations
@@ -61,6 +63,8 @@ from planners.stop_positions import (
 #: A structure whose first optimisation comes within this fraction of the incumbent is
 #: optimised again from a second start layout (the minimax points of its stops).
 SECOND_START_WITHIN = 0.05
+#: per_uav: most rounds of re-ordering a structure's UAVs and re-optimising its positions.
+ORDER_ROUNDS = 3
 
 
 @dataclass(frozen=True)
@@ -218,10 +222,22 @@ class ExactSearch:
             positions, _ = optimise_route(
                 scenario, groups, [positions, anchors], max_iterations=iterations
             )
-        ordered = [unloading_order(scenario, g, p) for g, p in zip(groups, positions, strict=True)]
-        self.offer(
-            [Stop((float(p[0]), float(p[1])), g) for g, p in zip(ordered, positions, strict=True)]
-        )
+        # per_uav: the optimum depends on the unloading order and the best order on the
+        # positions; alternate (longest flight first, re-optimise) while the order changes.
+        for _ in range(ORDER_ROUNDS):
+            ordered = [
+                unloading_order(scenario, g, p) for g, p in zip(groups, positions, strict=True)
+            ]
+            self.offer(
+                [
+                    Stop((float(p[0]), float(p[1])), g)
+                    for g, p in zip(ordered, positions, strict=True)
+                ]
+            )
+            if ordered == groups:
+                break
+            groups = ordered
+            positions, _ = optimise_route(scenario, groups, [positions], max_iterations=iterations)
 
     def run(self) -> list[Stop]:
         self.extend([], (1 << self.m) - 1, 0.0, 0.0, 0.0)
@@ -253,4 +269,11 @@ class ExactPlanner:
                 scenario, start, RefineParams(max_iterations=params.incumbent_iterations)
             )
             search.offer(found)
-            return search.run()
+            best = search.run()
+            # The position problem is non-convex: a local search from the best structure
+            # (other seed) sometimes finds better positions through neighbouring structures.
+            polished, _ = refine_route(
+                scenario, best, RefineParams(max_iterations=params.incumbent_iterations, seed=1)
+            )
+            search.offer(polished)
+            return search.best

@@ -24,27 +24,30 @@ REFINE = {"max_iterations": 60, "seed": 0}
 
 
 @cache
-def exact_plan(m: int, seed: int) -> Plan:
-    return make_plan(random_scenario(m, seed), "exact")
+def exact_plan(m: int, seed: int, unload: str = "per_stop") -> Plan:
+    return make_plan(random_scenario(m, seed, unload=unload), "exact")  # type: ignore[arg-type]
 
 
 @cache
-def refine_plan(m: int, seed: int) -> Plan:
-    return make_plan(random_scenario(m, seed), "refine", REFINE)
+def refine_plan(m: int, seed: int, unload: str = "per_stop") -> Plan:
+    scenario = random_scenario(m, seed, unload=unload)  # type: ignore[arg-type]
+    return make_plan(scenario, "refine", REFINE)
 
 
-@pytest.mark.parametrize(("m", "seed"), SMALL)
-def test_exact_is_never_worse_than_any_other_planner(m: int, seed: int) -> None:
-    scenario = random_scenario(m, seed)
-    exact = exact_plan(m, seed).predicted["makespan"]
+@pytest.mark.parametrize(
+    ("m", "seed", "unload"), [(m, s, "per_stop") for m, s in SMALL] + [(5, 3, "per_uav")]
+)
+def test_exact_is_never_worse_than_any_other_planner(m: int, seed: int, unload: str) -> None:
+    scenario = random_scenario(m, seed, unload=unload)  # type: ignore[arg-type]
+    exact = exact_plan(m, seed, unload).predicted["makespan"]
     others = {
         name: make_plan(scenario, name).predicted["makespan"]
         for name in ("lee2016", "tsp", "nearest")
     }
-    others["refine"] = refine_plan(m, seed).predicted["makespan"]
+    others["refine"] = refine_plan(m, seed, unload).predicted["makespan"]
     for name, value in others.items():
         assert exact <= value + 1e-9, f"{name} {value} beats exact {exact}"
-    assert exact >= exact_plan(m, seed).predicted["lower_bound"] - 1e-9
+    assert exact >= exact_plan(m, seed, unload).predicted["lower_bound"] - 1e-9
 
 
 def test_refine_is_within_one_percent_of_exact_on_average() -> None:
