@@ -416,6 +416,8 @@ class RouteSearch:
         )
         i, j = np.unravel_index(int(np.argmax(gaps)), gaps.shape)
         near_i = np.hypot(*(points - points[i]).T) <= np.hypot(*(points - points[j]).T)
+        if near_i.all():  # tasks at one ground point: split off one of them
+            near_i[int(self.rng.integers(len(group)))] = False
         parts = [
             tuple(q for q, s in zip(group, near_i, strict=True) if s),
             tuple(q for q, s in zip(group, near_i, strict=True) if not s),

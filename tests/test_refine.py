@@ -25,7 +25,7 @@ from planners.stop_positions import (
     route_times,
     single_threaded,
 )
-from tests.conftest import SCENARIOS
+from tests.conftest import SCENARIOS, make_scenario
 
 
 def start_makespan(scenario: Scenario) -> float:
@@ -168,3 +168,12 @@ def test_retreat_stops_exactly_at_the_range() -> None:
     longest = max(flight_distance((pulled[0], pulled[1]), scenario.tasks[q]) for q in group)
     assert longest <= scenario.uav.range
     assert longest == pytest.approx(scenario.uav.range, rel=1e-9)
+
+
+@pytest.mark.parametrize("unload", ["per_stop", "per_uav"])
+def test_refine_splits_stops_of_tasks_at_one_ground_point(unload: str) -> None:
+    # Splitting by the two farthest tasks must not leave an empty stop when all coincide.
+    scenario = make_scenario([(10.0, 10.0, 4.0)] * 4 + [(30.0, 0.0, 1.0)], unload=unload)
+    plan = make_plan(scenario, "refine", {"max_iterations": 80, "seed": 2})
+    assert sorted(plan.task_order) == list(range(5))
+    assert all(stop.tasks for stop in plan.stops)
