@@ -54,7 +54,7 @@ def single_threaded() -> Iterator[None]:
     """Run SLSQP's tiny linear algebra on one BLAS thread.
 
     The matrices here are a few dozen rows; a multi-threaded BLAS spends far more on
-    waking threads than on the work (measured: 20× slower on a busy two-core machine).
+    waking threads than on the work (many times slower on a busy two-core machine).
     """
     with threadpool_limits(limits=1, user_api="blas"):
         yield
