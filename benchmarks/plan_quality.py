@@ -129,6 +129,10 @@ def scenario_set(config: Config) -> list[tuple[str, str, Scenario]]:
     return chosen
 
 
+def _ratio(value: float) -> str:
+    return f"{value:.4f}" if math.isfinite(value) else "–"
+
+
 def _plan_once(scenario: Scenario, name: str) -> tuple[float, float, int, float]:
     started = time.perf_counter()
     plan = make_plan(scenario, name)
@@ -212,7 +216,7 @@ def run(config: Config) -> Section:
         worst = max(values, default=math.nan)
         versus_exact = exact_ratios[name]
         exact_mean = sum(versus_exact) / len(versus_exact) if versus_exact else math.nan
-        summary_rows.append([name, len(values), mean, worst, exact_mean])
+        summary_rows.append([name, len(values), f"{mean:.3f}", f"{worst:.3f}", _ratio(exact_mean)])
 
     parts = [
         "Makespan in seconds of every registered planner "
