@@ -783,8 +783,15 @@ def refine_route(
         if stale >= stale_limit:
             restarts += 1
             stale = 0
-            if scenario.task_count <= FRESH_TASKS and restarts % 2 == 0:
+            if scenario.task_count <= FRESH_TASKS and restarts % 3 == 0:
                 kicked = search.construct()
+            elif restarts % 3 == 1:
+                # The whole route backwards: far stops first lets their long flights run
+                # while the carrier comes back, a change no short run of moves makes.
+                backwards = Route(
+                    best.groups[::-1], best.positions[::-1].copy(), best.lateness[::-1].copy()
+                )
+                kicked = search.perturb(backwards, int(rng.integers(2)))
             else:
                 kicked = search.perturb(best, 1 + int(rng.integers(3)))
             search.current, search.score = kicked, search.measure(kicked)

@@ -52,7 +52,9 @@ def test_exact_is_never_worse_than_any_other_planner(m: int, seed: int, unload: 
 
 def test_refine_is_within_one_percent_of_exact_on_average() -> None:
     gaps = [
-        refine_plan(m, seed).predicted["makespan"] / exact_plan(m, seed).predicted["makespan"] - 1
+        refine_plan(m, seed, "per_stop").predicted["makespan"]
+        / exact_plan(m, seed, "per_stop").predicted["makespan"]
+        - 1
         for m, seed in SMALL
     ]
     assert min(gaps) >= -1e-9  # exact is the reference: refine never beats it here
