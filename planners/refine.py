@@ -11,8 +11,8 @@ ranked with its stops at their minimax points, the best few re-optimised). A
 move is kept when it lowers the makespan, or leaves it unchanged and lowers the
 sum of the stops' finishing times (which keeps the search moving on plateaus
 where one early, long flight sets the makespan). After a run of failed moves the
-search restarts from a random kick of the best route or a fresh greedy
-construction (iterated local search). All random choices come from one
+search restarts from a fresh greedy construction, the best route reversed, or
+a random kick of the best route (iterated local search). All random choices come from one
 ``numpy`` generator seeded with ``seed``. Times in seconds, positions in metres.
 """
 
