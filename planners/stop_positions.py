@@ -394,7 +394,10 @@ class _ChainProblem:
             d_arrive = self.reaches_leg * drive_grad[free, axis] - self.reaches_next * (
                 drive_grad[self.next_index, axis] * self.next_exists
             )
-            d_flight = self.task_on * (gap[:, axis] / flight)[:, None]
+            # d|gap|/dx = gap/|gap|; at |gap| = 0 (a ground task right at its stop) take 0,
+            # a valid subgradient, instead of 0/0
+            unit = np.divide(gap[:, axis], flight, out=np.zeros_like(flight), where=flight > 0)
+            d_flight = self.task_on * unit[:, None]
             jac[:m, cols] = -(d_arrive[stop] + d_flight / self.speed)
             if tail:
                 jac[m, cols] = -d_arrive[-1]
