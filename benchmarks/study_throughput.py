@@ -107,8 +107,13 @@ def throughput_note(one: Timing, two: Timing, load_before: float, load_after: fl
     )
 
 
-def study_rows(blocks: int, scheduler: str | None) -> list[list[object]]:
-    """Whole studies through ``studies.runner.run_study``: plan, simulate, store (no report)."""
+def study_rows(
+    blocks: int, runs: Sequence[tuple[str, str, int | None, str | None]]
+) -> list[list[object]]:
+    """Whole studies through ``studies.runner.run_study``: plan, simulate, store (no report).
+
+    ``runs``: (engine, description, workers, scheduler address) for each study run.
+    """
     try:
         from studies.runner import run_study
         from studies.spec import study_from_mapping
@@ -118,13 +123,6 @@ def study_rows(blocks: int, scheduler: str | None) -> list[list[object]]:
 
     scenario, plan = mission(TASKS, SEED)
     rows: list[list[object]] = []
-    runs: list[tuple[str, str, int | None, str | None]] = [
-        ("simpy", "--workers 1", 1, None),
-        ("simpy", "--workers 2", 2, None),
-    ]
-    if scheduler is not None:
-        runs.append(("simpy", "--scheduler (LocalCluster, 2 workers)", None, scheduler))
-    runs.append(("batch", "--workers 1", 1, None))
     with tempfile.TemporaryDirectory(prefix="dessim-bench-") as folder:
         for index, (engine, how, workers, address) in enumerate(runs):
             spec = study_from_mapping(
@@ -176,10 +174,28 @@ def run(config: Config) -> Section:
     timed_run(pool, local_tasks[:2])  # fork both workers
     pool_start = time.perf_counter() - started
 
-    dask: Any = None
-    cluster: Any = None
+    # Interleaved rounds, best of each: the 2 cores are shared, and load that comes and
+    # goes should not favour whichever executor happened to run in a quiet moment.
+    one: Timing | None = None
+    two: Timing | None = None
+    for _ in range(rounds):
+        one = _best(one, timed_run(inprocess, local_tasks))
+        two = _best(two, timed_run(pool, local_tasks))
+    pool.close()
+    batch_tasks = chunk_tasks(1, blocks, "batch")
+    batch: Timing | None = None
+    for _ in range(rounds):
+        batch = _best(batch, timed_run(inprocess, batch_tasks))
+    end_to_end = study_rows(
+        blocks, [("simpy", "--workers 1", 1, None), ("simpy", "--workers 2", 2, None)]
+    )
+    end_to_end += study_rows(blocks, [("batch", "--workers 1", 1, None)])
+
+    # Dask last: a LocalCluster keeps its scheduler in this process, whose thread would
+    # slow down every in-process run measured while it is up.
     dask_start = math.nan
     dask_tasks: list[Any] = []
+    on_dask: Timing | None = None
     try:
         from distributed import LocalCluster
 
@@ -197,22 +213,26 @@ def run(config: Config) -> Section:
         dask_tasks = chunk_tasks(dask.blocks_per_chunk, blocks, "simpy")
         timed_run(dask, dask_tasks[:2])  # warm both workers
         dask_start = time.perf_counter() - started
+        for _ in range(rounds):
+            on_dask = _best(on_dask, timed_run(dask, dask_tasks))
+        dask.close()
+        end_to_end.insert(
+            2,
+            study_rows(
+                blocks,
+                [
+                    (
+                        "simpy",
+                        "--scheduler (LocalCluster, 2 workers)",
+                        None,
+                        cluster.scheduler_address,
+                    )
+                ],
+            )[0],
+        )
+        cluster.close()
     except ImportError as error:
         notes.append(f"Dask is not installed ({error}); no Dask row.")
-
-    # Interleaved rounds, best of each: the 2 cores are shared, and load that comes and
-    # goes should not favour whichever executor happened to run in a quiet moment.
-    one: Timing | None = None
-    two: Timing | None = None
-    on_dask: Timing | None = None
-    for _ in range(rounds):
-        one = _best(one, timed_run(inprocess, local_tasks))
-        two = _best(two, timed_run(pool, local_tasks))
-        if dask is not None:
-            on_dask = _best(on_dask, timed_run(dask, dask_tasks))
-    pool.close()
-    if dask is not None:
-        dask.close()
     assert one is not None and two is not None
 
     def row(
@@ -233,15 +253,8 @@ def run(config: Config) -> Section:
         rows.append(
             row("simpy", "Dask LocalCluster, 2 workers", 1024, dask_start, on_dask, dask_count)
         )
-    batch_tasks = chunk_tasks(1, blocks, "batch")
-    batch: Timing | None = None
-    for _ in range(rounds):
-        batch = _best(batch, timed_run(inprocess, batch_tasks))
     assert batch is not None
     rows.append(row("batch", "1 worker, in process", 256, 0.0, batch, count))
-    end_to_end = study_rows(blocks, None if cluster is None else cluster.scheduler_address)
-    if cluster is not None:
-        cluster.close()
     load_after = os.getloadavg()
 
     goals = [
@@ -274,7 +287,9 @@ def run(config: Config) -> Section:
             rows,
         ),
         "",
-        f"Best of {rounds} interleaved rounds. *Cores obtained* = CPU seconds the workers "
+        f"Best of {rounds} rounds (in process and 2 workers interleaved; Dask after them, "
+        "because a LocalCluster runs its scheduler in this process and would slow the "
+        "in-process runs). *Cores obtained* = CPU seconds the workers "
         "spent in `run_chunk` per wall second of the run: 1 (or 2) when the machine is ours "
         "alone, less when other work on the shared cores takes its share, which caps the "
         f"speed-up. Load average (1 min) {load_before[0]:.2f} before and "
