@@ -96,7 +96,7 @@ def throughput_note(one: Timing, two: Timing, load_before: float, load_after: fl
     rate per core obtained against the single worker's (1 = no executor overhead)."""
     per_core = (one.wall / two.wall) * one.cores / two.cores
     verdict = (
-        "so a shortfall comes from the machine's load, not from the executor"
+        "so the pool adds no measurable overhead and any shortfall is the machine's load"
         if per_core >= 0.9
         else "so the executor itself loses time (pickling, chunk hand-off)"
     )
