@@ -99,7 +99,11 @@ def load_plan(path: str | Path) -> Plan:
 
 
 def save_plan(plan: Plan, path: str | Path) -> None:
-    Path(path).write_text(plan.to_json(), encoding="utf-8")
+    """Write the plan JSON; an unwritable path is bad input."""
+    try:
+        Path(path).write_text(plan.to_json(), encoding="utf-8")
+    except OSError as error:
+        raise InputError(str(path), f"cannot write the plan ({error.strerror})") from None
 
 
 def check_plan(plan: Plan, scenario: Scenario, source: str = "<plan>") -> None:

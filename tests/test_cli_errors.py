@@ -184,3 +184,15 @@ def test_real_process_exit_code_and_no_traceback(tmp_path: Path) -> None:
     assert result.returncode == 2
     assert result.stderr.strip().count("\n") == 0
     assert "Traceback" not in result.stderr
+
+
+def test_unwritable_outputs_leave_nothing_behind(
+    tmp_path: Path, fig7_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    plan = tmp_path / "p.json"
+    argv = ["plan", str(fig7_path), "--planner", "nearest", "-o", str(plan)]
+    status, err = run([*argv, "--plot", str(tmp_path / "no" / "dir.png")], capsys)
+    assert_refused(status, err)
+    assert not plan.exists()
+    status, err = run(["plan", str(fig7_path), "-o", str(tmp_path / "no" / "p.json")], capsys)
+    assert_refused(status, err, "cannot write the plan")

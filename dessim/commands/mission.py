@@ -69,12 +69,12 @@ def _plot(scenario: Scenario, plan: Plan, path: str) -> None:
 def run_plan(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.overrides)
     plan = _make_plan(scenario, args.planner, args.params)
+    if args.plot:  # first: a bad picture path must not leave a plan file behind
+        _plot(scenario, plan, args.plot)
     if args.output:
         save_plan(plan, args.output)
     else:
         sys.stdout.write(plan.to_json())
-    if args.plot:
-        _plot(scenario, plan, args.plot)
     predicted = plan.predicted
     summary = (
         f"{plan.planner}: {len(plan.stops)} stops, makespan {predicted['makespan']:.2f} s, "
