@@ -79,7 +79,8 @@ def run(config: Config) -> Section:
                 else:
                     k = ONE_POINT_EXPONENT
                 predicted = done[last][0] * (m / last) ** k
-                if predicted > SKIP_SECONDS:
+                # The goal planners are always measured (the timeout still guards them).
+                if predicted > SKIP_SECONDS and name not in GOAL_PLANNERS:
                     reasons[name, m] = (
                         f"skipped: m^{k:.2f} growth from m = {last:,} predicts {predicted:.0f} s "
                         f"> {SKIP_SECONDS:g} s"
