@@ -69,8 +69,8 @@ def run(config: Config) -> Section:
         f"`{reference_planner()}` plans of seeded random scenarios, lognormal noise cv 0.1 on "
         f"all sources. Batch: `evaluate_block` on blocks of {BLOCK} × k replications (best of "
         "5 calls); SimPy: `simulate` once per replication on the first rows of the same block. "
-        "µs per replication; the last column is the largest |makespan difference| between the "
-        "engines on the rows both ran.",
+        "µs per replication; the last column is the largest absolute makespan difference "
+        "between the engines on the rows both ran.",
         "",
         table(
             [
@@ -81,7 +81,7 @@ def run(config: Config) -> Section:
                 "SimPy replications",
                 "SimPy µs / rep.",
                 "speed-up",
-                "max |Δ makespan| s",
+                "max abs Δ makespan s",
             ],
             rows,
         ),
