@@ -6,6 +6,7 @@ import argparse
 import sys
 from typing import Any
 
+from dessim.commands import add_set_option
 from dessim.errors import InputError
 from dessim.importers import FORMATS, import_scenario
 from dessim.scenario_file import dump_scenario
@@ -47,12 +48,5 @@ def register(subparsers: Any) -> None:
         metavar="R",
         help="UAV range d_max in metres (overrides the file's; required if it has none)",
     )
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario value by its dotted path, e.g. carrier.unload=per_uav",
-    )
+    add_set_option(parser)
     parser.set_defaults(handler=run_import)

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from dessim.boundary import load_yaml_mapping, parse_assignment
+from dessim.commands import add_set_option
 from dessim.errors import InputError
 from dessim.noise import NO_NOISE, draw_factors, load_noise, noise_from_mapping
 from dessim.plan import Plan, check_plan, flights_out_of_range, load_plan, save_plan
@@ -23,14 +24,7 @@ DEFAULT_PLANNER = "lee2016"
 
 def _add_scenario_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", metavar="SCENARIO", help="scenario file (YAML)")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario value by its dotted path, e.g. uav.range=15 (repeatable)",
-    )
+    add_set_option(parser)
 
 
 def _add_planner_options(parser: argparse.ArgumentParser, default: str | None) -> None:
