@@ -52,6 +52,26 @@ class Section:
     seconds: float = 0.0
 
 
+def replace_region(text: str, name: str, body: str, source: str = "the doc") -> str:
+    """Replace what lies between ``<!-- name:begin -->`` and ``<!-- name:end -->``.
+
+    Generated sections of hand-written docs live between such markers, so a
+    script rewrites its own numbers and nothing else.
+    """
+    begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
+    if begin not in text or end not in text:
+        raise SystemExit(f"{source}: markers {begin} … {end} are missing")
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    return f"{head}{begin}\n{body.strip()}\n{end}{tail}"
+
+
+def rewrite_region(path: Path, name: str, body: str) -> None:
+    """:func:`replace_region` on a file, in place."""
+    text = path.read_text(encoding="utf-8")
+    path.write_text(replace_region(text, name, body, str(path)), encoding="utf-8")
+
+
 def table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
     """A markdown table; floats are printed with :func:`fmt`."""
     cells = [[fmt(value) for value in row] for row in rows]

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize
 
-from benchmarks.common import table
+from benchmarks.common import replace_region, table
 from dessim.kinematics import drive_times, turn_angles
 from dessim.plan import Plan, Stop, flights_out_of_range
 from dessim.plots import save_plan_figure
@@ -57,16 +57,6 @@ TOUR_SEED = 7
 FULL_COMPARISON_LIMIT = 2_000
 TWO_TASK_CASES = 60
 TWO_TASK_SEED = 2016
-
-
-def replace_region(text: str, name: str, body: str) -> str:
-    """Replace what lies between ``<!-- name:begin -->`` and ``<!-- name:end -->``."""
-    begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
-    if begin not in text or end not in text:
-        raise SystemExit(f"{DOC}: markers {begin} … {end} are missing")
-    head, rest = text.split(begin, 1)
-    _, tail = rest.split(end, 1)
-    return f"{head}{begin}\n{body.strip()}\n{end}{tail}"
 
 
 # --- Figure 7 ------------------------------------------------------------------------------
@@ -512,11 +502,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--skip-two-task", action="store_true", help="only the Figure 7 parts")
     args = parser.parse_args(argv)
     text = DOC.read_text(encoding="utf-8")
-    text = replace_region(text, "fig7", fig7_section())
-    text = replace_region(text, "fig7-start", start_pose_section())
-    text = replace_region(text, "tour-fallback", tour_fallback_section())
+    text = replace_region(text, "fig7", fig7_section(), str(DOC))
+    text = replace_region(text, "fig7-start", start_pose_section(), str(DOC))
+    text = replace_region(text, "tour-fallback", tour_fallback_section(), str(DOC))
     if not args.skip_two_task:
-        text = replace_region(text, "twotask-bruteforce", two_task_section())
+        text = replace_region(text, "twotask-bruteforce", two_task_section(), str(DOC))
     DOC.write_text(text, encoding="utf-8")
     print(f"rewrote {DOC.relative_to(ROOT)} and docs/figures/fig7_d*.png")
     return 0

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import table
+from benchmarks.common import rewrite_region, table
 from dessim.generate import random_scenario
 from dessim.noise import FactorDistribution, NoiseSpec, draw_factors
 from dessim.scenario_file import load_scenario
@@ -50,17 +50,6 @@ NOISE = NoiseSpec(
 )
 NOISE_SEED = 2024
 NOISE_REPLICATIONS = 200
-
-
-def replace_between(path: Path, name: str, body: str) -> None:
-    """Rewrite only what lies between ``<!-- name:begin -->`` and ``<!-- name:end -->``."""
-    text = path.read_text(encoding="utf-8")
-    begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
-    if begin not in text or end not in text:
-        raise SystemExit(f"{path}: markers {begin} … {end} are missing")
-    head, rest = text.split(begin, 1)
-    _, tail = rest.split(end, 1)
-    path.write_text(f"{head}{begin}\n{body.strip()}\n{end}{tail}", encoding="utf-8")
 
 
 def gain_rows() -> tuple[list[list[object]], dict[str, float]]:
@@ -269,7 +258,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.print:
         print(body)
     else:
-        replace_between(DOC, "refine-gain", body)
+        rewrite_region(DOC, "refine-gain", body)
         print(f"wrote {DOC.relative_to(ROOT)} (refine-gain)")
     return 0
 

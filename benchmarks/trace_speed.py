@@ -17,12 +17,12 @@ import cProfile
 import io
 import os
 import pstats
-import re
 import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
 
+from benchmarks.common import rewrite_region
 from dessim.generate import random_scenario
 from dessim.noise import NO_NOISE
 from dessim.simulation import simulate
@@ -32,7 +32,6 @@ from planners import make_plan, registry
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "traces.md"
-BEGIN, END = "<!-- trace-speed:begin -->", "<!-- trace-speed:end -->"
 TASKS = 1000
 
 
@@ -105,14 +104,6 @@ def render_table(rows: list[list[str]], seed: int, repeats: int) -> str:
     return "\n".join(lines)
 
 
-def update_doc(table: str) -> None:
-    text = DOC.read_text(encoding="utf-8")
-    pattern = re.compile(re.escape(BEGIN) + ".*?" + re.escape(END), re.S)
-    if not pattern.search(text):
-        raise SystemExit(f"{DOC}: markers {BEGIN} / {END} not found")
-    DOC.write_text(pattern.sub(f"{BEGIN}\n{table}\n{END}", text), encoding="utf-8")
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
@@ -129,7 +120,7 @@ def main() -> None:
     table = render_table(rows, args.seed, args.repeats)
     print(table)
     if not args.no_doc:
-        update_doc(table)
+        rewrite_region(DOC, "trace-speed", table)
         print(f"updated {DOC}")
 
 

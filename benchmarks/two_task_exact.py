@@ -17,9 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import table
+from benchmarks.common import rewrite_region, table
 from benchmarks.paper_fig7 import TWO_TASK_CASES, TWO_TASK_SEED, brute_force, two_task_scenario
-from benchmarks.refine_gain import replace_between
 from planners import make_plan
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -102,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.print:
         print(body)
     else:
-        replace_between(DOC, "twotask-exact", body)
+        rewrite_region(DOC, "twotask-exact", body)
         print(f"wrote {DOC.relative_to(ROOT)} (twotask-exact)")
     return 0
 
