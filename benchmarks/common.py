@@ -8,6 +8,7 @@ docs/benchmarks.md. Times are wall-clock seconds from ``time.perf_counter``.
 
 from __future__ import annotations
 
+import argparse
 import math
 import multiprocessing
 import time
@@ -70,6 +71,26 @@ def rewrite_region(path: Path, name: str, body: str) -> None:
     """:func:`replace_region` on a file, in place."""
     text = path.read_text(encoding="utf-8")
     path.write_text(replace_region(text, name, body, str(path)), encoding="utf-8")
+
+
+def section_script(
+    description: str,
+    doc: Path,
+    name: str,
+    section: Callable[[], str],
+    argv: list[str] | None = None,
+) -> int:
+    """The command line of a script that generates one doc region: write it, or ``--print``."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--print", action="store_true", help="print instead of writing the doc")
+    args = parser.parse_args(argv)
+    body = section()
+    if args.print:
+        print(body)
+    else:
+        rewrite_region(doc, name, body)
+        print(f"wrote {doc} ({name})")
+    return 0
 
 
 def table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:

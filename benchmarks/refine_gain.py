@@ -15,7 +15,6 @@ machine and its load; the run records both.
 
 from __future__ import annotations
 
-import argparse
 import os
 import platform
 import time
@@ -23,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import rewrite_region, table
+from benchmarks.common import section_script, table
 from dessim.generate import random_scenario
 from dessim.noise import FactorDistribution, NoiseSpec, draw_factors
 from dessim.scenario_file import load_scenario
@@ -251,16 +250,7 @@ def section() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--print", action="store_true", help="print instead of writing the doc")
-    args = parser.parse_args(argv)
-    body = section()
-    if args.print:
-        print(body)
-    else:
-        rewrite_region(DOC, "refine-gain", body)
-        print(f"wrote {DOC.relative_to(ROOT)} (refine-gain)")
-    return 0
+    return section_script(__doc__.splitlines()[0], DOC, "refine-gain", section, argv)
 
 
 if __name__ == "__main__":

@@ -12,12 +12,11 @@ into docs/paper.md ONLY between ``<!-- twotask-exact:begin -->`` and
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import rewrite_region, table
+from benchmarks.common import section_script, table
 from benchmarks.paper_fig7 import TWO_TASK_CASES, TWO_TASK_SEED, brute_force, two_task_scenario
 from planners import make_plan
 
@@ -94,16 +93,7 @@ def section() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--print", action="store_true", help="print instead of writing the doc")
-    args = parser.parse_args(argv)
-    body = section()
-    if args.print:
-        print(body)
-    else:
-        rewrite_region(DOC, "twotask-exact", body)
-        print(f"wrote {DOC.relative_to(ROOT)} (twotask-exact)")
-    return 0
+    return section_script(__doc__.splitlines()[0], DOC, "twotask-exact", section, argv)
 
 
 if __name__ == "__main__":
