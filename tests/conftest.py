@@ -1,4 +1,4 @@
-"""Shared fixtures: small hand-checkable scenarios and paths into the repository."""
+"""Session fixtures: the paper's scenarios, loaded once."""
 
 from __future__ import annotations
 
@@ -6,41 +6,23 @@ from pathlib import Path
 
 import pytest
 
-from dessim.scenario import CarrierSpec, Scenario, UAVSpec
-
-ROOT = Path(__file__).resolve().parents[1]
-SCENARIOS = ROOT / "data" / "scenarios"
-
-
-def make_scenario(
-    tasks: list[tuple[float, float, float]],
-    *,
-    start: tuple[float, float] = (0.0, 0.0),
-    heading: float = 0.0,
-    max_speed: float = 10.0,
-    acceleration: float = 5.0,
-    turn_rate: float = 2.0,
-    unload_time: float = 1.0,
-    unload: str = "per_stop",
-    speed: float = 2.0,
-    range_: float = 30.0,
-    battery: str = "distance",
-) -> Scenario:
-    """A scenario with the paper's Fig. 3 rates unless told otherwise."""
-    carrier = CarrierSpec(
-        start=start,
-        heading=heading,
-        max_speed=max_speed,
-        acceleration=acceleration,
-        turn_rate=turn_rate,
-        unload_time=unload_time,
-        unload=unload,  # type: ignore[arg-type]
-        uavs=len(tasks),
-    )
-    uav = UAVSpec(speed=speed, range=range_, battery=battery)  # type: ignore[arg-type]
-    return Scenario("test", carrier, uav, tuple(tasks))
+from dessim.scenario import Scenario
+from dessim.scenario_file import load_scenario
+from tests.helpers import FIG3, FIG7
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def fig7_path() -> Path:
-    return SCENARIOS / "paper_fig7.yaml"
+    return FIG7
+
+
+@pytest.fixture(scope="session")
+def fig7() -> Scenario:
+    """The paper's Figure 7 mission (six tasks, d_max = 7 m as in Fig. 7(a))."""
+    return load_scenario(FIG7)
+
+
+@pytest.fixture(scope="session")
+def fig3() -> Scenario:
+    """The paper's Figure 3 mission (two tasks)."""
+    return load_scenario(FIG3)

@@ -14,8 +14,9 @@ import pandas as pd
 from studies.grid import BLOCK_SIZE
 from studies.runner import run_study
 from studies.spec import load_study
+from tests.helpers import FIG7
 
-SCENARIO = Path(__file__).resolve().parents[1] / "data" / "scenarios" / "paper_fig7.yaml"
+SCENARIO = FIG7
 BLOCKS = 4
 CELLS = 3
 STUDY = f"""

@@ -24,7 +24,7 @@ from dessim.plan import Plan, Stop
 from dessim.scenario import Scenario
 from dessim.schedule import evaluate
 from dessim.simulation import simulate
-from tests.conftest import make_scenario
+from tests.helpers import make_scenario
 
 
 def random_plan(scenario: Scenario, rng: np.random.Generator) -> Plan:

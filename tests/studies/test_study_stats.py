@@ -16,8 +16,9 @@ from scipy.stats import binom
 from studies.runner import run_study
 from studies.spec import study_from_mapping
 from studies.stats import mean_interval, wilson_interval
+from tests.helpers import FIG7
 
-SCENARIO = Path(__file__).resolve().parents[1] / "data" / "scenarios" / "paper_fig7.yaml"
+SCENARIO = FIG7
 
 
 def binomial_tolerance(trials: int, sigmas: float = 3.2) -> float:

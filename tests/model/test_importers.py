@@ -24,8 +24,9 @@ from dessim.importers import (
     read_tspd,
 )
 from dessim.scenario_file import load_scenario
+from tests.helpers import ROOT
 
-INSTANCES = Path(__file__).resolve().parents[2] / "shared" / "instances"
+INSTANCES = ROOT.parent / "shared" / "instances"
 needs_instances = pytest.mark.skipif(
     not INSTANCES.is_dir(), reason=f"public instances not found at {INSTANCES}"
 )

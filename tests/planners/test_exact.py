@@ -15,7 +15,7 @@ from dessim.kinematics import carrier_move_time, flight_distance, within_range
 from dessim.plan import Plan
 from dessim.scenario import Scenario
 from planners import make_plan
-from tests.conftest import SCENARIOS, make_scenario
+from tests.helpers import FIG7, make_scenario
 
 #: Fixed small random missions (task count, seed) for the comparisons.
 SMALL = [(4, 0), (4, 1), (5, 0), (5, 1), (6, 0), (6, 1)]
@@ -97,7 +97,7 @@ def test_exact_matches_brute_force_for_one_task(task: tuple[float, float, float]
 
 
 def test_exact_refuses_more_tasks_than_max_tasks(capsys: pytest.CaptureFixture[str]) -> None:
-    path = str(SCENARIOS / "paper_fig7.yaml")  # six tasks
+    path = str(FIG7)  # six tasks
     status = main(["plan", path, "--planner", "exact", "--param", "max_tasks=5"])
     err = capsys.readouterr().err
     assert status == 2
@@ -109,7 +109,7 @@ def test_exact_refuses_more_tasks_than_max_tasks(capsys: pytest.CaptureFixture[s
     "param", ["max_tasks=0", "max_tasks=2.5", "position_iterations=0", "nonsense=1"]
 )
 def test_exact_bad_parameters_exit_2(param: str, capsys: pytest.CaptureFixture[str]) -> None:
-    path = str(SCENARIOS / "paper_fig7.yaml")
+    path = str(FIG7)
     status = main(["plan", path, "--planner", "exact", "--param", param])
     err = capsys.readouterr().err
     assert status == 2

@@ -22,7 +22,7 @@ from planners.bounds import (
     task_lower_bound,
     task_lower_bounds,
 )
-from tests.conftest import make_scenario
+from tests.helpers import make_scenario
 from tests.strategies import plans, scenarios
 
 

@@ -15,7 +15,7 @@ from dessim.noise import Factors
 from dessim.plan import Plan, Stop
 from dessim.schedule import evaluate
 from dessim.simulation import simulate
-from tests.conftest import make_scenario
+from tests.helpers import make_scenario
 
 SQRT2 = math.sqrt(2.0)
 

@@ -17,7 +17,7 @@ from dessim.noise import (
 from dessim.scenario_file import load_scenario
 from dessim.simulation import simulate
 from planners import make_plan
-from tests.conftest import SCENARIOS
+from tests.helpers import FIG7
 
 SAMPLES = 400_000
 
@@ -68,7 +68,7 @@ def test_block_shape_and_order() -> None:
 
 
 def test_same_seed_same_outcome_different_seed_different_outcome() -> None:
-    scenario = load_scenario(SCENARIOS / "paper_fig7.yaml")
+    scenario = load_scenario(FIG7)
     plan = make_plan(scenario, "nearest")
 
     def run(seed: int) -> float:

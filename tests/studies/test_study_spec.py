@@ -9,8 +9,9 @@ import pytest
 from dessim.cli import main
 from planners import planner_names
 from studies.spec import load_study
+from tests.helpers import FIG7
 
-SCENARIO = Path(__file__).resolve().parents[1] / "data" / "scenarios" / "paper_fig7.yaml"
+SCENARIO = FIG7
 
 GOOD = f"""
 name: good

@@ -13,7 +13,7 @@ from dessim.plan import load_plan
 from dessim.plots import plan_title, plot_plan, save_plan_figure
 from dessim.scenario_file import load_scenario
 from planners import make_plan
-from tests.conftest import make_scenario
+from tests.helpers import make_scenario
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -23,7 +23,7 @@ from planners.tour import (
     open_path,
     path_length,
 )
-from tests.conftest import make_scenario
+from tests.helpers import make_scenario
 
 small_sets = arrays(
     np.float64,

@@ -10,7 +10,7 @@ import pytest
 from dessim.cli import main
 from dessim.plan import load_plan
 from dessim.scenario_file import dump_scenario, load_scenario
-from tests.conftest import SCENARIOS
+from tests.helpers import SCENARIOS
 
 
 def test_plan_then_simulate_agree(

@@ -25,7 +25,7 @@ from planners.stop_positions import (
     route_times,
     single_threaded,
 )
-from tests.conftest import SCENARIOS, make_scenario
+from tests.helpers import FIG7, make_scenario
 
 
 def start_makespan(scenario: Scenario) -> float:
@@ -100,7 +100,7 @@ def test_refine_reports_no_worse_than_start_through_the_planner_directly() -> No
 def test_refine_bad_parameters_exit_2_with_one_line(
     param: str, fragment: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    path = str(SCENARIOS / "paper_fig7.yaml")
+    path = str(FIG7)
     status = main(["plan", path, "--planner", "refine", "--param", param])
     err = capsys.readouterr().err
     assert status == 2
@@ -111,7 +111,7 @@ def test_refine_bad_parameters_exit_2_with_one_line(
 def test_refine_parameters_from_the_command_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    path = str(SCENARIOS / "paper_fig7.yaml")
+    path = str(FIG7)
     out = str(tmp_path / "plan.json")
     argv = ["plan", path, "--set", "uav.range=15", "--planner", "refine"]
     argv += ["--param", "max_iterations=30", "--param", "margin=0.05", "-o", out]

@@ -17,8 +17,9 @@ from planners import planner_names
 from studies.grid import BLOCK_SIZE, block_factors, cells
 from studies.runner import run_study
 from studies.spec import StudySpec, study_from_mapping
+from tests.helpers import FIG7
 
-SCENARIO = Path(__file__).resolve().parents[1] / "data" / "scenarios" / "paper_fig7.yaml"
+SCENARIO = FIG7
 NOISE = {
     "carrier_speed": {"dist": "truncnorm", "cv": 0.1},
     "uav_speed": {"dist": "truncnorm", "cv": 0.15},

@@ -22,7 +22,7 @@ from dessim.scenario import Scenario
 from dessim.schedule import evaluate
 from dessim.simulation import simulate
 from planners import lower_bound, make_plan, registry
-from tests.conftest import make_scenario
+from tests.helpers import make_scenario
 from tests.strategies import scenarios
 
 PLANNERS = sorted(registry())

@@ -44,9 +44,7 @@ from dessim.trace import (
 )
 from dessim.trace_read import read_events, read_info
 from planners import make_plan
-from tests.conftest import SCENARIOS
-
-FIG7 = SCENARIOS / "paper_fig7.yaml"
+from tests.helpers import FIG7, SCENARIOS
 
 
 @dataclasses.dataclass

@@ -11,9 +11,9 @@ import pytest
 import yaml
 
 from dessim.cli import main
-from tests.conftest import SCENARIOS
+from tests.helpers import FIG7
 
-FIG7 = yaml.safe_load((SCENARIOS / "paper_fig7.yaml").read_text())
+FIG7 = yaml.safe_load((FIG7).read_text())
 
 
 def fig7_with(**changes: object) -> dict:

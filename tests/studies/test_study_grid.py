@@ -13,8 +13,9 @@ from studies.grid import BLOCK_SIZE, block_count, block_rows, chunk_blocks
 from studies.progress import Progress
 from studies.runner import run_study
 from studies.spec import study_from_mapping
+from tests.helpers import FIG7
 
-SCENARIO = Path(__file__).resolve().parents[1] / "data" / "scenarios" / "paper_fig7.yaml"
+SCENARIO = FIG7
 
 
 @settings(max_examples=60, deadline=None)

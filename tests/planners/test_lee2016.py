@@ -27,9 +27,7 @@ from planners.lee2016 import (
     split_cluster,
     unload_order,
 )
-from tests.conftest import SCENARIOS, make_scenario
-
-FIG7 = SCENARIOS / "paper_fig7.yaml"
+from tests.helpers import FIG7, SCENARIOS, make_scenario
 
 
 def fig7(range_: float) -> list[tuple[int, ...]]:

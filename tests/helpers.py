@@ -1,0 +1,41 @@
+"""Helpers shared by the tests: paths into the repository and small hand-checkable scenarios."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from dessim.scenario import CarrierSpec, Scenario, UAVSpec
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ROOT / "data" / "scenarios"
+FIG3 = SCENARIOS / "paper_fig3.yaml"
+FIG7 = SCENARIOS / "paper_fig7.yaml"
+
+
+def make_scenario(
+    tasks: list[tuple[float, float, float]],
+    *,
+    start: tuple[float, float] = (0.0, 0.0),
+    heading: float = 0.0,
+    max_speed: float = 10.0,
+    acceleration: float = 5.0,
+    turn_rate: float = 2.0,
+    unload_time: float = 1.0,
+    unload: str = "per_stop",
+    speed: float = 2.0,
+    range_: float = 30.0,
+    battery: str = "distance",
+) -> Scenario:
+    """A scenario with the paper's Fig. 3 rates unless told otherwise."""
+    carrier = CarrierSpec(
+        start=start,
+        heading=heading,
+        max_speed=max_speed,
+        acceleration=acceleration,
+        turn_rate=turn_rate,
+        unload_time=unload_time,
+        unload=unload,  # type: ignore[arg-type]
+        uavs=len(tasks),
+    )
+    uav = UAVSpec(speed=speed, range=range_, battery=battery)  # type: ignore[arg-type]
+    return Scenario("test", carrier, uav, tuple(tasks))
