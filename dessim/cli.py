@@ -19,6 +19,31 @@ from typing import NoReturn
 
 from dessim.errors import InputError
 
+#: Library argument names → the flags that set them, for error messages: the
+#: library names its arguments (``InputError("workers", ...)``), never flags.
+FLAGS: dict[str, str] = {
+    "overrides": "--set",
+    "params": "--param",
+    "planner": "--planner",
+    "plan": "--plan",
+    "rate": "--trace-rate",
+    "frames": "--frames",
+    "dpi": "--dpi",
+    "workers": "--workers",
+    "scheduler": "--scheduler",
+    "out": "--out",
+    "resume": "--resume",
+    "force": "--force",
+    "range": "--range",
+    "seed": "--seed",
+}
+
+
+def error_line(error: InputError) -> str:
+    """The one line printed for bad input: argument names become the flags that set them."""
+    return error.render(FLAGS.get(error.source, error.source))
+
+
 #: Modules that add subcommands, in the order ``dessim --help`` lists them.
 COMMAND_MODULES: tuple[str, ...] = (
     "dessim.commands.mission",
@@ -59,7 +84,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
         status: int = args.handler(args)
         return status
-    except (InputError, UsageError) as error:
+    except InputError as error:
+        print(f"error: {error_line(error)}", file=sys.stderr)
+        return 2
+    except UsageError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
