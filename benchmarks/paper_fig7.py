@@ -89,9 +89,10 @@ def fig7_section() -> str:
     for range_ in RANGES:
         scenario = fig7_scenario(range_)
         for planner in ("lee2016", "nearest", "tsp"):
-            plan = make_plan(scenario, planner)
-            distance = plan.predicted["carrier_distance"]
-            makespan = plan.predicted["makespan"]
+            result = make_plan(scenario, planner)
+            plan = result.plan
+            distance = result.prediction.carrier_distance
+            makespan = result.prediction.makespan
             rows.append(
                 [
                     f"{range_:g}",
@@ -99,7 +100,7 @@ def fig7_section() -> str:
                     len(plan.stops),
                     f"{distance:.2f}",
                     f"{makespan:.2f}",
-                    f"{plan.predicted['lower_bound']:.2f}",
+                    f"{result.prediction.lower_bound:.2f}",
                 ]
             )
             if planner == "lee2016":
@@ -117,7 +118,7 @@ def fig7_section() -> str:
                     )
                 )
                 previous = (distance, makespan)
-                nearest_order = make_plan(scenario, "lee2016", {"order": "nearest"})
+                nearest_order = make_plan(scenario, "lee2016", {"order": "nearest"}).plan
                 same = nearest_order.stops == plan.stops
                 lee_rows.append(
                     [
@@ -134,7 +135,7 @@ def fig7_section() -> str:
                 FIGURES.mkdir(parents=True, exist_ok=True)
                 save_plan_figure(scenario, plan, FIGURES / f"fig7_d{int(range_)}.png")
     seven = fig7_scenario(7.0)
-    lee7 = make_plan(seven, "lee2016").predicted
+    lee7 = make_plan(seven, "lee2016").prediction.to_dict()
     lines = [
         f"Scenario `data/scenarios/paper_fig7.yaml` (start {list(seven.carrier.start)}, heading "
         f"{seven.carrier.heading:.4g} rad), `lee2016` with its default parameters. Tasks are "
@@ -199,17 +200,16 @@ def start_pose_section() -> str:
     for pose in candidate_poses():
         figures = []
         for range_ in (7.0, 15.0, 25.0):
-            plan = make_plan(fig7_scenario(range_, pose.start, pose.heading), "lee2016")
-            figures.append(plan)
-        seven = figures[0].predicted
+            figures.append(make_plan(fig7_scenario(range_, pose.start, pose.heading), "lee2016"))
+        seven = figures[0].prediction.to_dict()
         error = abs(seven["carrier_distance"] / PAPER_DISTANCE - 1) + abs(
             seven["makespan"] / PAPER_MAKESPAN - 1
         )
-        w3w4 = {t for stop in figures[0].stops[2:4] for t in stop.tasks}
-        merged15 = any(set(stop.tasks) == w3w4 for stop in figures[1].stops)
-        counts = [len(p.stops) for p in figures]
+        w3w4 = {t for stop in figures[0].plan.stops[2:4] for t in stop.tasks}
+        merged15 = any(set(stop.tasks) == w3w4 for stop in figures[1].plan.stops)
+        counts = [len(p.plan.stops) for p in figures]
         falls = all(
-            b.predicted[key] < a.predicted[key]
+            b.prediction.to_dict()[key] < a.prediction.to_dict()[key]
             for a, b in itertools.pairwise(figures)
             for key in ("carrier_distance", "makespan")
         )
@@ -427,8 +427,9 @@ def two_task_section() -> str:
     gaps = []
     for index in range(TWO_TASK_CASES):
         scenario = two_task_scenario(rng, index)
-        plan = make_plan(scenario, "lee2016")
-        ours = plan.predicted["makespan"]
+        result = make_plan(scenario, "lee2016")
+        plan = result.plan
+        ours = result.prediction.makespan
         best, structure = brute_force(scenario)
         gap = ours / best - 1.0
         gaps.append(gap)

@@ -135,13 +135,13 @@ def _ratio(value: float) -> str:
 
 def _plan_once(scenario: Scenario, name: str) -> tuple[float, float, int, float]:
     started = time.perf_counter()
-    plan = make_plan(scenario, name)
+    result = make_plan(scenario, name)
     wall = time.perf_counter() - started
-    predicted = plan.predicted
+    predicted = result.prediction
     return (
-        float(predicted["makespan"]),
-        float(predicted["carrier_distance"]),
-        len(plan.stops),
+        float(predicted.makespan),
+        float(predicted.carrier_distance),
+        len(result.plan.stops),
         wall,
     )
 

@@ -54,9 +54,10 @@ def _plan_seconds(scenario: Scenario, name: str, repeat: int) -> tuple[float, fl
     best_planning, best_cpu, stops = math.inf, math.inf, 0
     for _ in range(repeat):
         started = time.process_time()
-        plan = make_plan(scenario, name)
+        result = make_plan(scenario, name)
+        plan = result.plan
         best_cpu = min(best_cpu, time.process_time() - started)
-        best_planning = min(best_planning, float(plan.stats["planning_seconds"]))
+        best_planning = min(best_planning, float(result.stats["planning_seconds"]))
         stops = len(plan.stops)
     return best_planning, best_cpu, stops
 

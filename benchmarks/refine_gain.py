@@ -62,10 +62,10 @@ def gain_rows() -> tuple[list[list[object]], dict[str, float]]:
         for seed in SEEDS:
             scenario = random_scenario(m, seed)
             for name in BASELINES:
-                makespans[name].append(make_plan(scenario, name).predicted["makespan"])
-            plan = make_plan(scenario, "refine")
-            makespans["refine"].append(plan.predicted["makespan"])
-            seconds.append(plan.stats["planning_seconds"])
+                makespans[name].append(make_plan(scenario, name).prediction.makespan)
+            result = make_plan(scenario, "refine")
+            makespans["refine"].append(result.prediction.makespan)
+            seconds.append(result.stats["planning_seconds"])
         lee = np.array(makespans["lee2016"])
         ours = np.array(makespans["refine"])
         best = np.min([makespans[name] for name in BASELINES], axis=0)
@@ -111,8 +111,9 @@ def margin_rows() -> list[list[object]]:
         noisy: list[object] = []
         nominal = {}
         for name in ("lee2016", "refine"):
-            plans = [make_plan(s, name, {"margin": margin}) for s in scenarios]
-            nominal[name] = float(np.mean([p.predicted["makespan"] for p in plans]))
+            results = [make_plan(s, name, {"margin": margin}) for s in scenarios]
+            nominal[name] = float(np.mean([r.prediction.makespan for r in results]))
+            plans = [r.plan for r in results]
             successes: list[bool] = []
             makespans: list[float] = []
             for index, (scenario, plan) in enumerate(zip(scenarios, plans, strict=True)):
@@ -137,10 +138,10 @@ def exact_rows() -> tuple[list[list[object]], float]:
         gaps, seconds = [], []
         for seed in SEEDS:
             scenario = random_scenario(m, seed)
-            exact = make_plan(scenario, "exact")
-            ours = make_plan(scenario, "refine").predicted["makespan"]
-            gaps.append(ours / exact.predicted["makespan"] - 1.0)
-            seconds.append(exact.stats["planning_seconds"])
+            exact_result = make_plan(scenario, "exact")
+            ours = make_plan(scenario, "refine").prediction.makespan
+            gaps.append(ours / exact_result.prediction.makespan - 1.0)
+            seconds.append(exact_result.stats["planning_seconds"])
         gaps_all += gaps
         rows.append(
             [
@@ -162,8 +163,9 @@ def fig7_rows() -> list[list[object]]:
         scenario = load_scenario(FIG7, [f"uav.range={range_}"])
         row: list[object] = [f"{range_:g}"]
         for name in ("lee2016", "refine", "exact"):
-            plan = make_plan(scenario, name)
-            row.append(f"{plan.predicted['makespan']:.2f} ({len(plan.stops)})")
+            result = make_plan(scenario, name)
+            plan = result.plan
+            row.append(f"{result.prediction.makespan:.2f} ({len(plan.stops)})")
         rows.append(row)
     return rows
 

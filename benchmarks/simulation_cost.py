@@ -50,7 +50,7 @@ def reference_planner() -> str:
 
 def mission(m: int, seed: int = SEED) -> tuple[Scenario, Plan]:
     scenario = random_scenario(m, seed, size=10.0 * math.sqrt(m))
-    return scenario, make_plan(scenario, reference_planner())
+    return scenario, make_plan(scenario, reference_planner()).plan
 
 
 def bare_loop_rate(events: int) -> float:

@@ -33,10 +33,12 @@ ROUNDS = 3
 
 def chunk_tasks(blocks_per_chunk: int, blocks: int, engine: str) -> list[Any]:
     """The study's chunk tasks for one cell: ``blocks`` blocks of 256 replications."""
+    from planners import make_plan
     from studies.engines import ChunkTask
     from studies.grid import BLOCK_SIZE
 
     scenario, plan = mission(TASKS, SEED)
+    result = make_plan(scenario, plan.planner)
     replications = blocks * BLOCK_SIZE
     return [
         ChunkTask(
@@ -47,7 +49,7 @@ def chunk_tasks(blocks_per_chunk: int, blocks: int, engine: str) -> list[Any]:
             scenario=scenario,
             noise=NOISE,
             labels=(plan.planner,),
-            plans=(plan,),
+            plans=(result,),
             seed=SEED,
             replications=replications,
             engine=engine,

@@ -46,7 +46,7 @@ def _best(repeats: int, run: Callable[[], object]) -> float:
 
 def measure(planner: str, seed: int, repeats: int, directory: Path, profile: bool) -> list[str]:
     scenario = random_scenario(TASKS, seed)
-    plan = make_plan(scenario, planner, {})
+    plan = make_plan(scenario, planner, {}).plan
     path = directory / f"{planner}.mcap"
 
     def traced() -> None:

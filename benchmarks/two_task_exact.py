@@ -29,9 +29,10 @@ def section() -> str:
     rows = []
     for index in range(TWO_TASK_CASES):
         scenario = two_task_scenario(rng, index)
-        lee = make_plan(scenario, "lee2016").predicted["makespan"]
-        exact_plan = make_plan(scenario, "exact")
-        exact = exact_plan.predicted["makespan"]
+        lee = make_plan(scenario, "lee2016").prediction.makespan
+        exact_plan_result = make_plan(scenario, "exact")
+        exact_plan = exact_plan_result.plan
+        exact = exact_plan_result.prediction.makespan
         brute, _ = brute_force(scenario)
         rows.append((lee / exact - 1.0, index, lee, exact, brute, len(exact_plan.stops)))
     gaps = np.array([r[0] for r in rows])

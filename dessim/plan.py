@@ -1,10 +1,15 @@
 """A deployment plan: the carrier's stops in visiting order and the tasks unloaded at each.
 
 A stop is a ground point (x, y) in metres; its ``tasks`` are 0-based indices
-into the scenario's task list, in unloading order. Plans are written as JSON in
-the contract of docs/formats.md: ``predicted`` holds the closed-form makespan,
-carrier distance and lower bound (seconds, metres), ``stats`` the planner's own
-figures such as ``planning_seconds``.
+into the scenario's task list, in unloading order. A :class:`Plan` is only that:
+the scenario's name, the planner, its parameters and the stops. What a planner
+run also produced lives beside it, as in PyVRP's Solution/Result split: a
+:class:`PlanningResult` holds the plan, its :class:`Prediction` (the closed-form
+makespan and carrier distance and the lower bound, seconds and metres) and the
+planner's statistics such as ``planning_seconds``. Plan files are written as
+JSON in the contract of docs/formats.md, with ``predicted`` and ``stats`` as
+output sections; reading one gives the plan, and the file's prediction
+separately for comparison.
 """
 
 from __future__ import annotations
@@ -34,14 +39,12 @@ class Stop:
 
 @dataclass(frozen=True)
 class Plan:
-    """Ordered stops plus the planner's name, parameters and predicted figures."""
+    """Ordered stops plus the name of the scenario they serve and the planner that made them."""
 
     scenario: str
     planner: str
     stops: tuple[Stop, ...]
     params: Mapping[str, Any] = field(default_factory=dict)
-    predicted: Mapping[str, float] = field(default_factory=dict)
-    stats: Mapping[str, float] = field(default_factory=dict)
 
     @property
     def task_order(self) -> tuple[int, ...]:
@@ -57,12 +60,67 @@ class Plan:
                 {"position": [stop.position[0], stop.position[1]], "tasks": list(stop.tasks)}
                 for stop in self.stops
             ],
-            "predicted": dict(self.predicted),
-            "stats": dict(self.stats),
         }
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=2) + "\n"
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """What the closed form predicts of a plan without noise: makespan (s), carrier
+    distance (m), and the scenario's lower bound on any plan's makespan (s)."""
+
+    makespan: float
+    carrier_distance: float
+    lower_bound: float | None = None
+
+    def to_dict(self) -> dict[str, float]:
+        data = {"makespan": self.makespan, "carrier_distance": self.carrier_distance}
+        if self.lower_bound is not None:
+            data["lower_bound"] = self.lower_bound
+        return data
+
+
+@dataclass(frozen=True)
+class PlanningResult:
+    """A plan with its prediction and the planner's statistics (``planning_seconds``, ...)."""
+
+    plan: Plan
+    prediction: Prediction
+    stats: Mapping[str, float] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return _file_dict(self.plan, self.prediction, self.stats)
+
+    def to_json(self) -> str:
+        return plan_json_text(self.plan, self.prediction, self.stats)
+
+
+@dataclass(frozen=True)
+class PlanFile:
+    """What a plan file holds: the plan, and the prediction and statistics it was written
+    with (either may be missing or stale: the file is input, so nothing trusts them)."""
+
+    plan: Plan
+    prediction: Prediction | None
+    stats: Mapping[str, float] = field(default_factory=dict)
+
+
+def plan_json_text(
+    plan: Plan, prediction: Prediction | None, stats: Mapping[str, float] | None = None
+) -> str:
+    """The plan file's JSON text: the plan with its ``predicted`` and ``stats`` sections."""
+    return json.dumps(_file_dict(plan, prediction, stats or {}), indent=2) + "\n"
+
+
+def _file_dict(
+    plan: Plan, prediction: Prediction | None, stats: Mapping[str, float]
+) -> dict[str, Any]:
+    data = plan.to_dict()
+    data["predicted"] = prediction.to_dict() if prediction is not None else {}
+    data["stats"] = dict(stats)
+    return data
 
 
 class _StopModel(BaseModel):
@@ -81,25 +139,42 @@ class _PlanModel(BaseModel):
     stats: dict[str, float] = Field(default_factory=dict)
 
 
-def plan_from_dict(data: Mapping[str, Any], source: str = "<plan>") -> Plan:
-    """Validate a plan mapping (the JSON contract)."""
+def plan_file_from_dict(data: Mapping[str, Any], source: str = "<plan>") -> PlanFile:
+    """Validate a plan mapping (the JSON contract) with its optional output sections."""
     model = validate_model(_PlanModel, dict(data), source)
     stops = tuple(
         Stop(position=(float(s.position[0]), float(s.position[1])), tasks=tuple(s.tasks))
         for s in model.stops
     )
+    plan = Plan(model.scenario, model.planner, stops, model.params)
     predicted = {k: float(v) for k, v in model.predicted.items() if v is not None}
-    return Plan(model.scenario, model.planner, stops, model.params, predicted, model.stats)
+    prediction = None
+    if "makespan" in predicted and "carrier_distance" in predicted:
+        prediction = Prediction(
+            predicted["makespan"], predicted["carrier_distance"], predicted.get("lower_bound")
+        )
+    return PlanFile(plan, prediction, model.stats)
+
+
+def plan_from_dict(data: Mapping[str, Any], source: str = "<plan>") -> Plan:
+    """Validate a plan mapping (the JSON contract); the output sections are not kept."""
+    return plan_file_from_dict(data, source).plan
+
+
+def load_plan_file(path: str | Path) -> PlanFile:
+    """Read a plan JSON file with the prediction and statistics it carries."""
+    path = Path(path)
+    return plan_file_from_dict(load_json_mapping(path), str(path))
 
 
 def load_plan(path: str | Path) -> Plan:
     """Read a plan JSON file."""
-    path = Path(path)
-    return plan_from_dict(load_json_mapping(path), str(path))
+    return load_plan_file(path).plan
 
 
-def save_plan(plan: Plan, path: str | Path) -> None:
-    """Write the plan JSON; an unwritable path is bad input."""
+def save_plan(plan: Plan | PlanningResult, path: str | Path) -> None:
+    """Write the plan JSON (with its prediction and statistics when given a result);
+    an unwritable path is bad input."""
     try:
         Path(path).write_text(plan.to_json(), encoding="utf-8")
     except OSError as error:

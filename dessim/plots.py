@@ -32,13 +32,12 @@ SPHERE_COLOR = "tab:orange"
 
 
 def plan_title(scenario: Scenario, plan: Plan) -> str:
-    """``planner: makespan … s, carrier … m`` from the plan's predictions (or the closed form)."""
-    makespan = plan.predicted.get("makespan")
-    distance = plan.predicted.get("carrier_distance")
-    if makespan is None or distance is None:
-        schedule = evaluate(scenario, plan)
-        makespan, distance = schedule.makespan, schedule.carrier_distance
-    return f"{plan.planner}: makespan {makespan:.2f} s, carrier {distance:.2f} m"
+    """``planner: makespan … s, carrier … m`` of the plan's closed-form schedule."""
+    schedule = evaluate(scenario, plan)
+    return (
+        f"{plan.planner}: makespan {schedule.makespan:.2f} s, "
+        f"carrier {schedule.carrier_distance:.2f} m"
+    )
 
 
 def _is_3d(ax: Axes) -> bool:

@@ -53,7 +53,7 @@ from dessim.errors import InputError
 from dessim.events import Event
 from dessim.kinematics import LegProfile, flight_position
 from dessim.noise import NoiseSpec
-from dessim.plan import Plan
+from dessim.plan import Plan, Prediction, plan_json_text
 from dessim.scenario import Point3 as Point3D
 from dessim.scenario import Scenario
 from dessim.scenario_file import scenario_to_mapping
@@ -327,6 +327,7 @@ class TraceWriter:
         noise: NoiseSpec,
         rate: float = 10.0,
         run: Mapping[str, str] | None = None,
+        prediction: Prediction | None = None,
     ) -> None:
         if not (math.isfinite(rate) and rate > 0.0):
             raise InputError("--trace-rate", f"must be a positive number of Hz, not {rate}")
@@ -335,6 +336,7 @@ class TraceWriter:
         self.path = Path(path)
         self.scenario = scenario
         self.plan = plan
+        self.prediction = prediction
         self.period_ns = max(1, round(1e9 / rate))
         try:
             self._stream: IO[bytes] = self.path.open("wb")
@@ -433,9 +435,9 @@ class TraceWriter:
             scenario_to_mapping(self.scenario), sort_keys=False, default_flow_style=None
         )
         self._mcap.add_metadata("scenario", {"name": self.scenario.name, "yaml": scenario_yaml})
-        # the plan's stats hold wall-clock figures (planning_seconds): left out so that
-        # the same run always gives the same bytes
-        plan_json = dataclasses.replace(self.plan, stats={}).to_json()
+        # the planner's statistics hold wall-clock figures (planning_seconds): left out so
+        # that the same run always gives the same bytes
+        plan_json = plan_json_text(self.plan, self.prediction)
         self._mcap.add_metadata("plan", {"planner": self.plan.planner, "json": plan_json})
         self._mcap.add_metadata(
             "run",

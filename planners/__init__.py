@@ -1,6 +1,6 @@
 """Pluggable deployment planners (no SimPy here): registry, geometry, lower bounds."""
 
-from planners.api import PlannerError, make_plan
+from planners.api import PlannerError, make_plan, predict
 from planners.base import Planner, PlannerParams, build_params
 from planners.bounds import lower_bound
 from planners.registry import get_planner, planner_names, registry
@@ -14,5 +14,6 @@ __all__ = [
     "lower_bound",
     "make_plan",
     "planner_names",
+    "predict",
     "registry",
 ]

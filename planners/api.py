@@ -3,8 +3,8 @@
 :func:`make_plan` is the single place that validates parameters, applies the
 planning margin (an effective range of d_max·(1 − margin)), times the planner,
 checks that every task is served once and every flight is within range, and
-fills ``predicted`` with the closed-form makespan, carrier distance and the
-lower bound.
+returns the plan in a :class:`dessim.plan.PlanningResult` with its prediction
+(the closed-form makespan, carrier distance and the lower bound) and statistics.
 """
 
 from __future__ import annotations
@@ -14,7 +14,14 @@ from collections.abc import Mapping
 from typing import Any
 
 from dessim.errors import InputError
-from dessim.plan import Plan, Stop, check_plan, flights_out_of_range
+from dessim.plan import (
+    Plan,
+    PlanningResult,
+    Prediction,
+    Stop,
+    check_plan,
+    flights_out_of_range,
+)
 from dessim.scenario import Scenario
 from dessim.schedule import evaluate
 from planners.base import PlannerParams, build_params, params_to_dict
@@ -26,10 +33,16 @@ class PlannerError(RuntimeError):
     """A planner broke its contract (a task missed, a flight out of range): a bug."""
 
 
+def predict(scenario: Scenario, plan: Plan) -> Prediction:
+    """The closed-form makespan and carrier distance of ``plan``, and the lower bound."""
+    schedule = evaluate(scenario, plan)
+    return Prediction(schedule.makespan, schedule.carrier_distance, lower_bound(scenario))
+
+
 def finish_plan(
     scenario: Scenario, planner: str, params: PlannerParams, stops: list[Stop], seconds: float
-) -> Plan:
-    """Check stops from a planner and wrap them in a Plan with its predicted figures."""
+) -> PlanningResult:
+    """Check stops from a planner and wrap them in a result with the plan's prediction."""
     draft = Plan(scenario.name, planner, tuple(stops), params_to_dict(params))
     try:
         check_plan(draft, scenario, f"planner {planner}")
@@ -41,20 +54,8 @@ def finish_plan(
         raise PlannerError(
             f"planner {planner}: flight to task {task} is {distance} m, beyond {scenario.uav.range}"
         )
-    schedule = evaluate(scenario, draft)
-    predicted = {
-        "makespan": schedule.makespan,
-        "carrier_distance": schedule.carrier_distance,
-        "lower_bound": lower_bound(scenario),
-    }
-    return Plan(
-        scenario.name,
-        planner,
-        draft.stops,
-        draft.params,
-        predicted,
-        {"planning_seconds": seconds, "stops": float(len(stops))},
-    )
+    stats = {"planning_seconds": seconds, "stops": float(len(stops))}
+    return PlanningResult(draft, predict(scenario, draft), stats)
 
 
 def make_plan(
@@ -62,7 +63,7 @@ def make_plan(
     planner: str,
     params: Mapping[str, Any] | None = None,
     source: str = "--param",
-) -> Plan:
+) -> PlanningResult:
     """Plan ``scenario`` with the named planner and raw parameter values."""
     implementation = get_planner(planner)
     typed = build_params(implementation, params or {}, source)

@@ -23,7 +23,7 @@ import pandas as pd
 
 from dessim.errors import InputError
 from dessim.noise import FactorBlock, Factors, NoiseSpec
-from dessim.plan import Plan
+from dessim.plan import Plan, PlanningResult
 from dessim.scenario import Scenario
 from dessim.simulation import Outcome, simulate
 from studies.grid import BLOCK_SIZE, block_factors, block_rows
@@ -55,7 +55,7 @@ class ChunkTask:
     scenario: Scenario
     noise: NoiseSpec
     labels: tuple[str, ...]
-    plans: tuple[Plan, ...]
+    plans: tuple[PlanningResult, ...]
     seed: int
     replications: int
     engine: str = "simpy"
@@ -104,7 +104,7 @@ class PlanResult:
 
     cell: int
     entry: int
-    plan: Plan | None
+    result: PlanningResult | None
     problem: str | None = None
 
 
@@ -114,10 +114,10 @@ def plan_cell(task: PlanTask) -> PlanResult:
     from planners import make_plan
 
     try:
-        plan = make_plan(task.scenario, task.planner, task.params)
+        result = make_plan(task.scenario, task.planner, task.params)
     except InputError as error:
         return PlanResult(task.cell, task.entry, None, error.problem)
-    return PlanResult(task.cell, task.entry, plan)
+    return PlanResult(task.cell, task.entry, result)
 
 
 def _simpy_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockRuns:
@@ -155,7 +155,12 @@ def trace_path(trace_dir: str | Path, cell_label: str, planner: str, replication
 
 
 def write_trace(
-    task: ChunkTask, trace_dir: str, label: str, plan: Plan, replication: int, factors: Factors
+    task: ChunkTask,
+    trace_dir: str,
+    label: str,
+    result: PlanningResult,
+    replication: int,
+    factors: Factors,
 ) -> Outcome:
     """Simulate one replication again with a trace observer; written atomically."""
     from dessim.trace import TraceWriter  # written separately; only needed for traces
@@ -163,9 +168,15 @@ def write_trace(
     final = trace_path(trace_dir, task.cell_label, label, replication)
     temporary = final.with_name(f".tmp-{os.getpid()}-{final.name}")
     writer = TraceWriter(
-        temporary, task.scenario, plan, seed=task.seed, noise=task.noise, rate=10.0
+        temporary,
+        task.scenario,
+        result.plan,
+        seed=task.seed,
+        noise=task.noise,
+        rate=10.0,
+        prediction=result.prediction,
     )
-    outcome = simulate(task.scenario, plan, factors, [writer.observe])
+    outcome = simulate(task.scenario, result.plan, factors, [writer.observe])
     writer.close(outcome)
     os.replace(temporary, final)
     return outcome
@@ -173,7 +184,7 @@ def write_trace(
 
 def run_chunk(task: ChunkTask) -> ChunkResult:
     """Simulate every replication of the chunk's blocks for every planner of the cell."""
-    evaluate = ENGINE_FUNCTIONS[task.engine]
+    engine = ENGINE_FUNCTIONS[task.engine]
     m = task.scenario.task_count
     frames: list[pd.DataFrame] = []
     for block_index in task.blocks:
@@ -181,8 +192,8 @@ def run_chunk(task: ChunkTask) -> ChunkResult:
         block = block_factors(task.noise, task.seed, task.cell, block_index, m).rows(0, rows)
         first = block_index * BLOCK_SIZE
         replications = np.arange(first, first + rows, dtype=np.int64)
-        for label, plan in zip(task.labels, task.plans, strict=True):
-            runs = evaluate(task.scenario, plan, block)
+        for label, result in zip(task.labels, task.plans, strict=True):
+            runs = engine(task.scenario, result.plan, block)
             frame = pd.DataFrame(
                 {
                     "planner": label,
@@ -192,7 +203,7 @@ def run_chunk(task: ChunkTask) -> ChunkResult:
                     "carrier_distance": runs.carrier_distance,
                     "success": runs.success,
                     "failed_uavs": runs.failed_uavs,
-                    "planned_makespan": float(plan.predicted["makespan"]),
+                    "planned_makespan": result.prediction.makespan,
                 }
             )
             frames.append(frame)
@@ -200,7 +211,7 @@ def run_chunk(task: ChunkTask) -> ChunkResult:
                 for replication in task.trace_replications:
                     if first <= replication < first + rows:
                         factors = block.row(replication - first)
-                        write_trace(task, task.trace_dir, label, plan, replication, factors)
+                        write_trace(task, task.trace_dir, label, result, replication, factors)
     rows_frame = pd.concat(frames, ignore_index=True)
     for position, (path, value) in enumerate(task.values):
         rows_frame.insert(position, path, value)

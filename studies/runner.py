@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dessim.errors import InputError
-from dessim.plan import Plan
+from dessim.plan import PlanningResult
 from studies.engines import ChunkTask, PlanTask, plan_cell, run_chunk
 from studies.executors import Executor, make_executor
 from studies.grid import Cell, block_rows, cells, chunk_blocks
@@ -39,35 +39,43 @@ class StudyRun:
     report: Path | None
 
 
+def _stored_result(stored: ResultsStore, cell: Cell, label: str) -> PlanningResult:
+    """A plan kept by an interrupted run, re-predicted for its cell's scenario."""
+    from planners import predict
+
+    kept = stored.load_plan(cell.label, label)
+    return PlanningResult(kept.plan, predict(cell.scenario, kept.plan), kept.stats)
+
+
 def plan_cells(
     spec: StudySpec,
     study_cells: list[Cell],
     executor: Executor,
     stored: ResultsStore | None = None,
-) -> list[list[Plan]]:
+) -> list[list[PlanningResult]]:
     """Every planner's plan at every cell, planned in parallel on ``executor``; a cell a
     planner cannot plan is an InputError.
 
     With ``stored`` (a resume) the plans already in its plans/ are reused, so every run
     of a resumed study simulates the same plans even if a planner is time-limited.
     """
-    plans: dict[tuple[int, int], Plan] = {}
+    plans: dict[tuple[int, int], PlanningResult] = {}
     jobs: list[PlanTask] = []
     for cell in study_cells:
         for index, (entry, params) in enumerate(zip(spec.planners, cell.params, strict=True)):
             if stored is not None and stored.plan_path(cell.label, entry.label).is_file():
-                plans[cell.index, index] = stored.load_plan(cell.label, entry.label)
+                plans[cell.index, index] = _stored_result(stored, cell, entry.label)
             else:
                 jobs.append(PlanTask(cell.index, index, entry.name, params, cell.scenario))
     for result in executor.run(plan_cell, jobs):
-        if result.plan is None:
+        if result.result is None:
             cell = study_cells[result.cell]
             raise InputError(
                 spec.source,
                 f"planner {spec.labels[result.entry]} at {cell.describe()}: {result.problem}",
                 ["planners", result.entry],
             )
-        plans[result.cell, result.entry] = result.plan
+        plans[result.cell, result.entry] = result.result
     return [
         [plans[cell.index, index] for index in range(len(spec.planners))] for cell in study_cells
     ]

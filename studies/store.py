@@ -29,7 +29,7 @@ import yaml
 
 from dessim.boundary import load_yaml_mapping
 from dessim.errors import InputError
-from dessim.plan import Plan, load_plan
+from dessim.plan import PlanFile, PlanningResult, load_plan_file
 from studies.engines import RESULT_COLUMNS, ChunkResult
 from studies.grid import block_count
 from studies.spec import StudySpec
@@ -181,11 +181,11 @@ class ResultsStore:
     def plan_path(self, cell_label: str, planner: str) -> Path:
         return self.plans / f"{cell_label}-{planner}.json"
 
-    def save_plan(self, cell_label: str, planner: str, plan: Plan) -> None:
-        atomic_write_text(self.plan_path(cell_label, planner), plan.to_json())
+    def save_plan(self, cell_label: str, planner: str, result: PlanningResult) -> None:
+        atomic_write_text(self.plan_path(cell_label, planner), result.to_json())
 
-    def load_plan(self, cell_label: str, planner: str) -> Plan:
-        return load_plan(self.plan_path(cell_label, planner))
+    def load_plan(self, cell_label: str, planner: str) -> PlanFile:
+        return load_plan_file(self.plan_path(cell_label, planner))
 
     def collect_runs(self, spec: StudySpec, cell_count: int) -> pd.DataFrame:
         """Join the parts into runs.parquet and runs.csv (ordered by cell, planner as

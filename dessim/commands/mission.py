@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -14,7 +15,15 @@ from dessim.boundary import load_yaml_mapping, parse_assignment
 from dessim.commands import add_set_option
 from dessim.errors import InputError
 from dessim.noise import NO_NOISE, draw_factors, load_noise, noise_from_mapping
-from dessim.plan import Plan, check_plan, flights_out_of_range, load_plan, save_plan
+from dessim.plan import (
+    Plan,
+    PlanningResult,
+    check_plan,
+    flights_out_of_range,
+    load_plan,
+    load_plan_file,
+    save_plan,
+)
 from dessim.scenario import Scenario
 from dessim.scenario_file import load_scenario, scenario_from_mapping
 from dessim.simulation import Outcome, simulate
@@ -48,7 +57,7 @@ def _planner_params(texts: list[str]) -> dict[str, Any]:
     return dict(parse_assignment(text, "--param") for text in texts)
 
 
-def _make_plan(scenario: Scenario, planner: str, params: list[str]) -> Plan:
+def _make_plan(scenario: Scenario, planner: str, params: list[str]) -> PlanningResult:
     from planners import make_plan
 
     return make_plan(scenario, planner, _planner_params(params))
@@ -62,18 +71,19 @@ def _plot(scenario: Scenario, plan: Plan, path: str) -> None:
 
 def run_plan(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.overrides)
-    plan = _make_plan(scenario, args.planner, args.params)
+    result = _make_plan(scenario, args.planner, args.params)
+    plan, predicted = result.plan, result.prediction
     if args.plot:  # first: a bad picture path must not leave a plan file behind
         _plot(scenario, plan, args.plot)
     if args.output:
-        save_plan(plan, args.output)
+        save_plan(result, args.output)
     else:
-        sys.stdout.write(plan.to_json())
-    predicted = plan.predicted
+        sys.stdout.write(result.to_json())
+    lower = predicted.lower_bound if predicted.lower_bound is not None else float("nan")
     summary = (
-        f"{plan.planner}: {len(plan.stops)} stops, makespan {predicted['makespan']:.2f} s, "
-        f"carrier distance {predicted['carrier_distance']:.2f} m, "
-        f"lower bound {predicted.get('lower_bound', float('nan')):.2f} s"
+        f"{plan.planner}: {len(plan.stops)} stops, makespan {predicted.makespan:.2f} s, "
+        f"carrier distance {predicted.carrier_distance:.2f} m, "
+        f"lower bound {lower:.2f} s"
     )
     if args.output:
         summary += f" -> {args.output}"
@@ -81,31 +91,49 @@ def run_plan(args: argparse.Namespace) -> int:
     return 0
 
 
-def resolve_plan(args: argparse.Namespace, scenario: Scenario) -> Plan:
-    """The plan a simulate-like command uses: ``--plan FILE`` or planned with ``--planner``."""
+def resolve_plan(args: argparse.Namespace, scenario: Scenario) -> PlanningResult:
+    """The plan a simulate-like command uses: ``--plan FILE`` or planned with ``--planner``.
+
+    A plan file is always re-evaluated for the scenario at hand; a prediction stored in
+    the file that no longer matches (another scenario, changed ``--set`` values) is
+    reported as a warning and replaced.
+    """
     if args.plan and args.planner:
         raise InputError("--plan", "give either --plan or --planner, not both")
-    if args.plan:
-        plan = load_plan(args.plan)
-        check_plan(plan, scenario, args.plan)
-        for task, distance in flights_out_of_range(plan, scenario):
-            print(
-                f"warning: {args.plan}: the flight to task {task} is {distance:.3f} m, beyond the "
-                f"range {scenario.uav.range} m: it will run dry",
-                file=sys.stderr,
-            )
-        return plan
-    return _make_plan(scenario, args.planner or DEFAULT_PLANNER, args.params)
+    if not args.plan:
+        return _make_plan(scenario, args.planner or DEFAULT_PLANNER, args.params)
+    from planners import predict
+
+    stored = load_plan_file(args.plan)
+    plan = stored.plan
+    check_plan(plan, scenario, args.plan)
+    for task, distance in flights_out_of_range(plan, scenario):
+        print(
+            f"warning: {args.plan}: the flight to task {task} is {distance:.3f} m, beyond the "
+            f"range {scenario.uav.range} m: it will run dry",
+            file=sys.stderr,
+        )
+    prediction = predict(scenario, plan)
+    old = stored.prediction
+    if old is not None and not math.isclose(old.makespan, prediction.makespan, rel_tol=1e-9):
+        print(
+            f"warning: {args.plan}: the file predicts a makespan of {old.makespan:.3f} s; for "
+            f"this scenario the plan's closed-form makespan is {prediction.makespan:.3f} s",
+            file=sys.stderr,
+        )
+    return PlanningResult(plan, prediction, stored.stats)
 
 
-def outcome_json(outcome: Outcome, scenario: Scenario, plan: Plan, seed: int) -> dict[str, Any]:
+def outcome_json(
+    outcome: Outcome, scenario: Scenario, result: PlanningResult, seed: int
+) -> dict[str, Any]:
     data = outcome.to_dict()
     data.update(
         {
             "scenario": scenario.name,
-            "planner": plan.planner,
+            "planner": result.plan.planner,
             "seed": seed,
-            "predicted_makespan": plan.predicted.get("makespan"),
+            "predicted_makespan": result.prediction.makespan,
         }
     )
     return data
@@ -133,7 +161,8 @@ def _print_outcome(outcome: Outcome, plan: Plan) -> None:
 def run_simulate(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.overrides)
     noise = load_noise(args.noise) if args.noise else NO_NOISE
-    plan = resolve_plan(args, scenario)
+    result = resolve_plan(args, scenario)
+    plan = result.plan
     rng = np.random.default_rng(args.seed)
     factors = (
         None
@@ -146,14 +175,20 @@ def run_simulate(args: argparse.Namespace) -> int:
         from dessim.trace import TraceWriter
 
         trace = TraceWriter(
-            args.trace, scenario, plan, seed=args.seed, noise=noise, rate=args.trace_rate
+            args.trace,
+            scenario,
+            plan,
+            seed=args.seed,
+            noise=noise,
+            rate=args.trace_rate,
+            prediction=result.prediction,
         )
         observers.append(trace.observe)
     outcome = simulate(scenario, plan, factors, observers)
     if trace is not None:
         trace.close(outcome)
     if args.json:
-        print(json.dumps(outcome_json(outcome, scenario, plan, args.seed), indent=2))
+        print(json.dumps(outcome_json(outcome, scenario, result, args.seed), indent=2))
     else:
         _print_outcome(outcome, plan)
         if args.trace:

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from dessim.cli import main
-from dessim.plan import load_plan
+from dessim.plan import load_plan_file
 from dessim.scenario_file import dump_scenario, load_scenario
 from tests.helpers import SCENARIOS
 
@@ -19,12 +19,13 @@ def test_plan_then_simulate_agree(
     plan_path = tmp_path / "p.json"
     assert main(["plan", str(fig7_path), "--planner", "nearest", "-o", str(plan_path)]) == 0
     capsys.readouterr()
-    plan = load_plan(plan_path)
+    stored = load_plan_file(plan_path)
+    plan = stored.plan
     assert plan.planner == "nearest" and len(plan.task_order) == 6
     assert main(["simulate", str(fig7_path), "--plan", str(plan_path), "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
-    assert result["makespan"] == pytest.approx(plan.predicted["makespan"], abs=1e-9)
-    assert result["carrier_distance"] == pytest.approx(plan.predicted["carrier_distance"])
+    assert result["makespan"] == pytest.approx(stored.prediction.makespan, abs=1e-9)
+    assert result["carrier_distance"] == pytest.approx(stored.prediction.carrier_distance)
     assert result["success"] is True
     assert {u["task"] for u in result["uavs"]} == set(range(6))
     for uav in result["uavs"]:

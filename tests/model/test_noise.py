@@ -69,7 +69,7 @@ def test_block_shape_and_order() -> None:
 
 def test_same_seed_same_outcome_different_seed_different_outcome() -> None:
     scenario = load_scenario(FIG7)
-    plan = make_plan(scenario, "nearest")
+    plan = make_plan(scenario, "nearest").plan
 
     def run(seed: int) -> float:
         factors = draw_factors(NOISE, np.random.default_rng(seed), scenario.task_count)

@@ -39,21 +39,21 @@ def refine_plan(m: int, seed: int, unload: str = "per_stop") -> Plan:
 )
 def test_exact_is_never_worse_than_any_other_planner(m: int, seed: int, unload: str) -> None:
     scenario = random_scenario(m, seed, unload=unload)  # type: ignore[arg-type]
-    exact = exact_plan(m, seed, unload).predicted["makespan"]
+    exact = exact_plan(m, seed, unload).prediction.makespan
     others = {
-        name: make_plan(scenario, name).predicted["makespan"]
+        name: make_plan(scenario, name).prediction.makespan
         for name in ("lee2016", "tsp", "nearest")
     }
-    others["refine"] = refine_plan(m, seed, unload).predicted["makespan"]
+    others["refine"] = refine_plan(m, seed, unload).prediction.makespan
     for name, value in others.items():
         assert exact <= value + 1e-9, f"{name} {value} beats exact {exact}"
-    assert exact >= exact_plan(m, seed, unload).predicted["lower_bound"] - 1e-9
+    assert exact >= exact_plan(m, seed, unload).prediction.lower_bound - 1e-9
 
 
 def test_refine_is_within_one_percent_of_exact_on_average() -> None:
     gaps = [
-        refine_plan(m, seed, "per_stop").predicted["makespan"]
-        / exact_plan(m, seed, "per_stop").predicted["makespan"]
+        refine_plan(m, seed, "per_stop").prediction.makespan
+        / exact_plan(m, seed, "per_stop").prediction.makespan
         - 1
         for m, seed in SMALL
     ]
@@ -89,7 +89,7 @@ def one_task_optimum(scenario: Scenario, samples: int = 20001) -> float:
 def test_exact_matches_brute_force_for_one_task(task: tuple[float, float, float]) -> None:
     scenario = make_scenario([task])
     brute = one_task_optimum(scenario)
-    found = make_plan(scenario, "exact").predicted["makespan"]
+    found = make_plan(scenario, "exact").prediction.makespan
     # The sampled optimum is an upper bound; a 20,000-step grid is within ~1e-4 s of the
     # true one on these legs, and exact must not be worse than it.
     assert found <= brute + 1e-9
@@ -119,7 +119,7 @@ def test_exact_bad_parameters_exit_2(param: str, capsys: pytest.CaptureFixture[s
 def test_exact_with_margin_keeps_every_flight_within_the_reduced_range() -> None:
     scenario = random_scenario(4, 2, range_=40.0)
     margin = 0.2
-    plan = make_plan(scenario, "exact", {"margin": margin})
+    plan = make_plan(scenario, "exact", {"margin": margin}).plan
     reduced = scenario.uav.range * (1.0 - margin)
     for stop in plan.stops:
         for task in stop.tasks:

@@ -32,7 +32,7 @@ from tests.helpers import FIG7, SCENARIOS, make_scenario
 
 def fig7(range_: float) -> list[tuple[int, ...]]:
     scenario = load_scenario(FIG7, [f"uav.range={range_}"])
-    return [stop.tasks for stop in make_plan(scenario, "lee2016").stops]
+    return [stop.tasks for stop in make_plan(scenario, "lee2016").plan.stops]
 
 
 def test_feasibility_is_eq_13() -> None:
@@ -117,7 +117,8 @@ def test_unload_order_is_farthest_first() -> None:
 def test_two_tasks_arrive_together(last: tuple[float, float, float]) -> None:
     """Eq. (6): the second-to-last stop is moved so both UAVs arrive at the same time."""
     scenario = make_scenario([(40.0, 0.0, 5.0), last], range_=14.0, speed=1.0)
-    plan = make_plan(scenario, "lee2016")
+    result = make_plan(scenario, "lee2016")
+    plan = result.plan
     arrivals = [u.arrival for u in evaluate(scenario, plan).uavs]
     assert len(plan.stops) == 2
     assert arrivals[0] == pytest.approx(arrivals[1], abs=1e-8)
@@ -129,7 +130,8 @@ def test_two_tasks_arrive_together(last: tuple[float, float, float]) -> None:
 def test_no_root_falls_back_to_a_bound() -> None:
     """Fig. 3's first UAV arrives first even from the start: stop there (Δd at its bound)."""
     scenario = load_scenario(SCENARIOS / "paper_fig3.yaml")
-    plan = make_plan(scenario, "lee2016")
+    result = make_plan(scenario, "lee2016")
+    plan = result.plan
     first, last = (u.arrival for u in evaluate(scenario, plan).uavs)
     assert plan.stops[0].position == scenario.carrier.start and first < last
 
@@ -146,8 +148,8 @@ def test_figure_7_distance_and_makespan_fall_as_the_range_grows() -> None:
     figures = []
     for range_ in (7.0, 15.0, 25.0):
         scenario = load_scenario(FIG7, [f"uav.range={range_}"])
-        predicted = make_plan(scenario, "lee2016").predicted
-        figures.append((predicted["carrier_distance"], predicted["makespan"]))
+        predicted = make_plan(scenario, "lee2016").prediction
+        figures.append((predicted.carrier_distance, predicted.makespan))
     assert figures[0][0] > figures[1][0] > figures[2][0]
     assert figures[0][1] > figures[1][1] > figures[2][1]
 
@@ -156,9 +158,10 @@ def test_figure_7_distance_and_makespan_fall_as_the_range_grows() -> None:
 @pytest.mark.parametrize("split", ["kmeans", "axis"])
 def test_every_variant_plans_validly(order: str, split: str) -> None:
     scenario = random_scenario(60, 9, unload="per_uav")
-    plan = make_plan(scenario, "lee2016", {"order": order, "split": split})
+    result = make_plan(scenario, "lee2016", {"order": order, "split": split})
+    plan = result.plan
     assert sorted(plan.task_order) == list(range(60))
-    assert plan.predicted["makespan"] >= plan.predicted["lower_bound"]
+    assert result.prediction.makespan >= result.prediction.lower_bound
 
 
 def test_bad_parameters_are_input_errors() -> None:
@@ -172,10 +175,12 @@ def test_bad_parameters_are_input_errors() -> None:
 def test_a_lone_cluster_stops_where_its_latest_arrival_is_earliest() -> None:
     tasks = [(30.0, 30.0, 2.0), (32.0, 30.0, 2.0)]
     slow_uav = make_scenario(tasks, range_=10.0)  # v_R 2 m/s ≪ v_C 10 m/s: drive to the centre
-    plan = make_plan(slow_uav, "lee2016")
+    result = make_plan(slow_uav, "lee2016")
+    plan = result.plan
     assert len(plan.stops) == 1
     assert plan.stops[0].position == pytest.approx((31.0, 30.0))
     fast_uav = make_scenario(tasks, range_=10.0, speed=50.0, max_speed=1.0)
-    plan = make_plan(fast_uav, "lee2016")
+    result = make_plan(fast_uav, "lee2016")
+    plan = result.plan
     flights = [flight_distance(plan.stops[0].position, t) for t in tasks]
     assert max(flights) == pytest.approx(10.0)  # stops as soon as both are in range

@@ -43,7 +43,8 @@ def max_tasks(name: str, wanted: int) -> int:
 
 def check_properties(scenario: Scenario, name: str) -> None:
     params = planner_params(name)
-    plan = make_plan(scenario, name, params)
+    result = make_plan(scenario, name, params)
+    plan = result.plan
     served = sorted(plan.task_order)
     assert served == list(range(scenario.task_count)), "every task exactly once"
     for stop in plan.stops:
@@ -51,9 +52,9 @@ def check_properties(scenario: Scenario, name: str) -> None:
             flight = flight_distance(stop.position, scenario.tasks[task])
             assert flight <= scenario.uav.range * (1.0 + 1e-9), (name, task, flight)
     bound = lower_bound(scenario)
-    makespan = plan.predicted["makespan"]
+    makespan = result.prediction.makespan
     assert makespan >= bound - 1e-9 * max(1.0, bound), (name, makespan, bound)
-    again = make_plan(scenario, name, params)
+    again = make_plan(scenario, name, params).plan
     assert again.stops == plan.stops, "same input, same plan"
     schedule = evaluate(scenario, plan)
     outcome = simulate(scenario, plan)
@@ -61,7 +62,7 @@ def check_properties(scenario: Scenario, name: str) -> None:
     assert math.isclose(schedule.makespan, makespan, rel_tol=1e-9, abs_tol=1e-9)
     assert math.isclose(outcome.makespan, makespan, rel_tol=1e-9, abs_tol=1e-9)
     assert math.isclose(
-        outcome.carrier_distance, plan.predicted["carrier_distance"], rel_tol=1e-9, abs_tol=1e-9
+        outcome.carrier_distance, result.prediction.carrier_distance, rel_tol=1e-9, abs_tol=1e-9
     )
 
 
@@ -129,7 +130,8 @@ def test_degenerate_geometry(name: str, case: str) -> None:
 @pytest.mark.parametrize("name", PLANNERS)
 def test_margin_keeps_flights_inside_the_shorter_range(name: str) -> None:
     scenario = random_scenario(max_tasks(name, 8), 5, range_=32.0, height=20.0)
-    plan = make_plan(scenario, name, {**planner_params(name), "margin": 0.1})
+    result = make_plan(scenario, name, {**planner_params(name), "margin": 0.1})
+    plan = result.plan
     for stop in plan.stops:
         for task in stop.tasks:
             flight = flight_distance(stop.position, scenario.tasks[task])

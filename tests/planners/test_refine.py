@@ -51,33 +51,36 @@ def all_flights_within(plan: Plan, scenario: Scenario, range_: float) -> bool:
     ids=lambda s: s.name,
 )
 def test_refine_is_never_worse_than_its_start(scenario: Scenario) -> None:
-    plan = make_plan(scenario, "refine", {"max_iterations": 40})
-    assert plan.predicted["makespan"] <= start_makespan(scenario) + 1e-12
-    assert plan.predicted["makespan"] == pytest.approx(evaluate(scenario, plan).makespan, abs=0)
+    result = make_plan(scenario, "refine", {"max_iterations": 40})
+    plan = result.plan
+    assert result.prediction.makespan <= start_makespan(scenario) + 1e-12
+    assert result.prediction.makespan == pytest.approx(evaluate(scenario, plan).makespan, abs=0)
 
 
 def test_refine_is_reproducible_with_an_iteration_limit() -> None:
     scenario = random_scenario(15, 11)
-    first = make_plan(scenario, "refine", {"max_iterations": 60, "seed": 3})
-    second = make_plan(scenario, "refine", {"max_iterations": 60, "seed": 3})
+    first = make_plan(scenario, "refine", {"max_iterations": 60, "seed": 3}).plan
+    second = make_plan(scenario, "refine", {"max_iterations": 60, "seed": 3}).plan
     assert first.stops == second.stops
-    other = make_plan(scenario, "refine", {"max_iterations": 60, "seed": 4})
-    assert other.predicted["makespan"] <= start_makespan(scenario) + 1e-12
+    other_result = make_plan(scenario, "refine", {"max_iterations": 60, "seed": 4})
+    assert other_result.prediction.makespan <= start_makespan(scenario) + 1e-12
 
 
 @pytest.mark.parametrize("margin", [0.05, 0.2])
 def test_refine_with_margin_keeps_every_flight_within_the_reduced_range(margin: float) -> None:
     scenario = random_scenario(10, 2, range_=40.0)
-    plan = make_plan(scenario, "refine", {"margin": margin, "max_iterations": 40})
+    result = make_plan(scenario, "refine", {"margin": margin, "max_iterations": 40})
+    plan = result.plan
     assert all_flights_within(plan, scenario, scenario.uav.range * (1.0 - margin))
     assert plan.params["margin"] == margin
 
 
 def test_refine_handles_a_large_mission_within_its_iteration_budget() -> None:
     scenario = random_scenario(300, 1)
-    plan = make_plan(scenario, "refine", {"max_iterations": 20})
+    result = make_plan(scenario, "refine", {"max_iterations": 20})
+    plan = result.plan
     assert sorted(plan.task_order) == list(range(300))
-    assert plan.predicted["makespan"] <= start_makespan(scenario) + 1e-12
+    assert result.prediction.makespan <= start_makespan(scenario) + 1e-12
 
 
 def test_refine_reports_no_worse_than_start_through_the_planner_directly() -> None:
@@ -174,6 +177,7 @@ def test_retreat_stops_exactly_at_the_range() -> None:
 def test_refine_splits_stops_of_tasks_at_one_ground_point(unload: str) -> None:
     # Splitting by the two farthest tasks must not leave an empty stop when all coincide.
     scenario = make_scenario([(10.0, 10.0, 4.0)] * 4 + [(30.0, 0.0, 1.0)], unload=unload)
-    plan = make_plan(scenario, "refine", {"max_iterations": 80, "seed": 2})
+    result = make_plan(scenario, "refine", {"max_iterations": 80, "seed": 2})
+    plan = result.plan
     assert sorted(plan.task_order) == list(range(5))
     assert all(stop.tasks for stop in plan.stops)

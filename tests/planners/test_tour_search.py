@@ -57,5 +57,5 @@ def test_open_path_and_tsp_plans_are_repeatable_above_the_exact_size() -> None:
     assert sorted(first.tolist()) == list(range(1500))
     assert path_length(points, (0.0, 0.0), first) > 0.0
     scenario = random_scenario(300, 5, size=400.0)
-    assert make_plan(scenario, "tsp").stops == make_plan(scenario, "tsp").stops
-    assert make_plan(scenario, "lee2016").stops == make_plan(scenario, "lee2016").stops
+    assert make_plan(scenario, "tsp").plan.stops == make_plan(scenario, "tsp").plan.stops
+    assert make_plan(scenario, "lee2016").plan.stops == make_plan(scenario, "lee2016").plan.stops

@@ -75,7 +75,7 @@ def test_the_solver_beats_nearest_neighbour() -> None:
 
 def test_tsp_planner_merges_tasks_one_stop_reaches() -> None:
     scenario = make_scenario([(30.0, 0.0, 1.0), (31.0, 0.5, 1.0), (60.0, 0.0, 1.0)], range_=5.0)
-    plan = make_plan(scenario, "tsp")
+    plan = make_plan(scenario, "tsp").plan
     assert [sorted(stop.tasks) for stop in plan.stops] == [[0, 1], [2]]
     first = plan.stops[0]
     flights = [flight_distance(first.position, scenario.tasks[t]) for t in first.tasks]
@@ -105,7 +105,7 @@ def test_nearest_point_in_discs() -> None:
 
 def test_tsp_planner_follows_the_path_order() -> None:
     scenario = random_scenario(15, 3, range_=31.0)
-    plan = make_plan(scenario, "tsp")
+    plan = make_plan(scenario, "tsp").plan
     expected = open_path(scenario.task_array[:, :2], scenario.carrier.start).tolist()
     visited = [t for stop in plan.stops for t in sorted(stop.tasks, key=expected.index)]
     assert visited == expected

@@ -136,13 +136,13 @@ def test_a_noiseless_study_reproduces_every_deterministic_makespan(tmp_path: Pat
     runs = pd.read_parquet(tmp_path / "runs.parquet")
     for cell in cells(spec):
         for entry, params in zip(spec.planners, cell.params, strict=True):
-            plan = make_plan(cell.scenario, entry.name, params)
+            result = make_plan(cell.scenario, entry.name, params)
             rows = runs[(runs.cell == cell.index) & (runs.planner == entry.label)]
             assert len(rows) == 3
-            np.testing.assert_allclose(rows["makespan"], plan.predicted["makespan"], atol=1e-9)
-            np.testing.assert_allclose(rows["planned_makespan"], plan.predicted["makespan"])
+            np.testing.assert_allclose(rows["makespan"], result.prediction.makespan, atol=1e-9)
+            np.testing.assert_allclose(rows["planned_makespan"], result.prediction.makespan)
             np.testing.assert_allclose(
-                rows["carrier_distance"], plan.predicted["carrier_distance"], atol=1e-9
+                rows["carrier_distance"], result.prediction.carrier_distance, atol=1e-9
             )
             assert rows["success"].all() and (rows["failed_uavs"] == 0).all()
 

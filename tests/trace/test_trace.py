@@ -98,7 +98,7 @@ def write(
 @pytest.fixture(scope="module")
 def fig7() -> tuple[Scenario, Plan]:
     scenario = load_scenario(FIG7)
-    return scenario, make_plan(scenario, "nearest", {})
+    return scenario, make_plan(scenario, "nearest", {}).plan
 
 
 @pytest.fixture(scope="module")
@@ -225,7 +225,7 @@ def test_metadata_records_the_run(
     meta = read.metadata
     assert set(meta) == {"scenario", "plan", "run", "outcome"}
     assert parse_scenario_text(meta["scenario"]["yaml"]) == scenario
-    assert plan_from_dict(json.loads(meta["plan"]["json"])) == dataclasses.replace(plan, stats={})
+    assert plan_from_dict(json.loads(meta["plan"]["json"])) == plan
     assert meta["run"]["planner"] == "nearest"
     assert meta["run"]["seed"] == "3"
     assert json.loads(meta["run"]["noise"]) == NO_NOISE.to_dict()
@@ -237,7 +237,7 @@ def test_metadata_records_the_run(
 def _endurance_failure() -> tuple[Scenario, Plan, NoiseSpec]:
     """Fig. 7 under the endurance battery with UAVs 20 % slower: the flights run dry."""
     scenario = load_scenario(FIG7, ["uav.battery=endurance"])
-    plan = make_plan(scenario, "nearest", {})
+    plan = make_plan(scenario, "nearest", {}).plan
     slow = NoiseSpec(uav_speed=FactorDistribution("fixed", value=0.8))
     return scenario, plan, slow
 
@@ -303,7 +303,7 @@ def test_same_seed_same_bytes(tmp_path: Path) -> None:
 def test_finished_flights_survive_a_seek(tmp_path: Path) -> None:
     """The newest /scene/done plus the newest /scene/recent hold every finished flight."""
     scenario = random_scenario(60, seed=5, unload="per_uav")
-    plan = make_plan(scenario, "nearest", {})
+    plan = make_plan(scenario, "nearest", {}).plan
     outcome = write(tmp_path / "m60.mcap", scenario, plan)
     read = read_all(tmp_path / "m60.mcap")
     assert len(read.messages[TOPIC_DONE_SCENE]) >= 2
@@ -471,7 +471,7 @@ def test_any_mission_is_traced_whole(
     tasks: int, seed: int, unload: str, battery: str, cv: float, rate: float
 ) -> None:
     scenario = random_scenario(tasks, seed, unload=unload, battery=battery)  # type: ignore[arg-type]
-    plan = make_plan(scenario, "nearest", {})
+    plan = make_plan(scenario, "nearest", {}).plan
     noise = NoiseSpec(
         carrier_speed=FactorDistribution("lognormal", cv),
         uav_speed=FactorDistribution("lognormal", cv),
