@@ -27,7 +27,7 @@ from dessim.generate import random_scenario
 from dessim.noise import NO_NOISE
 from dessim.simulation import simulate
 from dessim.trace import TraceWriter
-from dessim.trace_read import read_events, read_info
+from dessim.trace.reader import read_events, read_info
 from planners import make_plan, registry
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,6 +1,6 @@
 """``dessim trace info | events | render``: inspect an MCAP trace without a viewer.
 
-All three read the file back with the ``mcap`` reader (:mod:`dessim.trace_read`);
+All three read the file back with the ``mcap`` reader (:mod:`dessim.trace.reader`);
 times are printed in seconds from the mission start, the trace's epoch.
 """
 
@@ -24,7 +24,7 @@ def _short(value: str, full: bool) -> str:
 
 
 def run_info(args: argparse.Namespace) -> int:
-    from dessim.trace_read import read_info
+    from dessim.trace.reader import read_info
 
     info = read_info(args.trace)
     print(f"{info.path}: MCAP written by {info.library or 'an unknown library'}")
@@ -58,7 +58,7 @@ def run_info(args: argparse.Namespace) -> int:
 def run_events(args: argparse.Namespace) -> int:
     import pandas as pd
 
-    from dessim.trace_read import read_events
+    from dessim.trace.reader import read_events
 
     events = read_events(args.trace)
     if args.kind:
@@ -77,7 +77,7 @@ def run_events(args: argparse.Namespace) -> int:
 
 
 def run_render(args: argparse.Namespace) -> int:
-    from dessim.trace_render import render_trace
+    from dessim.trace.render import render_trace
 
     path = render_trace(args.trace, args.output, frames=args.frames, dpi=args.dpi)
     print(f"picture written to {path}")

@@ -42,7 +42,7 @@ from dessim.trace import (
     to_nanoseconds,
     uav_status_topic,
 )
-from dessim.trace_read import read_events, read_info
+from dessim.trace.reader import read_events, read_info
 from planners import make_plan
 from tests.helpers import FIG7, SCENARIOS
 
@@ -213,7 +213,7 @@ def test_rate_sets_the_sampling(fig7: tuple[Scenario, Plan], tmp_path: Path) -> 
     slow = read_all(tmp_path / "slow.mcap").times(TOPIC_TF)
     fast = read_all(tmp_path / "fast.mcap").times(TOPIC_TF)
     assert 5 * len(slow) < len(fast)
-    with pytest.raises(InputError, match="trace-rate"):
+    with pytest.raises(InputError, match="^rate: "):
         TraceWriter(tmp_path / "bad.mcap", scenario, plan, seed=0, noise=NO_NOISE, rate=0.0)
 
 

@@ -1,11 +1,15 @@
 """A top view of a traced mission, drawn from the trace file alone.
 
 For reports and for readers without Foxglove: the scenario and plan come from
-the trace's metadata records, the carrier's path from ``/carrier/status``
-(sampled like its transform) and the UAV flights from ``/events``, read back with
-:mod:`dessim.trace_read`. Axes are the ``world`` frame's x and y in metres;
-the picture shows the mission at its end (PNG) or as it unfolds (GIF, one frame
-per step of simulation time, written with matplotlib's PillowWriter).
+the trace's metadata records and the motion from ``/events``, read back with
+:mod:`dessim.trace.reader` and replayed by :class:`dessim.trace.replay.Replay`
+at the trace's own sampling rate, the replay that wrote the trace: the
+carrier's path is the positions of ``/carrier/status`` and a flight in
+progress is where ``/tf`` puts it. Axes are the ``world`` frame's x and y in
+metres, times seconds from the mission start; the picture shows the mission at
+its end (PNG) or as it unfolds (GIF, one frame per step of simulation time,
+written with matplotlib's PillowWriter). Drawing uses matplotlib's ``Figure``
+API with an Agg canvas of its own: the caller's pyplot backend is left alone.
 """
 
 from __future__ import annotations
@@ -14,7 +18,6 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -26,12 +29,15 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
 from dessim.errors import InputError
-from dessim.kinematics import flight_position
+from dessim.events import Event
 from dessim.plan import Plan, plan_from_dict
 from dessim.scenario import Scenario
 from dessim.scenario_file import parse_scenario_text
-from dessim.trace import TOPIC_CARRIER_STATUS, TOPIC_EVENTS
-from dessim.trace_read import iter_messages, read_metadata
+from dessim.trace.reader import iter_messages, read_metadata
+from dessim.trace.replay import Flight, Replay, sampling_period_ns
+from dessim.trace.schema import TOPIC_EVENTS
+
+__all__ = ["RENDER_SUFFIXES", "Flight", "TraceData", "load_trace", "plot_mission", "render_trace"]
 
 FloatArray = npt.NDArray[np.float64]
 RENDER_SUFFIXES = (".png", ".gif")
@@ -42,22 +48,6 @@ _FLYING = "#17becf"
 _CARRIER = "#1f4fbf"
 _PLAN = "#b8a000"
 _STOP = "#ff7f0e"
-
-
-@dataclass(frozen=True)
-class Flight:
-    """One UAV's flight as the events tell it (times in s, positions in m)."""
-
-    uav: int
-    task: int
-    stop: int
-    launch: float
-    speed: float
-    start: tuple[float, float, float]
-    target: tuple[float, float, float]
-    end_time: float | None
-    end: tuple[float, float, float] | None
-    arrived: bool
 
 
 @dataclass(frozen=True)
@@ -79,72 +69,62 @@ class TraceData:
         )
 
 
+def read_trace_events(path: str | Path) -> list[Event]:
+    """The mission's events as the model emitted them, from a trace's ``/events``."""
+    events = []
+    for decoded in iter_messages(path, [TOPIC_EVENTS]):
+        message = decoded.message
+        try:
+            data = json.loads(message.data_json) if message.data_json else {}
+        except ValueError as error:
+            raise InputError(str(path), f"damaged event at {message.time} s: {error}") from None
+        events.append(Event(message.time, message.kind, message.entity, data))
+    if not events:
+        raise InputError(str(path), f"not a dessim trace: no messages on {TOPIC_EVENTS}")
+    return events
+
+
+def _sampling_period(path: str | Path, run: dict[str, str]) -> int:
+    try:
+        return sampling_period_ns(float(run["rate_hz"]))
+    except (KeyError, ValueError, InputError):
+        text = run.get("rate_hz", "(missing)")
+        raise InputError(str(path), f"run metadata: rate_hz {text!r} is not a rate") from None
+
+
 def load_trace(path: str | Path) -> TraceData:
-    """Read the scenario, plan, carrier path and UAV flights of a dessim trace."""
+    """Read the scenario, plan and events of a dessim trace; replay them as the writer did."""
     metadata = read_metadata(path)
     if "scenario" not in metadata or "plan" not in metadata:
         raise InputError(str(path), "not a dessim trace: no scenario/plan metadata records")
     scenario = parse_scenario_text(metadata["scenario"]["yaml"], f"{path}: scenario metadata")
-    plan = plan_from_dict(json.loads(metadata["plan"]["json"]), f"{path}: plan metadata")
-    carrier: list[tuple[float, float, float]] = []
-    launches: dict[int, dict[str, Any]] = {}
-    endings: dict[int, tuple[float, dict[str, Any], bool]] = {}
-    end_time = 0.0
-    for decoded in iter_messages(path, [TOPIC_CARRIER_STATUS, TOPIC_EVENTS]):
-        t = decoded.log_time_ns / 1e9
-        end_time = max(end_time, t)
-        if decoded.topic == TOPIC_CARRIER_STATUS:
-            carrier.append((t, decoded.message.x, decoded.message.y))
-            continue
-        event = decoded.message
-        if event.kind not in ("launch", "arrival", "depleted"):
-            continue
-        uav = int(event.entity.split("/")[1])
-        data = json.loads(event.data_json)
-        if event.kind == "launch":
-            launches[uav] = {"time": event.time, **data}
-        else:
-            endings[uav] = (event.time, data, event.kind == "arrival")
-    if not carrier:
-        raise InputError(str(path), f"not a dessim trace: nothing on {TOPIC_CARRIER_STATUS}")
-    flights = []
-    for uav in sorted(launches):
-        launch = launches[uav]
-        ending = endings.get(uav)
-        flights.append(
-            Flight(
-                uav=uav,
-                task=int(launch["task"]),
-                stop=int(launch["stop"]),
-                launch=float(launch["time"]),
-                speed=float(launch["speed"]),
-                start=_xyz(launch["position"]),
-                target=_xyz(launch["target"]),
-                end_time=ending[0] if ending else None,
-                end=_xyz(ending[1]["position"]) if ending else None,
-                arrived=ending[2] if ending else False,
-            )
-        )
+    try:
+        plan_data = json.loads(metadata["plan"]["json"])
+    except (KeyError, ValueError) as error:
+        raise InputError(str(path), f"plan metadata: no plan JSON ({error})") from None
+    plan = plan_from_dict(plan_data, f"{path}: plan metadata")
+    run = metadata.get("run", {})
+    period_ns = _sampling_period(path, run)
+    events = read_trace_events(path)
+    replay = Replay(scenario, plan.task_order, period_ns)
+    try:
+        carrier = [
+            (sample.time, sample.carrier[0], sample.carrier[1])
+            for sample in replay.run(events)
+            if sample.carrier_status
+        ]
+    except (KeyError, IndexError, TypeError, ValueError) as error:
+        raise InputError(str(path), f"the events do not replay: {error!r}") from None
     track = np.array(carrier, dtype=float)
     return TraceData(
         scenario=scenario,
         plan=plan,
-        run=metadata.get("run", {}),
+        run=run,
         carrier_t=track[:, 0],
         carrier_xy=track[:, 1:3],
-        flights=tuple(flights),
-        end_time=end_time,
+        flights=replay.flights(),
+        end_time=carrier[-1][0],  # the last event's sample
     )
-
-
-def _xyz(values: Any) -> tuple[float, float, float]:
-    return (float(values[0]), float(values[1]), float(values[2]))
-
-
-def _flight_position(flight: Flight, time: float) -> tuple[float, float, float]:
-    """Where a flight in progress is at ``time`` (the kinematics' straight flight)."""
-    travelled = flight.speed * max(0.0, time - flight.launch)
-    return flight_position((flight.start[0], flight.start[1]), flight.target, travelled)
 
 
 def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
@@ -196,7 +176,7 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
             continue
         finished = flight.end_time is not None and flight.end_time <= now
         final = flight.end if finished else None
-        end = final if final is not None else _flight_position(flight, now)
+        end = final if final is not None else flight.position_at(now)
         segments.append(((flight.start[0], flight.start[1]), (end[0], end[1])))
         segment_colours.append((_ARRIVED if flight.arrived else _DEPLETED) if finished else _FLYING)
         if finished and not flight.arrived:
@@ -284,7 +264,9 @@ def render_trace(
             str(output), f"unknown picture type {suffix or '(none)'!r}; use .png or .gif"
         )
     if suffix == ".gif" and frames < 2:
-        raise InputError("--frames", f"a GIF needs at least 2 frames, not {frames}")
+        raise InputError("frames", f"a GIF needs at least 2 frames, not {frames}")
+    if dpi < 1:
+        raise InputError("dpi", f"must be a positive number of dots per inch, not {dpi}")
     trace = load_trace(trace_path)
     figure = Figure(figsize=(7.0, 6.4), layout="constrained")
     FigureCanvasAgg(figure)

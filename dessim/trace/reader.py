@@ -3,7 +3,11 @@
 Everything goes through the ``mcap`` reader with the ``mcap-protobuf-support``
 decoder, the same path the tests use, so what ``dessim trace info`` reports is
 what a viewer gets. Times in the results are seconds from the mission start
-(the trace epoch, see :mod:`dessim.trace`) unless a name ends in ``_ns``.
+(the trace epoch, see :mod:`dessim.trace.schema`) unless a name ends in ``_ns``.
+
+A file that cannot be read (missing, not MCAP, truncated, a damaged chunk or
+message) raises :class:`dessim.errors.InputError` naming the file and saying why.
+The schemas come from the file itself: reading needs no part of the writer.
 """
 
 from __future__ import annotations
@@ -16,13 +20,15 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
-from mcap.exceptions import McapError
+import zstandard
+from google.protobuf.message import DecodeError
+from mcap.exceptions import EndOfFile, McapError
 from mcap.reader import McapReader, make_reader
 from mcap.writer import MCAP0_MAGIC
 from mcap_protobuf.decoder import DecoderFactory
 
 from dessim.errors import InputError
-from dessim.trace import TOPIC_EVENTS
+from dessim.trace.schema import TOPIC_EVENTS
 
 EVENT_COLUMNS: tuple[str, ...] = ("time", "kind", "entity", "uav", "task", "stop", "data")
 
@@ -78,6 +84,35 @@ def _open(path: str | Path) -> Any:
         raise InputError(str(path), f"cannot read: {error.strerror}") from None
 
 
+#: What the mcap reader, its decompressors and the protobuf decoder raise on damaged bytes
+#: (lz4 raises RuntimeError; a damaged length or string gives Overflow-, Type-, KeyError).
+_DAMAGED: tuple[type[Exception], ...] = (
+    McapError,
+    DecodeError,
+    zstandard.ZstdError,
+    ValueError,
+    EOFError,
+    struct.error,
+    KeyError,
+    IndexError,
+    TypeError,
+    OverflowError,
+    RuntimeError,
+)
+
+
+def _reason(error: Exception) -> str:
+    """Why reading failed, never empty."""
+    if isinstance(error, EndOfFile | EOFError):
+        return "the file ends in the middle of a record (truncated?)"
+    text = str(error).strip().splitlines()
+    return f"{type(error).__name__}: {text[0]}" if text else type(error).__name__
+
+
+def _damaged(path: str | Path, action: str, error: Exception) -> InputError:
+    return InputError(str(path), f"damaged MCAP file: {action} failed ({_reason(error)})")
+
+
 def _reader(stream: Any, path: str | Path) -> McapReader:
     if stream.read(len(MCAP0_MAGIC)) != MCAP0_MAGIC:
         raise InputError(str(path), "not an MCAP file (it does not start with the MCAP magic)")
@@ -85,13 +120,9 @@ def _reader(stream: Any, path: str | Path) -> McapReader:
     try:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         reader.get_header()
-    except (McapError, ValueError, EOFError, struct.error) as error:
-        raise InputError(str(path), f"not an MCAP file ({error})") from None
+    except _DAMAGED as error:
+        raise InputError(str(path), f"not an MCAP file ({_reason(error)})") from None
     return reader
-
-
-def _reading(path: str | Path, action: str) -> InputError:
-    return InputError(str(path), f"damaged MCAP file: {action} failed")
 
 
 def read_info(path: str | Path) -> TraceInfo:
@@ -102,15 +133,16 @@ def read_info(path: str | Path) -> TraceInfo:
             header = reader.get_header()
             summary = reader.get_summary()
             metadata = {record.name: dict(record.metadata) for record in reader.iter_metadata()}
-        except (McapError, ValueError, EOFError, struct.error, KeyError):
-            raise _reading(path, "reading the summary") from None
+        except _DAMAGED as error:
+            raise _damaged(path, "reading the summary", error) from None
     if summary is None or summary.statistics is None:
         raise InputError(str(path), "the MCAP file has no summary section (not written by dessim)")
     stats = summary.statistics
+    schemas = {schema_id: schema.name for schema_id, schema in summary.schemas.items()}
     channels = tuple(
         ChannelSummary(
             topic=channel.topic,
-            schema=summary.schemas[channel.schema_id].name if channel.schema_id else "",
+            schema=schemas.get(channel.schema_id, "?") if channel.schema_id else "",
             encoding=channel.message_encoding,
             messages=stats.channel_message_counts.get(channel_id, 0),
         )
@@ -145,8 +177,8 @@ def iter_messages(
                     publish_time_ns=message.publish_time,
                     message=decoded,
                 )
-        except (McapError, ValueError, EOFError, struct.error) as error:
-            raise InputError(str(path), f"damaged MCAP file ({error})") from None
+        except _DAMAGED as error:
+            raise _damaged(path, "reading the messages", error) from None
 
 
 def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
@@ -155,8 +187,8 @@ def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
         reader = _reader(stream, path)
         try:
             return {record.name: dict(record.metadata) for record in reader.iter_metadata()}
-        except (McapError, ValueError, EOFError, struct.error):
-            raise _reading(path, "reading the metadata") from None
+        except _DAMAGED as error:
+            raise _damaged(path, "reading the metadata", error) from None
 
 
 def _optional_int(value: Any) -> Any:
@@ -173,9 +205,12 @@ def read_events(path: str | Path) -> pd.DataFrame:
     rows: list[dict[str, Any]] = []
     for decoded in iter_messages(path, [TOPIC_EVENTS]):
         event = decoded.message
-        data = json.loads(event.data_json) if event.data_json else {}
-        entity = event.entity
-        uav = int(entity.split("/")[1]) if entity.startswith("uav/") else None
+        try:
+            data = json.loads(event.data_json) if event.data_json else {}
+            entity = event.entity
+            uav = int(entity.split("/")[1]) if entity.startswith("uav/") else None
+        except (ValueError, IndexError) as error:
+            raise _damaged(path, f"reading the event at {event.time} s", error) from None
         rows.append(
             {
                 "time": event.time,

@@ -1,0 +1,305 @@
+"""The 3D panel's drawing: Foxglove ``SceneUpdate`` entities and their markers.
+
+Everything is drawn in metres: in the fixed frame ``world`` (x, y on the
+ground, z up) for the tasks, the plan and the finished flights; in the frame
+``carrier`` for the carrier's body; in ``uav/N`` for a UAV being unloaded or
+flying. Marker sizes scale with the field (:func:`marker_scale`); colours are
+RGBA in [0, 1]. Poses turn by a heading in radians about +z. Timestamps are
+simulation nanoseconds from the mission start (:mod:`dessim.trace.schema`).
+
+Used by the trace writer only; the builders here make the messages, the writer
+decides when they are written.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+from foxglove_schemas_protobuf.ArrowPrimitive_pb2 import ArrowPrimitive
+from foxglove_schemas_protobuf.Color_pb2 import Color
+from foxglove_schemas_protobuf.CubePrimitive_pb2 import CubePrimitive
+from foxglove_schemas_protobuf.CylinderPrimitive_pb2 import CylinderPrimitive
+from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
+from foxglove_schemas_protobuf.Point3_pb2 import Point3
+from foxglove_schemas_protobuf.Pose_pb2 import Pose
+from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
+from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
+from foxglove_schemas_protobuf.SceneEntityDeletion_pb2 import SceneEntityDeletion
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+from foxglove_schemas_protobuf.SpherePrimitive_pb2 import SpherePrimitive
+from foxglove_schemas_protobuf.TextPrimitive_pb2 import TextPrimitive
+from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
+from google.protobuf.timestamp_pb2 import Timestamp
+
+from dessim.plan import Stop
+from dessim.scenario import Point3 as Point3D
+from dessim.scenario import Scenario
+from dessim.trace.schema import CARRIER_FRAME, WORLD, uav_frame
+
+# --- colours (RGBA in [0, 1]) ----------------------------------------------------------------
+
+GREY = Color(r=0.6, g=0.6, b=0.6, a=1.0)
+WHITE = Color(r=0.95, g=0.95, b=0.95, a=1.0)
+PLAN = Color(r=0.9, g=0.9, b=0.3, a=0.8)
+STOP = Color(r=0.9, g=0.6, b=0.1, a=1.0)
+RANGE = Color(r=0.3, g=0.6, b=1.0, a=0.08)
+CARRIER = Color(r=0.2, g=0.4, b=0.9, a=1.0)
+FLYING = Color(r=0.2, g=0.8, b=1.0, a=1.0)
+UNLOADING = Color(r=1.0, g=0.6, b=0.1, a=1.0)
+ARRIVED = Color(r=0.2, g=0.85, b=0.3, a=1.0)
+DEPLETED = Color(r=0.95, g=0.1, b=0.1, a=1.0)
+
+
+def stamp(ns: int) -> Timestamp:
+    """A protobuf timestamp of ``ns`` nanoseconds from the mission start."""
+    return Timestamp(seconds=ns // 1_000_000_000, nanos=ns % 1_000_000_000)
+
+
+def yaw(heading: float) -> Quaternion:
+    """Rotation about +z by ``heading`` radians."""
+    return Quaternion(x=0.0, y=0.0, z=math.sin(0.5 * heading), w=math.cos(0.5 * heading))
+
+
+def pose(x: float, y: float, z: float, heading: float = 0.0) -> Pose:
+    """A pose at (x, y, z) m turned by ``heading`` radians about +z."""
+    return Pose(position=Vector3(x=x, y=y, z=z), orientation=yaw(heading))
+
+
+IDENTITY = Pose(
+    position=Vector3(x=0.0, y=0.0, z=0.0), orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
+)
+
+
+def point(p: Iterable[float]) -> Point3:
+    x, y, z = p
+    return Point3(x=x, y=y, z=z)
+
+
+def marker_scale(scenario: Scenario) -> float:
+    """Marker size unit in m: 1 % of the larger side of the tasks' and start's box (≥ 0.2 m)."""
+    xs = [scenario.carrier.start[0]] + [t[0] for t in scenario.tasks]
+    ys = [scenario.carrier.start[1]] + [t[1] for t in scenario.tasks]
+    extent = max(max(xs) - min(xs), max(ys) - min(ys), 1.0)
+    return max(0.2, extent / 100.0)
+
+
+# --- static content --------------------------------------------------------------------------
+
+
+def static_scene(scenario: Scenario, stops: Sequence[Stop], scale: float, ns: int) -> SceneUpdate:
+    """The tasks, the planned carrier path and the stops with their d_max spheres."""
+    s = scale
+    now = stamp(ns)
+    tasks = SceneEntity(timestamp=now, frame_id=WORLD, id="tasks")
+    for q, task in enumerate(scenario.tasks):
+        tasks.spheres.append(
+            SpherePrimitive(
+                pose=pose(*task), size=Vector3(x=0.8 * s, y=0.8 * s, z=0.8 * s), color=GREY
+            )
+        )
+        tasks.texts.append(
+            TextPrimitive(
+                pose=pose(task[0], task[1], task[2] + 1.2 * s),
+                billboard=True,
+                font_size=14.0,
+                scale_invariant=True,
+                color=WHITE,
+                text=f"T{q}",
+            )
+        )
+    route = [(*scenario.carrier.start, 0.0)] + [
+        (stop.position[0], stop.position[1], 0.0) for stop in stops
+    ]
+    plan = SceneEntity(timestamp=now, frame_id=WORLD, id="plan")
+    plan.lines.append(
+        LinePrimitive(
+            type=LinePrimitive.LINE_STRIP,
+            pose=pose(0.0, 0.0, 0.0),
+            thickness=0.15 * s,
+            points=[point(p) for p in route],
+            color=PLAN,
+        )
+    )
+    discs = SceneEntity(timestamp=now, frame_id=WORLD, id="stops")
+    reach = 2.0 * scenario.uav.range
+    for index, stop in enumerate(stops):
+        x, y = stop.position
+        discs.cylinders.append(
+            CylinderPrimitive(
+                pose=pose(x, y, 0.05 * s),
+                size=Vector3(x=1.0 * s, y=1.0 * s, z=0.1 * s),
+                bottom_scale=1.0,
+                top_scale=1.0,
+                color=STOP,
+            )
+        )
+        discs.spheres.append(
+            SpherePrimitive(
+                pose=pose(x, y, 0.0), size=Vector3(x=reach, y=reach, z=reach), color=RANGE
+            )
+        )
+        discs.texts.append(
+            TextPrimitive(
+                pose=pose(x, y, 0.8 * s),
+                billboard=True,
+                font_size=12.0,
+                scale_invariant=True,
+                color=STOP,
+                text=f"S{index}",
+            )
+        )
+    return SceneUpdate(entities=[tasks, plan, discs])
+
+
+def carrier_scene(aboard: int, scale: float, ns: int) -> SceneUpdate:
+    """The carrier's body in its own frame, with the stack of the ``aboard`` UAVs it carries."""
+    s = scale
+    body = SceneEntity(timestamp=stamp(ns), frame_id=CARRIER_FRAME, id="carrier", frame_locked=True)
+    body.cubes.append(
+        CubePrimitive(
+            pose=pose(0.0, 0.0, 0.3 * s),
+            size=Vector3(x=2.0 * s, y=1.2 * s, z=0.6 * s),
+            color=CARRIER,
+        )
+    )
+    body.arrows.append(
+        ArrowPrimitive(
+            pose=pose(0.0, 0.0, 0.7 * s),
+            shaft_length=1.6 * s,
+            shaft_diameter=0.15 * s,
+            head_length=0.6 * s,
+            head_diameter=0.4 * s,
+            color=WHITE,
+        )
+    )
+    if aboard:
+        # the UAVs still carried ride on the deck as one stack (their frames appear at unload)
+        height = 0.1 * s * min(aboard, 20)
+        body.cubes.append(
+            CubePrimitive(
+                pose=pose(-0.4 * s, 0.0, 0.6 * s + 0.5 * height),
+                size=Vector3(x=0.8 * s, y=0.8 * s, z=height),
+                color=UNLOADING,
+            )
+        )
+    body.texts.append(
+        TextPrimitive(
+            pose=pose(0.0, 0.0, 1.6 * s),
+            billboard=True,
+            font_size=13.0,
+            scale_invariant=True,
+            color=WHITE,
+            text=f"carrier ({aboard} UAVs aboard)",
+        )
+    )
+    return SceneUpdate(entities=[body])
+
+
+# --- dynamic content -------------------------------------------------------------------------
+
+
+def uav_body(uav: int, task: int, state: str, scale: float) -> SceneEntity:
+    """A UAV's marker in its own frame: orange while unloaded, cyan in flight (no timestamp)."""
+    s = scale
+    colour = FLYING if state == "flying" else UNLOADING
+    frame = uav_frame(uav)
+    body = SceneEntity(frame_id=frame, id=frame, frame_locked=True)
+    body.cubes.append(
+        CubePrimitive(pose=IDENTITY, size=Vector3(x=0.6 * s, y=0.6 * s, z=0.2 * s), color=colour)
+    )
+    body.texts.append(
+        TextPrimitive(
+            pose=pose(0.0, 0.0, 0.6 * s),
+            billboard=True,
+            font_size=12.0,
+            scale_invariant=True,
+            color=colour,
+            text=f"{frame} → T{task}",
+        )
+    )
+    return body
+
+
+def uav_bodies(ns: int, bodies: Iterable[SceneEntity]) -> SceneUpdate:
+    """Delete every UAV marker, then draw ``bodies`` stamped at ``ns`` (the complete set)."""
+    now = stamp(ns)
+    update = SceneUpdate()
+    update.deletions.append(SceneEntityDeletion(timestamp=now, type=SceneEntityDeletion.ALL))
+    entities = update.entities
+    for body in bodies:
+        entity = entities.add()
+        entity.CopyFrom(body)
+        entity.timestamp.CopyFrom(now)
+    return update
+
+
+def flying_paths(
+    now: Timestamp, flights: Sequence[tuple[Point3, Point3D]], scale: float
+) -> SceneEntity:
+    """The flown part of every flight in progress, (launch point, position) pairs, as one list."""
+    paths = SceneEntity(timestamp=now, frame_id=WORLD, id="flying")
+    if flights:
+        line = paths.lines.add(
+            type=LinePrimitive.LINE_LIST, pose=IDENTITY, thickness=0.08 * scale, color=FLYING
+        )
+        points = line.points
+        for start, (px, py, pz) in flights:
+            points.append(start)
+            points.add(x=px, y=py, z=pz)
+    return paths
+
+
+@dataclass(frozen=True)
+class Finished:
+    """A UAV whose flight is over, as drawn: its straight path and its end marker."""
+
+    uav: int
+    segment: tuple[Point3, Point3]
+    colour: Color
+    spheres: tuple[SpherePrimitive, ...] = ()
+    cubes: tuple[CubePrimitive, ...] = ()
+    texts: tuple[TextPrimitive, ...] = ()
+
+
+def finished_flight(
+    uav: int, task: int, start: Point3, end: Point3D, arrived: bool, scale: float
+) -> Finished:
+    """The drawing of a flight that has just ended at ``end``, kept for every later keyframe."""
+    s = scale
+    if arrived:
+        # the task marker turns green once its UAV is there
+        sphere = SpherePrimitive(
+            pose=pose(*end), size=Vector3(x=1.0 * s, y=1.0 * s, z=1.0 * s), color=ARRIVED
+        )
+        return Finished(uav, (start, point(end)), ARRIVED, (sphere,))
+    # the UAV turns red where it ran dry
+    cube = CubePrimitive(
+        pose=pose(*end), size=Vector3(x=0.8 * s, y=0.8 * s, z=0.3 * s), color=DEPLETED
+    )
+    text = TextPrimitive(
+        pose=pose(end[0], end[1], end[2] + 0.8 * s),
+        billboard=True,
+        font_size=13.0,
+        scale_invariant=True,
+        color=DEPLETED,
+        text=f"uav/{uav} ran dry (task {task})",
+    )
+    return Finished(uav, (start, point(end)), DEPLETED, (), (cube,), (text,))
+
+
+def finished_entity(
+    ns: int, entity_id: str, items: Sequence[Finished], scale: float
+) -> SceneEntity:
+    """All finished flights of ``items`` in one entity: paths, reached tasks, dry UAVs."""
+    entity = SceneEntity(timestamp=stamp(ns), frame_id=WORLD, id=entity_id)
+    if not items:
+        return entity
+    line = entity.lines.add(type=LinePrimitive.LINE_LIST, pose=IDENTITY, thickness=0.08 * scale)
+    line.points.extend(p for item in items for p in item.segment)
+    line.colors.extend(item.colour for item in items for _ in item.segment)
+    entity.spheres.extend(sphere for item in items for sphere in item.spheres)
+    entity.cubes.extend(cube for item in items for cube in item.cubes)
+    entity.texts.extend(text for item in items for text in item.texts)
+    return entity

@@ -1,0 +1,161 @@
+"""What a dessim trace holds: topic names, frames, the time epoch and the ``dessim.*`` schemas.
+
+Positions are metres in the fixed frame ``world`` (x, y on the ground, z up);
+headings radians. The epoch is the mission start: a message's log time,
+publish time and header timestamp are all the simulation time in integer
+nanoseconds, ``round(t · 1e9)`` (:func:`to_nanoseconds`), never wall-clock time.
+
+Panels draw Foxglove's well-known protobuf schemas (``foxglove.SceneUpdate``,
+``foxglove.FrameTransform``, ``foxglove.Log``); plots, state panels and the
+event table read four small ``dessim.*`` protobuf schemas with numeric fields,
+defined here in the file ``dessim/trace.proto``. Their classes are built on
+first use (:func:`message_classes`), in protobuf's default descriptor pool:
+importing this module loads no protobuf at all. docs/traces.md lists the topics.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any
+
+#: The fixed frame and the child frames of the transform tree.
+WORLD = "world"
+CARRIER_FRAME = "carrier"
+
+TOPIC_STATIC = "/scene/static"
+TOPIC_CARRIER_SCENE = "/scene/carrier"
+TOPIC_UAV_SCENE = "/scene/uavs"
+TOPIC_PATH_SCENE = "/scene/paths"
+TOPIC_DONE_SCENE = "/scene/done"
+TOPIC_RECENT_SCENE = "/scene/recent"
+TOPIC_TF = "/tf"
+TOPIC_CARRIER_STATUS = "/carrier/status"
+TOPIC_PROGRESS = "/mission/progress"
+TOPIC_LOG = "/log"
+TOPIC_EVENTS = "/events"
+
+#: Written into the MCAP header and the ``run`` metadata record.
+EPOCH = "simulation time: 0 ns = mission start (t = 0 s); log_time = round(t * 1e9)"
+
+#: UAV states, in the order they occur (the state-transitions panel shows them).
+UAV_STATES: tuple[str, ...] = ("carried", "unloading", "flying", "arrived", "depleted")
+
+
+def uav_frame(uav: int) -> str:
+    """The transform frame of UAV ``uav`` (launch order, 0-based)."""
+    return f"uav/{uav}"
+
+
+def uav_status_topic(uav: int) -> str:
+    """The ``dessim.UAVStatus`` topic of UAV ``uav``."""
+    return f"/uav/{uav}/status"
+
+
+def to_nanoseconds(seconds: float) -> int:
+    """Simulation seconds → integer nanoseconds from the mission start (the trace epoch)."""
+    return round(seconds * 1e9)
+
+
+# --- the dessim.* protobuf schemas (numeric fields for Plot and state panels) ---------------
+
+PROTO_FILE = "dessim/trace.proto"
+
+#: Field names and types of each ``dessim.*`` message, numbered from 1 in this order.
+SCHEMA_FIELDS: dict[str, tuple[tuple[str, str], ...]] = {
+    "Event": (
+        ("timestamp", "timestamp"),
+        ("time", "double"),
+        ("kind", "string"),
+        ("entity", "string"),
+        ("data_json", "string"),
+    ),
+    "UAVStatus": (
+        ("timestamp", "timestamp"),
+        ("uav", "uint32"),
+        ("task", "uint32"),
+        ("state", "string"),
+        ("state_code", "uint32"),
+        ("energy", "double"),
+        ("x", "double"),
+        ("y", "double"),
+        ("z", "double"),
+    ),
+    "CarrierStatus": (
+        ("timestamp", "timestamp"),
+        ("x", "double"),
+        ("y", "double"),
+        ("heading", "double"),
+        ("speed", "double"),
+        ("phase", "string"),
+        ("leg", "int32"),
+    ),
+    "MissionProgress": (
+        ("timestamp", "timestamp"),
+        ("carried", "uint32"),
+        ("unloading", "uint32"),
+        ("flying", "uint32"),
+        ("arrived", "uint32"),
+        ("depleted", "uint32"),
+    ),
+}
+
+#: Module attributes that name a message class (built on first access).
+_CLASS_NAMES = {
+    "EventMessage": "Event",
+    "UAVStatus": "UAVStatus",
+    "CarrierStatus": "CarrierStatus",
+    "MissionProgress": "MissionProgress",
+}
+
+
+@functools.cache
+def message_classes() -> dict[str, Any]:
+    """The protobuf classes of the ``dessim.*`` schemas by message name, built on first call.
+
+    The file is added to protobuf's default pool (once per process, or found there
+    if it is already in), so that the classes, like Foxglove's, can be embedded in a
+    trace with their dependency ``google/protobuf/timestamp.proto``.
+    """
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory, timestamp_pb2
+
+    field_type = descriptor_pb2.FieldDescriptorProto
+    kinds = {
+        "double": field_type.TYPE_DOUBLE,
+        "string": field_type.TYPE_STRING,
+        "uint32": field_type.TYPE_UINT32,
+        "int32": field_type.TYPE_INT32,
+    }
+    pool = descriptor_pool.Default()
+    try:
+        pool.FindFileByName(PROTO_FILE)
+    except KeyError:
+        proto = descriptor_pb2.FileDescriptorProto(
+            name=PROTO_FILE,
+            package="dessim",
+            syntax="proto3",
+            dependency=[timestamp_pb2.DESCRIPTOR.name],
+        )
+        for name, schema_fields in SCHEMA_FIELDS.items():
+            message = proto.message_type.add(name=name)
+            for number, (field_name, kind) in enumerate(schema_fields, start=1):
+                entry = message.field.add(
+                    name=field_name, number=number, label=field_type.LABEL_OPTIONAL
+                )
+                if kind == "timestamp":
+                    entry.type = field_type.TYPE_MESSAGE
+                    entry.type_name = ".google.protobuf.Timestamp"
+                else:
+                    entry.type = kinds[kind]
+        pool.Add(proto)
+    return {
+        name: message_factory.GetMessageClass(pool.FindMessageTypeByName(f"dessim.{name}"))
+        for name in SCHEMA_FIELDS
+    }
+
+
+def __getattr__(name: str) -> Any:
+    """``EventMessage``, ``UAVStatus``, ``CarrierStatus``, ``MissionProgress``: built on use."""
+    message = _CLASS_NAMES.get(name)
+    if message is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return message_classes()[message]

@@ -1,0 +1,471 @@
+"""MCAP event traces of one simulated mission, for Foxglove and Lichtblick.
+
+A :class:`TraceWriter` is one more observer of the SimPy model: it sees the
+event stream only. The motion between events is rebuilt by
+:class:`dessim.trace.replay.Replay` from the leg profiles
+(:class:`dessim.kinematics.LegProfile`) and the UAV launch data, sampled at a
+fixed simulation rate (10 Hz by default) plus at every event; the writer turns
+each sample into messages. Messages use Foxglove's well-known protobuf schemas
+(``foxglove.SceneUpdate``, drawn by :mod:`dessim.trace.scene`;
+``foxglove.FrameTransforms``, ``foxglove.Log``) and the small ``dessim.*``
+protobuf schemas of :mod:`dessim.trace.schema` with numeric fields for plots.
+Positions are metres in the fixed frame ``world`` (x, y on the ground, z up);
+headings radians. The epoch is the mission start: a message's log time,
+publish time and header timestamp are all the simulation time in integer
+nanoseconds, ``round(t · 1e9)``, never wall-clock time, so the same scenario,
+plan and seed give byte-identical files. docs/traces.md lists the topics.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import IO, Any
+
+import yaml
+from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+from foxglove_schemas_protobuf.Log_pb2 import Log
+from foxglove_schemas_protobuf.Point3_pb2 import Point3
+from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+from google.protobuf.timestamp_pb2 import Timestamp
+from mcap.well_known import MessageEncoding
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapWriter
+from mcap_protobuf.schema import register_schema
+
+from dessim.errors import InputError
+from dessim.events import Event
+from dessim.noise import NoiseSpec
+from dessim.plan import Plan
+from dessim.scenario import Scenario
+from dessim.scenario_file import scenario_to_mapping
+from dessim.simulation import Outcome
+from dessim.trace import scene
+from dessim.trace.replay import (
+    MOVING_PHASES,
+    Replay,
+    Sample,
+    UAVTrack,
+    sampling_period_ns,
+    uav_index,
+)
+from dessim.trace.schema import (
+    CARRIER_FRAME,
+    EPOCH,
+    TOPIC_CARRIER_SCENE,
+    TOPIC_CARRIER_STATUS,
+    TOPIC_DONE_SCENE,
+    TOPIC_EVENTS,
+    TOPIC_LOG,
+    TOPIC_PATH_SCENE,
+    TOPIC_PROGRESS,
+    TOPIC_RECENT_SCENE,
+    TOPIC_STATIC,
+    TOPIC_TF,
+    TOPIC_UAV_SCENE,
+    UAV_STATES,
+    WORLD,
+    message_classes,
+    to_nanoseconds,
+    uav_frame,
+    uav_status_topic,
+)
+
+_LEVELS = {"depleted": Log.WARNING, "end": Log.INFO}
+_DEBUG_KINDS = frozenset({"leg", "turn", "accelerate", "cruise", "decelerate", "depart"})
+
+
+def plan_metadata(plan: Plan) -> dict[str, str]:
+    """The ``plan`` metadata record: the planner and the plan file's JSON without its stats.
+
+    The stats hold wall-clock figures (``planning_seconds``): left out so that the
+    same run always gives the same bytes. The one place that builds the plan JSON.
+    """
+    return {"planner": plan.planner, "json": dataclasses.replace(plan, stats={}).to_json()}
+
+
+def describe_event(event: Event) -> str:
+    """One readable line for the Log panel."""
+    d = event.data
+    kind = event.kind
+    if kind == "start":
+        return (
+            f"mission start: scenario {d.get('scenario')}, planner {d.get('planner')}, "
+            f"{d.get('stops')} stops, {d.get('uavs')} UAVs"
+        )
+    if kind == "leg":
+        return (
+            f"leg {d['leg']}: ({d['start'][0]:.2f}, {d['start'][1]:.2f}) -> "
+            f"({d['end'][0]:.2f}, {d['end'][1]:.2f}), {d['distance']:.2f} m"
+        )
+    if kind in MOVING_PHASES:
+        return f"carrier {kind} for {d['duration']:.3f} s (leg {d['leg']})"
+    if kind == "arrive":
+        x, y = d["position"][0], d["position"][1]
+        return f"carrier arrives at stop {d['stop']} ({x:.2f}, {y:.2f})"
+    if kind == "unload":
+        uavs = ", ".join(str(u) for u in d["uavs"])
+        return f"unload UAV {uavs} at stop {d['stop']} ({d['duration']:.3f} s)"
+    if kind == "depart":
+        return f"carrier departs stop {d['stop']}"
+    if kind == "launch":
+        return (
+            f"{event.entity} launches from stop {d['stop']} to task {d['task']} "
+            f"at {d['speed']:.3f} m/s"
+        )
+    if kind == "arrival":
+        return f"{event.entity} reaches task {d['task']} with {d['energy_left']:.1%} energy left"
+    if kind == "depleted":
+        x, y, z = d["position"]
+        return f"{event.entity} ran dry at ({x:.2f}, {y:.2f}, {z:.2f}) before task {d['task']}"
+    if kind == "end":
+        verdict = "success" if d.get("success") else f"FAILED, UAVs {d.get('failed')} ran dry"
+        return f"mission end: makespan {d.get('makespan', event.time):.3f} s, {verdict}"
+    return f"{kind} {event.entity} {json.dumps(dict(d), sort_keys=True)}"
+
+
+def _add_transform(
+    message: Any, stamp: Timestamp, child: str, x: float, y: float, z: float, heading: float
+) -> None:
+    tf = message.transforms.add()
+    tf.timestamp.CopyFrom(stamp)
+    tf.parent_frame_id = WORLD
+    tf.child_frame_id = child
+    translation = tf.translation
+    translation.x, translation.y, translation.z = x, y, z
+    rotation = tf.rotation
+    rotation.z, rotation.w = math.sin(0.5 * heading), math.cos(0.5 * heading)
+
+
+class TraceWriter:
+    """Write one mission's events as an MCAP trace; pass :meth:`observe` to ``simulate``.
+
+    ``rate`` is the sampling rate in Hz of simulation time between events; ``run``
+    adds entries (e.g. a study's cell and replication) to the ``run`` metadata
+    record. Call :meth:`close` with the outcome once the simulation has returned.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        scenario: Scenario,
+        plan: Plan,
+        *,
+        seed: int,
+        noise: NoiseSpec,
+        rate: float = 10.0,
+        run: Mapping[str, str] | None = None,
+    ) -> None:
+        self.period_ns = sampling_period_ns(rate)
+        from dessim import __version__
+
+        self.path = Path(path)
+        self.scenario = scenario
+        self.plan = plan
+        classes = message_classes()
+        self._event_message = classes["Event"]
+        self._uav_status = classes["UAVStatus"]
+        self._carrier_status = classes["CarrierStatus"]
+        self._mission_progress = classes["MissionProgress"]
+        try:
+            self._stream: IO[bytes] = self.path.open("wb")
+        except OSError as error:
+            raise InputError(str(path), f"cannot write the trace: {error.strerror}") from None
+        self._mcap = McapWriter(self._stream, compression=CompressionType.ZSTD)
+        self._mcap.start(profile="", library=f"dessim/{__version__}")
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self._sequence: dict[int, int] = {}
+        self._closed = False
+
+        # the state, rebuilt from the events; what is drawn of it, built once and copied
+        self._replay = Replay(scenario, plan.task_order, self.period_ns)
+        uavs = self._replay.uavs
+        self._transforms = [FrameTransform() for _ in uavs]  # world → uav/N, but for the pose
+        self._start_points = [Point3() for _ in uavs]
+        self._bodies: dict[int, tuple[str, SceneEntity]] = {}
+        self._done: list[scene.Finished] = []
+        self._recent: list[scene.Finished] = []
+        self._keyframe_every = max(8, math.isqrt(max(1, len(uavs))))
+        self._last_counts: tuple[int, ...] = ()
+        self._scale = scene.marker_scale(scenario)
+
+        self._write_metadata(seed, noise, rate, __version__, dict(run or {}))
+        self._register_channels()
+        self._write(TOPIC_STATIC, scene.static_scene(scenario, plan.stops, self._scale, 0), 0)
+        self._write_carrier_scene(0)
+        for track in uavs:
+            self._write_uav_status(0, track)
+
+    # --- MCAP plumbing -------------------------------------------------------------------
+
+    def _channel(self, topic: str, message_class: Any) -> int:
+        channel = self._channels.get(topic)
+        if channel is None:
+            name = message_class.DESCRIPTOR.full_name
+            schema = self._schemas.get(name)
+            if schema is None:
+                schema = register_schema(self._mcap, message_class)
+                self._schemas[name] = schema
+            channel = self._mcap.register_channel(
+                topic=topic, message_encoding=MessageEncoding.Protobuf, schema_id=schema
+            )
+            self._channels[topic] = channel
+            self._sequence[channel] = 0
+        return channel
+
+    def _register_channels(self) -> None:
+        for topic, message_class in (
+            (TOPIC_STATIC, SceneUpdate),
+            (TOPIC_CARRIER_SCENE, SceneUpdate),
+            (TOPIC_UAV_SCENE, SceneUpdate),
+            (TOPIC_PATH_SCENE, SceneUpdate),
+            (TOPIC_DONE_SCENE, SceneUpdate),
+            (TOPIC_RECENT_SCENE, SceneUpdate),
+            (TOPIC_TF, FrameTransforms),
+            (TOPIC_CARRIER_STATUS, self._carrier_status),
+            (TOPIC_PROGRESS, self._mission_progress),
+            (TOPIC_LOG, Log),
+            (TOPIC_EVENTS, self._event_message),
+        ):
+            self._channel(topic, message_class)
+        for track in self._replay.uavs:
+            self._channel(uav_status_topic(track.uav), self._uav_status)
+
+    def _write(self, topic: str, message: Any, ns: int) -> None:
+        channel = self._channels[topic]
+        sequence = self._sequence[channel]
+        self._sequence[channel] = sequence + 1
+        self._mcap.add_message(
+            channel_id=channel,
+            log_time=ns,
+            data=message.SerializeToString(),
+            publish_time=ns,
+            sequence=sequence,
+        )
+
+    def _write_metadata(
+        self, seed: int, noise: NoiseSpec, rate: float, version: str, run: dict[str, str]
+    ) -> None:
+        scenario_yaml = yaml.safe_dump(
+            scenario_to_mapping(self.scenario), sort_keys=False, default_flow_style=None
+        )
+        self._mcap.add_metadata("scenario", {"name": self.scenario.name, "yaml": scenario_yaml})
+        self._mcap.add_metadata("plan", plan_metadata(self.plan))
+        self._mcap.add_metadata(
+            "run",
+            {
+                "planner": self.plan.planner,
+                "seed": str(seed),
+                "noise": json.dumps(noise.to_dict(), sort_keys=True),
+                "rate_hz": repr(float(rate)),
+                "dessim_version": version,
+                "epoch": EPOCH,
+                "frame": f"{WORLD}: x, y metres on the ground, z up",
+                **{str(key): str(value) for key, value in run.items()},
+            },
+        )
+
+    # --- messages ------------------------------------------------------------------------
+
+    def _write_carrier_scene(self, ns: int) -> None:
+        aboard = self._replay.counts["carried"]
+        self._write(TOPIC_CARRIER_SCENE, scene.carrier_scene(aboard, self._scale, ns), ns)
+
+    def _write_uav_status(self, ns: int, track: UAVTrack) -> None:
+        x, y, z = track.position
+        self._write(
+            uav_status_topic(track.uav),
+            self._uav_status(
+                timestamp=scene.stamp(ns),
+                uav=track.uav,
+                task=track.task,
+                state=track.state,
+                state_code=UAV_STATES.index(track.state),
+                energy=track.energy,
+                x=x,
+                y=y,
+                z=z,
+            ),
+            ns,
+        )
+
+    def _body(self, track: UAVTrack) -> SceneEntity:
+        """The UAV's marker in its own frame, for its current state (built once per state)."""
+        cached = self._bodies.get(track.uav)
+        if cached is None or cached[0] != track.state:
+            body = scene.uav_body(track.uav, track.task, track.state, self._scale)
+            cached = self._bodies[track.uav] = (track.state, body)
+        return cached[1]
+
+    def _write_finished(self, ns: int) -> None:
+        """Publish finished flights so that the latest message of each topic is complete.
+
+        Viewers show only the newest message of a topic after a seek, so ``/scene/done``
+        holds every flight finished up to its last keyframe and ``/scene/recent`` every
+        one since: a keyframe every ~√m finishes keeps the total O(m^1.5), not O(m²).
+        """
+        if len(self._recent) >= self._keyframe_every:
+            self._done.extend(self._recent)
+            self._recent = []
+            entity = scene.finished_entity(ns, "done", self._done, self._scale)
+            self._write(TOPIC_DONE_SCENE, SceneUpdate(entities=[entity]), ns)
+        entity = scene.finished_entity(ns, "recent", self._recent, self._scale)
+        self._write(TOPIC_RECENT_SCENE, SceneUpdate(entities=[entity]), ns)
+
+    def _write_progress(self, ns: int) -> None:
+        c = self._replay.counts
+        counts = tuple(c.values())
+        if counts == self._last_counts:
+            return
+        self._last_counts = counts
+        self._write(
+            TOPIC_PROGRESS,
+            self._mission_progress(
+                timestamp=scene.stamp(ns),
+                carried=c["carried"],
+                unloading=c["unloading"],
+                flying=c["flying"],
+                arrived=c["arrived"],
+                depleted=c["depleted"],
+            ),
+            ns,
+        )
+
+    def _write_sample(self, sample: Sample) -> None:
+        """Write the state at one sample: the carrier and every live UAV, plus what changed."""
+        ns = sample.ns
+        stamp = scene.stamp(ns)
+        x, y, heading, speed = sample.carrier
+        if sample.carrier_status:
+            self._write(
+                TOPIC_CARRIER_STATUS,
+                self._carrier_status(
+                    timestamp=stamp,
+                    x=x,
+                    y=y,
+                    heading=heading,
+                    speed=speed,
+                    phase=sample.phase,
+                    leg=sample.leg,
+                ),
+                ns,
+            )
+        # one FrameTransforms per sample holding the carrier and every live UAV, so that
+        # the newest /tf message alone places everything that is still moving
+        transforms = FrameTransforms()
+        _add_transform(transforms, stamp, CARRIER_FRAME, x, y, 0.0, heading)
+        poses = transforms.transforms
+        for track in sample.live:
+            tf = poses.add()
+            tf.CopyFrom(self._transforms[track.uav])
+            tf.timestamp.CopyFrom(stamp)
+            translation = tf.translation
+            translation.x, translation.y, translation.z = track.position
+        self._write(TOPIC_TF, transforms, ns)
+        if sample.flying or sample.finished:
+            # the flown part of every flight in progress, one line list for all
+            flights = [(self._start_points[t.uav], t.position) for t in sample.flying]
+            paths = scene.flying_paths(stamp, flights, self._scale)
+            self._write(TOPIC_PATH_SCENE, SceneUpdate(entities=[paths]), ns)
+        if sample.at_event:
+            uavs = self._replay.uavs
+            for uav in sample.changed:
+                self._write_uav_status(ns, uavs[uav])
+            if sample.changed:
+                active = self._replay.active
+                bodies = (self._body(active[uav]) for uav in sorted(active))
+                self._write(TOPIC_UAV_SCENE, scene.uav_bodies(ns, bodies), ns)
+            self._write_progress(ns)
+            if sample.finished:
+                self._write_finished(ns)
+
+    # --- events ----------------------------------------------------------------------------
+
+    def _set_frame(self, track: UAVTrack) -> None:
+        """Fix the parts of the UAV's ``world → uav/N`` transform that do not change."""
+        self._transforms[track.uav] = FrameTransform(
+            parent_frame_id=WORLD,
+            child_frame_id=uav_frame(track.uav),
+            rotation=scene.yaw(track.heading),
+        )
+
+    def _draw_event(self, event: Event, ns: int) -> None:
+        """What an event (just applied to the replay) changes in the drawing, and its log lines."""
+        d = event.data
+        kind = event.kind
+        uavs = self._replay.uavs
+        if kind == "unload":
+            for uav in d["uavs"]:
+                self._set_frame(uavs[uav])
+            self._write_carrier_scene(ns)
+        elif kind == "launch":
+            track = uavs[uav_index(event.entity)]
+            self._start_points[track.uav] = scene.point(track.start)
+            self._set_frame(track)
+        elif kind in ("arrival", "depleted"):
+            track = uavs[uav_index(event.entity)]
+            self._recent.append(
+                scene.finished_flight(
+                    track.uav,
+                    track.task,
+                    self._start_points[track.uav],
+                    track.position,
+                    kind == "arrival",
+                    self._scale,
+                )
+            )
+        stamp = scene.stamp(ns)
+        level = _LEVELS.get(kind, Log.DEBUG if kind in _DEBUG_KINDS else Log.INFO)
+        if kind == "end" and not d.get("success", True):
+            level = Log.ERROR
+        self._write(
+            TOPIC_LOG,
+            Log(timestamp=stamp, level=level, message=describe_event(event), name=event.entity),
+            ns,
+        )
+        self._write(
+            TOPIC_EVENTS,
+            self._event_message(
+                timestamp=stamp,
+                time=event.time,
+                kind=kind,
+                entity=event.entity,
+                data_json=json.dumps(dict(d), sort_keys=True),
+            ),
+            ns,
+        )
+
+    def observe(self, event: Event) -> None:
+        """Record one event (called by the SimPy model, in time order)."""
+        if self._closed:
+            raise RuntimeError("the trace is closed")
+        ns = to_nanoseconds(event.time)
+        for sample in self._replay.advance(ns):
+            self._write_sample(sample)
+        self._replay.apply(event, ns)
+        self._draw_event(event, ns)
+
+    def close(self, outcome: Outcome) -> None:
+        """Write the last sample, the outcome metadata and the MCAP summary; close the file."""
+        if self._closed:
+            return
+        for sample in self._replay.finish():
+            self._write_sample(sample)
+        self._mcap.add_metadata(
+            "outcome",
+            {
+                "makespan": repr(outcome.makespan),
+                "success": str(outcome.success).lower(),
+                "failed_uavs": str(outcome.failed_uavs),
+                "json": json.dumps(outcome.to_dict(), sort_keys=True),
+            },
+        )
+        self._mcap.finish()  # type: ignore[no-untyped-call]
+        self._stream.close()
+        self._closed = True
