@@ -149,7 +149,7 @@ __all__ = [
     "to_nanoseconds",
     "uav_frame",
     "uav_status_topic",
-]  # = sorted(_EXPORTS), spelled out for the linters
+]  # the names of _EXPORTS, spelled out for the linters
 
 
 def __getattr__(name: str) -> Any:

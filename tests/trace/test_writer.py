@@ -1,7 +1,7 @@
-"""MCAP traces: written by the SimPy observer, read back with the mcap reader and decoded.
+"""The trace writer: an observer of the SimPy model whose files hold the whole mission.
 
-Every trace here is a real file in tmp_path, read with ``mcap.reader`` and the
-``mcap-protobuf-support`` decoder (the path ``dessim trace`` uses).
+Every trace here is a real file, read back whole with the mcap reader
+(:func:`tests.trace.traces.read_all`).
 """
 
 from __future__ import annotations
@@ -9,27 +9,21 @@ from __future__ import annotations
 import dataclasses
 import json
 import tempfile
-from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from mcap.reader import make_reader
-from mcap_protobuf.decoder import DecoderFactory
-from PIL import Image
 
 from dessim import __version__
-from dessim.cli import main
 from dessim.errors import InputError
 from dessim.generate import random_scenario
-from dessim.noise import NO_NOISE, FactorDistribution, NoiseSpec, draw_factors
+from dessim.noise import NO_NOISE, FactorDistribution, NoiseSpec
 from dessim.plan import Plan, plan_from_dict
 from dessim.scenario import Scenario
-from dessim.scenario_file import load_scenario, parse_scenario_text
+from dessim.scenario_file import parse_scenario_text
 from dessim.simulation import Outcome, simulate
 from dessim.trace import (
     TOPIC_DONE_SCENE,
@@ -43,76 +37,10 @@ from dessim.trace import (
     uav_status_topic,
 )
 from dessim.trace.reader import read_events, read_info
+from dessim.trace.writer import plan_metadata
 from planners import make_plan
-from tests.helpers import FIG7, SCENARIOS
-
-
-@dataclasses.dataclass
-class Read:
-    """Every message of a trace, decoded, grouped by topic: (log ns, publish ns, message)."""
-
-    schemas: dict[str, str]
-    messages: dict[str, list[tuple[int, int, Any]]]
-    metadata: dict[str, dict[str, str]]
-    library: str
-
-    def times(self, topic: str) -> list[int]:
-        return [log for log, _, _ in self.messages[topic]]
-
-
-def read_all(path: Path) -> Read:
-    schemas: dict[str, str] = {}
-    messages: dict[str, list[tuple[int, int, Any]]] = defaultdict(list)
-    with path.open("rb") as stream:
-        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
-            assert schema is not None and schema.encoding == "protobuf"
-            assert decoded.DESCRIPTOR.full_name == schema.name
-            schemas[channel.topic] = schema.name
-            messages[channel.topic].append((message.log_time, message.publish_time, decoded))
-        metadata = {record.name: dict(record.metadata) for record in reader.iter_metadata()}
-        library = reader.get_header().library
-    return Read(schemas, dict(messages), metadata, library)
-
-
-def write(
-    path: Path,
-    scenario: Scenario,
-    plan: Plan,
-    *,
-    noise: NoiseSpec = NO_NOISE,
-    seed: int = 0,
-    rate: float = 10.0,
-) -> Outcome:
-    factors = (
-        None
-        if noise == NO_NOISE
-        else draw_factors(noise, np.random.default_rng(seed), scenario.task_count)
-    )
-    writer = TraceWriter(path, scenario, plan, seed=seed, noise=noise, rate=rate)
-    outcome = simulate(scenario, plan, factors, [writer.observe])
-    writer.close(outcome)
-    return outcome
-
-
-@pytest.fixture(scope="module")
-def fig7() -> tuple[Scenario, Plan]:
-    scenario = load_scenario(FIG7)
-    return scenario, make_plan(scenario, "nearest", {})
-
-
-@pytest.fixture(scope="module")
-def fig7_trace(
-    fig7: tuple[Scenario, Plan], tmp_path_factory: pytest.TempPathFactory
-) -> tuple[Path, Outcome, Read]:
-    scenario, plan = fig7
-    path = tmp_path_factory.mktemp("trace") / "fig7.mcap"
-    outcome = write(path, scenario, plan, seed=3)
-    return path, outcome, read_all(path)
-
-
-def _stamp_ns(message: Any) -> int:
-    return int(message.timestamp.seconds) * 1_000_000_000 + int(message.timestamp.nanos)
+from tests.helpers import SCENARIOS
+from tests.trace.traces import Read, endurance_failure, read_all, stamp_ns, write
 
 
 def test_uses_foxglove_well_known_schemas(fig7_trace: tuple[Path, Outcome, Read]) -> None:
@@ -137,11 +65,11 @@ def test_times_are_simulation_nanoseconds_and_span_the_mission(
         for log, publish, message in rows:
             assert publish == log
             if message.DESCRIPTOR.fields_by_name.get("timestamp") is not None:
-                assert _stamp_ns(message) == log, topic
+                assert stamp_ns(message) == log, topic
             for child in getattr(message, "transforms", ()):
-                assert _stamp_ns(child) == log
+                assert stamp_ns(child) == log
             for entity in getattr(message, "entities", ()):
-                assert _stamp_ns(entity) == log
+                assert stamp_ns(entity) == log
         every += logs
     assert min(every) == 0
     assert max(every) == to_nanoseconds(outcome.makespan)
@@ -180,9 +108,9 @@ def test_every_event_and_every_uav_appears(fig7_trace: tuple[Path, Outcome, Read
 
 
 def test_carrier_motion_rebuilt_from_the_leg_profiles(
-    fig7: tuple[Scenario, Plan], fig7_trace: tuple[Path, Outcome, Read]
+    fig7_nearest: tuple[Scenario, Plan], fig7_trace: tuple[Path, Outcome, Read]
 ) -> None:
-    _, plan = fig7
+    _, plan = fig7_nearest
     _, outcome, read = fig7_trace
     carrier = {
         log: tf
@@ -206,21 +134,23 @@ def test_carrier_motion_rebuilt_from_the_leg_profiles(
     assert min(speeds) == 0.0 and leg.data["peak_speed"] > 0.0
 
 
-def test_rate_sets_the_sampling(fig7: tuple[Scenario, Plan], tmp_path: Path) -> None:
-    scenario, plan = fig7
+def test_rate_sets_the_sampling(fig7_nearest: tuple[Scenario, Plan], tmp_path: Path) -> None:
+    scenario, plan = fig7_nearest
     write(tmp_path / "slow.mcap", scenario, plan, rate=2.0)
     write(tmp_path / "fast.mcap", scenario, plan, rate=20.0)
     slow = read_all(tmp_path / "slow.mcap").times(TOPIC_TF)
     fast = read_all(tmp_path / "fast.mcap").times(TOPIC_TF)
     assert 5 * len(slow) < len(fast)
-    with pytest.raises(InputError, match="^rate: "):
+    with pytest.raises(InputError, match=r"^rate: must be a positive number of Hz") as caught:
         TraceWriter(tmp_path / "bad.mcap", scenario, plan, seed=0, noise=NO_NOISE, rate=0.0)
+    assert caught.value.source == "rate"  # the argument; the command line names its flag
+    assert not (tmp_path / "bad.mcap").exists()
 
 
 def test_metadata_records_the_run(
-    fig7: tuple[Scenario, Plan], fig7_trace: tuple[Path, Outcome, Read]
+    fig7_nearest: tuple[Scenario, Plan], fig7_trace: tuple[Path, Outcome, Read]
 ) -> None:
-    scenario, plan = fig7
+    scenario, plan = fig7_nearest
     _, outcome, read = fig7_trace
     meta = read.metadata
     assert set(meta) == {"scenario", "plan", "run", "outcome"}
@@ -234,16 +164,8 @@ def test_metadata_records_the_run(
     assert float(meta["outcome"]["makespan"]) == outcome.makespan
 
 
-def _endurance_failure() -> tuple[Scenario, Plan, NoiseSpec]:
-    """Fig. 7 under the endurance battery with UAVs 20 % slower: the flights run dry."""
-    scenario = load_scenario(FIG7, ["uav.battery=endurance"])
-    plan = make_plan(scenario, "nearest", {})
-    slow = NoiseSpec(uav_speed=FactorDistribution("fixed", value=0.8))
-    return scenario, plan, slow
-
-
 def test_failed_mission_is_traced_to_the_moment_of_failure(tmp_path: Path) -> None:
-    scenario, plan, noise = _endurance_failure()
+    scenario, plan, noise = endurance_failure()
     path = tmp_path / "dry.mcap"
     outcome = write(path, scenario, plan, noise=noise, seed=1)
     assert not outcome.success
@@ -274,8 +196,10 @@ def test_failed_mission_is_traced_to_the_moment_of_failure(tmp_path: Path) -> No
     assert levels[-1] == 4  # mission end, failed: ERROR
 
 
-def test_run_metadata_takes_extra_entries(fig7: tuple[Scenario, Plan], tmp_path: Path) -> None:
-    scenario, plan = fig7
+def test_run_metadata_takes_extra_entries(
+    fig7_nearest: tuple[Scenario, Plan], tmp_path: Path
+) -> None:
+    scenario, plan = fig7_nearest
     path = tmp_path / "study.mcap"
     writer = TraceWriter(
         path, scenario, plan, seed=5, noise=NO_NOISE, run={"cell": "2", "replication": "17"}
@@ -286,7 +210,7 @@ def test_run_metadata_takes_extra_entries(fig7: tuple[Scenario, Plan], tmp_path:
 
 
 def test_same_seed_same_bytes(tmp_path: Path) -> None:
-    scenario, plan, _ = _endurance_failure()
+    scenario, plan, _ = endurance_failure()
     noise = NoiseSpec(
         carrier_speed=FactorDistribution("lognormal", 0.1),
         uav_speed=FactorDistribution("gamma", 0.1),
@@ -319,108 +243,6 @@ def test_finished_flights_survive_a_seek(tmp_path: Path) -> None:
     assert np.allclose(reached, sorted(scenario.tasks[u.task] for u in outcome.uavs))
     states = {m.state for u in outcome.uavs for _, _, m in read.messages[uav_status_topic(u.uav)]}
     assert states == set(UAV_STATES) - {"depleted"}
-
-
-# --- command line -------------------------------------------------------------------------
-
-
-def test_simulate_trace_then_inspect(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    trace = tmp_path / "run.mcap"
-    args = ["simulate", str(FIG7), "--planner", "nearest", "--trace", str(trace), "--json"]
-    assert main(args) == 0
-    makespan = json.loads(capsys.readouterr().out)["makespan"]
-
-    assert main(["trace", "info", str(trace)]) == 0
-    out = capsys.readouterr().out
-    assert "foxglove.SceneUpdate" in out and "foxglove.FrameTransforms" in out
-    assert f"{makespan:.3f} s" in out
-    assert "metadata run:" in out and "seed: 0" in out
-
-    assert main(["trace", "events", str(trace), "--kind", "arrival"]) == 0
-    out = capsys.readouterr().out
-    assert out.count("arrival") == 6
-
-    csv = tmp_path / "events.csv"
-    assert main(["trace", "events", str(trace), "--csv", str(csv)]) == 0
-    table = pd.read_csv(csv)
-    assert list(table.columns) == ["time", "kind", "entity", "uav", "task", "stop", "data"]
-    assert table["kind"].iloc[0] == "start" and table["kind"].iloc[-1] == "end"
-    assert table["time"].iloc[-1] == pytest.approx(makespan)
-
-    png = tmp_path / "mission.png"
-    assert main(["trace", "render", str(trace), "-o", str(png)]) == 0
-    with Image.open(png) as image:
-        assert image.format == "PNG" and min(image.size) > 300
-    gif = tmp_path / "mission.gif"
-    assert main(["trace", "render", str(trace), "-o", str(gif), "--frames", "3"]) == 0
-    with Image.open(gif) as image:
-        assert image.format == "GIF" and image.n_frames == 3  # type: ignore[attr-defined]
-
-
-def test_same_command_same_bytes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """Planning again (a new wall-clock planning time) still gives the same file."""
-    for name in ("a.mcap", "b.mcap"):
-        args = ["simulate", str(FIG7), "--planner", "nearest", "--seed", "4"]
-        assert main([*args, "--trace", str(tmp_path / name)]) == 0
-    capsys.readouterr()
-    assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
-
-
-def _one_line_error(capsys: pytest.CaptureFixture[str]) -> str:
-    err = capsys.readouterr().err
-    assert "Traceback" not in err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    return lines[0]
-
-
-@pytest.mark.parametrize("command", ["info", "events", "render"])
-def test_bad_trace_files_exit_2(
-    command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    extra = ["-o", str(tmp_path / "x.png")] if command == "render" else []
-    missing = tmp_path / "missing.mcap"
-    assert main(["trace", command, str(missing), *extra]) == 2
-    assert "no such file" in _one_line_error(capsys)
-
-    text = tmp_path / "notes.mcap"
-    text.write_text("not an mcap file\n")
-    assert main(["trace", command, str(text), *extra]) == 2
-    assert "not an MCAP file" in _one_line_error(capsys)
-
-    assert main(["trace", command, str(tmp_path), *extra]) == 2
-    assert "directory" in _one_line_error(capsys)
-
-
-def test_bad_render_and_trace_options_exit_2(
-    fig7_trace: tuple[Path, Outcome, Read], tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    path = fig7_trace[0]
-    assert main(["trace", "render", str(path), "-o", str(tmp_path / "x.jpg")]) == 2
-    assert ".png or .gif" in _one_line_error(capsys)
-    assert main(["trace", "render", str(path), "-o", str(tmp_path / "x.gif"), "--frames", "1"]) == 2
-    assert "at least 2 frames" in _one_line_error(capsys)
-    assert main(["trace", "render", str(path), "-o", str(tmp_path / "no" / "x.png")]) == 2
-    assert "cannot write" in _one_line_error(capsys)
-    assert main(["trace", "events", str(path), "--csv", str(tmp_path / "no" / "e.csv")]) == 2
-    assert "cannot write" in _one_line_error(capsys)
-    bad = ["simulate", str(FIG7), "--planner", "nearest", "--trace", str(tmp_path / "no/r.mcap")]
-    assert main(bad) == 2
-    assert "cannot write the trace" in _one_line_error(capsys)
-    assert main([*bad[:-1], str(tmp_path / "r.mcap"), "--trace-rate", "-1"]) == 2
-    assert "trace-rate" in _one_line_error(capsys)
-
-
-def test_truncated_trace_exit_2(
-    fig7_trace: tuple[Path, Outcome, Read], tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    cut = tmp_path / "cut.mcap"
-    data = fig7_trace[0].read_bytes()
-    cut.write_bytes(data[: len(data) // 2])
-    assert main(["trace", "info", str(cut)]) == 2
-    assert "damaged" in _one_line_error(capsys)
-    assert main(["trace", "events", str(cut)]) == 2
-    assert "damaged" in _one_line_error(capsys)
 
 
 def _panel_ids(node: Any) -> list[str]:
@@ -490,3 +312,26 @@ def test_any_mission_is_traced_whole(
         final = read.messages[uav_status_topic(uav.uav)][-1][2]
         assert final.state == ("arrived" if uav.arrival is not None else "depleted")
         assert final.energy == pytest.approx(uav.energy_left, abs=1e-12)
+
+
+def test_plan_metadata_is_the_plan_file_without_stats(fig7_nearest: tuple[Scenario, Plan]) -> None:
+    _, plan = fig7_nearest
+    assert plan.stats  # the planner recorded its wall-clock time
+    record = plan_metadata(plan)
+    assert record["planner"] == "nearest"
+    assert plan_from_dict(json.loads(record["json"])) == dataclasses.replace(plan, stats={})
+    assert json.loads(record["json"])["stats"] == {}
+
+
+def test_writing_after_close_is_refused(
+    fig7_nearest: tuple[Scenario, Plan], tmp_path: Path
+) -> None:
+    scenario, plan = fig7_nearest
+    path = tmp_path / "closed.mcap"
+    writer = TraceWriter(path, scenario, plan, seed=0, noise=NO_NOISE)
+    outcome = simulate(scenario, plan, None, [writer.observe])
+    writer.close(outcome)
+    writer.close(outcome)  # a second close does nothing
+    with pytest.raises(RuntimeError, match="closed"):
+        writer.observe(outcome.events[0])
+    assert len(read_all(path).messages[TOPIC_EVENTS]) == len(outcome.events)
