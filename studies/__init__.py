@@ -1,1 +1,57 @@
-"""Monte-Carlo studies of deployment planners: spec, grid, executors, store, statistics."""
+"""Monte-Carlo studies of deployment planners: spec, grid, executors, store, statistics.
+
+A study compares planners on one scenario across a sweep of parameters, each
+cell replicated under random speed and unload-time factors; makespans are in
+seconds, distances in metres. The Python entry points::
+
+    import studies
+
+    spec = studies.load_study("configs/dmax_sweep.yaml")
+    run = studies.run_study(spec, out="results/dmax_sweep", workers=2)
+    studies.rebuild_report(run.out)
+
+``import studies`` is cheap: the entry points are loaded on first use, so
+pandas, pyarrow, matplotlib and Dask are imported only when a study runs.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from studies.report import rebuild_report
+    from studies.runner import StudyRun, run_study
+    from studies.spec import StudySpec, load_study, study_from_mapping
+
+#: Public name → the module that defines it (imported on first access).
+_EXPORTS: dict[str, str] = {
+    "load_study": "studies.spec",
+    "study_from_mapping": "studies.spec",
+    "StudySpec": "studies.spec",
+    "run_study": "studies.runner",
+    "StudyRun": "studies.runner",
+    "rebuild_report": "studies.report",
+}
+
+__all__ = [
+    "StudyRun",
+    "StudySpec",
+    "load_study",
+    "rebuild_report",
+    "run_study",
+    "study_from_mapping",
+]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'studies' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_EXPORTS})

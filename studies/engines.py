@@ -21,7 +21,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from dessim.errors import InputError
 from dessim.noise import FactorBlock, Factors, NoiseSpec
 from dessim.plan import Plan, PlanningResult
 from dessim.scenario import Scenario
@@ -100,24 +99,19 @@ class PlanTask:
 
 @dataclass(frozen=True)
 class PlanResult:
-    """A plan, or the one-line problem (bad input) that stopped the planner."""
+    """The plan of one cell by one planner entry."""
 
     cell: int
     entry: int
-    result: PlanningResult | None
-    problem: str | None = None
+    result: PlanningResult
 
 
 def plan_cell(task: PlanTask) -> PlanResult:
-    """Plan one cell; bad input is returned as text (exceptions with fields do not
-    survive the trip back from a worker process intact)."""
+    """Plan one cell; a planner that cannot (bad input) raises its InputError, which
+    pickles, so the caller sees it as itself whichever executor ran the task."""
     from planners import make_plan
 
-    try:
-        result = make_plan(task.scenario, task.planner, task.params)
-    except InputError as error:
-        return PlanResult(task.cell, task.entry, None, error.problem)
-    return PlanResult(task.cell, task.entry, result)
+    return PlanResult(task.cell, task.entry, make_plan(task.scenario, task.planner, task.params))
 
 
 def _simpy_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockRuns:
@@ -131,7 +125,7 @@ def _simpy_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockRun
 
 
 def _batch_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockRuns:
-    from dessim.batch import evaluate_block  # written separately; only needed for engine: batch
+    from dessim.batch import evaluate_block
 
     outcome = evaluate_block(scenario, plan, block)
     count = block.replications
@@ -163,7 +157,7 @@ def write_trace(
     factors: Factors,
 ) -> Outcome:
     """Simulate one replication again with a trace observer; written atomically."""
-    from dessim.trace import TraceWriter  # written separately; only needed for traces
+    from dessim.trace import TraceWriter
 
     final = trace_path(trace_dir, task.cell_label, label, replication)
     temporary = final.with_name(f".tmp-{os.getpid()}-{final.name}")

@@ -6,6 +6,10 @@ output is the same whatever runs it. Chunks are whole blocks of 256
 replications: a local pool gets one block per task (≥ 100 replications keeps
 the pool overhead small), Dask four blocks per task (its per-task cost is
 higher, so ≥ 1,000 replications per task).
+
+Bad input found by a task (an :class:`~dessim.errors.InputError`, which pickles)
+comes back from any executor as a :class:`TaskInputError`: the same error, plus
+which task raised it, so the caller can say which cell and planner it was.
 """
 
 from __future__ import annotations
@@ -28,8 +32,21 @@ DASK_BLOCKS_PER_CHUNK = 4
 DASK_CONNECT_TIMEOUT = "10s"
 
 
+class TaskInputError(InputError):
+    """The InputError that task number ``index`` (of the tasks given to ``run``) raised."""
+
+    def __init__(self, error: InputError, index: int) -> None:
+        super().__init__(error.source, error.problem, error.path)
+        self.error = error
+        self.index = index
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (type(self), (self.error, self.index))
+
+
 class Executor(Protocol):
-    """Runs chunk tasks and yields their results as they complete."""
+    """Runs chunk tasks and yields their results as they complete; a task's InputError
+    is raised as a :class:`TaskInputError` naming the task."""
 
     description: str
     blocks_per_chunk: int
@@ -60,8 +77,12 @@ class InProcessExecutor:
     def run(
         self, function: Callable[[TaskT], ResultT], tasks: Sequence[TaskT]
     ) -> Iterator[ResultT]:
-        for task in tasks:
-            yield function(task)
+        for index, task in enumerate(tasks):
+            try:
+                result = function(task)
+            except InputError as error:
+                raise TaskInputError(error, index) from error
+            yield result
 
     def close(self) -> None:
         pass
@@ -91,9 +112,14 @@ class LocalPoolExecutor:
         self, function: Callable[[TaskT], ResultT], tasks: Sequence[TaskT]
     ) -> Iterator[ResultT]:
         futures: list[Future[ResultT]] = [self._pool.submit(function, task) for task in tasks]
+        index = {future: number for number, future in enumerate(futures)}
         try:
             for future in as_completed(futures):
-                yield future.result()
+                try:
+                    result = future.result()
+                except InputError as error:
+                    raise TaskInputError(error, index[future]) from error
+                yield result
         finally:
             for future in futures:
                 future.cancel()
@@ -110,9 +136,9 @@ class DaskExecutor:
     def __init__(self, address: str) -> None:
         try:
             from distributed import Client
-        except ImportError:
+        except ImportError:  # dask is an optional extra
             raise InputError(
-                "--scheduler", "Dask is not installed: pip install 'dessim[dask]'"
+                "scheduler", "Dask is not installed: pip install 'dessim[dask]'"
             ) from None
         try:
             self._client: Any = Client(  # type: ignore[no-untyped-call]
@@ -120,7 +146,7 @@ class DaskExecutor:
             )
         except (OSError, TimeoutError, ValueError) as error:
             raise InputError(
-                "--scheduler", f"cannot reach the Dask scheduler {address}: {error}"
+                "scheduler", f"cannot reach the Dask scheduler {address}: {error}"
             ) from None
         workers = len(self._client.scheduler_info().get("workers", {}))
         self.description = f"Dask scheduler {address} ({workers} workers)"
@@ -131,9 +157,14 @@ class DaskExecutor:
         from distributed import as_completed as dask_as_completed
 
         futures = self._client.map(function, list(tasks), pure=False)
+        index = {future.key: number for number, future in enumerate(futures)}
         try:
             for future in dask_as_completed(futures):  # type: ignore[no-untyped-call]
-                yield future.result()
+                try:
+                    result = future.result()
+                except InputError as error:
+                    raise TaskInputError(error, index[future.key]) from error
+                yield result
         finally:
             self._client.cancel(futures)
 
@@ -147,7 +178,7 @@ def make_executor(workers: int | None, scheduler: str | None, chunks: int) -> Ex
     if scheduler is not None and scheduler != "local":
         return DaskExecutor(scheduler)
     if workers is not None and workers < 1:
-        raise InputError("--workers", f"must be at least 1 (got {workers})")
+        raise InputError("workers", f"must be at least 1 (got {workers})")
     count = min(workers if workers is not None else available_cores(), max(chunks, 1))
     if count <= 1:
         return InProcessExecutor()

@@ -1,31 +1,29 @@
 """Plots of a study, one function each: ``plot_x(data, ..., ax=None) -> Axes``.
 
 Makespans are in seconds, success rates are fractions. Each function draws on
-the axes it is given (or on a new figure) and never shows anything; the report
-saves the figures as PNG with the Agg backend. ``summary`` is the frame of
-:func:`studies.stats.summarise`, ``runs`` that of runs.parquet.
+the axes it is given (or on a new figure) and never shows anything. Figures are
+made with :class:`matplotlib.figure.Figure`, never through ``pyplot``, so the
+caller's backend (a notebook's, say) is left as it was; the report saves them
+as PNG. ``summary`` is the frame of :func:`studies.stats.summarise`, ``runs``
+that of runs.parquet.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt
+import matplotlib as mpl
 import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
 
 def _axes(ax: Axes | None) -> Axes:
     if ax is not None:
         return ax
-    _, new = plt.subplots(figsize=(6.4, 4.2))
-    result: Axes = new
+    result: Axes = Figure(figsize=(6.4, 4.2)).add_subplot()
     return result
 
 
@@ -132,7 +130,7 @@ def plot_risk_tradeoff(
     ``along``, one line per planner and combination of the ``others``, all lines of a
     planner in its colour."""
     ax = _axes(ax)
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colours = mpl.rcParams["axes.prop_cycle"].by_key()["color"]
     for index, (planner, rows) in enumerate(summary.groupby("planner", sort=False)):
         colour = colours[index % len(colours)]
         groups = rows.groupby(list(others), sort=False) if others else [((), rows)]
@@ -156,8 +154,7 @@ def plot_risk_tradeoff(
     return ax
 
 
-def save_figure(figure: Any, path: Any) -> None:
-    """Save and close a figure (PNG, 120 dpi)."""
+def save_figure(figure: Figure, path: str | Path) -> None:
+    """Lay out and save a figure (format from the suffix, PNG in the report; 120 dpi)."""
     figure.tight_layout()
     figure.savefig(path, dpi=120)
-    plt.close(figure)

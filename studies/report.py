@@ -8,18 +8,17 @@ report without simulating anything. Times are seconds, distances metres.
 from __future__ import annotations
 
 import contextlib
-import importlib.util
 import itertools
 import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib.pyplot as plt
 import pandas as pd
 import yaml
+from matplotlib.figure import Figure
 
-from dessim.plan import load_plan
+from dessim.plan import Plan, load_plan
 from dessim.scenario import Scenario
 from studies import plots
 from studies.executors import LocalPoolExecutor, available_cores
@@ -57,13 +56,12 @@ def _sweep_figure(
     draw = plots.plot_makespan_sweep if kind == "makespan" else plots.plot_success_sweep
     facets = _facets(summary, others)
     if len(facets) > MAX_PANELS:  # too many panels: one axes, a line per combination
-        figure, ax = plt.subplots(figsize=(8, 5))
-        draw(summary, parameter, others, ax=ax)
+        figure = Figure(figsize=(8, 5))
+        draw(summary, parameter, others, ax=figure.add_subplot())
     else:
         rows, columns = _grid(len(facets))
-        figure, axes = plt.subplots(
-            rows, columns, figsize=(5.2 * columns, 3.8 * rows), squeeze=False, sharey=True
-        )
+        figure = Figure(figsize=(5.2 * columns, 3.8 * rows))
+        axes = figure.subplots(rows, columns, squeeze=False, sharey=True)
         for ax, (title, group) in zip(axes.flat, facets, strict=False):
             draw(group, parameter, ax=ax)
             if title:
@@ -76,9 +74,8 @@ def _sweep_figure(
 def _ecdf_figure(runs: pd.DataFrame, study_cells: Sequence[Cell], path: Path) -> None:
     shown = list(study_cells)[:MAX_PANELS]
     rows, columns = _grid(len(shown))
-    figure, axes = plt.subplots(
-        rows, columns, figsize=(4.2 * columns, 3.2 * rows), squeeze=False, sharex=True
-    )
+    figure = Figure(figsize=(4.2 * columns, 3.2 * rows))
+    axes = figure.subplots(rows, columns, squeeze=False, sharex=True)
     by_cell = dict(tuple(runs.groupby("cell", sort=True)))
     for ax, cell in zip(axes.flat, shown, strict=False):
         plots.plot_makespan_ecdf(by_cell[cell.index], ax=ax, title=cell.describe())
@@ -112,9 +109,9 @@ def draw_figures(
         caption += f" (the first {MAX_PANELS} of {count} cells)"
     _ecdf_figure(runs, study_cells, store.plots / "makespan_ecdf.png")
     figures.append((caption, "plots/makespan_ecdf.png"))
-    figure, ax = plt.subplots(figsize=(6.4, 4.4))
+    figure = Figure(figsize=(6.4, 4.4))
     along = sweep[-1] if sweep else None
-    plots.plot_risk_tradeoff(summary, along, list(sweep[:-1]), ax=ax)
+    plots.plot_risk_tradeoff(summary, along, list(sweep[:-1]), ax=figure.add_subplot())
     plots.save_figure(figure, store.plots / "risk_tradeoff.png")
     figures.append(
         (
@@ -125,14 +122,11 @@ def draw_figures(
     return figures
 
 
-def _save_plan_figure(job: tuple[Scenario, Path, Path]) -> None:
-    from dessim.plots import (  # type: ignore[import-not-found, unused-ignore]
-        save_plan_figure,  # the plan plot lives with the mission model
-    )
+def _save_plan_figure(job: tuple[Scenario, Plan, Path]) -> None:
+    from dessim.plots import save_plan_figure  # the plan plot lives with the mission model
 
-    scenario, plan_path, png_path = job
-    save_plan_figure(scenario, load_plan(plan_path), png_path)
-    plt.close("all")
+    scenario, plan, png_path = job
+    save_plan_figure(scenario, plan, png_path)
 
 
 def draw_plan_figures(
@@ -140,16 +134,18 @@ def draw_plan_figures(
 ) -> list[tuple[str, str, str]]:
     """The plan plot of every planner at every cell: (cell, planner, relative path).
 
-    A plan figure (3D and top view) takes a good part of a second to render, so they are
-    drawn on ``workers`` processes (default all cores)."""
+    The plans are read here, so a missing or damaged plan file is an InputError naming
+    it before any drawing starts. A plan figure (3D and top view) takes a good part of
+    a second to render, so they are drawn on ``workers`` processes (default all cores)."""
     directory = store.plots / "plans"
     directory.mkdir(parents=True, exist_ok=True)
-    jobs: list[tuple[Scenario, Path, Path]] = []
+    jobs: list[tuple[Scenario, Plan, Path]] = []
     drawn = []
     for cell in study_cells:
         for label in spec.labels:
             png = directory / f"{cell.label}-{label}.png"
-            jobs.append((cell.scenario, store.plan_path(cell.label, label), png))
+            plan = load_plan(store.plan_path(cell.label, label))
+            jobs.append((cell.scenario, plan, png))
             drawn.append((cell.label, label, f"plots/plans/{png.name}"))
     count = min(workers or available_cores(), len(jobs))
     if count <= 1:
@@ -278,19 +274,17 @@ def render_report(
     lines += ["## Plots", ""]
     for caption, path in figures:
         lines += [f"### {caption}", "", f"![{caption}]({path})", ""]
-    lines += ["## Plans", ""]
-    if plan_figures:
-        described = {cell.label: cell.describe() for cell in study_cells}
-        lines += [
-            "| cell | " + " | ".join(spec.labels) + " |",
-            "|" + "---|" * (1 + len(spec.labels)),
-        ]
-        for cell_label, group in itertools.groupby(plan_figures, key=lambda item: item[0]):
-            images = " | ".join(f"![{label}]({path})" for _, label, path in group)
-            lines.append(f"| {cell_label}: {described[cell_label]} | {images} |")
-        lines.append("")
-    else:
-        lines += ["(plan plots unavailable: dessim.plots is not installed)", ""]
+    described = {cell.label: cell.describe() for cell in study_cells}
+    lines += [
+        "## Plans",
+        "",
+        "| cell | " + " | ".join(spec.labels) + " |",
+        "|" + "---|" * (1 + len(spec.labels)),
+    ]
+    for cell_label, group in itertools.groupby(plan_figures, key=lambda item: item[0]):
+        images = " | ".join(f"![{label}]({path})" for _, label, path in group)
+        lines.append(f"| {cell_label}: {described[cell_label]} | {images} |")
+    lines.append("")
     lines += ["## Resolved study", "", "```yaml", study_text.rstrip(), "```", ""]
     return "\n".join(lines)
 
@@ -316,11 +310,7 @@ def write_report(
     """Write summary.csv, comparisons.csv, the plots and report.md; returns report.md."""
     summary, comparisons = write_statistics(store, spec, runs)
     figures = draw_figures(store, spec, study_cells, summary, runs)
-    plan_figures = (
-        draw_plan_figures(store, spec, study_cells, workers)
-        if importlib.util.find_spec("dessim.plots") is not None
-        else []
-    )
+    plan_figures = draw_plan_figures(store, spec, study_cells, workers)
     study_text = (store.root / STUDY_FILE).read_text(encoding="utf-8")
     provenance = dict(yaml.safe_load(study_text).get("provenance") or {})
     text = render_report(
@@ -331,8 +321,9 @@ def write_report(
     return path
 
 
-def rebuild_report(root: str | Path, workers: int | None = None) -> Path:
-    """``dessim report DIR``: recompute the statistics, plots and report from stored runs."""
-    store = ResultsStore.existing(Path(root))
+def rebuild_report(directory: str | Path, workers: int | None = None) -> Path:
+    """Recompute the statistics, plots and report of a finished results directory from its
+    stored runs, study.yaml and plans (nothing is simulated); returns report.md."""
+    store = ResultsStore.existing(Path(directory))
     spec = load_study(store.study_file)
     return write_report(store, spec, cells(spec), store.read_runs(), workers)

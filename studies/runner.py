@@ -17,11 +17,11 @@ from pathlib import Path
 from dessim.errors import InputError
 from dessim.plan import PlanningResult
 from studies.engines import ChunkTask, PlanTask, plan_cell, run_chunk
-from studies.executors import Executor, make_executor
+from studies.executors import Executor, TaskInputError, make_executor
 from studies.grid import Cell, block_rows, cells, chunk_blocks
 from studies.progress import Progress
 from studies.report import write_report, write_statistics
-from studies.spec import StudySpec
+from studies.spec import StudySpec, load_study
 from studies.store import ResultsStore, missing_blocks
 
 DEFAULT_RESULTS = Path("results")
@@ -67,22 +67,24 @@ def plan_cells(
                 plans[cell.index, index] = _stored_result(stored, cell, entry.label)
             else:
                 jobs.append(PlanTask(cell.index, index, entry.name, params, cell.scenario))
-    for result in executor.run(plan_cell, jobs):
-        if result.result is None:
-            cell = study_cells[result.cell]
-            raise InputError(
-                spec.source,
-                f"planner {spec.labels[result.entry]} at {cell.describe()}: {result.problem}",
-                ["planners", result.entry],
-            )
-        plans[result.cell, result.entry] = result.result
+    try:
+        for result in executor.run(plan_cell, jobs):
+            plans[result.cell, result.entry] = result.result
+    except TaskInputError as failure:
+        job = jobs[failure.index]
+        raise InputError(
+            spec.source,
+            f"planner {spec.labels[job.entry]} at {study_cells[job.cell].describe()}: "
+            f"{failure.problem}",
+            ["planners", job.entry],
+        ) from failure.error
     return [
         [plans[cell.index, index] for index in range(len(spec.planners))] for cell in study_cells
     ]
 
 
 def run_study(
-    spec: StudySpec,
+    study: str | Path | StudySpec,
     out: str | Path | None = None,
     workers: int | None = None,
     scheduler: str | None = None,
@@ -94,18 +96,22 @@ def run_study(
 ) -> StudyRun:
     """Run (or resume) a study into ``out`` (default ``results/<name>``).
 
+    ``study`` is a :class:`StudySpec` or the path of a study file. ``resume`` continues
+    an interrupted run in ``out``; ``force`` deletes the results already there first.
+
     The runs and summary.csv/comparisons.csv are always written; ``report=False`` skips
-    the plots and report.md (``dessim report DIR`` draws them later).
+    the plots and report.md (``rebuild_report(out)`` draws them later).
 
     ``scheduler`` (or the study's ``executor:``) is a Dask scheduler address; without
     one the chunks run on a local pool of ``workers`` processes (default all cores).
     """
     from dessim import __version__
 
+    spec = study if isinstance(study, StudySpec) else load_study(study)
     root = Path(out) if out is not None else DEFAULT_RESULTS / spec.name
     address = scheduler if scheduler is not None else spec.executor
     if workers is not None and workers < 1:
-        raise InputError("--workers", f"must be at least 1 (got {workers})")
+        raise InputError("workers", f"must be at least 1 (got {workers})")
     study_cells = cells(spec)
     provenance = {
         "dessim": __version__,
@@ -152,7 +158,10 @@ def run_study(
                 computed += len(result.rows)
                 meter.update(len(result.rows))
         except KeyboardInterrupt:
-            meter.close(f"{spec.name}: interrupted; continue with --resume --out {root}")
+            meter.close(
+                f"{spec.name}: interrupted; the finished runs are kept in {root}; "
+                "resume the study there to continue"
+            )
             raise
     meter.finish_bar()
     runs = store.collect_runs(spec, len(study_cells))

@@ -14,7 +14,6 @@ so that a value that breaks the scenario is reported before anything runs.
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import math
 import re
 from collections.abc import Mapping
@@ -41,6 +40,8 @@ NOISE_PREFIX = "noise."
 NOISE_FIELDS: tuple[str, ...] = ("dist", "cv", "value")
 
 _NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+#: Study and planner-label names: they name files and folders of the results.
+NAME_PATTERN = re.compile(_NAME_PATTERN)
 _STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
 
 
@@ -279,6 +280,32 @@ def _sweep_axes(
     return tuple(axes)
 
 
+def check_name(name: str, source: str, field: tuple[str | int, ...] = ("name",)) -> str:
+    """``name`` if it is a valid study name (the results folder ``results/<name>``): letters,
+    digits, ``_ . -``, starting with a letter or digit, so never a path nor ``.``/``..``."""
+    if not NAME_PATTERN.fullmatch(name):
+        raise InputError(
+            source,
+            f"{name!r} is not a study name: letters, digits, '_', '.' and '-', "
+            "starting with a letter or digit",
+            field,
+        )
+    return name
+
+
+def _name_from_file(path: Path, source: str) -> str:
+    """The default name: the study file's stem, which must itself be a valid name."""
+    if not NAME_PATTERN.fullmatch(path.stem):
+        raise InputError(
+            source,
+            f"the study has no name and its file name gives {path.stem!r}, which is not a "
+            "valid name (letters, digits, '_', '.' and '-', starting with a letter or digit); "
+            "give the study a name",
+            ["name"],
+        )
+    return path.stem
+
+
 def _executor(value: str | None, source: str) -> str | None:
     if value is None or value == "local":
         return value
@@ -317,14 +344,8 @@ def study_from_mapping(data: Mapping[str, Any], source: str, path: Path | None =
                 f"replication {replication} does not exist (0 to {model.replications - 1})",
                 ["traces", "replications", index],
             )
-    if model.engine == "batch" and importlib.util.find_spec("dessim.batch") is None:
-        raise InputError(
-            source,
-            "the batch engine (dessim.batch) is not available in this installation",
-            ["engine"],
-        )
     spec = StudySpec(
-        name=model.name or study_path.stem,
+        name=model.name if model.name is not None else _name_from_file(study_path, source),
         source=source,
         scenario_source=scenario_source,
         scenario_data=scenario_data,

@@ -10,9 +10,9 @@ Layout of ``DIR`` (default ``results/<name>``)::
 
 Every file is written to a temporary name and moved into place with
 ``os.replace``, so a ``kill -9`` leaves whole files only and loses at most the
-chunks in flight; ``--resume`` reads which (cell, block) pairs the parts hold and
-computes the rest. An existing directory is never overwritten without
-``--resume`` or ``--force``.
+chunks in flight; a resume reads which (cell, block) pairs the parts hold and
+computes the rest. An existing directory is never overwritten unless the run
+is told to resume it or to start over (``resume``, ``force``).
 """
 
 from __future__ import annotations
@@ -114,48 +114,48 @@ class ResultsStore:
 
     @staticmethod
     def check_target(root: Path, spec: StudySpec, *, resume: bool, force: bool) -> bool:
-        """Refuse an output directory the run may not use; True when ``--force`` must
+        """Refuse an output directory the run may not use; True when ``force`` must
         delete it first. Nothing is changed on disk."""
         if resume and force:
-            raise InputError("--resume", "give --resume or --force, not both")
+            raise InputError("resume", "resume or force (start over), not both")
         if root.exists() and not root.is_dir():
-            raise InputError("--out", f"{root} is a file, not a directory")
+            raise InputError("out", f"{root} is a file, not a directory")
         if not (root.exists() and any(root.iterdir())):
             return False
         stored_path = root / STUDY_FILE
         if force:
             if not stored_path.is_file():
                 raise InputError(
-                    "--out", f"{root} is not a dessim results directory; refusing to delete it"
+                    "out", f"{root} is not a dessim results directory; refusing to delete it"
                 )
             return True
         if not resume:
             raise InputError(
-                "--out",
-                f"{root} already holds results; add --resume to continue or --force to start over",
+                "out",
+                f"{root} already holds results; resume them, or force a start over",
             )
         if not stored_path.is_file():
-            raise InputError("--out", f"{root} has no {STUDY_FILE}: nothing to resume")
+            raise InputError("out", f"{root} has no {STUDY_FILE}: nothing to resume")
         stored = _results_identity(load_yaml_mapping(stored_path))
         current = _results_identity(spec.to_mapping())
         if stored != current:
             key = _first_difference(stored, current)
             raise InputError(
                 str(stored_path),
-                f"holds a different study ({key!r} differs); use --force to start over "
-                "or another --out",
+                f"holds a different study ({key!r} differs); force a start over "
+                "or choose another results directory",
             )
         return False
 
     @classmethod
     def existing(cls, root: Path) -> ResultsStore:
-        """Open a finished results directory (for ``dessim report``)."""
+        """Open a finished results directory (to rebuild its report)."""
         store = cls(root)
         if not (root / STUDY_FILE).is_file():
             raise InputError(str(root), f"not a study results directory (no {STUDY_FILE})")
         if not (root / RUNS_PARQUET).is_file():
             raise InputError(
-                str(root), f"has no {RUNS_PARQUET}: the study did not finish (run it with --resume)"
+                str(root), f"has no {RUNS_PARQUET}: the study did not finish (resume it)"
             )
         store.plots.mkdir(exist_ok=True)
         return store

@@ -43,6 +43,7 @@ def test_a_replication_draws_the_same_whatever_the_replication_count(tmp_path: P
     def runs(replications: int) -> pd.DataFrame:
         spec = study_from_mapping(
             {
+                "name": "count",
                 "scenario": str(SCENARIO),
                 "planners": ["nearest"],
                 "sweep": {"uav.range": [10, 20]},

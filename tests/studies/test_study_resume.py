@@ -69,7 +69,7 @@ def test_kill_9_then_resume_gives_the_rows_of_an_uninterrupted_run(tmp_path: Pat
         assert len(pd.read_parquet(parts / name)) == 2 * BLOCK_SIZE
     unfinished = subprocess.run(dessim("report", str(out)), capture_output=True, text=True)
     assert unfinished.returncode == 2
-    assert unfinished.stderr.strip().endswith("the study did not finish (run it with --resume)")
+    assert unfinished.stderr.strip().endswith("the study did not finish (resume it)")
 
     again = subprocess.run(
         dessim("study", str(study_file), "--out", str(out), "--resume", "--workers", "1"),
