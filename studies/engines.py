@@ -66,6 +66,27 @@ class ChunkTask:
         """Replications in this chunk (per planner)."""
         return sum(block_rows(self.replications, block) for block in self.blocks)
 
+    def traced(self) -> list[tuple[str, int]]:
+        """(planner label, replication) of every trace this chunk writes, in writing order."""
+        if self.trace_dir is None:
+            return []
+        mine = [
+            replication
+            for replication in self.trace_replications
+            if any(
+                block * BLOCK_SIZE <= replication < block * BLOCK_SIZE + BLOCK_SIZE
+                for block in self.blocks
+            )
+        ]
+        return [(label, replication) for label in self.labels for replication in mine]
+
+    def trace_names(self) -> list[str]:
+        """The file names (in ``trace_dir``) of the traces this chunk writes."""
+        return [
+            trace_path("", self.cell_label, label, replication).name
+            for label, replication in self.traced()
+        ]
+
 
 @dataclass(frozen=True)
 class ChunkResult:
@@ -74,6 +95,7 @@ class ChunkResult:
     cell: int
     blocks: tuple[int, ...]
     rows: pd.DataFrame
+    traces: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -210,4 +232,4 @@ def run_chunk(task: ChunkTask) -> ChunkResult:
     for position, (path, value) in enumerate(task.values):
         rows_frame.insert(position, path, value)
     rows_frame.insert(0, "cell", np.int64(task.cell))
-    return ChunkResult(task.cell, task.blocks, rows_frame)
+    return ChunkResult(task.cell, task.blocks, rows_frame, tuple(task.trace_names()))

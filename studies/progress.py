@@ -85,6 +85,16 @@ class Progress:
             f"{rate:.0f} runs/s, {eta} left"
         )
 
+    def note(self, message: str) -> None:
+        """One line for the user (above the bar on a terminal)."""
+        if not self.enabled:
+            return
+        if self._bar is not None:
+            self._bar.write(message, file=self.stream)
+        else:
+            self.stream.write(message + "\n")
+            self.stream.flush()
+
     def finish_bar(self) -> None:
         """Close the terminal bar (the runs are done; storing and reporting follow)."""
         if self._bar is not None:

@@ -8,6 +8,7 @@ report without simulating anything. Times are seconds, distances metres.
 from __future__ import annotations
 
 import contextlib
+import functools
 import itertools
 import math
 from collections.abc import Sequence
@@ -18,14 +19,15 @@ import pandas as pd
 import yaml
 from matplotlib.figure import Figure
 
-from dessim.plan import Plan, load_plan
+from dessim.plan import Plan
 from dessim.scenario import Scenario
 from studies import plots
 from studies.executors import LocalPoolExecutor, available_cores
 from studies.grid import Cell, cells
+from studies.manifest import ResultsLock
 from studies.spec import StudySpec, load_study
 from studies.stats import compare, summarise
-from studies.store import STUDY_FILE, ResultsStore, atomic_write_text
+from studies.store import STUDY_FILE, ResultsStore
 
 REPORT_FILE = "report.md"
 SUMMARY_FILE = "summary.csv"
@@ -100,19 +102,19 @@ def draw_figures(
             ("makespan", f"Makespan against {parameter} (mean, 95 % band; dashed: planned)"),
             ("success", f"Success rate against {parameter} (Wilson 95 % band)"),
         ):
-            name = f"{kind}_vs_{parameter}.png"
-            _sweep_figure(summary, parameter, others, kind, store.plots / name)
-            figures.append((caption, f"plots/{name}"))
+            name = f"plots/{kind}_vs_{parameter}.png"
+            store.write(name, functools.partial(_sweep_figure, summary, parameter, others, kind))
+            figures.append((caption, name))
     count = len(study_cells)
     caption = "Distribution of makespan per planner (ECDF), one panel per cell"
     if count > MAX_PANELS:
         caption += f" (the first {MAX_PANELS} of {count} cells)"
-    _ecdf_figure(runs, study_cells, store.plots / "makespan_ecdf.png")
+    store.write("plots/makespan_ecdf.png", lambda path: _ecdf_figure(runs, study_cells, path))
     figures.append((caption, "plots/makespan_ecdf.png"))
     figure = Figure(figsize=(6.4, 4.4))
     along = sweep[-1] if sweep else None
     plots.plot_risk_tradeoff(summary, along, list(sweep[:-1]), ax=figure.add_subplot())
-    plots.save_figure(figure, store.plots / "risk_tradeoff.png")
+    store.write("plots/risk_tradeoff.png", lambda path: plots.save_figure(figure, path))
     figures.append(
         (
             "Risk trade-off: success rate against mean makespan, one point per cell",
@@ -137,16 +139,16 @@ def draw_plan_figures(
     The plans are read here, so a missing or damaged plan file is an InputError naming
     it before any drawing starts. A plan figure (3D and top view) takes a good part of
     a second to render, so they are drawn on ``workers`` processes (default all cores)."""
-    directory = store.plots / "plans"
-    directory.mkdir(parents=True, exist_ok=True)
+    directory = store.add_directory(store.plots / "plans")
     jobs: list[tuple[Scenario, Plan, Path]] = []
     drawn = []
     for cell in study_cells:
         for label in spec.labels:
             png = directory / f"{cell.label}-{label}.png"
-            plan = load_plan(store.plan_path(cell.label, label))
+            plan = store.load_plan(cell.label, label).plan
             jobs.append((cell.scenario, plan, png))
-            drawn.append((cell.label, label, f"plots/plans/{png.name}"))
+            drawn.append((cell.label, label, store.relative(png)))
+    store.manifest.expect(name for _, _, name in drawn)  # the workers write them
     count = min(workers or available_cores(), len(jobs))
     if count <= 1:
         for job in jobs:
@@ -155,6 +157,7 @@ def draw_plan_figures(
         with contextlib.closing(LocalPoolExecutor(count)) as pool:
             for _ in pool.run(_save_plan_figure, jobs):
                 pass
+    store.manifest.record_written(name for _, _, name in drawn)
     return drawn
 
 
@@ -316,14 +319,15 @@ def write_report(
     text = render_report(
         spec, study_text, provenance, summary, comparisons, figures, plan_figures, study_cells
     )
-    path = store.root / REPORT_FILE
-    atomic_write_text(path, text)
-    return path
+    return store.write_text(REPORT_FILE, text)
 
 
 def rebuild_report(directory: str | Path, workers: int | None = None) -> Path:
     """Recompute the statistics, plots and report of a finished results directory from its
     stored runs, study.yaml and plans (nothing is simulated); returns report.md."""
-    store = ResultsStore.existing(Path(directory))
-    spec = load_study(store.study_file)
-    return write_report(store, spec, cells(spec), store.read_runs(), workers)
+    root = Path(directory).expanduser().resolve()
+    ResultsStore.existing(root)  # refuse before taking the lock (which writes a file)
+    with ResultsLock(root, str(root)):
+        store = ResultsStore.existing(root)
+        spec = load_study(store.study_file)
+        return write_report(store, spec, cells(spec), store.read_runs(), workers)

@@ -19,10 +19,11 @@ from dessim.plan import PlanningResult
 from studies.engines import ChunkTask, PlanTask, plan_cell, run_chunk
 from studies.executors import Executor, TaskInputError, make_executor
 from studies.grid import Cell, block_rows, cells, chunk_blocks
+from studies.manifest import ResultsLock, describe_kept
 from studies.progress import Progress
 from studies.report import write_report, write_statistics
-from studies.spec import StudySpec, load_study
-from studies.store import ResultsStore, missing_blocks
+from studies.spec import StudySpec, check_name, load_study
+from studies.store import TRACES_DIR, ResultsStore, check_target, missing_blocks
 
 DEFAULT_RESULTS = Path("results")
 
@@ -37,6 +38,8 @@ class StudyRun:
     seconds: float
     executor: str
     report: Path | None
+    #: Files ``force`` left in the folder because dessim did not write them (relative).
+    kept: tuple[str, ...] = ()
 
 
 def _stored_result(stored: ResultsStore, cell: Cell, label: str) -> PlanningResult:
@@ -83,6 +86,33 @@ def plan_cells(
     ]
 
 
+def results_root(spec: StudySpec, out: str | Path | None) -> Path:
+    """The resolved (absolute, symlinks followed) results folder of a run: ``out``, or
+    ``results/<name>`` in the current folder. The current folder, the home folder, a
+    file-system root and the study file's own folder are refused: a results folder
+    is a folder of its own."""
+    if out is None:
+        root = DEFAULT_RESULTS / check_name(spec.name, spec.source)
+    else:
+        root = Path(out).expanduser()
+    root = root.resolve()
+    forbidden = {
+        Path.cwd().resolve(): "the current folder",
+        Path.home().resolve(): "the home folder",
+        Path(root.anchor): "a file-system root",
+    }
+    source = Path(spec.source)
+    if source.is_file():
+        forbidden.setdefault(source.resolve().parent, "the study file's own folder")
+    if root in forbidden:
+        raise InputError(
+            "out",
+            f"{root} is {forbidden[root]}; a results folder must be a folder of its own "
+            "(for example results/NAME)",
+        )
+    return root
+
+
 def run_study(
     study: str | Path | StudySpec,
     out: str | Path | None = None,
@@ -97,7 +127,9 @@ def run_study(
     """Run (or resume) a study into ``out`` (default ``results/<name>``).
 
     ``study`` is a :class:`StudySpec` or the path of a study file. ``resume`` continues
-    an interrupted run in ``out``; ``force`` deletes the results already there first.
+    an interrupted run in ``out``; ``force`` starts over, deleting the files dessim wrote
+    there (those its manifest.json lists) and nothing else. The folder is locked for the
+    whole run: a second run on it is an InputError naming the first.
 
     The runs and summary.csv/comparisons.csv are always written; ``report=False`` skips
     the plots and report.md (``rebuild_report(out)`` draws them later).
@@ -105,31 +137,64 @@ def run_study(
     ``scheduler`` (or the study's ``executor:``) is a Dask scheduler address; without
     one the chunks run on a local pool of ``workers`` processes (default all cores).
     """
-    from dessim import __version__
-
     spec = study if isinstance(study, StudySpec) else load_study(study)
-    root = Path(out) if out is not None else DEFAULT_RESULTS / spec.name
-    address = scheduler if scheduler is not None else spec.executor
     if workers is not None and workers < 1:
         raise InputError("workers", f"must be at least 1 (got {workers})")
+    if resume and force:
+        raise InputError("resume", "resume or force (start over), not both")
+    root = results_root(spec, out)
+    if root.exists() and not root.is_dir():
+        raise InputError("out", f"{root} is a file, not a folder")
+    created = not root.exists()
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        with ResultsLock(root, "out"):
+            return _run_locked(spec, root, workers, scheduler, resume, force, report, progress)
+    finally:
+        if created and root.is_dir() and not any(root.iterdir()):
+            root.rmdir()  # nothing was written (bad input found while planning)
+
+
+def _run_locked(
+    spec: StudySpec,
+    root: Path,
+    workers: int | None,
+    scheduler: str | None,
+    resume: bool,
+    force: bool,
+    report: bool,
+    progress: bool,
+) -> StudyRun:
+    from dessim import __version__
+
+    address = scheduler if scheduler is not None else spec.executor
     study_cells = cells(spec)
     provenance = {
         "dessim": __version__,
         "source": spec.source,
         "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
     }
-    ResultsStore.check_target(root, spec, resume=resume, force=force)
-    previous = ResultsStore(root) if resume else None
-    done = previous.done_blocks() if previous is not None else set()
+    target = check_target(root, spec, resume=resume, force=force)
+    previous = ResultsStore.resumed(target) if target.mode == "resume" else None
+    done: set[tuple[int, int]] = set()
+    damaged: list[tuple[str, str]] = []
+    if previous is not None:
+        done, damaged = previous.verified_blocks()
     missing = missing_blocks(spec, len(study_cells), done)
     plan_jobs = len(study_cells) * len(spec.planners)
     total = len(study_cells) * len(spec.planners) * spec.replications
     already = sum(block_rows(spec.replications, b) for c, b in done if c < len(study_cells))
     executor = make_executor(workers, address, max(len(missing), plan_jobs))
     meter = Progress(spec.name, total, already * len(spec.planners), enabled=progress)
+    for name, problem in damaged:
+        meter.note(f"{spec.name}: {root / name}: {problem}; computing its runs again")
     with contextlib.closing(executor):
         plans = plan_cells(spec, study_cells, executor, previous)  # before writing anything
-        store = ResultsStore.prepare(root, spec, provenance, resume=resume, force=force)
+        store, kept = ResultsStore.prepare(
+            target, spec, provenance, __version__, tuple(name for name, _ in damaged)
+        )
+        if kept:
+            meter.note(f"{spec.name}: {root}: {describe_kept(kept)}")
         for cell, row in zip(study_cells, plans, strict=True):
             for label, plan in zip(spec.labels, row, strict=True):
                 store.save_plan(cell.label, label, plan)
@@ -151,10 +216,14 @@ def run_study(
             )
             for cell, blocks in chunk_blocks(missing, executor.blocks_per_chunk)
         ]
+        store.manifest.expect(
+            f"{TRACES_DIR}/{name}" for task in tasks for name in task.trace_names()
+        )
         computed = 0
         try:
             for result in executor.run(run_chunk, tasks):
                 store.write_part(result)
+                store.manifest.record_written(f"{TRACES_DIR}/{name}" for name in result.traces)
                 computed += len(result.rows)
                 meter.update(len(result.rows))
         except KeyboardInterrupt:
@@ -172,4 +241,6 @@ def run_study(
         report_path = None
     where = str(report_path) if report_path is not None else str(root)
     meter.close(meter.summary(where))
-    return StudyRun(root, len(runs), computed, meter.elapsed, executor.description, report_path)
+    return StudyRun(
+        root, len(runs), computed, meter.elapsed, executor.description, report_path, tuple(kept)
+    )

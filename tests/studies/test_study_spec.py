@@ -131,7 +131,7 @@ def test_validate_names_the_study(tmp_path: Path, capsys: pytest.CaptureFixture[
         (["--workers", "0"], "--workers"),
         (["--resume", "--force"], "not both"),
         (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler"),
-        (["--out", __file__], "is a file, not a directory"),
+        (["--out", __file__], "is a file, not a folder"),
     ],
 )
 def test_bad_options_exit_2(
@@ -153,4 +153,4 @@ def test_report_of_a_directory_without_results_exits_2(
 ) -> None:
     assert main(["report", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "not a study results directory" in err[0]
+    assert len(err) == 1 and "not a study results folder" in err[0]
