@@ -112,15 +112,11 @@ def throughput_note(one: Timing, two: Timing, load_before: float, load_after: fl
 def study_rows(
     blocks: int, runs: Sequence[tuple[str, str, int | None, str | None]]
 ) -> list[list[object]]:
-    """Whole studies through ``studies.runner.run_study``: plan, simulate, store (no report).
+    """Whole studies through ``studies.run_study``: plan, simulate, store (no report).
 
     ``runs``: (engine, description, workers, scheduler address) for each study run.
     """
-    try:
-        from studies.runner import run_study
-        from studies.spec import study_from_mapping
-    except ImportError as error:
-        return [["–", f"studies.runner is not importable here ({error})", None, None, None]]
+    from studies import run_study, study_from_mapping
     from studies.grid import BLOCK_SIZE
 
     scenario, plan = mission(TASKS, SEED)
@@ -154,15 +150,8 @@ def study_rows(
 
 
 def run(config: Config) -> Section:
-    try:
-        from studies.executors import InProcessExecutor, LocalPoolExecutor
-    except ImportError as error:
-        message = f"The studies package's executor layer is not importable here ({error})."
-        return Section(
-            "Study throughput",
-            message,
-            [Goal("2 workers", f"≥ {GOAL_SPEEDUP}×", "not measured", False, message)],
-        )
+    from studies.executors import InProcessExecutor, LocalPoolExecutor
+
     blocks = QUICK_BLOCKS if config.quick else BLOCKS
     rounds = 1 if config.quick else ROUNDS
     notes: list[str] = []
