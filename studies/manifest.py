@@ -255,7 +255,11 @@ class ResultsLock:
 
     def acquire(self) -> None:
         while True:
-            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as error:
+                problem = f"cannot lock {self.path}: {error.strerror or error}"
+                raise InputError(self.source, problem) from None
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
@@ -284,8 +288,9 @@ class ResultsLock:
             who = f"PID {data['pid']} on {data['host']}, since {data['since']}"
         except (ValueError, KeyError, TypeError):
             who = "its PID is unknown"
+        where = "" if self.source == str(self.root) else f"{self.root} "
         return (
-            f"{self.root} is in use by another dessim run ({who}); "
+            f"{where}is in use by another dessim run ({who}); "
             "wait for it to finish, or choose another results folder"
         )
 

@@ -145,14 +145,19 @@ def run_study(
     root = results_root(spec, out)
     if root.exists() and not root.is_dir():
         raise InputError("out", f"{root} is a file, not a folder")
-    created = not root.exists()
+    created = [folder for folder in (root, *root.parents) if not folder.exists()]
     try:
         root.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise InputError("out", f"cannot create {root}: {error.strerror or error}") from None
+    try:
         with ResultsLock(root, "out"):
             return _run_locked(spec, root, workers, scheduler, resume, force, report, progress)
     finally:
-        if created and root.is_dir() and not any(root.iterdir()):
-            root.rmdir()  # nothing was written (bad input found while planning)
+        for folder in created:  # nothing was written (bad input found while planning)
+            if not folder.is_dir() or any(folder.iterdir()):
+                break
+            folder.rmdir()
 
 
 def _run_locked(

@@ -321,7 +321,7 @@ def test_a_second_run_on_a_locked_folder_is_refused(
         who = f"in use by another dessim run (PID {holder.pid} on {socket.gethostname()}"
         line = one_error(capsys, "study", str(study_file), "--out", str(out), "--resume")
         assert line.startswith(f"error: --out: {out} is {who}"), line
-        assert who in one_error(capsys, "report", str(out))
+        assert one_error(capsys, "report", str(out)).startswith(f"error: {out}: is {who}")
         with pytest.raises(InputError, match=f"PID {holder.pid}"):
             run(study_file, out, force=True)
         assert (out / "runs.parquet").is_file()

@@ -52,13 +52,13 @@ def expected_line(study_file: Path) -> str:
 def test_a_cell_a_planner_cannot_plan_is_reported_by_the_pool_and_in_process(
     study_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], workers: int
 ) -> None:
-    out = tmp_path / "out"
+    out = tmp_path / "new" / "out"
     status = main(["study", str(study_file), "--out", str(out), "--workers", str(workers)])
     err = capsys.readouterr().err.strip().splitlines()
     assert status == 2
     assert len(err) == 1 and err[0].startswith(expected_line(study_file)), err
     assert "out of reach with margin 0.3" in err[0]
-    assert not out.exists()  # planning comes before the results folder is written
+    assert not (tmp_path / "new").exists()  # planning comes before anything is written
 
 
 @pytest.mark.slow
