@@ -94,6 +94,7 @@ def draw_figures(
     runs: pd.DataFrame,
 ) -> list[tuple[str, str]]:
     """Every summary figure as (caption, path relative to the results directory)."""
+    store.add_directory(store.plots)
     figures: list[tuple[str, str]] = []
     sweep = spec.sweep_paths
     for parameter in sweep:
