@@ -72,6 +72,7 @@ def test_run_study_takes_a_path_or_a_spec(tmp_path: Path) -> None:
     assert (tmp_path / "a" / "runs.csv").read_bytes() == (tmp_path / "b" / "runs.csv").read_bytes()
 
 
+@pytest.mark.slow  # a fresh interpreter importing pandas and matplotlib
 def test_drawing_study_plots_leaves_the_callers_backend_alone(tmp_path: Path) -> None:
     """A notebook's backend stays as it was: studies draw on Figure objects, no pyplot."""
     out = run_python(
