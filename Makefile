@@ -8,7 +8,7 @@ PACKAGES := dessim planners studies
 
 .PHONY: study test test-fast lint bench clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml setup.py
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
@@ -18,9 +18,10 @@ study: $(STAMP)
 	$(BIN)/dessim study configs/dmax_sweep.yaml --force
 
 lint: $(STAMP)
-	$(BIN)/ruff check $(PACKAGES) tests benchmarks
-	$(BIN)/ruff format --check $(PACKAGES) tests benchmarks
+	$(BIN)/ruff check $(PACKAGES) tests benchmarks setup.py
+	$(BIN)/ruff format --check $(PACKAGES) tests benchmarks setup.py
 	$(BIN)/mypy
+	$(BIN)/lint-imports --no-cache
 
 test: lint
 	$(BIN)/python -m pytest -q -n 2

@@ -1,42 +1,87 @@
 """dessim: carrier-robot deployment of energy-constrained UAVs, simulated.
 
-The mission model: scenarios, plans, the closed-form schedule (paper eq. 1–2),
-the SimPy discrete-event model, noise, traces and the command line.
+The mission model (paper: "Efficient Deployment of Energy-constrained Unmanned
+Aerial Vehicles in 3-dimensional Space", 2016): a ground carrier robot drives
+to stops and unloads UAVs, each of which flies to one 3D task on one battery.
+Units are metres, seconds and radians throughout.
+
+This package is the front door for Python users::
+
+    import dessim
+    scenario = dessim.load_scenario("data/scenarios/paper_fig7.yaml")
+    result = dessim.make_plan(scenario, "lee2016")
+    noise = dessim.NoiseSpec(uav_speed=dessim.FactorDistribution("lognormal", 0.1))
+    print(dessim.simulate(scenario, result, noise=noise, seed=1).makespan)
+
+Every name is imported on first use (PEP 562), so ``import dessim`` is cheap;
+``make_plan`` and ``predict`` come from the ``planners`` package.
 """
 
-from importlib.metadata import PackageNotFoundError, version
+from __future__ import annotations
 
-from dessim.errors import InputError
-from dessim.noise import Factors, NoiseSpec, draw_block, draw_factors, load_noise
-from dessim.plan import Plan, Stop, load_plan, save_plan
-from dessim.scenario import CarrierSpec, Scenario, UAVSpec
-from dessim.scenario_file import load_scenario
-from dessim.schedule import Schedule, evaluate
-from dessim.simulation import Outcome, simulate
+import importlib
+from typing import TYPE_CHECKING, Any
 
-try:
-    __version__ = version("dessim")
-except PackageNotFoundError:  # running from a checkout that is not installed
-    __version__ = "0.0.0+unknown"
+if TYPE_CHECKING:
+    from dessim.api import simulate
+    from dessim.errors import InputError
+    from dessim.noise import (
+        NO_NOISE,
+        FactorDistribution,
+        Factors,
+        NoiseSpec,
+        draw_block,
+        draw_factors,
+        load_noise,
+    )
+    from dessim.plan import Plan, PlanningResult, Prediction, Stop, load_plan, save_plan
+    from dessim.scenario import CarrierSpec, Scenario, UAVSpec
+    from dessim.scenario_file import load_scenario
+    from dessim.schedule import Schedule, evaluate
+    from dessim.simulation import Outcome
+    from dessim.version import __version__
+    from planners import make_plan, predict
 
-__all__ = [
-    "CarrierSpec",
-    "Factors",
-    "InputError",
-    "NoiseSpec",
-    "Outcome",
-    "Plan",
-    "Scenario",
-    "Schedule",
-    "Stop",
-    "UAVSpec",
-    "__version__",
-    "draw_block",
-    "draw_factors",
-    "evaluate",
-    "load_noise",
-    "load_plan",
-    "load_scenario",
-    "save_plan",
-    "simulate",
-]
+#: Exported name → the module that defines it.
+_EXPORTS: dict[str, str] = {
+    "CarrierSpec": "dessim.scenario",
+    "FactorDistribution": "dessim.noise",
+    "Factors": "dessim.noise",
+    "InputError": "dessim.errors",
+    "NO_NOISE": "dessim.noise",
+    "NoiseSpec": "dessim.noise",
+    "Outcome": "dessim.simulation",
+    "Plan": "dessim.plan",
+    "PlanningResult": "dessim.plan",
+    "Prediction": "dessim.plan",
+    "Scenario": "dessim.scenario",
+    "Schedule": "dessim.schedule",
+    "Stop": "dessim.plan",
+    "UAVSpec": "dessim.scenario",
+    "__version__": "dessim.version",
+    "draw_block": "dessim.noise",
+    "draw_factors": "dessim.noise",
+    "evaluate": "dessim.schedule",
+    "load_noise": "dessim.noise",
+    "load_plan": "dessim.plan",
+    "load_scenario": "dessim.scenario_file",
+    "make_plan": "planners",
+    "predict": "planners",
+    "save_plan": "dessim.plan",
+    "simulate": "dessim.api",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'dessim' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

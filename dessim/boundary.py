@@ -1,7 +1,9 @@
 """The file boundary: safe YAML loading and validation with one-line errors.
 
 Every file dessim reads (scenario, noise, plan, study) passes through here, so
-that bad input always reads the same way: ``FILE: field.path: problem``. YAML is
+that bad input always reads the same way: ``FILE: field.path: problem`` (or
+``ARGUMENT: field.path: problem`` for a library argument such as ``overrides``,
+the dotted ``KEY=VALUE`` assignments of a scenario). YAML is
 loaded with the safe loader only (tags that would construct Python objects are
 refused); validation uses pydantic models whose error paths name the field.
 """
@@ -105,16 +107,20 @@ def validate_model(
         raise InputError(source, _describe(first), location) from None
 
 
-def parse_assignment(text: str, option: str = "--set") -> tuple[str, Any]:
-    """Split ``KEY=VALUE``; the value is read as a YAML scalar or flow collection."""
+def parse_assignment(text: str, source: str = "overrides") -> tuple[str, Any]:
+    """Split ``KEY=VALUE``; the value is read as a YAML scalar or flow collection.
+
+    ``source`` names the argument the text came from (``overrides``, ``params``)
+    in the :class:`InputError` for a malformed assignment.
+    """
     key, sep, raw = text.partition("=")
     key = key.strip()
     if not sep or not key:
-        raise InputError(option, f"expected KEY=VALUE, got {text!r}")
+        raise InputError(source, f"expected KEY=VALUE, got {text!r}")
     try:
         value = yaml.safe_load(raw) if raw.strip() else ""
     except yaml.YAMLError:
-        raise InputError(option, f"cannot read the value {raw!r}", key.split(".")) from None
+        raise InputError(source, f"cannot read the value {raw!r}", key.split(".")) from None
     return key, value
 
 

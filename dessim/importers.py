@@ -4,8 +4,8 @@ None of these files describes the carrier/UAV deployment problem itself; they
 are real point sets from the nearest published problem families. The importer
 maps the depot to the carrier start (ground plane, z = 0), every target to a
 task (x, y, z in metres; z = 0 for 2D files), and the file's radius (CETSP) or
-``#MAXFLY`` (TSP-D) to the UAV range d_max; ``--range`` overrides it and is
-required where the file has none. Carrier and UAV rates default to the paper's
+``#MAXFLY`` (TSP-D) to the UAV range d_max; the ``range_`` argument overrides
+it and is required where the file has none. Carrier and UAV rates default to the paper's
 Figure 7 values (:data:`DEFAULTS`), except that a TSP-D file's speed factors
 set the UAV speed relative to the carrier. The formats are described in
 docs/benchmarks.md; bad or truncated files raise an :class:`InputError` naming
@@ -291,7 +291,7 @@ READERS = {"cetsp": read_cetsp, "behdani": read_behdani, "tspd": read_tspd}
 def read_instance(format_: str, path: str | Path) -> Instance:
     """Parse an instance file of the given format (one of :data:`FORMATS`)."""
     if format_ not in READERS:
-        raise InputError("FORMAT", f"unknown format {format_!r} (one of {', '.join(FORMATS)})")
+        raise InputError("format", f"unknown format {format_!r} (one of {', '.join(FORMATS)})")
     return READERS[format_](path)
 
 
@@ -315,9 +315,9 @@ def _missing_range(instance: Instance) -> InputError:
         else f"R ≥ {highest:g} m, the highest target, is feasible"
     )
     return InputError(
-        instance.source,
-        f"the file gives no range (d_max) for the UAVs: pass --range R in metres ({hint}; "
-        f"the targets span {instance_extent(instance):.3g} m)",
+        "range",
+        f"required: {instance.source} gives no range (d_max) for the UAVs; give R in metres "
+        f"({hint}; the targets span {instance_extent(instance):.3g} m)",
     )
 
 
@@ -344,7 +344,7 @@ def instance_mapping(instance: Instance, range_: float | None = None) -> dict[st
     }
 
 
-def _check_reachable(instance: Instance, reach: Any, origin: str) -> None:
+def _check_reachable(instance: Instance, reach: Any, origin: str, argument: str) -> None:
     if not isinstance(reach, int | float) or isinstance(reach, bool):
         return  # scenario validation reports the wrong type
     high = [k for k, (_, _, z) in enumerate(instance.targets) if z > reach]
@@ -353,12 +353,12 @@ def _check_reachable(instance: Instance, reach: Any, origin: str) -> None:
     need = minimum_feasible_range(instance)
     top = max(high, key=lambda k: instance.targets[k][2])
     raise InputError(
-        instance.source,
-        f"the range {reach:g} m ({origin}) is below the height of {len(high)} of "
-        f"{len(instance.targets)} targets, which no ground stop can reach: tasks "
+        argument,
+        f"{instance.source}: the range {reach:g} m ({origin}) is below the height of "
+        f"{len(high)} of {len(instance.targets)} targets, which no ground stop can reach: tasks "
         f"{', '.join(map(str, high))} (the highest: task {top} on line "
-        f"{instance.target_lines[top]}, z = {instance.targets[top][2]:g} m); pass --range R "
-        f"with R ≥ {need:g} m, the minimum feasible range (R > {need:g} leaves room to place "
+        f"{instance.target_lines[top]}, z = {instance.targets[top][2]:g} m); give a range "
+        f"R ≥ {need:g} m, the minimum feasible range (R > {need:g} leaves room to place "
         "stops off the vertical)",
     )
 
@@ -371,30 +371,33 @@ def import_scenario(
 ) -> tuple[Scenario, str]:
     """Read an instance file and build a validated scenario plus its provenance comment.
 
-    ``overrides`` are ``KEY=VALUE`` dotted assignments (as ``--set``), applied after
-    the file's values and ``range_``.
+    ``overrides`` are ``KEY=VALUE`` dotted assignments of scenario values, applied
+    after the file's values and ``range_`` (metres). The comment says where every
+    value came from; errors name the argument to change (``range``, ``overrides``)
+    or the instance file.
     """
     if range_ is not None and not (math.isfinite(range_) and range_ > 0.0):
-        raise InputError("--range", f"must be a positive number of metres, got {range_}")
+        raise InputError("range", f"must be a positive number of metres, got {range_}")
     instance = read_instance(format_, path)
     data = instance_mapping(instance, range_)
     assignments = [parse_assignment(text) for text in overrides]
-    data = apply_assignments(data, assignments, ScenarioModel, "--set")
+    data = apply_assignments(data, assignments, ScenarioModel, "overrides")
+    argument = "range"
     if any(key == "uav.range" for key, _ in assignments):
-        origin = "--set uav.range"
+        origin, argument = "the override uav.range", "overrides"
     elif range_ is not None:
-        origin = "--range"
+        origin = "the range argument"
     else:
         origin = f"the file's {instance.range_origin}"
     if "range" not in data["uav"]:
         raise _missing_range(instance)
-    _check_reachable(instance, data["uav"]["range"], origin)
+    _check_reachable(instance, data["uav"]["range"], origin, argument)
     scenario = scenario_from_mapping(data, f"{instance.source} (imported)")
     lines = [
-        f"Imported by `dessim import {format_}` from {Path(instance.source).name}",
+        f"Imported as {format_} from {Path(instance.source).name}",
         f"({len(instance.targets)} targets; range {scenario.uav.range:g} m from {origin}).",
         *instance.notes,
-        "carrier and UAV rates: the paper's Fig. 7 defaults unless noted above or set with --set",
+        "carrier and UAV rates: the paper's Fig. 7 defaults unless noted above or overridden",
     ]
-    lines += [f"--set {text}" for text in overrides]
+    lines += [f"override {text}" for text in overrides]
     return scenario, "\n".join(lines)

@@ -8,6 +8,12 @@ A run's factors are drawn up front from a ``numpy.random.Generator`` alone, as
 arrays indexed by leg, by task (its flight) and by unload, so every planner sees
 the same numbers for the same seed (common random numbers) and the SimPy model
 and the batch engine can consume exactly the same draws.
+
+A :class:`FactorDistribution` is checked when it is built, in Python or from a
+file, by one function (:func:`distribution_problem`): an unknown distribution, a
+negative or non-finite cv, or a cv that would let a factor reach zero raise
+:class:`~dessim.errors.InputError`. SciPy (the normal quantile of ``truncnorm``)
+is imported on the first truncated-normal draw, not with this module.
 """
 
 from __future__ import annotations
@@ -22,7 +28,6 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
-from scipy.special import ndtr, ndtri
 
 from dessim.boundary import load_yaml_mapping, validate_model
 from dessim.errors import InputError
@@ -35,27 +40,76 @@ SOURCES: tuple[str, ...] = ("carrier_speed", "uav_speed", "unload_time")
 #: which keeps the mean at exactly 1; the underlying σ is widened so that the
 #: truncated factor has exactly the requested cv.
 TRUNCATION = 3.0
+#: Φ(TRUNCATION), the standard normal CDF, from ``math.erfc`` (bit-identical to
+#: ``scipy.special.ndtr(3.0)``, checked by tests/model/test_noise.py).
+_PHI_TRUNCATION = 0.5 * math.erfc(-TRUNCATION / math.sqrt(2.0))
 _TRUNC_STD = math.sqrt(
     1.0
     - 2.0
     * TRUNCATION
     * math.exp(-0.5 * TRUNCATION**2)
     / math.sqrt(2.0 * math.pi)
-    / (2.0 * float(ndtr(TRUNCATION)) - 1.0)
+    / (2.0 * _PHI_TRUNCATION - 1.0)
 )
 #: Largest cv for which truncnorm stays positive: 1 - TRUNCATION·σ > 0.
 TRUNCNORM_MAX_CV = _TRUNC_STD / TRUNCATION
+#: Largest cv for which uniform stays positive: 1 - √3·cv > 0.
+UNIFORM_MAX_CV = 1.0 / math.sqrt(3.0)
 
 FloatArray = npt.NDArray[np.float64]
 
 
+def _is_number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def distribution_problem(dist: object, cv: object, value: object) -> str | None:
+    """What is wrong with a factor distribution, or None: the one rule set for files and Python.
+
+    ``cv`` is the coefficient of variation (≥ 0, dimensionless); ``value`` is the
+    constant factor of ``fixed`` (> 0) and must stay 1 for the other distributions.
+    """
+    if not isinstance(dist, str) or dist not in DISTRIBUTIONS:
+        close = difflib.get_close_matches(str(dist), DISTRIBUTIONS, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        return f"unknown distribution {dist!r} (one of {', '.join(DISTRIBUTIONS)}){hint}"
+    for name, number in (("cv", cv), ("value", value)):
+        if not _is_number(number):
+            return f"{name} must be a number, got {number!r}"
+        if not math.isfinite(float(number)):  # type: ignore[arg-type]
+            return f"{name} must be a finite number, got {number!r}"
+    cv_, value_ = float(cv), float(value)  # type: ignore[arg-type]
+    if cv_ < 0.0:
+        return f"cv must be ≥ 0, got {cv_}"
+    if value_ <= 0.0:
+        return f"value must be > 0, got {value_}"
+    if dist == "truncnorm" and cv_ >= TRUNCNORM_MAX_CV:
+        return f"truncnorm needs cv < {TRUNCNORM_MAX_CV:.3f} to stay positive; use lognormal"
+    if dist == "uniform" and cv_ >= UNIFORM_MAX_CV:
+        return f"uniform needs cv < {UNIFORM_MAX_CV:.3f} to stay positive"
+    if dist == "fixed" and cv_ != 0.0:
+        return "dist: fixed takes 'value', not 'cv'"
+    if dist != "fixed" and value_ != 1.0:
+        return "'value' is only for dist: fixed"
+    return None
+
+
 @dataclass(frozen=True)
 class FactorDistribution:
-    """One source's factor distribution (mean 1 except ``fixed`` with another value)."""
+    """One source's factor distribution (mean 1 except ``fixed`` with another value).
+
+    Built in Python it is checked like a noise file's entry: a bad combination
+    raises :class:`~dessim.errors.InputError` naming ``FactorDistribution``.
+    """
 
     dist: Distribution = "fixed"
     cv: float = 0.0
     value: float = 1.0  # only for ``fixed``
+
+    def __post_init__(self) -> None:
+        problem = distribution_problem(self.dist, self.cv, self.value)
+        if problem is not None:
+            raise InputError("FactorDistribution", problem)
 
     @property
     def is_constant(self) -> bool:
@@ -68,6 +122,8 @@ class FactorDistribution:
         if self.cv == 0.0:
             return np.ones(shape)
         if self.dist == "truncnorm":
+            from scipy.special import ndtr, ndtri
+
             sigma = self.cv / _TRUNC_STD
             low = float(ndtr(-TRUNCATION))
             u = rng.random(shape)
@@ -84,11 +140,29 @@ class FactorDistribution:
 
 @dataclass(frozen=True)
 class NoiseSpec:
-    """Factor distributions for the three noise sources; the default is no noise."""
+    """Factor distributions for the three noise sources; the default is no noise.
+
+    ``NoiseSpec(uav_speed=FactorDistribution("lognormal", 0.1))`` in Python, or
+    :meth:`from_dict` with a noise file's mapping.
+    """
 
     carrier_speed: FactorDistribution = field(default_factory=FactorDistribution)
     uav_speed: FactorDistribution = field(default_factory=FactorDistribution)
     unload_time: FactorDistribution = field(default_factory=FactorDistribution)
+
+    def __post_init__(self) -> None:
+        for name in SOURCES:
+            if not isinstance(getattr(self, name), FactorDistribution):
+                raise InputError(
+                    "NoiseSpec",
+                    f"must be a FactorDistribution, got {type(getattr(self, name)).__name__}",
+                    [name],
+                )
+
+    @staticmethod
+    def from_dict(data: Mapping[str, Any]) -> NoiseSpec:
+        """A noise specification from a noise file's mapping, validated like the file."""
+        return noise_from_mapping(data, "NoiseSpec")
 
     @property
     def is_deterministic(self) -> bool:
@@ -175,26 +249,21 @@ class _DistributionModel(BaseModel):
     @field_validator("dist")
     @classmethod
     def _known(cls, dist: str) -> str:
-        if dist not in DISTRIBUTIONS:
-            close = difflib.get_close_matches(dist, DISTRIBUTIONS, n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise ValueError(
-                f"unknown distribution {dist!r} (one of {', '.join(DISTRIBUTIONS)}){hint}"
-            )
+        problem = distribution_problem(dist, 0.0, 1.0)
+        if problem is not None:
+            raise ValueError(problem)
         return dist
 
     @model_validator(mode="after")
     def _check(self) -> _DistributionModel:
-        if self.dist == "truncnorm" and self.cv >= TRUNCNORM_MAX_CV:
-            raise ValueError(
-                f"truncnorm needs cv < {TRUNCNORM_MAX_CV:.3f} to stay positive; use lognormal"
-            )
-        if self.dist == "uniform" and self.cv >= 1.0 / math.sqrt(3.0):
-            raise ValueError(f"uniform needs cv < {1.0 / math.sqrt(3.0):.3f} to stay positive")
+        # A file must not even name the key the distribution does not take.
         if self.dist != "fixed" and "value" in self.model_fields_set:
             raise ValueError("'value' is only for dist: fixed")
         if self.dist == "fixed" and "cv" in self.model_fields_set:
             raise ValueError("dist: fixed takes 'value', not 'cv'")
+        problem = distribution_problem(self.dist, self.cv, self.value)
+        if problem is not None:
+            raise ValueError(problem)
         return self
 
 

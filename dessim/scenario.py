@@ -2,17 +2,20 @@
 
 Units throughout dessim: metres, seconds, radians (heading 0 = +x,
 counter-clockwise positive). The carrier lives on the ground plane z = 0; a task
-is a point (x, y, z) with z ≥ 0. The types here are frozen and already valid;
-:mod:`dessim.scenario_file` builds them from YAML and reports bad input.
+is a point (x, y, z) with z ≥ 0. The types here are frozen and already valid:
+build them from YAML with :func:`dessim.scenario_file.load_scenario`, or in Python
+with :meth:`Scenario.create`, which takes the file's sections as mappings, fills
+in the file's defaults and runs the file's validation (one path for both).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -60,6 +63,34 @@ class Scenario:
     carrier: CarrierSpec
     uav: UAVSpec
     tasks: tuple[Point3, ...]
+
+    @classmethod
+    def create(
+        cls,
+        tasks: Sequence[Sequence[float]],
+        carrier: Mapping[str, Any],
+        uav: Mapping[str, Any],
+        name: str | None = None,
+    ) -> Scenario:
+        """A validated scenario from the sections of a scenario file, given in Python.
+
+        ``tasks`` are ``(x, y, z)`` in metres; ``carrier`` and ``uav`` take the
+        keys of docs/formats.md (``max_speed``, ``acceleration``, ``turn_rate``,
+        ``unload_time``; ``speed``, ``range``) with the file's defaults for the
+        rest (start (0, 0), heading 0, ``per_stop`` unloading, one UAV per task,
+        ``distance`` battery). Bad values raise :class:`~dessim.errors.InputError`
+        with the message a file would get, naming ``Scenario`` as the source.
+        """
+        from dessim.scenario_file import plain_data, scenario_from_mapping
+
+        data: dict[str, Any] = {
+            "carrier": plain_data(carrier),
+            "uav": plain_data(uav),
+            "tasks": plain_data(tasks),
+        }
+        if name is not None:
+            data["name"] = name
+        return scenario_from_mapping(data, "Scenario")
 
     @property
     def task_count(self) -> int:

@@ -1,15 +1,17 @@
 """Scenario files (YAML) in the public contract of docs/formats.md, read and written.
 
-The pydantic models here are the only place that knows the file layout; they
-refuse unknown keys, wrong types, non-finite numbers, non-positive speeds,
-fewer UAVs than tasks and tasks that no ground point can reach. ``--set``
-overrides are applied to the raw mapping before validation, so they are checked
-exactly like the file.
+The pydantic models here are the only place that knows the file layout and its
+defaults; they refuse unknown keys, wrong types, non-finite numbers,
+non-positive speeds, fewer UAVs than tasks and tasks that no ground point can
+reach. Dotted overrides (``uav.range=15``) are applied to the raw mapping before
+validation, so they are checked exactly like the file; so is a scenario built in
+Python with :meth:`dessim.scenario.Scenario.create`. Units: metres, seconds,
+radians.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal
 
@@ -82,6 +84,23 @@ class ScenarioModel(BaseModel):
         uav = UAVSpec(speed=float(u.speed), range=float(u.range), battery=u.battery)
         tasks = tuple((float(x), float(y), float(z)) for x, y, z in self.tasks)
         return Scenario(name=self.name, carrier=carrier, uav=uav, tasks=tasks)
+
+
+def plain_data(value: Any) -> Any:
+    """Python values as a YAML file would give them: mappings → dict, sequences → list.
+
+    Tuples and numpy arrays become lists and numpy scalars Python numbers, so that
+    the strict file validation accepts what a Python caller naturally passes.
+    """
+    if isinstance(value, Mapping):
+        return {key: plain_data(item) for key, item in value.items()}
+    if isinstance(value, str | bytes):
+        return value
+    if hasattr(value, "tolist"):  # numpy arrays and scalars
+        return plain_data(value.tolist())
+    if isinstance(value, Sequence):
+        return [plain_data(item) for item in value]
+    return value
 
 
 def scenario_from_mapping(

@@ -163,7 +163,7 @@ class TraceWriter:
     ) -> None:
         self.prediction = prediction
         self.period_ns = sampling_period_ns(rate)
-        from dessim import __version__
+        from dessim.version import __version__
 
         self.path = Path(path)
         self.scenario = scenario

@@ -86,7 +86,7 @@ def test_shipped_instance_imports_via_cli(
     assert scenario.tasks == instance.targets
     if file_range is not None and file_range >= needed:
         assert scenario.uav.range == file_range
-    assert out.read_text().startswith("# Imported by `dessim import")
+    assert out.read_text().startswith("# Command: `dessim import")
 
 
 @needs_instances
@@ -116,7 +116,7 @@ def test_range_and_set_override_the_file(tmp_path: Path) -> None:
     assert scenario.uav.range == 12.0
     assert scenario.carrier.unload == "per_uav"
     assert scenario.uav.speed == 2.0
-    assert "--range" in comment
+    assert "from the range argument" in comment and "override uav.speed=2" in comment
     default, _ = import_scenario("tspd", path)
     # drone cost 0.5 per distance against the truck's 1.0: twice the carrier's v_max
     assert default.uav.speed == 2 * DEFAULTS["carrier"]["max_speed"]
@@ -127,7 +127,7 @@ def test_range_and_set_override_the_file(tmp_path: Path) -> None:
 def test_missing_range_is_asked_for(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     path = INSTANCES / "cetsp_behdani" / "tp-10-0"
     assert main(["import", "behdani", str(path), "-o", str(tmp_path / "s.yaml")]) == 2
-    assert "pass --range R" in capsys.readouterr().err
+    assert "error: --range: required: " in capsys.readouterr().err
 
 
 def test_both_depot_comment_styles(tmp_path: Path) -> None:

@@ -1,10 +1,15 @@
-"""The ``dessim`` command line: a thin layer over the library.
+"""The ``dessim`` command line: the top layer, and the only code that knows flag names.
 
 Exit status: 0 success, 2 bad input (usage, an invalid file, an infeasible
-scenario) with one readable line on stderr and no traceback, 1 an internal
-error. Each group of subcommands lives in its own module with a
-``register(subparsers)`` function; this module only wires them and maps errors
-to exit codes.
+scenario, a file that ``init`` would overwrite) with one readable line on stderr
+and no traceback, 1 an internal error. Each group of subcommands lives in its
+own module with a ``register(subparsers)`` function; this module only wires
+them, owns the shared options and maps errors to exit codes. The library raises
+:class:`~dessim.errors.InputError` naming its arguments (``overrides``,
+``workers``); :data:`FLAGS` turns those names into the flags that set them.
+
+Starting is cheap: the subcommand modules import the library inside their
+handlers, so ``dessim --help`` loads neither numpy's heavy friends nor SimPy.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ import os
 import sys
 import traceback
 from collections.abc import Sequence
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from dessim.errors import InputError
 
@@ -36,6 +41,7 @@ FLAGS: dict[str, str] = {
     "force": "--force",
     "range": "--range",
     "seed": "--seed",
+    "noise": "--noise",
 }
 
 
@@ -46,10 +52,11 @@ def error_line(error: InputError) -> str:
 
 #: Modules that add subcommands, in the order ``dessim --help`` lists them.
 COMMAND_MODULES: tuple[str, ...] = (
-    "dessim.commands.mission",
-    "dessim.commands.importing",
-    "dessim.commands.trace",
-    "studies.commands",
+    "dessim.cli.mission",
+    "dessim.cli.importing",
+    "dessim.cli.trace",
+    "dessim.cli.study",
+    "dessim.cli.init",
 )
 
 
@@ -62,14 +69,38 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message} (see {self.prog} --help)")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from dessim import __version__
+class _VersionAction(argparse.Action):
+    """``--version``: reads the installed version only when asked."""
 
+    def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: Any) -> None:
+        super().__init__(option_strings, dest, nargs=0, help="show the version and exit")
+
+    def __call__(self, parser: argparse.ArgumentParser, *args: Any, **kwargs: Any) -> NoReturn:
+        from dessim import __version__
+
+        print(f"dessim {__version__}")
+        parser.exit()
+
+
+def add_set_option(parser: argparse.ArgumentParser) -> None:
+    """``--set KEY=VALUE`` (repeatable): override a scenario value by its dotted path."""
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario value by its dotted path, e.g. uav.range=15 (repeatable)",
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand registered."""
     parser = _Parser(
         prog="dessim",
         description="Plan, simulate and study carrier-robot deployment of energy-constrained UAVs.",
     )
-    parser.add_argument("--version", action="version", version=f"dessim {__version__}")
+    parser.add_argument("--version", action=_VersionAction)
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     subparsers.required = True
     for name in COMMAND_MODULES:
@@ -102,7 +133,3 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             print("(set DESSIM_DEBUG=1 for the traceback)", file=sys.stderr)
         return 1
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,4 +1,8 @@
-"""``dessim plan``, ``simulate``, ``planners`` and ``validate``: one mission at a time."""
+"""``dessim plan``, ``simulate``, ``planners`` and ``validate``: one mission at a time.
+
+Times are printed in seconds, distances in metres. The library is imported inside
+each handler, so registering these commands costs nothing at start-up.
+"""
 
 from __future__ import annotations
 
@@ -7,26 +11,15 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from dessim.boundary import load_yaml_mapping, parse_assignment
-from dessim.commands import add_set_option
+from dessim.cli import add_set_option
 from dessim.errors import InputError
-from dessim.noise import NO_NOISE, draw_factors, load_noise, noise_from_mapping
-from dessim.plan import (
-    Plan,
-    PlanningResult,
-    check_plan,
-    flights_out_of_range,
-    load_plan,
-    load_plan_file,
-    save_plan,
-)
-from dessim.scenario import Scenario
-from dessim.scenario_file import load_scenario, scenario_from_mapping
-from dessim.simulation import Outcome, simulate
+
+if TYPE_CHECKING:
+    from dessim.plan import Plan, PlanningResult
+    from dessim.scenario import Scenario
+    from dessim.simulation import Outcome
 
 DEFAULT_PLANNER = "lee2016"
 
@@ -54,7 +47,9 @@ def _add_planner_options(parser: argparse.ArgumentParser, default: str | None) -
 
 
 def _planner_params(texts: list[str]) -> dict[str, Any]:
-    return dict(parse_assignment(text, "--param") for text in texts)
+    from dessim.boundary import parse_assignment
+
+    return dict(parse_assignment(text, "params") for text in texts)
 
 
 def _make_plan(scenario: Scenario, planner: str, params: list[str]) -> PlanningResult:
@@ -70,6 +65,9 @@ def _plot(scenario: Scenario, plan: Plan, path: str) -> None:
 
 
 def run_plan(args: argparse.Namespace) -> int:
+    from dessim.plan import save_plan
+    from dessim.scenario_file import load_scenario
+
     scenario = load_scenario(args.scenario, args.overrides)
     result = _make_plan(scenario, args.planner, args.params)
     plan, predicted = result.plan, result.prediction
@@ -99,9 +97,10 @@ def resolve_plan(args: argparse.Namespace, scenario: Scenario) -> PlanningResult
     reported as a warning and replaced.
     """
     if args.plan and args.planner:
-        raise InputError("--plan", "give either --plan or --planner, not both")
+        raise InputError("plan", "give either --plan or --planner, not both")
     if not args.plan:
         return _make_plan(scenario, args.planner or DEFAULT_PLANNER, args.params)
+    from dessim.plan import PlanningResult, check_plan, flights_out_of_range, load_plan_file
     from planners import predict
 
     stored = load_plan_file(args.plan)
@@ -159,16 +158,16 @@ def _print_outcome(outcome: Outcome, plan: Plan) -> None:
 
 
 def run_simulate(args: argparse.Namespace) -> int:
+    from dessim.api import run_factors
+    from dessim.noise import NO_NOISE, load_noise
+    from dessim.scenario_file import load_scenario
+    from dessim.simulation import simulate
+
     scenario = load_scenario(args.scenario, args.overrides)
     noise = load_noise(args.noise) if args.noise else NO_NOISE
     result = resolve_plan(args, scenario)
     plan = result.plan
-    rng = np.random.default_rng(args.seed)
-    factors = (
-        None
-        if noise.is_deterministic and noise == NO_NOISE
-        else draw_factors(noise, rng, scenario.task_count)
-    )
+    factors = run_factors(noise, args.seed, scenario.task_count)
     observers = []
     trace = None
     if args.trace:
@@ -210,6 +209,11 @@ def run_planners(args: argparse.Namespace) -> int:
 
 
 def _validate(path: Path) -> str:
+    from dessim.boundary import load_yaml_mapping
+    from dessim.noise import noise_from_mapping
+    from dessim.plan import load_plan
+    from dessim.scenario_file import scenario_from_mapping
+
     if path.suffix == ".json":
         plan = load_plan(path)
         return f"valid plan ({plan.planner}, {len(plan.stops)} stops, {len(plan.task_order)} tasks)"

@@ -1,19 +1,39 @@
-"""``dessim import FORMAT FILE -o scenario.yaml``: public benchmark instances as scenarios."""
+"""``dessim import FORMAT FILE -o scenario.yaml``: public benchmark instances as scenarios.
+
+The scenario file starts with comments saying where each value came from,
+headed by the command that wrote it. Coordinates are metres.
+"""
 
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 from typing import Any
 
-from dessim.commands import add_set_option
+from dessim.cli import add_set_option
 from dessim.errors import InputError
-from dessim.importers import FORMATS, import_scenario
-from dessim.scenario_file import dump_scenario
+
+#: The instance formats (``dessim.importers.FORMATS``, repeated so that ``--help``
+#: needs no import of the library; tests/cli checks that they agree).
+FORMATS: tuple[str, ...] = ("cetsp", "behdani", "tspd")
+
+
+def _command(args: argparse.Namespace) -> str:
+    words = ["dessim", "import", args.format, args.file, "-o", args.output]
+    if args.range is not None:
+        words += ["--range", f"{args.range:g}"]
+    for text in args.overrides:
+        words += ["--set", text]
+    return shlex.join(words)
 
 
 def run_import(args: argparse.Namespace) -> int:
+    from dessim.importers import import_scenario
+    from dessim.scenario_file import dump_scenario
+
     scenario, comment = import_scenario(args.format, args.file, args.range, args.overrides)
+    comment = f"Command: `{_command(args)}`\n{comment}"
     try:
         dump_scenario(scenario, args.output, comment)
     except OSError as error:

@@ -1,4 +1,8 @@
-"""``dessim study`` and ``dessim report``: a thin command line over :mod:`studies.runner`."""
+"""``dessim study`` and ``dessim report``: a thin command line over the :mod:`studies` package.
+
+A study runs planners × sweep cells × replications and writes its results
+directory (runs, summary, plots, report); see docs/studies.md.
+"""
 
 from __future__ import annotations
 
