@@ -2,9 +2,10 @@
 
 Runs, in this order and side by side on this machine: plan quality, planning
 time against m, SimPy simulation cost and profile, the batch engine against
-SimPy, and study throughput. Every table of the document is generated from
-this run's measurements. Other scripts in ``benchmarks/`` (paper_fig7.py,
-trace_speed.py, …) belong to other issues and are not run here.
+SimPy, study throughput, and the start-up time of ``dessim --help``. Every
+table of the document is generated from this run's measurements. Other scripts
+in ``benchmarks/`` (paper_fig7.py, trace_speed.py, …) belong to other issues and
+are not run here.
 
 Usage: ``python -m benchmarks [--quick] [--only NAME ...] [--out PATH]``.
 """
@@ -31,6 +32,7 @@ BENCHMARKS: tuple[str, ...] = (
     "benchmarks.simulation_cost",
     "benchmarks.batch_speed",
     "benchmarks.study_throughput",
+    "benchmarks.startup",
 )
 DEFAULT_OUT = ROOT / "docs" / "benchmarks.md"
 QUICK_OUT = Path("/tmp/dessim-benchmarks-quick.md")

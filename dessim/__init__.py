@@ -71,7 +71,34 @@ _EXPORTS: dict[str, str] = {
     "simulate": "dessim.api",
 }
 
-__all__ = sorted(_EXPORTS)
+#: The same names as :data:`_EXPORTS` (tests/model/test_api.py checks).
+__all__ = [
+    "NO_NOISE",
+    "CarrierSpec",
+    "FactorDistribution",
+    "Factors",
+    "InputError",
+    "NoiseSpec",
+    "Outcome",
+    "Plan",
+    "PlanningResult",
+    "Prediction",
+    "Scenario",
+    "Schedule",
+    "Stop",
+    "UAVSpec",
+    "__version__",
+    "draw_block",
+    "draw_factors",
+    "evaluate",
+    "load_noise",
+    "load_plan",
+    "load_scenario",
+    "make_plan",
+    "predict",
+    "save_plan",
+    "simulate",
+]
 
 
 def __getattr__(name: str) -> Any:

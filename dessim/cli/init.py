@@ -24,9 +24,7 @@ def run_init(args: argparse.Namespace) -> int:
         existing = [root / name for name in example_files() if (root / name).exists()]
         if existing:
             more = f" (and {len(existing) - 1} more)" if len(existing) > 1 else ""
-            raise InputError(
-                str(existing[0]), f"already exists{more}; add --force to overwrite"
-            )
+            raise InputError(str(existing[0]), f"already exists{more}; add --force to overwrite")
     written = write_examples(root, force=True)
     for path in written:
         print(path)

@@ -9,7 +9,6 @@ import pytest
 
 from dessim.cli import main
 from dessim.plan import load_plan_file
-from dessim.scenario_file import dump_scenario, load_scenario
 from tests.helpers import SCENARIOS
 
 
@@ -75,9 +74,8 @@ def test_planners_and_validate(fig7_path: Path, capsys: pytest.CaptureFixture[st
     assert "valid scenario 'paper-fig7' (6 tasks)" in out and "paper-fig3" in out
 
 
-def test_scenario_round_trip(tmp_path: Path, fig7_path: Path) -> None:
-    scenario = load_scenario(fig7_path, ["carrier.unload=per_uav", "uav.range=15"])
-    assert scenario.carrier.unload == "per_uav" and scenario.uav.range == 15.0
-    path = tmp_path / "copy.yaml"
-    dump_scenario(scenario, path, comment="copied")
-    assert load_scenario(path) == scenario
+def test_import_formats_match_the_library() -> None:
+    from dessim.cli.importing import FORMATS
+    from dessim.importers import FORMATS as LIBRARY
+
+    assert FORMATS == LIBRARY

@@ -95,3 +95,11 @@ def test_bad_noise_is_refused() -> None:
 def test_noise_spec_round_trip() -> None:
     assert noise_from_mapping(NOISE.to_dict(), "x") == NOISE
     assert NoiseSpec().is_deterministic and not NOISE.is_deterministic
+
+
+def test_the_truncation_constant_equals_scipys() -> None:
+    from scipy.special import ndtr
+
+    from dessim.noise import _PHI_TRUNCATION, TRUNCATION
+
+    assert float(ndtr(TRUNCATION)) == _PHI_TRUNCATION

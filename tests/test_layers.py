@@ -1,0 +1,53 @@
+"""The import contracts of pyproject.toml: complete, and `lint-imports` fails when one breaks."""
+
+from __future__ import annotations
+
+import pkgutil
+import shutil
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import dessim
+from tests.helpers import ROOT
+
+CONFIG = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]
+LINT_IMPORTS = Path(sys.executable).with_name("lint-imports")
+#: dessim's modules outside the model: the CLI and the facade (dessim/__init__.py).
+NOT_MODEL = {"dessim.cli", "dessim.__main__"}
+
+
+def _contract(name_start: str) -> dict[str, object]:
+    return next(c for c in CONFIG["contracts"] if c["name"].startswith(name_start))
+
+
+def test_every_model_module_is_under_the_model_contract() -> None:
+    modules = {f"dessim.{info.name}" for info in pkgutil.iter_modules(dessim.__path__)}
+    model = _contract("dessim's model")
+    assert set(model["source_modules"]) == modules - NOT_MODEL  # type: ignore[arg-type]
+
+
+def _lint(tmp_path: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [str(LINT_IMPORTS), "--config", str(tmp_path / "pyproject.toml"), "--no-cache"],
+        cwd=tmp_path,
+        env={"PYTHONPATH": str(tmp_path), "PATH": "/usr/bin:/bin"},
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+
+
+def test_a_forbidden_import_inside_a_function_breaks_the_lint(tmp_path: Path) -> None:
+    for package in ("dessim", "planners", "studies"):
+        shutil.copytree(ROOT / package, tmp_path / package, ignore=shutil.ignore_patterns("*.pyc"))
+    shutil.copy(ROOT / "pyproject.toml", tmp_path / "pyproject.toml")
+    clean = _lint(tmp_path)
+    assert clean.returncode == 0, clean.stdout + clean.stderr
+    module = tmp_path / "planners" / "nearest.py"
+    module.write_text(module.read_text() + "\n\ndef _sneaky() -> None:\n    import simpy  # noqa\n")
+    broken = _lint(tmp_path)
+    assert broken.returncode != 0
+    assert "planners never import SimPy" in broken.stdout
+    assert "BROKEN" in broken.stdout and "planners.nearest -> simpy" in broken.stdout
