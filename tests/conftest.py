@@ -1,4 +1,4 @@
-"""Session fixtures: the paper's scenarios, loaded once."""
+"""Session fixtures: the paper's scenarios, loaded once; the golden test counts as slow."""
 
 from __future__ import annotations
 
@@ -26,3 +26,11 @@ def fig7() -> Scenario:
 def fig3() -> Scenario:
     """The paper's Figure 3 mission (two tasks)."""
     return load_scenario(FIG3)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """tests/test_golden.py is slow (it replays every golden output) and must stay unchanged,
+    so its marker is added here rather than in the file: ``make test-fast`` skips it."""
+    for item in items:
+        if item.path.name == "test_golden.py":
+            item.add_marker(pytest.mark.slow)

@@ -34,6 +34,7 @@ def refine_plan(m: int, seed: int, unload: str = "per_stop") -> Plan:
     return make_plan(scenario, "refine", REFINE)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("m", "seed", "unload"), [(m, s, "per_stop") for m, s in SMALL] + [(5, 3, "per_uav")]
 )
@@ -50,6 +51,7 @@ def test_exact_is_never_worse_than_any_other_planner(m: int, seed: int, unload: 
     assert exact >= exact_plan(m, seed, unload).prediction.lower_bound - 1e-9
 
 
+@pytest.mark.slow
 def test_refine_is_within_one_percent_of_exact_on_average() -> None:
     gaps = [
         refine_plan(m, seed, "per_stop").prediction.makespan
@@ -116,6 +118,7 @@ def test_exact_bad_parameters_exit_2(param: str, capsys: pytest.CaptureFixture[s
     assert err.count("\n") == 1 and err.startswith("error: --param")
 
 
+@pytest.mark.slow
 def test_exact_with_margin_keeps_every_flight_within_the_reduced_range() -> None:
     scenario = random_scenario(4, 2, range_=40.0)
     margin = 0.2

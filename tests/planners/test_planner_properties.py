@@ -66,6 +66,7 @@ def check_properties(scenario: Scenario, name: str) -> None:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", [p for p in PLANNERS if p != "exact"])
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
@@ -73,6 +74,7 @@ def test_random_scenarios(name: str, data: st.DataObject) -> None:
     check_properties(data.draw(scenarios(max_tasks=7)), name)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", [p for p in PLANNERS if p == "exact"])
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
@@ -80,6 +82,7 @@ def test_random_scenarios_exact(name: str, data: st.DataObject) -> None:
     check_properties(data.draw(scenarios(max_tasks=EXACT_RANDOM_TASKS)), name)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", PLANNERS)
 @pytest.mark.parametrize(
     ("seed", "unload"), [(0, "per_stop"), (1, "per_uav"), (2, "per_stop"), (3, "per_uav")]
@@ -118,6 +121,7 @@ DEGENERATE: dict[str, Scenario] = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", PLANNERS)
 @pytest.mark.parametrize("case", sorted(DEGENERATE))
 def test_degenerate_geometry(name: str, case: str) -> None:
@@ -127,6 +131,7 @@ def test_degenerate_geometry(name: str, case: str) -> None:
     check_properties(scenario, name)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", PLANNERS)
 def test_margin_keeps_flights_inside_the_shorter_range(name: str) -> None:
     scenario = random_scenario(max_tasks(name, 8), 5, range_=32.0, height=20.0)

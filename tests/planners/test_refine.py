@@ -40,6 +40,7 @@ def all_flights_within(plan: Plan, scenario: Scenario, range_: float) -> bool:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "scenario",
     [
@@ -57,6 +58,7 @@ def test_refine_is_never_worse_than_its_start(scenario: Scenario) -> None:
     assert result.prediction.makespan == pytest.approx(evaluate(scenario, plan).makespan, abs=0)
 
 
+@pytest.mark.slow
 def test_refine_is_reproducible_with_an_iteration_limit() -> None:
     scenario = random_scenario(15, 11)
     first = make_plan(scenario, "refine", {"max_iterations": 60, "seed": 3}).plan
@@ -66,6 +68,7 @@ def test_refine_is_reproducible_with_an_iteration_limit() -> None:
     assert other_result.prediction.makespan <= start_makespan(scenario) + 1e-12
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("margin", [0.05, 0.2])
 def test_refine_with_margin_keeps_every_flight_within_the_reduced_range(margin: float) -> None:
     scenario = random_scenario(10, 2, range_=40.0)
@@ -75,6 +78,7 @@ def test_refine_with_margin_keeps_every_flight_within_the_reduced_range(margin: 
     assert plan.params["margin"] == margin
 
 
+@pytest.mark.slow
 def test_refine_handles_a_large_mission_within_its_iteration_budget() -> None:
     scenario = random_scenario(300, 1)
     result = make_plan(scenario, "refine", {"max_iterations": 20})
@@ -173,6 +177,7 @@ def test_retreat_stops_exactly_at_the_range() -> None:
     assert longest == pytest.approx(scenario.uav.range, rel=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("unload", ["per_stop", "per_uav"])
 def test_refine_splits_stops_of_tasks_at_one_ground_point(unload: str) -> None:
     # Splitting by the two farthest tasks must not leave an empty stop when all coincide.

@@ -32,6 +32,7 @@ small_sets = arrays(
 )
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(small_sets, st.tuples(st.floats(-100, 100), st.floats(-100, 100)))
 def test_small_paths_are_optimal(points: np.ndarray, start: tuple[float, float]) -> None:

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import pandas as pd
+import pytest
 
 from studies.grid import BLOCK_SIZE
 from studies.runner import run_study
@@ -39,6 +40,7 @@ def dessim(*args: str) -> list[str]:
     return [sys.executable, "-m", "dessim.cli", *args]
 
 
+@pytest.mark.slow
 def test_kill_9_then_resume_gives_the_rows_of_an_uninterrupted_run(tmp_path: Path) -> None:
     study_file = tmp_path / "killed.yaml"
     study_file.write_text(STUDY, encoding="utf-8")

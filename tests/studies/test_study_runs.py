@@ -57,6 +57,7 @@ def reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, pd.DataFr
     return out, pd.read_parquet(out / "runs.parquet").assign(_run=result.runs)
 
 
+@pytest.mark.slow
 def test_runs_hold_one_row_per_cell_planner_replication(
     reference: tuple[Path, pd.DataFrame],
 ) -> None:
@@ -75,6 +76,7 @@ def test_runs_hold_one_row_per_cell_planner_replication(
     pd.testing.assert_frame_equal(csv, runs.drop(columns="_run"), check_dtype=False)
 
 
+@pytest.mark.slow
 def test_one_and_two_workers_give_identical_runs(
     reference: tuple[Path, pd.DataFrame], tmp_path: Path
 ) -> None:
@@ -86,6 +88,7 @@ def test_one_and_two_workers_give_identical_runs(
     )
 
 
+@pytest.mark.slow
 def test_a_dask_cluster_gives_identical_runs(
     reference: tuple[Path, pd.DataFrame], tmp_path: Path
 ) -> None:
@@ -105,6 +108,7 @@ def test_a_dask_cluster_gives_identical_runs(
     )
 
 
+@pytest.mark.slow
 def test_replications_use_the_rows_of_their_block_for_every_planner(
     reference: tuple[Path, pd.DataFrame],
 ) -> None:
@@ -128,6 +132,7 @@ def test_replications_use_the_rows_of_their_block_for_every_planner(
             assert row["success"].item() == outcome.success
 
 
+@pytest.mark.slow
 def test_a_noiseless_study_reproduces_every_deterministic_makespan(tmp_path: Path) -> None:
     from planners import make_plan
 
@@ -147,6 +152,7 @@ def test_a_noiseless_study_reproduces_every_deterministic_makespan(tmp_path: Pat
             assert rows["success"].all() and (rows["failed_uavs"] == 0).all()
 
 
+@pytest.mark.slow
 def test_the_summary_agrees_with_statistics_recomputed_from_runs(
     reference: tuple[Path, pd.DataFrame],
 ) -> None:
@@ -178,6 +184,7 @@ def test_the_summary_agrees_with_statistics_recomputed_from_runs(
     assert summary["success_rate"].min() < 1.0
 
 
+@pytest.mark.slow
 def test_comparisons_are_paired_differences_from_the_first_planner(
     reference: tuple[Path, pd.DataFrame],
 ) -> None:
@@ -200,6 +207,7 @@ def test_comparisons_are_paired_differences_from_the_first_planner(
         )
 
 
+@pytest.mark.slow
 def test_the_report_is_built_from_stored_runs_and_links_existing_plots(
     reference: tuple[Path, pd.DataFrame], capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -219,6 +227,7 @@ def test_the_report_is_built_from_stored_runs_and_links_existing_plots(
         assert (out / image).is_file(), image
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(importlib.util.find_spec("dessim.trace") is None, reason="no dessim.trace")
 def test_traces_are_written_for_the_listed_replications(
     reference: tuple[Path, pd.DataFrame],
@@ -238,6 +247,7 @@ def test_traces_are_written_for_the_listed_replications(
     assert summary.statistics.message_count > 0
 
 
+@pytest.mark.slow
 def test_an_existing_directory_is_not_overwritten(
     reference: tuple[Path, pd.DataFrame], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -289,6 +299,7 @@ def batch_available() -> Iterator[None]:
     yield
 
 
+@pytest.mark.slow
 def test_the_batch_engine_agrees_with_simpy(
     batch_available: None, reference: tuple[Path, pd.DataFrame], tmp_path: Path
 ) -> None:

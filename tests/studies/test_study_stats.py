@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 from scipy.stats import binom
 
 from studies.runner import run_study
@@ -49,6 +50,7 @@ def test_the_wilson_interval_covers_a_proportion_at_about_95_percent() -> None:
         assert abs(coverage - 0.95) < 0.02, (p, coverage)
 
 
+@pytest.mark.slow
 def test_study_intervals_cover_the_known_mean_of_a_synthetic_case(tmp_path: Path) -> None:
     """One task, one stop and noise on τ only: the makespan is linear in the unload factor
     (mean 1), so the true mean makespan is the planned one. 200 cells of 30 replications

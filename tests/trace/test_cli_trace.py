@@ -18,6 +18,7 @@ from tests.helpers import FIG7
 from tests.trace.traces import Read
 
 
+@pytest.mark.slow
 def test_simulate_trace_then_inspect(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     trace = tmp_path / "run.mcap"
     args = ["simulate", str(FIG7), "--planner", "nearest", "--trace", str(trace), "--json"]

@@ -53,6 +53,7 @@ def test_failed_mission_picture(tmp_path: Path) -> None:
         figure.clear()
 
 
+@pytest.mark.slow
 def test_pictures(fig7_trace: tuple[Path, Outcome, Read], tmp_path: Path) -> None:
     path = fig7_trace[0]
     png = render_trace(path, tmp_path / "m.png", dpi=50)
@@ -79,6 +80,7 @@ def test_errors_name_the_arguments(fig7_trace: tuple[Path, Outcome, Read], tmp_p
     assert not list(tmp_path.iterdir())
 
 
+@pytest.mark.slow
 def test_render_leaves_the_backend_and_the_writer_alone(
     fig7_trace: tuple[Path, Outcome, Read], tmp_path: Path
 ) -> None:

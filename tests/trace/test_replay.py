@@ -141,6 +141,7 @@ def test_replay_is_pure_python() -> None:
     assert out.stdout.strip() == "[]"
 
 
+@pytest.mark.slow
 @settings(max_examples=10, deadline=None)
 @given(
     tasks=st.integers(min_value=1, max_value=6),
