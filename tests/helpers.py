@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
+from typing import Any
+
+import yaml
 
 from dessim.scenario import CarrierSpec, Scenario, UAVSpec
 
@@ -39,3 +43,18 @@ def make_scenario(
     )
     uav = UAVSpec(speed=speed, range=range_, battery=battery)  # type: ignore[arg-type]
     return Scenario("test", carrier, uav, tuple(tasks))
+
+
+def fig7_with(**changes: object) -> dict[str, Any]:
+    """The Fig. 7 scenario as a mapping with changes at ``a__b`` paths (None deletes)."""
+    data: dict[str, Any] = json.loads(json.dumps(yaml.safe_load(FIG7.read_text())))
+    for dotted, value in changes.items():
+        *parents, last = dotted.split("__")
+        node = data
+        for part in parents:
+            node = node[part]
+        if value is None:
+            del node[last]
+        else:
+            node[last] = value
+    return data

@@ -41,7 +41,6 @@ FLAGS: dict[str, str] = {
     "force": "--force",
     "range": "--range",
     "seed": "--seed",
-    "noise": "--noise",
 }
 
 

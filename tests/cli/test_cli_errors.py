@@ -11,24 +11,7 @@ import pytest
 import yaml
 
 from dessim.cli import main
-from tests.helpers import FIG7
-
-FIG7 = yaml.safe_load((FIG7).read_text())
-
-
-def fig7_with(**changes: object) -> dict:
-    """The Fig. 7 scenario as a mapping with dotted-path changes (None deletes)."""
-    data = json.loads(json.dumps(FIG7))
-    for dotted, value in changes.items():
-        *parents, last = dotted.split("__")
-        node = data
-        for part in parents:
-            node = node[part]
-        if value is None:
-            del node[last]
-        else:
-            node[last] = value
-    return data
+from tests.helpers import fig7_with
 
 
 def run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
@@ -46,25 +29,10 @@ def assert_refused(status: int, err: str, *fragments: str) -> None:
         assert fragment in lines[0], (fragment, lines[0])
 
 
+#: Two of the scenario refusals of tests/model/test_scenario_file.py, through the CLI.
 SCENARIO_CASES = {
-    "unknown key": (fig7_with(colour="red"), "colour: unknown key"),
     "misspelled key": (fig7_with(carrier__max_sped=3.0), "carrier.max_sped: unknown key"),
-    "missing key": (fig7_with(carrier__max_speed=None), "carrier.max_speed: missing required"),
-    "wrong type": (fig7_with(uav__speed="fast"), "uav.speed: input should be a valid number"),
-    "bool as int": (fig7_with(carrier__uavs=True), "carrier.uavs"),
     "nan": (fig7_with(uav__speed=float("nan")), "uav.speed: must be a finite number"),
-    "inf": (fig7_with(carrier__heading=float("inf")), "carrier.heading: must be a finite"),
-    "zero speed": (fig7_with(uav__speed=0), "uav.speed: input should be greater than 0"),
-    "negative rate": (fig7_with(carrier__turn_rate=-3.0), "carrier.turn_rate: input should be"),
-    "negative tau": (fig7_with(carrier__unload_time=-1), "carrier.unload_time"),
-    "bad unload": (fig7_with(carrier__unload="each"), "carrier.unload: input should be"),
-    "bad battery": (fig7_with(uav__battery="solar"), "uav.battery: input should be"),
-    "two coordinates": (fig7_with(tasks=[[1, 2], [3, 4, 5]]), "tasks: task 0 must be [x, y, z]"),
-    "negative z": (fig7_with(tasks=[[1, 2, -1]]), "tasks[0]: z = -1.0 < 0"),
-    "too few uavs": (fig7_with(carrier__uavs=3), "carrier.uavs: 3 UAVs are fewer than the 6"),
-    "above range": (fig7_with(tasks=[[0, 0, 1], [5, 5, 9]]), "tasks[1]: task 1 is 9.0 m high"),
-    "no tasks": (fig7_with(tasks=[]), "tasks: list should have at least 1 item"),
-    "start of three": (fig7_with(carrier__start=[0, 0, 0]), "carrier.start"),
 }
 
 

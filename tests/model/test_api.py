@@ -128,3 +128,11 @@ def test_simulate_refuses_a_plan_for_another_scenario() -> None:
     )
     with pytest.raises(InputError, match=r"^plan: "):
         dessim.simulate(fewer, plan)
+
+
+def test_simulate_is_seeded() -> None:
+    scenario = dessim.load_scenario(FIG7)
+    plan = dessim.make_plan(scenario, "nearest").plan
+    noise = NoiseSpec.from_dict(NOISE)
+    runs = [dessim.simulate(scenario, plan, noise=noise, seed=seed).makespan for seed in (1, 1, 2)]
+    assert runs[0] == runs[1] != runs[2]
