@@ -22,8 +22,11 @@ HEAVY = (
 
 PROBES = {
     "import dessim": "import dessim",
-    "dessim --help": (
-        "from dessim.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass"
+    # `python -m dessim --help`, with the modules it loaded printed after the help
+    "python -m dessim --help": (
+        "import runpy, sys\nsys.argv = ['dessim', '--help']\ntry:\n"
+        "    runpy.run_module('dessim', run_name='__main__', alter_sys=True)\n"
+        "except SystemExit:\n    pass"
     ),
     "import dessim.noise": "import dessim.noise",
 }

@@ -12,7 +12,6 @@ import os
 import shutil
 import subprocess
 import sys
-import venv
 from pathlib import Path
 
 import pytest
@@ -60,7 +59,7 @@ def test_wheel_installs_and_runs_outside_the_repository(tmp_path: Path) -> None:
     (wheel,) = dist.glob("dessim-*.whl")
 
     env_dir = tmp_path / "venv"
-    venv.create(env_dir, with_pip=True, system_site_packages=False)
+    _ok(_run([sys.executable, "-m", "venv", str(env_dir)], tmp_path))  # no system site-packages
     bin_dir = env_dir / "bin"
     _ok(_run([str(bin_dir / "python"), "-m", "pip", "install", "--quiet", str(wheel)], tmp_path))
 
