@@ -222,7 +222,7 @@ def _validate(path: Path) -> str:
         scenario = scenario_from_mapping(data, str(path))
         return f"valid scenario {scenario.name!r} ({scenario.task_count} tasks)"
     if {"planners", "replications", "sweep", "scenario"} & data.keys():
-        from studies.spec import load_study
+        from studies import load_study
 
         study = load_study(path)
         return f"valid study {study.name!r}"

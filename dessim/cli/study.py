@@ -11,8 +11,7 @@ from typing import Any
 
 
 def run_study_command(args: argparse.Namespace) -> int:
-    from studies.runner import run_study
-    from studies.spec import load_study
+    from studies import load_study, run_study
 
     spec = load_study(args.study)
     run_study(
@@ -27,9 +26,9 @@ def run_study_command(args: argparse.Namespace) -> int:
 
 
 def run_report_command(args: argparse.Namespace) -> int:
-    from studies.report import rebuild_report
+    from studies import rebuild_report
 
-    path = rebuild_report(args.directory, args.workers)
+    path = rebuild_report(args.directory, workers=args.workers)
     print(f"report written to {path}")
     return 0
 
@@ -50,7 +49,9 @@ def register(subparsers: Any) -> None:
     )
     study.add_argument("--resume", action="store_true", help="continue an interrupted study in DIR")
     study.add_argument(
-        "--force", action="store_true", help="delete the results already in DIR and start over"
+        "--force",
+        action="store_true",
+        help="start over: delete the files dessim wrote in DIR (its manifest lists them)",
     )
     study.set_defaults(handler=run_study_command)
 
