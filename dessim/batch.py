@@ -23,6 +23,7 @@ from dessim.kinematics import (
     drive_phases_array,
     flight_distance,
     flight_endurance_array,
+    unload_offsets_array,
     within_range_array,
 )
 from dessim.noise import FactorBlock
@@ -97,18 +98,13 @@ def evaluate_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockO
         # Same additions as schedule.evaluate: clock + turn + accelerate + cruise + decelerate.
         arrive = clock + leg.turn_time + ramp + cruise + ramp
         tasks = list(stop.tasks)
-        if per_stop:
-            offset = tau * block.unload[:, unload_index]
-            launch[:, tasks] = (arrive + offset)[:, None]
-            clock = arrive + offset
-            unload_index += 1
-        else:
-            count = len(tasks)
-            # cumsum accumulates left to right, like kinematics.unload_offsets.
-            offsets = np.cumsum(tau * block.unload[:, unload_index : unload_index + count], axis=1)
-            launch[:, tasks] = arrive[:, None] + offsets
-            clock = arrive + offsets[:, -1]
-            unload_index += count
+        count = 1 if per_stop else len(tasks)
+        offsets = unload_offsets_array(
+            carrier.unload, tau, block.unload[:, unload_index : unload_index + count]
+        )
+        launch[:, tasks] = arrive[:, None] + offsets
+        clock = arrive + offsets[:, -1]
+        unload_index += count
         for task in tasks:
             distance[task] = flight_distance(stop.position, scenario.tasks[task])
 

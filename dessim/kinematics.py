@@ -5,9 +5,20 @@ smallest angle to the bearing of p' - p at the turn rate ω_C (rad/s), then
 drives the straight line from rest to rest: accelerate at a_C (m/s²) to v_max
 (m/s), cruise, decelerate — or, when the leg is shorter than v_max²/a_C, a
 triangular profile that peaks below v_max. A zero-length leg takes no time and
-keeps the heading. UAVs fly straight at constant speed. The closed form
-(:mod:`dessim.schedule`), the SimPy model (:mod:`dessim.simulation`), the
-planners and the traces all call these functions, so they cannot disagree.
+keeps the heading. UAVs fly straight at constant speed from a ground stop
+(x, y, 0) to their task (x, y, z); a task is reachable from the ground disc of
+radius ρ = sqrt(d_max² − z²) around its projection. At a stop the carrier
+unloads for τ once (``per_stop``, the paper's eq. 1) or τ per UAV (``per_uav``,
+longest flight first). These are the terms of the paper's closed form, eq. (1)–(2):
+the closed form (:mod:`dessim.schedule`), the batch engine (:mod:`dessim.batch`),
+the SimPy model (:mod:`dessim.simulation`), the planners and the traces all call
+these functions, so they cannot disagree, and the named tolerances below are the
+only ones used to decide whether a flight fits the battery.
+
+Where a formula exists in scalar and vectorised form, the two give the same floats
+unless a docstring says otherwise (the flight distance: Python's ``**`` is ``pow``,
+numpy's a multiplication; the nominal unload offsets: k·τ rather than τ + … + τ).
+Units: metres, seconds, radians.
 """
 
 from __future__ import annotations
@@ -22,10 +33,31 @@ import numpy.typing as npt
 from dessim.scenario import Point2, Point3
 
 FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
 
-#: Relative slack when comparing a flight with the battery: a planner that puts a
-#: stop exactly at d_max must not fail on the last bit of a float.
+#: Relative tolerance that *accepts* a plan: a flight fits a range d_max when it is at
+#: most d_max·(1 + RANGE_TOLERANCE) (:func:`within_range`). A planner that puts a stop
+#: exactly at d_max must not fail on the last bit of a float. Used by the plan check
+#: (:func:`dessim.plan.flights_out_of_range`), the closed form, the SimPy model, the
+#: batch engine and the lower bound (which must hold for every accepted plan).
 RANGE_TOLERANCE = 1e-9
+
+#: Relative slack of the planners' own in-range decisions, a thousand times tighter
+#: than :data:`RANGE_TOLERANCE`, so that whatever a planner deems reachable the plan
+#: check accepts. Planners use it both ways: outwards when they *test* a planned flight
+#: (flight ≤ d_max·(1 + PLAN_SLACK): lee2016, tsp, the disc intersection of
+#: :func:`planners.geometry.nearest_point_in_discs`), inwards when they *place* a stop on
+#: the boundary of a reach disc (range d_max·(1 − PLAN_SLACK), or squared reach
+#: d_max²·(1 − PLAN_SLACK) − z²: refine, exact, :func:`planners.stop_positions.retreat`).
+PLAN_SLACK = 1e-12
+
+#: Relative inset, inside a task's reach disc, of the point refine aims at when it pulls
+#: a stop towards a task joining it (``planners.refine.RouteSearch.joined_position``).
+#: Deliberately coarser than :data:`PLAN_SLACK`: the aimed-at point is then moved again
+#: (:func:`planners.stop_positions.retreat`) and must still pass the slack-free disc test,
+#: so it keeps a margin of about a nanometre per metre of radius. A different value from
+#: PLAN_SLACK for a reason, not by accident; it steers the search, so it stays as it was.
+REACH_INSET = 1e-9
 
 
 def wrap_angle(angle: float) -> float:
@@ -185,21 +217,62 @@ def carrier_leg(
     )
 
 
-def carrier_move_time(
-    start: Point2,
-    end: Point2,
-    heading: float,
-    max_speed: float,
-    acceleration: float,
-    turn_rate: float,
-) -> float:
-    """Turn plus drive time of a leg (what planners optimise)."""
-    return carrier_leg(start, end, heading, max_speed, acceleration, turn_rate).duration
-
-
 def flight_distance(stop: Point2, task: Point3) -> float:
     """Length of the straight flight from a ground stop (x, y, 0) to a 3D task."""
     return math.sqrt((task[0] - stop[0]) ** 2 + (task[1] - stop[1]) ** 2 + task[2] ** 2)
+
+
+def flight_distances(stops: FloatArray, tasks: FloatArray) -> FloatArray:
+    """Vectorised flight lengths (m): ground stop(s) (…, 2) to 3D task(s) (…, 3), broadcast.
+
+    The same formula as :func:`flight_distance`; numpy squares by multiplication where
+    Python's ``**`` calls ``pow``, so the two can differ in the last bit (about one input
+    in a thousand). Each caller keeps the form it always used: the closed form and the
+    plan check the scalar one, planners and make_plan this one.
+    """
+    return np.asarray(np.sqrt(squared_flight_distances(stops, tasks)))
+
+
+def squared_flight_distances(stops: FloatArray, tasks: FloatArray) -> FloatArray:
+    """Squared flight lengths (m²), the radicand of :func:`flight_distances`."""
+    s = np.asarray(stops, dtype=float)
+    t = np.asarray(tasks, dtype=float)
+    return np.asarray((t[..., 0] - s[..., 0]) ** 2 + (t[..., 1] - s[..., 1]) ** 2 + t[..., 2] ** 2)
+
+
+def longest_flight_first(tasks: Sequence[int] | IntArray, flights: FloatArray) -> list[int]:
+    """Tasks in unloading order: longest flight first, ties by task index.
+
+    Under ``per_uav`` unloading the k-th UAV launches k unloads after the arrival, so
+    launching the longest flight first minimises the stop's latest arrival
+    max_k (k·τ + flight_k / v_R) (exchange argument: moving a longer flight earlier
+    never delays the latest arrival). ``planners.api.make_plan`` applies it to every
+    planner's stops under per_uav; under per_stop all UAVs launch together and the
+    order is the planner's.
+    """
+    members = np.asarray(tasks, dtype=np.int64)
+    return [int(t) for t in members[np.lexsort((members, -np.asarray(flights, dtype=float)))]]
+
+
+def reach_radius(height: float, range_: float) -> float:
+    """Ground radius ρ = sqrt(d_max² − z²) around a task's projection from which a UAV
+    with range ``range_`` (m) reaches the task at height ``height`` (0 if out of reach)."""
+    return math.sqrt(max(range_ * range_ - height * height, 0.0))
+
+
+def squared_reach_radii(heights: FloatArray, range_: float, slack: float = 0.0) -> FloatArray:
+    """Vectorised ρ² = d_max²·(1 − slack) − z² (m²; negative when z is out of reach).
+
+    ``slack`` shrinks the squared range, e.g. :data:`PLAN_SLACK` to place a stop safely
+    inside every reach disc; with slack 0 it is exactly the radicand of
+    :func:`reach_radius`.
+    """
+    return np.asarray(range_ * range_ * (1.0 - slack) - np.asarray(heights, dtype=float) ** 2)
+
+
+def reach_radii(heights: FloatArray, range_: float, slack: float = 0.0) -> FloatArray:
+    """Vectorised :func:`reach_radius` (the same floats with slack 0), clipped at 0."""
+    return np.asarray(np.sqrt(np.maximum(squared_reach_radii(heights, range_, slack), 0.0)))
 
 
 def flight_position(stop: Point2, task: Point3, travelled: float) -> Point3:
@@ -273,3 +346,36 @@ def unload_offsets(
         elapsed += tau * factor
         offsets.append(elapsed)
     return offsets
+
+
+def unload_offsets_array(unload_mode: str, tau: float, tau_factors: FloatArray) -> FloatArray:
+    """Vectorised :func:`unload_offsets` over replications (the batch engine), same floats.
+
+    ``tau_factors`` is (B, k): per_uav, one factor per UAV of the stop, accumulated left
+    to right like the scalar loop; per_stop, column 0 is the stop's one factor and every
+    UAV launches at τ·f. Returns (B, k) launch offsets (s) under per_uav, (B, 1) under
+    per_stop (it broadcasts over the stop's UAVs).
+    """
+    factors = np.asarray(tau_factors, dtype=float)
+    if unload_mode == "per_stop":
+        return np.asarray((tau * factors[:, 0])[:, None])
+    return np.asarray(np.cumsum(tau * factors, axis=1))
+
+
+def nominal_unload_offsets(unload_mode: str, tau: float, uav_count: int) -> FloatArray:
+    """Noise-free launch offsets as the planners compute them: τ (per_stop) or k·τ (per_uav).
+
+    :func:`unload_offsets` with unit factors sums τ + … + τ; k·τ is the same number
+    whenever τ·k is exact (τ = 1 s or 4 s, say) and otherwise within k ulp. The planners'
+    route kernel (:func:`planners.stop_positions.route_times`) has always used k·τ and
+    its search decisions depend on those bits, so both forms stay, here, side by side.
+    """
+    if unload_mode == "per_stop":
+        return np.full(uav_count, tau)
+    return np.asarray(tau * np.arange(1, uav_count + 1, dtype=float))
+
+
+def unload_duration(unload_mode: str, tau: float, uav_count: int) -> float:
+    """How long the carrier stays at a stop (s): one τ (per_stop, eq. 1) or k·τ (per_uav),
+    the last of :func:`nominal_unload_offsets`."""
+    return tau if unload_mode == "per_stop" else tau * uav_count

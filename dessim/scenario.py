@@ -9,7 +9,6 @@ is a point (x, y, z) with z ≥ 0. The types here are frozen and already valid;
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Literal
@@ -71,11 +70,6 @@ class Scenario:
         array = np.array(self.tasks, dtype=float).reshape(-1, 3)
         array.setflags(write=False)
         return array
-
-    def reach_radius(self, task: int) -> float:
-        """Ground radius around the task's projection from which a UAV reaches it."""
-        z = self.tasks[task][2]
-        return math.sqrt(max(self.uav.range**2 - z**2, 0.0))
 
     def with_range(self, new_range: float) -> Scenario:
         """The same scenario with another UAV range (used for planning margins)."""

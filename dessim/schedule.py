@@ -184,8 +184,3 @@ def evaluate(scenario: Scenario, plan: Plan, factors: Factors | None = None) -> 
         carrier_distance=sum(leg.distance for leg in legs),
         success=all(u.arrival is not None for u in uavs),
     )
-
-
-def makespan(scenario: Scenario, plan: Plan) -> float:
-    """The noiseless makespan of a plan (what planners minimise)."""
-    return evaluate(scenario, plan).makespan

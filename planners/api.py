@@ -2,7 +2,9 @@
 
 :func:`make_plan` is the single place that validates parameters, applies the
 planning margin (an effective range of d_max·(1 − margin)), times the planner,
-checks that every task is served once and every flight is within range, and
+puts each stop's UAVs in unloading order (longest flight first under per_uav, for
+every planner, third-party ones included), checks that every task is served once
+and every flight is within range (``dessim.kinematics.RANGE_TOLERANCE``), and
 returns the plan in a :class:`dessim.plan.PlanningResult` with its prediction
 (the closed-form makespan, carrier distance and the lower bound) and statistics.
 """
@@ -13,7 +15,11 @@ import time
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+import numpy.typing as npt
+
 from dessim.errors import InputError
+from dessim.kinematics import flight_distances, longest_flight_first
 from dessim.plan import (
     Plan,
     PlanningResult,
@@ -58,24 +64,48 @@ def finish_plan(
     return PlanningResult(draft, predict(scenario, draft), stats)
 
 
+def unloading_order(scenario: Scenario, stops: list[Stop]) -> list[Stop]:
+    """The stops with their tasks in unloading order: under per_uav longest flight first
+    (:func:`dessim.kinematics.longest_flight_first`), under per_stop as the planner gave
+    them (every UAV of a stop launches together, so the order changes no time)."""
+    if scenario.carrier.unload == "per_stop":
+        return stops
+    ordered = []
+    for stop in stops:
+        flights = flight_distances(np.asarray(stop.position, dtype=float), _tasks(scenario, stop))
+        ordered.append(Stop(stop.position, tuple(longest_flight_first(stop.tasks, flights))))
+    return ordered
+
+
+def _tasks(scenario: Scenario, stop: Stop) -> npt.NDArray[np.float64]:
+    """The task array rows of a stop; an index out of range is left to the plan check."""
+    valid = [t if 0 <= t < scenario.task_count else 0 for t in stop.tasks]
+    return scenario.task_array[valid]
+
+
 def make_plan(
     scenario: Scenario,
     planner: str,
-    params: Mapping[str, Any] | None = None,
-    source: str = "--param",
+    params: Mapping[str, Any] | PlannerParams | None = None,
 ) -> PlanningResult:
-    """Plan ``scenario`` with the named planner and raw parameter values."""
+    """Plan ``scenario`` with the named planner and its parameters (a mapping of raw
+    values, or an instance of the planner's ``Params``).
+
+    Bad input is an :class:`~dessim.errors.InputError` naming the argument: ``planner``
+    for an unknown name, ``params`` (with the field) for a bad parameter or a margin
+    that puts a task out of reach.
+    """
     implementation = get_planner(planner)
-    typed = build_params(implementation, params or {}, source)
+    typed = build_params(implementation, params if params is not None else {}, "params")
     effective = scenario.with_range(scenario.uav.range * (1.0 - typed.margin))
     for index, task in enumerate(effective.tasks):
         if task[2] > effective.uav.range:
             raise InputError(
-                source,
+                "params",
                 f"task {index} ({task[2]} m high) is out of reach with margin {typed.margin}",
                 ["margin"],
             )
     started = time.perf_counter()
     stops = implementation.stops(effective, typed)
     seconds = time.perf_counter() - started
-    return finish_plan(scenario, planner, typed, stops, seconds)
+    return finish_plan(scenario, planner, typed, unloading_order(scenario, stops), seconds)

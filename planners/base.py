@@ -2,7 +2,10 @@
 
 A planner is a small class with a ``name``, a one-line ``description``, a
 frozen dataclass of typed parameters (``Params``, a subclass of
-:class:`PlannerParams`) and a ``stops(scenario, params)`` method. Planners work
+:class:`PlannerParams`) and a ``stops(scenario, params)`` method that returns the
+carrier's stops (ground points, metres) in visiting order. Parameter values are
+validated by pydantic, strictly, like every input file (:func:`build_params`); the
+dataclass's ``__post_init__`` checks ranges by raising ``ValueError``. Planners work
 on the closed-form kinematics only; they never import SimPy. The common work —
 validating parameters, the planning margin, timing, closed-form prediction,
 lower bound and the checks that every task is served once within range — is
@@ -16,6 +19,8 @@ import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar, Protocol
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 
 from dessim.errors import InputError
 from dessim.plan import Stop
@@ -45,52 +50,85 @@ class Planner(Protocol):
     Params: ClassVar[type[PlannerParams]]
 
     def stops(self, scenario: Scenario, params: Any) -> list[Stop]:
-        """Stops in visiting order; tasks in unloading order. ``scenario`` already has
-        the margin applied to its range."""
+        """Stops in visiting order, each with its tasks. ``scenario`` already has the
+        margin applied to its range. Under per_uav unloading ``make_plan`` puts each
+        stop's tasks longest flight first; under per_stop it keeps the planner's order."""
         ...
 
 
-def _coerce(value: Any, annotation: Any) -> Any:
-    """Check one parameter value against its annotation (ints widen to floats)."""
+def _expected(annotation: Any) -> str:
+    """What a parameter of this annotation must be, in words (for the error message)."""
     kinds = typing.get_args(annotation) or (annotation,)
-    if type(None) in kinds and value is None:
-        return None
     if typing.get_origin(annotation) is typing.Literal:
-        if value in kinds:
-            return value
-        raise TypeError(f"must be one of {', '.join(map(repr, kinds))}")
+        return f"one of {', '.join(map(repr, kinds))}"
     if bool in kinds:
-        if isinstance(value, bool):
-            return value
-        raise TypeError("must be true or false")
-    if int in kinds and isinstance(value, int) and not isinstance(value, bool):
-        return value
-    if float in kinds and isinstance(value, int | float) and not isinstance(value, bool):
-        return float(value)
-    if str in kinds and isinstance(value, str):
-        return value
-    names = " or ".join(getattr(k, "__name__", str(k)) for k in kinds if k is not type(None))
-    raise TypeError(f"must be {names}")
+        return "true or false"
+    return " or ".join(getattr(k, "__name__", str(k)) for k in kinds if k is not type(None))
+
+
+_VALIDATORS: dict[type[PlannerParams], type[BaseModel]] = {}
+
+
+def _validator(params_type: type[PlannerParams]) -> type[BaseModel]:
+    """A strict pydantic model of a ``Params`` dataclass: its fields, types and defaults.
+
+    Strict as the file layer is (:mod:`dessim.boundary`): no string is read as a number
+    and no bool as an int; an int widens to a float, and unknown keys are refused.
+    """
+    if params_type in _VALIDATORS:
+        return _VALIDATORS[params_type]
+    hints = typing.get_type_hints(params_type)
+    definitions: dict[str, Any] = {}
+    for f in dataclasses.fields(params_type):
+        if f.default is not dataclasses.MISSING:
+            definitions[f.name] = (hints[f.name], f.default)
+        elif f.default_factory is not dataclasses.MISSING:
+            definitions[f.name] = (hints[f.name], Field(default_factory=f.default_factory))
+        else:
+            definitions[f.name] = (hints[f.name], ...)
+    model: type[BaseModel] = create_model(
+        f"{params_type.__name__}Model",
+        __config__=ConfigDict(strict=True, extra="forbid"),
+        **definitions,
+    )
+    _VALIDATORS[params_type] = model
+    return model
 
 
 def build_params(
-    planner: type[Planner] | Planner, values: Mapping[str, Any], source: str = "--param"
+    planner: type[Planner] | Planner,
+    values: Mapping[str, Any] | PlannerParams,
+    source: str = "params",
 ) -> PlannerParams:
-    """Validate raw parameter values (from the CLI or a study file) into ``Params``."""
+    """Validate parameter values (a mapping, or a ``Params`` instance) into ``Params``.
+
+    Types are checked by pydantic (:func:`_validator`); ranges by the dataclass's own
+    ``__post_init__``. Bad values are an :class:`InputError` of ``source`` (the argument
+    name ``params`` by default, a file path for a study) naming the field.
+    """
     params_type = planner.Params
-    hints = typing.get_type_hints(params_type)
-    fields = {f.name for f in dataclasses.fields(params_type)}
-    checked: dict[str, Any] = {}
-    for key, value in values.items():
-        if key not in fields:
-            known = ", ".join(sorted(fields))
-            raise InputError(source, f"unknown parameter of {planner.name} (known: {known})", [key])
-        try:
-            checked[key] = _coerce(value, hints[key])
-        except TypeError as error:
-            raise InputError(source, f"{error} (got {value!r})", [key]) from None
+    if isinstance(values, PlannerParams):
+        if not isinstance(values, params_type):
+            raise InputError(
+                source,
+                f"{type(values).__name__} is not the parameters of {planner.name} "
+                f"(expected {params_type.__name__})",
+            )
+        values = dataclasses.asdict(values)
     try:
-        return params_type(**checked)
+        model = _validator(params_type).model_validate(dict(values))
+    except ValidationError as error:
+        first = error.errors()[0]
+        key = str(first["loc"][0]) if first["loc"] else ""
+        if first["type"] == "extra_forbidden":
+            known = ", ".join(sorted(f.name for f in dataclasses.fields(params_type)))
+            raise InputError(
+                source, f"unknown parameter of {planner.name} (known: {known})", [key]
+            ) from None
+        expected = _expected(typing.get_type_hints(params_type)[key])
+        raise InputError(source, f"must be {expected} (got {values[key]!r})", [key]) from None
+    try:
+        return params_type(**{key: getattr(model, key) for key in values})
     except ValueError as error:
         raise InputError(source, str(error)) from None
 

@@ -57,7 +57,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
 
-from dessim.kinematics import RANGE_TOLERANCE, drive_time, drive_times
+from dessim.kinematics import RANGE_TOLERANCE, drive_time, drive_times, reach_radii, turn_angles
 from dessim.scenario import Scenario
 
 FloatArray = npt.NDArray[np.float64]
@@ -86,10 +86,10 @@ def task_lower_bounds(scenario: Scenario) -> FloatArray:
         dy = block[:, 1] - carrier.start[1]
         gap = np.hypot(dx, dy)
         z = block[:, 2]
-        radius = np.sqrt(np.maximum(_checked_range(scenario) ** 2 - z**2, 0.0))
+        radius = reach_radii(z, _checked_range(scenario))
         reach = np.minimum(gap, radius)
         bearing = np.arctan2(dy, dx)
-        theta = np.abs(np.remainder(bearing - carrier.heading + math.pi, math.tau) - math.pi)
+        theta = np.abs(turn_angles(np.asarray(carrier.heading), bearing))
         theta = np.where(gap > 0.0, theta, 0.0)
         edges = reach[:, None] * fractions[None, :]
         low, high = edges[:, :-1], edges[:, 1:]
@@ -116,7 +116,7 @@ def separated_tasks(scenario: Scenario, separation: float) -> npt.NDArray[np.int
     """
     tasks = np.asarray(scenario.task_array, dtype=float)
     ground = tasks[:, :2]
-    radius = np.sqrt(np.maximum(_checked_range(scenario) ** 2 - tasks[:, 2] ** 2, 0.0))
+    radius = reach_radii(tasks[:, 2], _checked_range(scenario))
     tree = cKDTree(ground)
     widest = float(radius.max())
     blocked = np.zeros(len(tasks), dtype=bool)
@@ -137,7 +137,7 @@ def separated_tasks_bound(scenario: Scenario) -> float:
     """The best separated-tasks bound over :data:`SEPARATIONS` (see the module docstring)."""
     carrier, uav = scenario.carrier, scenario.uav
     tasks = np.asarray(scenario.task_array, dtype=float)
-    radius = np.sqrt(np.maximum(_checked_range(scenario) ** 2 - tasks[:, 2] ** 2, 0.0))
+    radius = reach_radii(tasks[:, 2], _checked_range(scenario))
     gap = np.hypot(tasks[:, 0] - carrier.start[0], tasks[:, 1] - carrier.start[1])
     best = 0.0
     for factor in SEPARATIONS:

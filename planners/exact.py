@@ -6,7 +6,9 @@ stop at a time, and for each complete structure optimises the stop positions
 continuously (:func:`planners.stop_positions.optimise_route`, SLSQP from two
 start layouts). Branches are cut with a lower bound that holds for every
 completion of a partial structure (see :func:`ExactSearch.extend`), against an
-incumbent from ``refine``.
+incumbent from ``refine`` (started, like ``refine`` itself, from the best baseline of
+:mod:`planners.baselines`). Makespans are the closed form of eq. (1)–(2); seconds
+and metres.
 
 What it guarantees:
 
@@ -37,18 +39,13 @@ from typing import ClassVar
 import numpy as np
 
 from dessim.errors import InputError
-from dessim.kinematics import drive_time
+from dessim.kinematics import drive_time, reach_radii, unload_duration
 from dessim.plan import Stop
 from dessim.scenario import Scenario
 from planners.base import PlannerParams
+from planners.baselines import best_baseline, plan_makespan, stops_in_range
 from planners.bounds import task_lower_bound
-from planners.refine import (
-    RefineParams,
-    best_baseline,
-    plan_makespan,
-    refine_route,
-    stops_in_range,
-)
+from planners.refine import RefineParams, refine_route
 from planners.stop_positions import (
     FloatArray,
     Group,
@@ -56,13 +53,15 @@ from planners.stop_positions import (
     optimise_route,
     retreat,
     single_threaded,
-    unload_duration,
     unloading_order,
 )
 
 #: A structure whose first optimisation comes within this fraction of the incumbent is
 #: optimised again from a second start layout (the minimax points of its stops).
 SECOND_START_WITHIN = 0.05
+#: A branch is cut when its lower bound comes within this many seconds of the incumbent
+#: (a time tolerance of the search, not a range slack).
+PRUNE_TOLERANCE = 1e-9
 #: per_uav: most rounds of re-ordering a structure's UAVs and re-optimising its positions.
 ORDER_ROUNDS = 3
 
@@ -100,7 +99,7 @@ class ExactSearch:
         self.m = m
         xy, z = tasks[:, :2], tasks[:, 2]
         self.z = z
-        reach = np.sqrt(np.maximum(uav.range**2 - z**2, 0.0))
+        reach = reach_radii(z, uav.range)
         centre_gap = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
         # Least ground distance between any point that reaches task i and any that reaches j.
         self.disc_gap = np.maximum(centre_gap - reach[:, None] - reach[None, :], 0.0)
@@ -186,7 +185,7 @@ class ExactSearch:
             bound = max(finish, self.stop_finish_bound(mask, arrive))
             bound = max(bound, unloaded + float(self.task_bound[list(group)].max()))
             left = remaining & ~mask
-            stay = unload_duration(self.scenario, len(group))
+            stay = unload_duration(carrier.unload, carrier.unload_time, len(group))
             leave = arrive + stay
             if left:
                 rest = list(members(left))
@@ -195,7 +194,7 @@ class ExactSearch:
                 for r, g in zip(rest, gaps, strict=True):
                     reach_r = leave + drive_time(float(g), v_max, accel) + carrier.unload_time
                     bound = max(bound, reach_r + float(self.z[r]) / self.scenario.uav.speed)
-            if bound >= self.incumbent - 1e-9:
+            if bound >= self.incumbent - PRUNE_TOLERANCE:
                 self.pruned += 1
                 continue
             structure = [*prefix, mask]
@@ -255,7 +254,7 @@ class ExactPlanner:
         assert isinstance(params, ExactParams)
         if scenario.task_count > params.max_tasks:
             raise InputError(
-                "planner exact",
+                "params",
                 f"the scenario has {scenario.task_count} tasks, more than max_tasks="
                 f"{params.max_tasks} (the enumeration grows like the ordered Bell numbers; "
                 "use refine, or raise max_tasks)",

@@ -1,10 +1,10 @@
 """Geometry for planners: where a UAV can be launched, and the sphere bounding a cluster.
 
 A task (x, y, z) is reachable from every ground point within the reach radius
-ρ = sqrt(d_max² − z²) of its projection (x, y). A cluster of tasks is summarised
-by its minimum bounding sphere (the paper's eq. 7), computed exactly by Welzl's
-algorithm on the vertices of the convex hull (eq. 8–10 are the 2D case). Metres
-throughout.
+ρ = sqrt(d_max² − z²) of its projection (x, y) (:func:`dessim.kinematics.reach_radius`).
+A cluster of tasks is summarised by its minimum bounding sphere (the paper's
+eq. 7), computed exactly by Welzl's algorithm on the vertices of the convex hull
+(eq. 8–10 are the 2D case). Metres throughout.
 """
 
 from __future__ import annotations
@@ -16,19 +16,10 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial import ConvexHull, QhullError
 
+from dessim.kinematics import PLAN_SLACK, reach_radius
 from dessim.scenario import Point2, Point3
 
 FloatArray = npt.NDArray[np.float64]
-
-
-def reach_radius(task: Point3, range_: float) -> float:
-    """Ground radius around the task's projection from which it is within ``range_``."""
-    return math.sqrt(max(range_ * range_ - task[2] * task[2], 0.0))
-
-
-def reach_radii(tasks: FloatArray, range_: float) -> FloatArray:
-    """Reach radii of an (m, 3) task array."""
-    return np.asarray(np.sqrt(np.maximum(range_ * range_ - tasks[:, 2] ** 2, 0.0)), dtype=float)
 
 
 def nearest_reachable_point(origin: Point2, task: Point3, range_: float) -> Point2:
@@ -37,7 +28,7 @@ def nearest_reachable_point(origin: Point2, task: Point3, range_: float) -> Poin
     That is ``origin`` itself inside the reach disc, else the disc's boundary
     point on the segment towards the task's projection.
     """
-    radius = reach_radius(task, range_)
+    radius = reach_radius(task[2], range_)
     dx, dy = origin[0] - task[0], origin[1] - task[1]
     gap = math.hypot(dx, dy)
     if gap <= radius:
@@ -54,7 +45,9 @@ class Sphere:
 
 
 #: Relative and absolute slack of the containment test inside Welzl's algorithm,
-#: so rounding in a circumsphere does not make a boundary point "outside".
+#: so rounding in a circumsphere does not make a boundary point "outside". A geometric
+#: tolerance of the sphere construction, not a range slack (those live in
+#: :mod:`dessim.kinematics`).
 _INSIDE_RELATIVE = 1e-12
 _INSIDE_ABSOLUTE = 1e-12
 
@@ -226,7 +219,7 @@ def minimum_bounding_sphere(points: FloatArray) -> Sphere:
 
 
 def nearest_point_in_discs(
-    origin: Point2, centres: FloatArray, radii: FloatArray, slack: float = 1e-12
+    origin: Point2, centres: FloatArray, radii: FloatArray, slack: float = PLAN_SLACK
 ) -> Point2 | None:
     """The point of the intersection of discs nearest to ``origin``, or None if it is empty.
 

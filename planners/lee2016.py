@@ -21,7 +21,14 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import brentq, minimize_scalar
 
-from dessim.kinematics import carrier_leg, unload_offsets
+from dessim.kinematics import (
+    PLAN_SLACK,
+    carrier_leg,
+    flight_distances,
+    longest_flight_first,
+    squared_reach_radii,
+    unload_offsets,
+)
 from dessim.plan import Stop
 from dessim.scenario import Point2, Scenario
 from planners.base import PlannerParams
@@ -30,8 +37,6 @@ from planners.tour import open_path
 
 IntArray = npt.NDArray[np.intp]
 
-#: Slack of the in-range checks on planned flights, far inside kinematics.RANGE_TOLERANCE.
-PLAN_SLACK = 1e-12
 LLOYD_ITERATIONS = 20
 
 
@@ -142,8 +147,7 @@ def order_clusters(clusters: list[Cluster], start: Point2, order: str) -> list[C
 
 def farthest_flight(position: FloatArray, points: FloatArray) -> float:
     """Longest flight from the ground point ``position`` to any of ``points`` (metres)."""
-    gaps = points - np.array([position[0], position[1], 0.0])
-    return float(np.sqrt((gaps**2).sum(axis=1)).max())
+    return float(flight_distances(position, points).max())
 
 
 def deployment_point(
@@ -202,24 +206,13 @@ def entry_distance(
     the ray in an interval; the cluster centre's projection (s = length) lies in
     every disc, so the feasible part of the segment is [max of the entries, length].
     """
-    radii_sq = np.maximum(range_ * range_ - points[:, 2] ** 2, 0.0)
+    radii_sq = np.maximum(squared_reach_radii(points[:, 2], range_), 0.0)
     rel = origin - points[:, :2]
     b = rel @ direction
     c = (rel**2).sum(axis=1) - radii_sq
     disc = np.maximum(b * b - c, 0.0)
     entries = -b - np.sqrt(disc)
     return float(min(max(float(entries.max()), 0.0), length))
-
-
-def unload_order(position: FloatArray, points: FloatArray, members: IntArray) -> IntArray:
-    """Tasks of a stop in unloading order: farthest first (ties by index).
-
-    Under per_uav unloading the k-th UAV launches after k·τ; launching the longest
-    flight first minimises the stop's latest arrival (exchange argument). Under
-    per_stop all launch together and the order does not matter.
-    """
-    flights = np.sqrt(((points[:, :2] - position) ** 2).sum(axis=1) + points[:, 2] ** 2)
-    return members[np.lexsort((members, -flights))]
 
 
 @dataclass(frozen=True)
@@ -276,10 +269,15 @@ class Lee2016Planner:
     def _cluster_stops(
         cluster: Cluster, point: FloatArray, tasks: FloatArray, range_: float
     ) -> list[Stop]:
-        """The stop of a cluster, plus a stop directly below any task rounding left out."""
-        members = unload_order(point, tasks[cluster.tasks], cluster.tasks)
+        """The stop of a cluster, plus a stop directly below any task rounding left out.
+
+        Tasks are listed longest flight first in every unload mode (the paper's order,
+        docs/paper.md; under per_uav :func:`planners.api.make_plan` enforces it anyway).
+        """
+        order = longest_flight_first(cluster.tasks, flight_distances(point, tasks[cluster.tasks]))
+        members = np.asarray(order, dtype=np.intp)
         position = (float(point[0]), float(point[1]))
-        flights = np.sqrt(((tasks[members, :2] - point) ** 2).sum(axis=1) + tasks[members, 2] ** 2)
+        flights = flight_distances(point, tasks[members])
         inside = flights <= range_ * (1.0 + PLAN_SLACK)
         stops = [Stop(position, tuple(int(t) for t in members[inside]))] if inside.any() else []
         for task in members[~inside]:  # not reached in practice; never a flight beyond range
@@ -397,9 +395,7 @@ class Lee2016Planner:
     ) -> tuple[float, float]:
         """(latest UAV arrival, carrier departure) at a stop reached at ``arrive``."""
         carrier, uav = scenario.carrier, scenario.uav
-        flights = np.sort(
-            np.sqrt(((points[:, :2] - position) ** 2).sum(axis=1) + points[:, 2] ** 2)
-        )[::-1]
+        flights = np.sort(flight_distances(position, points))[::-1]
         offsets = unload_offsets(
             carrier.unload, len(flights), carrier.unload_time, [1.0] * len(flights)
         )

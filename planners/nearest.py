@@ -13,10 +13,11 @@ from typing import ClassVar
 
 import numpy as np
 
+from dessim.kinematics import reach_radii
 from dessim.plan import Stop
 from dessim.scenario import Point2, Scenario
 from planners.base import PlannerParams
-from planners.geometry import nearest_reachable_point, reach_radii
+from planners.geometry import nearest_reachable_point
 
 
 @dataclass(frozen=True)
@@ -33,7 +34,7 @@ class NearestPlanner:
 
     def stops(self, scenario: Scenario, params: PlannerParams) -> list[Stop]:
         tasks = scenario.task_array
-        radii = reach_radii(tasks, scenario.uav.range)
+        radii = reach_radii(tasks[:, 2], scenario.uav.range)
         left = np.ones(len(tasks), dtype=bool)
         position: Point2 = scenario.carrier.start
         stops = []

@@ -1,7 +1,8 @@
 """``refine``: local search on the true makespan, starting from the best baseline.
 
-The start is the best (noiseless makespan, eq. 2) of the registered baselines
-``lee2016``, ``tsp`` and ``nearest``. The search then changes the discrete
+The start is the best (noiseless makespan, eq. 2) of the baselines ``lee2016``,
+``tsp`` and ``nearest`` (:mod:`planners.baselines`, imported directly, not looked up
+in the registry). The search then changes the discrete
 structure — move a task to another stop, give a task its own stop, merge two
 stops, split a stop in two, move a stop elsewhere in the order (relocate), reverse
 a run of stops (2-opt) — and re-optimises the positions of the stops each move
@@ -26,17 +27,16 @@ from typing import ClassVar
 
 import numpy as np
 
-from dessim.kinematics import within_range
-from dessim.plan import Plan, Stop
+from dessim.kinematics import PLAN_SLACK, REACH_INSET, reach_radii
+from dessim.plan import Stop
 from dessim.scenario import Scenario
-from dessim.schedule import evaluate
 from planners.base import PlannerParams
+from planners.baselines import best_baseline, plan_makespan, stops_in_range
 from planners.geometry import nearest_reachable_point
 from planners.stop_positions import (
     Chain,
     FloatArray,
     Group,
-    flights,
     minimax_point,
     optimise_chain,
     optimise_route,
@@ -47,8 +47,6 @@ from planners.stop_positions import (
     unloading_order,
 )
 
-#: The baselines refine starts from, when registered.
-BASELINES = ("lee2016", "tsp", "nearest")
 #: Routes up to this many stops get a whole-route position optimisation first.
 WHOLE_ROUTE_STOPS = 12
 #: Most free stops in one window re-optimisation.
@@ -119,40 +117,6 @@ def route_to_stops(route: Route) -> list[Stop]:
     ]
 
 
-def plan_makespan(scenario: Scenario, stops: list[Stop]) -> float:
-    """The closed-form makespan (:func:`dessim.schedule.evaluate`), the one true score."""
-    return evaluate(scenario, Plan(scenario.name, "refine", tuple(stops))).makespan
-
-
-def stops_in_range(scenario: Scenario, stops: list[Stop]) -> bool:
-    return all(
-        within_range(float(d), scenario.uav.range)
-        for stop in stops
-        for d in flights(scenario, stop.tasks, stop.position)
-    )
-
-
-def best_baseline(scenario: Scenario) -> tuple[str, list[Stop]]:
-    """The registered baseline with the lowest makespan on ``scenario`` (margin applied)."""
-    from planners.registry import registry
-
-    planners = registry()
-    best: tuple[float, str, list[Stop]] | None = None
-    for name in BASELINES:
-        if name not in planners:
-            continue
-        planner = planners[name]
-        stops = planner().stops(scenario, planner.Params())
-        if not stops_in_range(scenario, stops):
-            continue
-        value = plan_makespan(scenario, stops)
-        if best is None or value < best[0]:
-            best = (value, name, stops)
-    if best is None:
-        raise RuntimeError("refine: no baseline planner produced a plan")
-    return best[1], best[2]
-
-
 class RouteSearch:
     """The local search state: the scenario, the current route and its score."""
 
@@ -160,9 +124,7 @@ class RouteSearch:
         self.scenario = scenario
         self.rng = rng
         self.xy = scenario.task_array[:, :2]
-        self.reach = np.sqrt(
-            np.maximum(scenario.uav.range**2 * (1.0 - 1e-12) - scenario.task_array[:, 2] ** 2, 0.0)
-        )
+        self.reach = reach_radii(scenario.task_array[:, 2], scenario.uav.range, PLAN_SLACK)
         self.gate = GATE
         self.current = route
         self.score = self.measure(route)
@@ -287,7 +249,7 @@ class RouteSearch:
             return position
         target = self.xy[task]
         gap = float(np.hypot(*(position - target)))
-        toward = target + (position - target) * (self.reach[task] * (1.0 - 1e-9) / gap)
+        toward = target + (position - target) * (self.reach[task] * (1.0 - REACH_INSET) / gap)
         moved = retreat(self.scenario, group, toward, position)
         return moved if self.reaches_task(task, moved) else None
 
@@ -361,7 +323,7 @@ class RouteSearch:
                 nearest_reachable_point(
                     (float(before[0]), float(before[1])),
                     self.scenario.tasks[task],
-                    self.scenario.uav.range * (1.0 - 1e-12),
+                    self.scenario.uav.range * (1.0 - PLAN_SLACK),
                 )
             )
             candidate = route.copy()
@@ -607,7 +569,7 @@ class RouteSearch:
                 nearest_reachable_point(
                     (float(before[0]), float(before[1])),
                     self.scenario.tasks[task],
-                    self.scenario.uav.range * (1.0 - 1e-12),
+                    self.scenario.uav.range * (1.0 - PLAN_SLACK),
                 )
             )
             option = route.copy()
@@ -658,7 +620,7 @@ class RouteSearch:
             nearest_reachable_point(
                 self.scenario.carrier.start,
                 self.scenario.tasks[first],
-                self.scenario.uav.range * (1.0 - 1e-12),
+                self.scenario.uav.range * (1.0 - PLAN_SLACK),
             )
         )
         route = Route([(first,)], point[None, :], np.zeros(1))

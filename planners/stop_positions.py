@@ -35,16 +35,24 @@ import numpy.typing as npt
 from scipy.optimize import minimize
 from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
 
-from dessim.kinematics import drive_time_slopes, drive_times, turn_angles
+from dessim.kinematics import (
+    PLAN_SLACK,
+    drive_time_slopes,
+    drive_times,
+    flight_distances,
+    longest_flight_first,
+    nominal_unload_offsets,
+    squared_flight_distances,
+    squared_reach_radii,
+    turn_angles,
+    unload_duration,
+)
 from dessim.scenario import Scenario
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 Group = tuple[int, ...]
 
-#: Stops are pulled into range with this relative slack on the squared reach, so that
-#: floating-point rounding never puts a flight beyond d_max.
-RANGE_SLACK = 1e-12
 #: A first stop this close (m) to the carrier's start is also tried exactly at the start.
 PIN_DISTANCE = 5.0
 
@@ -83,26 +91,13 @@ def flights(
     scenario: Scenario, group: Sequence[int], position: Sequence[float] | FloatArray
 ) -> FloatArray:
     """Flight distances (m) from a ground position to the tasks of a group."""
-    tasks = scenario.task_array[list(group)]
-    return np.asarray(
-        np.sqrt(
-            (tasks[:, 0] - position[0]) ** 2 + (tasks[:, 1] - position[1]) ** 2 + tasks[:, 2] ** 2
-        )
-    )
-
-
-def unload_duration(scenario: Scenario, group_size: int) -> float:
-    """How long the carrier stays at a stop: one τ (per_stop, eq. 1) or τ per UAV."""
-    tau = scenario.carrier.unload_time
-    return tau if scenario.carrier.unload == "per_stop" else tau * group_size
+    return flight_distances(np.asarray(position, dtype=float), scenario.task_array[list(group)])
 
 
 def launch_offsets(scenario: Scenario, group_size: int) -> FloatArray:
-    """Launch times after arrival, in unloading order (:func:`dessim.kinematics.unload_offsets`)."""
-    tau = scenario.carrier.unload_time
-    if scenario.carrier.unload == "per_stop":
-        return np.full(group_size, tau)
-    return np.asarray(tau * np.arange(1, group_size + 1, dtype=float))
+    """Launch times after arrival, in unloading order (nominal: τ or k·τ)."""
+    carrier = scenario.carrier
+    return nominal_unload_offsets(carrier.unload, carrier.unload_time, group_size)
 
 
 def stop_lateness(
@@ -116,17 +111,15 @@ def stop_lateness(
 def unloading_order(
     scenario: Scenario, group: Sequence[int], position: Sequence[float] | FloatArray
 ) -> Group:
-    """The group in its best unloading order at this position.
+    """The group in its best unloading order at this position, for the search's scores.
 
     per_stop: every UAV launches together, the order is immaterial (kept sorted).
-    per_uav: longest flight first, which minimises max_k (k·τ + flight_k / v_R)
-    (an exchange argument: swapping an adjacent pair out of that order never helps).
+    per_uav: :func:`dessim.kinematics.longest_flight_first`, the order
+    :func:`planners.api.make_plan` gives every plan.
     """
     if scenario.carrier.unload == "per_stop":
         return tuple(sorted(group))
-    distances = flights(scenario, group, position)
-    order = sorted(range(len(group)), key=lambda k: (-distances[k], group[k]))
-    return tuple(group[k] for k in order)
+    return tuple(longest_flight_first(group, flights(scenario, group, position)))
 
 
 def route_times(
@@ -153,7 +146,9 @@ def route_times(
     before = np.concatenate([[carrier.heading], heading[:-1]])
     turn = np.where(moving, np.abs(turn_angles(before, bearing)) / carrier.turn_rate, 0.0)
     drive = drive_times(distance, carrier.max_speed, carrier.acceleration)
-    unload = np.array([unload_duration(scenario, len(g)) for g in groups])
+    unload = np.array(
+        [unload_duration(carrier.unload, carrier.unload_time, len(g)) for g in groups]
+    )
     legs = turn + drive
     arrive = np.cumsum(legs) + np.concatenate([[0.0], np.cumsum(unload)[:-1]])
     if lateness is None:
@@ -172,7 +167,7 @@ def retreat(
     largest λ with ‖anchor + λ(point − anchor) − v_q‖² + z_q² ≤ d_max², then the least.
     """
     tasks = scenario.task_array[list(group)]
-    reach2 = scenario.uav.range**2 * (1.0 - RANGE_SLACK) - tasks[:, 2] ** 2
+    reach2 = squared_reach_radii(tasks[:, 2], scenario.uav.range, PLAN_SLACK)
     step = np.asarray(point, dtype=float) - anchor
     span2 = float(step @ step)
     offset = anchor[None, :] - tasks[:, :2]
@@ -203,10 +198,10 @@ def minimax_point(scenario: Scenario, group: Sequence[int]) -> tuple[FloatArray,
     tasks = scenario.task_array[list(group)]
     if len(group) == 1:
         return np.array(tasks[0, :2]), float(tasks[0, 2])
-    xy, z2 = tasks[:, :2], tasks[:, 2] ** 2
+    xy = tasks[:, :2]
 
     def squared(w: FloatArray) -> FloatArray:
-        return np.asarray(np.sum((xy - w[None, :2]) ** 2, axis=1) + z2)
+        return squared_flight_distances(w[:2], tasks)
 
     start = xy.mean(axis=0)
     u0 = float(np.max(squared(start)))
@@ -269,10 +264,12 @@ class _ChainProblem:
         nf = len(free)
         self.task_stop = np.array([k for k, g in enumerate(chain.groups) for _ in g], dtype=int)
         tasks = scenario.task_array[[q for g in chain.groups for q in g]]
+        self.tasks = tasks
         self.task_xy = tasks[:, :2]
-        self.task_z2 = tasks[:, 2] ** 2
         self.offsets = np.concatenate([launch_offsets(scenario, len(g)) for g in chain.groups])
-        unload = np.array([unload_duration(scenario, len(g)) for g in chain.groups])
+        unload = np.array(
+            [unload_duration(carrier.unload, carrier.unload_time, len(g)) for g in chain.groups]
+        )
         self.unload_before = chain.clock + np.concatenate([[0.0], np.cumsum(unload)[:-1]])
         # Legs whose two ends are fixed and equal take no time and keep the heading.
         fixed_points = np.vstack([chain.origin, chain.positions])
@@ -357,8 +354,9 @@ class _ChainProblem:
         drive[self.still] = 0.0
         turn = np.abs(angle) if lifted is None else lifted
         arrive = self.unload_before + np.cumsum(drive + turn / self.omega)
-        gap = points[self.task_stop] - self.task_xy
-        flight = np.sqrt(gap[:, 0] ** 2 + gap[:, 1] ** 2 + self.task_z2)
+        at = points[self.task_stop]
+        gap = at - self.task_xy
+        flight = flight_distances(at, self.tasks)
         return angle, arrive, flight, delta, length, gap
 
     def _evaluate(self, x: FloatArray) -> None:

@@ -18,15 +18,13 @@ from typing import ClassVar
 
 import numpy as np
 
-from dessim.kinematics import flight_distance
+from dessim.kinematics import PLAN_SLACK, flight_distance, longest_flight_first, reach_radii
 from dessim.plan import Stop
 from dessim.scenario import Point2, Scenario
 from planners.base import PlannerParams
-from planners.geometry import nearest_point_in_discs, nearest_reachable_point, reach_radii
+from planners.geometry import nearest_point_in_discs, nearest_reachable_point
 from planners.tour import BUDGET_PER_POINT, open_path
 
-#: Slack of the planned in-range checks, far inside kinematics.RANGE_TOLERANCE.
-PLAN_SLACK = 1e-12
 #: Largest group whose stop is still moved (the shared-point search is cubic in its size).
 MAX_GROUP = 32
 
@@ -58,7 +56,7 @@ class TSPPlanner:
         tasks = scenario.tasks
         array = np.asarray(scenario.task_array, dtype=float)
         range_ = scenario.uav.range
-        radii = reach_radii(array, range_)
+        radii = reach_radii(array[:, 2], range_)
         order = [
             int(t)
             for t in open_path(array[:, :2], scenario.carrier.start, params.seconds_per_point)
@@ -86,8 +84,7 @@ class TSPPlanner:
             groups.append((nearest_reachable_point(previous, tasks[task], range_), [task]))
         stops = []
         for point, members in groups:
-            # Farthest first: under per_uav unloading the longest flight should launch first.
+            # Longest flight first in every mode (make_plan enforces it under per_uav).
             flights = np.array([flight_distance(point, tasks[t]) for t in members])
-            ranked = [members[i] for i in np.lexsort((np.array(members), -flights))]
-            stops.append(Stop(point, tuple(ranked)))
+            stops.append(Stop(point, tuple(longest_flight_first(members, flights))))
         return stops
