@@ -260,19 +260,30 @@ def reach_radius(height: float, range_: float) -> float:
     return math.sqrt(max(range_ * range_ - height * height, 0.0))
 
 
-def squared_reach_radii(heights: FloatArray, range_: float, slack: float = 0.0) -> FloatArray:
+def squared_reach_radii(
+    heights: FloatArray, range_: float, slack: float = 0.0, *, squared_range: float | None = None
+) -> FloatArray:
     """Vectorised ρ² = d_max²·(1 − slack) − z² (m²; negative when z is out of reach).
 
     ``slack`` shrinks the squared range, e.g. :data:`PLAN_SLACK` to place a stop safely
     inside every reach disc; with slack 0 it is exactly the radicand of
-    :func:`reach_radius`.
+    :func:`reach_radius`. d_max² is ``range_ * range_`` unless ``squared_range`` is
+    given: refine, exact, the lower bound and ``retreat`` pass ``range_ ** 2`` as they
+    always have. Python's ``**`` (C ``pow``) and the product differ in the last bit for
+    about one range in a thousand, and refine's and exact's stop positions depend on
+    those bits, so both squarings stay (found while folding the four copies together).
     """
-    return np.asarray(range_ * range_ * (1.0 - slack) - np.asarray(heights, dtype=float) ** 2)
+    square = range_ * range_ if squared_range is None else squared_range
+    return np.asarray(square * (1.0 - slack) - np.asarray(heights, dtype=float) ** 2)
 
 
-def reach_radii(heights: FloatArray, range_: float, slack: float = 0.0) -> FloatArray:
-    """Vectorised :func:`reach_radius` (the same floats with slack 0), clipped at 0."""
-    return np.asarray(np.sqrt(np.maximum(squared_reach_radii(heights, range_, slack), 0.0)))
+def reach_radii(
+    heights: FloatArray, range_: float, slack: float = 0.0, *, squared_range: float | None = None
+) -> FloatArray:
+    """Vectorised :func:`reach_radius` (the same floats with slack 0), clipped at 0;
+    ``slack`` and ``squared_range`` as in :func:`squared_reach_radii`."""
+    squared = squared_reach_radii(heights, range_, slack, squared_range=squared_range)
+    return np.asarray(np.sqrt(np.maximum(squared, 0.0)))
 
 
 def flight_position(stop: Point2, task: Point3, travelled: float) -> Point3:

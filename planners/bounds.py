@@ -78,6 +78,7 @@ def task_lower_bounds(scenario: Scenario) -> FloatArray:
     """Earliest possible arrival of every task's UAV, over every plan (an (m,) array)."""
     carrier, uav = scenario.carrier, scenario.uav
     tasks = np.asarray(scenario.task_array, dtype=float)
+    checked = _checked_range(scenario)
     result = np.empty(len(tasks))
     fractions = np.linspace(0.0, 1.0, GRID_CELLS + 1)
     for begin in range(0, len(tasks), BLOCK):
@@ -86,7 +87,7 @@ def task_lower_bounds(scenario: Scenario) -> FloatArray:
         dy = block[:, 1] - carrier.start[1]
         gap = np.hypot(dx, dy)
         z = block[:, 2]
-        radius = reach_radii(z, _checked_range(scenario))
+        radius = reach_radii(z, checked, squared_range=checked**2)
         reach = np.minimum(gap, radius)
         bearing = np.arctan2(dy, dx)
         theta = np.abs(turn_angles(np.asarray(carrier.heading), bearing))
@@ -116,7 +117,8 @@ def separated_tasks(scenario: Scenario, separation: float) -> npt.NDArray[np.int
     """
     tasks = np.asarray(scenario.task_array, dtype=float)
     ground = tasks[:, :2]
-    radius = reach_radii(tasks[:, 2], _checked_range(scenario))
+    checked = _checked_range(scenario)
+    radius = reach_radii(tasks[:, 2], checked, squared_range=checked**2)
     tree = cKDTree(ground)
     widest = float(radius.max())
     blocked = np.zeros(len(tasks), dtype=bool)
@@ -137,7 +139,8 @@ def separated_tasks_bound(scenario: Scenario) -> float:
     """The best separated-tasks bound over :data:`SEPARATIONS` (see the module docstring)."""
     carrier, uav = scenario.carrier, scenario.uav
     tasks = np.asarray(scenario.task_array, dtype=float)
-    radius = reach_radii(tasks[:, 2], _checked_range(scenario))
+    checked = _checked_range(scenario)
+    radius = reach_radii(tasks[:, 2], checked, squared_range=checked**2)
     gap = np.hypot(tasks[:, 0] - carrier.start[0], tasks[:, 1] - carrier.start[1])
     best = 0.0
     for factor in SEPARATIONS:

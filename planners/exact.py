@@ -99,7 +99,7 @@ class ExactSearch:
         self.m = m
         xy, z = tasks[:, :2], tasks[:, 2]
         self.z = z
-        reach = reach_radii(z, uav.range)
+        reach = reach_radii(z, uav.range, squared_range=uav.range**2)
         centre_gap = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
         # Least ground distance between any point that reaches task i and any that reaches j.
         self.disc_gap = np.maximum(centre_gap - reach[:, None] - reach[None, :], 0.0)

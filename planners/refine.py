@@ -124,7 +124,10 @@ class RouteSearch:
         self.scenario = scenario
         self.rng = rng
         self.xy = scenario.task_array[:, :2]
-        self.reach = reach_radii(scenario.task_array[:, 2], scenario.uav.range, PLAN_SLACK)
+        range_ = scenario.uav.range
+        self.reach = reach_radii(
+            scenario.task_array[:, 2], range_, PLAN_SLACK, squared_range=range_**2
+        )
         self.gate = GATE
         self.current = route
         self.score = self.measure(route)

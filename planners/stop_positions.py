@@ -167,7 +167,8 @@ def retreat(
     largest λ with ‖anchor + λ(point − anchor) − v_q‖² + z_q² ≤ d_max², then the least.
     """
     tasks = scenario.task_array[list(group)]
-    reach2 = squared_reach_radii(tasks[:, 2], scenario.uav.range, PLAN_SLACK)
+    range_ = scenario.uav.range
+    reach2 = squared_reach_radii(tasks[:, 2], range_, PLAN_SLACK, squared_range=range_**2)
     step = np.asarray(point, dtype=float) - anchor
     span2 = float(step @ step)
     offset = anchor[None, :] - tasks[:, :2]

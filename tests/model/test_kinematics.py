@@ -4,18 +4,32 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dessim.kinematics import (
+    PLAN_SLACK,
+    RANGE_TOLERANCE,
+    REACH_INSET,
     carrier_leg,
     drive_time,
     flight_distance,
+    flight_distances,
     flight_endurance,
     flight_position,
+    longest_flight_first,
+    nominal_unload_offsets,
+    reach_radii,
+    reach_radius,
+    squared_flight_distances,
+    squared_reach_radii,
     turn_time,
+    unload_duration,
     unload_offsets,
+    unload_offsets_array,
+    within_range,
     wrap_angle,
 )
 
@@ -106,3 +120,93 @@ def test_battery_models() -> None:
 def test_unload_offsets() -> None:
     assert unload_offsets("per_stop", 3, 4.0, [1.5]) == [6.0, 6.0, 6.0]
     assert unload_offsets("per_uav", 3, 4.0, [1.0, 0.5, 2.0]) == [4.0, 6.0, 14.0]
+
+
+# -- the formulas folded into kinematics: scalar and vectorised forms agree ---------------
+
+heights = st.floats(0.0, 50.0, allow_nan=False)
+ranges = st.floats(0.5, 60.0, allow_nan=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(z=st.lists(heights, min_size=1, max_size=8), range_=ranges)
+def test_reach_radii_equal_the_scalar_reach_radius(z: list[float], range_: float) -> None:
+    vector = reach_radii(np.array(z), range_)
+    assert [float(r) for r in vector] == [reach_radius(h, range_) for h in z]  # bit for bit
+    squared = squared_reach_radii(np.array(z), range_)
+    assert np.array_equal(np.sqrt(np.maximum(squared, 0.0)), vector)
+
+
+def test_reach_radius_hand_values_and_slack() -> None:
+    assert reach_radius(3.0, 5.0) == 4.0
+    assert reach_radius(6.0, 5.0) == 0.0  # out of reach: no disc
+    shrunk = reach_radii(np.array([3.0]), 5.0, PLAN_SLACK)[0]
+    assert shrunk < 4.0 and shrunk == pytest.approx(4.0, rel=1e-11)
+    assert squared_reach_radii(np.array([3.0]), 5.0, squared_range=25.0)[0] == 16.0
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    stop=st.tuples(st.floats(-100, 100), st.floats(-100, 100)),
+    tasks=st.lists(st.tuples(st.floats(-100, 100), st.floats(-100, 100), heights), min_size=1),
+)
+def test_flight_distances_agree_with_the_scalar_flight(
+    stop: tuple[float, float], tasks: list[tuple[float, float, float]]
+) -> None:
+    vector = flight_distances(np.array(stop), np.array(tasks))
+    for got, task in zip(vector, tasks, strict=True):
+        # numpy squares by multiplication, Python's ** by pow: equal to the last bit or so
+        assert float(got) == pytest.approx(flight_distance(stop, task), rel=1e-15, abs=1e-300)
+    assert np.array_equal(
+        np.sqrt(squared_flight_distances(np.array(stop), np.array(tasks))), vector
+    )
+
+
+def test_flight_distances_broadcast_one_stop_per_task() -> None:
+    stops = np.array([[0.0, 0.0], [3.0, 0.0]])
+    tasks = np.array([[3.0, 4.0, 0.0], [3.0, 0.0, 2.0]])
+    assert flight_distances(stops, tasks).tolist() == [5.0, 2.0]
+
+
+def test_longest_flight_first_breaks_ties_by_index() -> None:
+    assert longest_flight_first([10, 11, 12, 13], np.array([1.0, 5.0, 3.0, 5.0])) == [
+        11,
+        13,
+        12,
+        10,
+    ]
+    assert longest_flight_first([], np.array([])) == []
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    mode=st.sampled_from(["per_stop", "per_uav"]),
+    tau=st.floats(0.0, 10.0),
+    factors=st.lists(st.lists(st.floats(0.1, 3.0), min_size=4, max_size=4), min_size=1, max_size=5),
+)
+def test_unload_offsets_array_equals_the_scalar_offsets(
+    mode: str, tau: float, factors: list[list[float]]
+) -> None:
+    block = np.array(factors)
+    count = 4
+    offsets = unload_offsets_array(mode, tau, block if mode == "per_uav" else block[:, :1])
+    for row, values in enumerate(factors):
+        expected = unload_offsets(mode, count, tau, values)
+        assert np.broadcast_to(offsets[row], (count,)).tolist() == expected  # bit for bit
+
+
+def test_nominal_unload_offsets_and_duration() -> None:
+    assert nominal_unload_offsets("per_stop", 4.0, 3).tolist() == [4.0, 4.0, 4.0]
+    assert nominal_unload_offsets("per_uav", 4.0, 3).tolist() == [4.0, 8.0, 12.0]
+    assert unload_duration("per_stop", 4.0, 3) == 4.0
+    assert unload_duration("per_uav", 4.0, 3) == 12.0
+    # k·τ, not τ + … + τ: equal when τ·k is exact, within an ulp or so otherwise
+    nominal = nominal_unload_offsets("per_uav", 0.1, 3)
+    summed = unload_offsets("per_uav", 3, 0.1, [1.0, 1.0, 1.0])
+    assert nominal.tolist() == pytest.approx(summed, rel=1e-15)
+
+
+def test_tolerances_are_ordered() -> None:
+    # what a planner deems reachable (PLAN_SLACK) the plan check accepts (RANGE_TOLERANCE)
+    assert 0.0 < PLAN_SLACK < REACH_INSET <= RANGE_TOLERANCE
+    assert within_range(10.0 * (1.0 + PLAN_SLACK), 10.0)

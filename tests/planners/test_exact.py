@@ -11,7 +11,7 @@ import pytest
 
 from dessim.cli import main
 from dessim.generate import random_scenario
-from dessim.kinematics import carrier_move_time, flight_distance, within_range
+from dessim.kinematics import carrier_leg, flight_distance, within_range
 from dessim.plan import Plan
 from dessim.scenario import Scenario
 from planners import make_plan
@@ -73,14 +73,14 @@ def one_task_optimum(scenario: Scenario, samples: int = 20001) -> float:
         flight = flight_distance(stop, task)
         if not within_range(flight, scenario.uav.range):
             continue
-        move = carrier_move_time(
+        move = carrier_leg(
             carrier.start,
             stop,
             carrier.heading,
             carrier.max_speed,
             carrier.acceleration,
             carrier.turn_rate,
-        )
+        ).duration
         best = min(best, move + carrier.unload_time + flight / scenario.uav.speed)
     return best
 

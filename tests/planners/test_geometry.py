@@ -12,11 +12,11 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.optimize import linprog
 
+from dessim.kinematics import reach_radius
 from planners.geometry import (
     hull_vertices,
     minimum_bounding_sphere,
     nearest_reachable_point,
-    reach_radius,
 )
 
 
@@ -109,7 +109,7 @@ def test_empty_set_is_refused() -> None:
 
 
 def test_reach_radius_and_nearest_point() -> None:
-    assert reach_radius((0.0, 0.0, 3.0), 5.0) == pytest.approx(4.0)
-    assert reach_radius((0.0, 0.0, 5.0), 5.0) == 0.0
+    assert reach_radius(3.0, 5.0) == pytest.approx(4.0)
+    assert reach_radius(5.0, 5.0) == 0.0
     assert nearest_reachable_point((10.0, 0.0), (0.0, 0.0, 3.0), 5.0) == pytest.approx((4.0, 0.0))
     assert nearest_reachable_point((1.0, 1.0), (0.0, 0.0, 3.0), 5.0) == (1.0, 1.0)

@@ -25,7 +25,6 @@ from planners.lee2016 import (
     farthest_flight,
     feasible,
     split_cluster,
-    unload_order,
 )
 from tests.helpers import FIG7, SCENARIOS, make_scenario
 
@@ -105,12 +104,6 @@ def test_entry_distance_is_where_the_segment_first_reaches_all() -> None:
     s = entry_distance(origin, direction, 51.0, points, 5.0)
     assert farthest_flight(origin + s * direction, points) == pytest.approx(5.0)
     assert farthest_flight(origin + (s - 1e-3) * direction, points) > 5.0
-
-
-def test_unload_order_is_farthest_first() -> None:
-    points = np.array([[1.0, 0.0, 0.0], [5.0, 0.0, 0.0], [3.0, 0.0, 0.0], [5.0, 0.0, 0.0]])
-    order = unload_order(np.zeros(2), points, np.array([10, 11, 12, 13]))
-    assert order.tolist() == [11, 13, 12, 10]
 
 
 @pytest.mark.parametrize("last", [(70.0, 10.0, 5.0), (60.0, 20.0, 5.0), (40.0, 30.0, 5.0)])

@@ -17,7 +17,8 @@ from dessim.plan import Plan, Stop
 from dessim.scenario import Scenario
 from dessim.schedule import evaluate
 from planners import make_plan
-from planners.refine import RefineParams, RefinePlanner, best_baseline, plan_makespan
+from planners.baselines import best_baseline, plan_makespan
+from planners.refine import RefineParams, RefinePlanner
 from planners.stop_positions import (
     minimax_point,
     optimise_route,
