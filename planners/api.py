@@ -6,7 +6,9 @@ puts each stop's UAVs in unloading order (longest flight first under per_uav, fo
 every planner, third-party ones included), checks that every task is served once
 and every flight is within range (``dessim.kinematics.RANGE_TOLERANCE``), and
 returns the plan in a :class:`dessim.plan.PlanningResult` with its prediction
-(the closed-form makespan, carrier distance and the lower bound) and statistics.
+(the closed-form makespan of eq. 1–2 in seconds, the carrier distance in metres and
+the lower bound of :mod:`planners.bounds`) and statistics. Bad input is an
+:class:`~dessim.errors.InputError` naming the argument (``planner``, ``params``).
 """
 
 from __future__ import annotations

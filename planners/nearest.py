@@ -3,7 +3,8 @@
 From the carrier's position, go to the task whose reach disc is closest (ground
 distance to its nearest reachable point, ties to the lower index), stop at that
 nearest reachable point (directly below the task when that is nearest), unload
-one UAV, repeat.
+one UAV, repeat. The reach disc of a task at height z has radius sqrt(d_max² − z²)
+(:func:`dessim.kinematics.reach_radii`). Metres.
 """
 
 from __future__ import annotations

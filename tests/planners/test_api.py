@@ -4,7 +4,6 @@ planner's stops in unloading order under per_uav."""
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Iterator
 from typing import Any, ClassVar
 
@@ -20,7 +19,7 @@ from planners.lee2016 import Lee2016Params
 from planners.refine import RefineParams
 from planners.registry import register
 from tests.helpers import make_scenario
-from tests.planners.test_registry import forget
+from tests.planners.test_registry import TinyPlanner, forget
 
 
 def fig3_like() -> Scenario:
@@ -101,17 +100,10 @@ def test_an_instance_is_validated_like_a_mapping() -> None:
         make_plan(fig3_like(), "lee2016", RefineParams())
 
 
-@dataclasses.dataclass(frozen=True)
-class _ReversedParams(PlannerParams):
-    pass
-
-
-class _ShortestFirst:
+class _ShortestFirst(TinyPlanner):
     """A third-party planner that unloads shortest flight first from one stop."""
 
     name: ClassVar[str] = "test-shortest-first"
-    description: ClassVar[str] = "one stop at the first task, shortest flight first"
-    Params: ClassVar[type[PlannerParams]] = _ReversedParams
 
     def stops(self, scenario: Scenario, params: PlannerParams) -> list[Stop]:
         position = (scenario.tasks[0][0], scenario.tasks[0][1])
