@@ -34,6 +34,7 @@ def refine_plan(m: int, seed: int, unload: str = "per_stop") -> Plan:
     return make_plan(scenario, "refine", REFINE)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("m", "seed", "unload"), [(m, s, "per_stop") for m, s in SMALL] + [(5, 3, "per_uav")]
 )
@@ -50,6 +51,7 @@ def test_exact_is_never_worse_than_any_other_planner(m: int, seed: int, unload: 
     assert exact >= exact_plan(m, seed, unload).prediction.lower_bound - 1e-9
 
 
+@pytest.mark.slow
 def test_refine_is_within_one_percent_of_exact_on_average() -> None:
     gaps = [
         refine_plan(m, seed, "per_stop").prediction.makespan

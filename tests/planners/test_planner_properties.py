@@ -26,6 +26,15 @@ from tests.helpers import make_scenario
 from tests.strategies import scenarios
 
 PLANNERS = sorted(registry())
+#: Planners whose runs here take over ~5 s: their cases are marked slow.
+SLOW = {"refine", "exact"}
+
+
+def marked(names: list[str], slow: set[str] = SLOW) -> list[Any]:
+    """The planner names as parameters, those in ``slow`` marked slow."""
+    return [pytest.param(n, marks=pytest.mark.slow) if n in slow else n for n in names]
+
+
 #: The exact planner is exponential: the brief allows m ≤ 5; smaller here to fit the budget.
 EXACT_MAX_TASKS = 4
 EXACT_RANDOM_TASKS = 3
@@ -66,21 +75,21 @@ def check_properties(scenario: Scenario, name: str) -> None:
     )
 
 
-@pytest.mark.parametrize("name", [p for p in PLANNERS if p != "exact"])
+@pytest.mark.parametrize("name", marked([p for p in PLANNERS if p != "exact"]))
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_random_scenarios(name: str, data: st.DataObject) -> None:
     check_properties(data.draw(scenarios(max_tasks=7)), name)
 
 
-@pytest.mark.parametrize("name", [p for p in PLANNERS if p == "exact"])
+@pytest.mark.parametrize("name", marked([p for p in PLANNERS if p == "exact"]))
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_random_scenarios_exact(name: str, data: st.DataObject) -> None:
     check_properties(data.draw(scenarios(max_tasks=EXACT_RANDOM_TASKS)), name)
 
 
-@pytest.mark.parametrize("name", PLANNERS)
+@pytest.mark.parametrize("name", marked(PLANNERS))
 @pytest.mark.parametrize(
     ("seed", "unload"), [(0, "per_stop"), (1, "per_uav"), (2, "per_stop"), (3, "per_uav")]
 )
@@ -118,7 +127,7 @@ DEGENERATE: dict[str, Scenario] = {
 }
 
 
-@pytest.mark.parametrize("name", PLANNERS)
+@pytest.mark.parametrize("name", marked(PLANNERS, {"exact"}))
 @pytest.mark.parametrize("case", sorted(DEGENERATE))
 def test_degenerate_geometry(name: str, case: str) -> None:
     scenario = DEGENERATE[case]
@@ -127,7 +136,7 @@ def test_degenerate_geometry(name: str, case: str) -> None:
     check_properties(scenario, name)
 
 
-@pytest.mark.parametrize("name", PLANNERS)
+@pytest.mark.parametrize("name", marked(PLANNERS, {"exact"}))
 def test_margin_keeps_flights_inside_the_shorter_range(name: str) -> None:
     scenario = random_scenario(max_tasks(name, 8), 5, range_=32.0, height=20.0)
     result = make_plan(scenario, name, {**planner_params(name), "margin": 0.1})

@@ -58,6 +58,7 @@ def test_refine_is_never_worse_than_its_start(scenario: Scenario) -> None:
     assert result.prediction.makespan == pytest.approx(evaluate(scenario, plan).makespan, abs=0)
 
 
+@pytest.mark.slow
 def test_refine_is_reproducible_with_an_iteration_limit() -> None:
     scenario = random_scenario(15, 11)
     first = make_plan(scenario, "refine", {"max_iterations": 60, "seed": 3}).plan
@@ -76,6 +77,7 @@ def test_refine_with_margin_keeps_every_flight_within_the_reduced_range(margin: 
     assert plan.params["margin"] == margin
 
 
+@pytest.mark.slow
 def test_refine_handles_a_large_mission_within_its_iteration_budget() -> None:
     scenario = random_scenario(300, 1)
     result = make_plan(scenario, "refine", {"max_iterations": 20})
@@ -174,6 +176,7 @@ def test_retreat_stops_exactly_at_the_range() -> None:
     assert longest == pytest.approx(scenario.uav.range, rel=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("unload", ["per_stop", "per_uav"])
 def test_refine_splits_stops_of_tasks_at_one_ground_point(unload: str) -> None:
     # Splitting by the two farthest tasks must not leave an empty stop when all coincide.
