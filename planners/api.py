@@ -13,12 +13,12 @@ the lower bound of :mod:`planners.bounds`) and statistics. Bad input is an
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 
 from dessim.errors import InputError
 from dessim.kinematics import flight_distances, longest_flight_first
@@ -50,12 +50,14 @@ def predict(scenario: Scenario, plan: Plan) -> Prediction:
 def finish_plan(
     scenario: Scenario, planner: str, params: PlannerParams, stops: list[Stop], seconds: float
 ) -> PlanningResult:
-    """Check stops from a planner and wrap them in a result with the plan's prediction."""
+    """Check stops from a planner, put them in unloading order (:func:`unloading_order`)
+    and wrap them in a result with the plan's prediction."""
     draft = Plan(scenario.name, planner, tuple(stops), params_to_dict(params))
     try:
         check_plan(draft, scenario, f"planner {planner}")
     except InputError as error:
         raise PlannerError(str(error)) from None
+    draft = dataclasses.replace(draft, stops=unloading_order(scenario, draft.stops))
     too_long = flights_out_of_range(draft, scenario)
     if too_long:
         task, distance = too_long[0]
@@ -66,7 +68,7 @@ def finish_plan(
     return PlanningResult(draft, predict(scenario, draft), stats)
 
 
-def unloading_order(scenario: Scenario, stops: list[Stop]) -> list[Stop]:
+def unloading_order(scenario: Scenario, stops: tuple[Stop, ...]) -> tuple[Stop, ...]:
     """The stops with their tasks in unloading order: under per_uav longest flight first
     (:func:`dessim.kinematics.longest_flight_first`), under per_stop as the planner gave
     them (every UAV of a stop launches together, so the order changes no time)."""
@@ -74,15 +76,10 @@ def unloading_order(scenario: Scenario, stops: list[Stop]) -> list[Stop]:
         return stops
     ordered = []
     for stop in stops:
-        flights = flight_distances(np.asarray(stop.position, dtype=float), _tasks(scenario, stop))
+        at = np.asarray(stop.position, dtype=float)
+        flights = flight_distances(at, scenario.task_array[list(stop.tasks)])
         ordered.append(Stop(stop.position, tuple(longest_flight_first(stop.tasks, flights))))
-    return ordered
-
-
-def _tasks(scenario: Scenario, stop: Stop) -> npt.NDArray[np.float64]:
-    """The task array rows of a stop; an index out of range is left to the plan check."""
-    valid = [t if 0 <= t < scenario.task_count else 0 for t in stop.tasks]
-    return scenario.task_array[valid]
+    return tuple(ordered)
 
 
 def make_plan(
@@ -110,4 +107,4 @@ def make_plan(
     started = time.perf_counter()
     stops = implementation.stops(effective, typed)
     seconds = time.perf_counter() - started
-    return finish_plan(scenario, planner, typed, unloading_order(scenario, stops), seconds)
+    return finish_plan(scenario, planner, typed, stops, seconds)

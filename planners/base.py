@@ -120,6 +120,8 @@ def build_params(
     except ValidationError as error:
         first = error.errors()[0]
         key = str(first["loc"][0]) if first["loc"] else ""
+        if first["type"] == "missing":
+            raise InputError(source, "missing required parameter", [key]) from None
         if first["type"] == "extra_forbidden":
             known = ", ".join(sorted(f.name for f in dataclasses.fields(params_type)))
             raise InputError(
