@@ -11,7 +11,6 @@ in the file's defaults and runs the file's validation (one path for both).
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -102,11 +101,6 @@ class Scenario:
         array = np.array(self.tasks, dtype=float).reshape(-1, 3)
         array.setflags(write=False)
         return array
-
-    def reach_radius(self, task: int) -> float:
-        """Ground radius around the task's projection from which a UAV reaches it."""
-        z = self.tasks[task][2]
-        return math.sqrt(max(self.uav.range**2 - z**2, 0.0))
 
     def with_range(self, new_range: float) -> Scenario:
         """The same scenario with another UAV range (used for planning margins)."""

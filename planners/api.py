@@ -2,18 +2,26 @@
 
 :func:`make_plan` is the single place that validates parameters, applies the
 planning margin (an effective range of d_max·(1 − margin)), times the planner,
-checks that every task is served once and every flight is within range, and
+puts each stop's UAVs in unloading order (longest flight first under per_uav, for
+every planner, third-party ones included), checks that every task is served once
+and every flight is within range (``dessim.kinematics.RANGE_TOLERANCE``), and
 returns the plan in a :class:`dessim.plan.PlanningResult` with its prediction
-(the closed-form makespan, carrier distance and the lower bound) and statistics.
+(the closed-form makespan of eq. 1–2 in seconds, the carrier distance in metres and
+the lower bound of :mod:`planners.bounds`) and statistics. Bad input is an
+:class:`~dessim.errors.InputError` naming the argument (``planner``, ``params``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 from dessim.errors import InputError
+from dessim.kinematics import flight_distances, longest_flight_first
 from dessim.plan import (
     Plan,
     PlanningResult,
@@ -42,12 +50,14 @@ def predict(scenario: Scenario, plan: Plan) -> Prediction:
 def finish_plan(
     scenario: Scenario, planner: str, params: PlannerParams, stops: list[Stop], seconds: float
 ) -> PlanningResult:
-    """Check stops from a planner and wrap them in a result with the plan's prediction."""
+    """Check stops from a planner, put them in unloading order (:func:`unloading_order`)
+    and wrap them in a result with the plan's prediction."""
     draft = Plan(scenario.name, planner, tuple(stops), params_to_dict(params))
     try:
         check_plan(draft, scenario, f"planner {planner}")
     except InputError as error:
         raise PlannerError(str(error)) from None
+    draft = dataclasses.replace(draft, stops=unloading_order(scenario, draft.stops))
     too_long = flights_out_of_range(draft, scenario)
     if too_long:
         task, distance = too_long[0]
@@ -58,20 +68,39 @@ def finish_plan(
     return PlanningResult(draft, predict(scenario, draft), stats)
 
 
+def unloading_order(scenario: Scenario, stops: tuple[Stop, ...]) -> tuple[Stop, ...]:
+    """The stops with their tasks in unloading order: under per_uav longest flight first
+    (:func:`dessim.kinematics.longest_flight_first`), under per_stop as the planner gave
+    them (every UAV of a stop launches together, so the order changes no time)."""
+    if scenario.carrier.unload == "per_stop":
+        return stops
+    ordered = []
+    for stop in stops:
+        at = np.asarray(stop.position, dtype=float)
+        flights = flight_distances(at, scenario.task_array[list(stop.tasks)])
+        ordered.append(Stop(stop.position, tuple(longest_flight_first(stop.tasks, flights))))
+    return tuple(ordered)
+
+
 def make_plan(
     scenario: Scenario,
     planner: str,
-    params: Mapping[str, Any] | None = None,
-    source: str = "--param",
+    params: Mapping[str, Any] | PlannerParams | None = None,
 ) -> PlanningResult:
-    """Plan ``scenario`` with the named planner and raw parameter values."""
+    """Plan ``scenario`` with the named planner and its parameters (a mapping of raw
+    values, or an instance of the planner's ``Params``).
+
+    Bad input is an :class:`~dessim.errors.InputError` naming the argument: ``planner``
+    for an unknown name, ``params`` (with the field) for a bad parameter or a margin
+    that puts a task out of reach.
+    """
     implementation = get_planner(planner)
-    typed = build_params(implementation, params or {}, source)
+    typed = build_params(implementation, params if params is not None else {}, "params")
     effective = scenario.with_range(scenario.uav.range * (1.0 - typed.margin))
     for index, task in enumerate(effective.tasks):
         if task[2] > effective.uav.range:
             raise InputError(
-                source,
+                "params",
                 f"task {index} ({task[2]} m high) is out of reach with margin {typed.margin}",
                 ["margin"],
             )

@@ -3,7 +3,8 @@
 From the carrier's position, go to the task whose reach disc is closest (ground
 distance to its nearest reachable point, ties to the lower index), stop at that
 nearest reachable point (directly below the task when that is nearest), unload
-one UAV, repeat.
+one UAV, repeat. The reach disc of a task at height z has radius sqrt(d_max² − z²)
+(:func:`dessim.kinematics.reach_radii`). Metres.
 """
 
 from __future__ import annotations
@@ -13,10 +14,11 @@ from typing import ClassVar
 
 import numpy as np
 
+from dessim.kinematics import reach_radii
 from dessim.plan import Stop
 from dessim.scenario import Point2, Scenario
 from planners.base import PlannerParams
-from planners.geometry import nearest_reachable_point, reach_radii
+from planners.geometry import nearest_reachable_point
 
 
 @dataclass(frozen=True)
@@ -33,7 +35,7 @@ class NearestPlanner:
 
     def stops(self, scenario: Scenario, params: PlannerParams) -> list[Stop]:
         tasks = scenario.task_array
-        radii = reach_radii(tasks, scenario.uav.range)
+        radii = reach_radii(tasks[:, 2], scenario.uav.range)
         left = np.ones(len(tasks), dtype=bool)
         position: Point2 = scenario.carrier.start
         stops = []
