@@ -1,4 +1,4 @@
-"""``make bench``: run the benchmark suite of issue 7 and write docs/benchmarks.md from scratch.
+"""``make bench``: run the benchmark suite and write docs/benchmarks.md from scratch.
 
 Runs, in this order and side by side on this machine: plan quality, planning
 time against m, SimPy simulation cost and profile, the batch engine against
@@ -133,7 +133,7 @@ def goal_table(goals: list[Goal]) -> str:
         [goal.name, goal.target, goal.measured, "met" if goal.met else "**missed**", goal.note]
         for goal in goals
     ]
-    return table(["goal (issue 7)", "target", "measured", "", "note"], rows)
+    return table(["goal", "target", "measured", "", "note"], rows)
 
 
 def render(sections: list[Section], goals: list[Goal], header: str, quick: bool) -> str:

@@ -34,7 +34,7 @@ class Config:
 
 @dataclass(frozen=True)
 class Goal:
-    """One performance goal of issue 7 and how this run did against it."""
+    """One performance goal and how this run did against it."""
 
     name: str
     target: str

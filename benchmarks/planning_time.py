@@ -26,7 +26,7 @@ SKIP_SECONDS = 60.0
 #: Growth assumed for the first prediction, from one measured size only.
 ONE_POINT_EXPONENT = 1.5
 TIMEOUT = 120.0
-#: issue 7: lee2016 and tsp plan 10,000 tasks in under 10 s, growing ≤ about m^1.3 (1k → 10k).
+#: The goal: lee2016 and tsp plan 10,000 tasks in under 10 s, growing ≤ about m^1.3 (1k → 10k).
 GOAL_PLANNERS = ("lee2016", "tsp")
 GOAL_SECONDS = 10.0
 GOAL_EXPONENT = 1.3

@@ -1,4 +1,4 @@
-"""How long writing an MCAP trace of a 1,000-task mission takes (issue 5's goal: a few seconds).
+"""How long writing an MCAP trace of a 1,000-task mission takes (the goal: a few seconds).
 
 The mission is ``dessim.generate.random_scenario(1000, seed)`` planned with the
 ``tsp`` planner (when registered) and with ``nearest``; the trace is written at

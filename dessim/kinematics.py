@@ -67,7 +67,7 @@ def wrap_angle(angle: float) -> float:
 
 
 def drive_time(distance: float, max_speed: float, acceleration: float) -> float:
-    """Rest-to-rest time over a straight distance (the paper's mv(), DESIGN.md contract).
+    """Rest-to-rest time over a straight distance (the paper's mv(), eq. 3).
 
     ``t = d/v + v/a`` if ``d ≥ v²/a`` (trapezoidal), else ``t = 2·sqrt(d/a)`` (triangular).
     """

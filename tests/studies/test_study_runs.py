@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -228,7 +226,6 @@ def test_the_report_is_built_from_stored_runs_and_links_existing_plots(
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(importlib.util.find_spec("dessim.trace") is None, reason="no dessim.trace")
 def test_traces_are_written_for_the_listed_replications(
     reference: tuple[Path, pd.DataFrame],
 ) -> None:
@@ -292,16 +289,9 @@ def test_swept_margin_and_noise_reach_plans_and_draws(tmp_path: Path) -> None:
     assert cells(spec)[0].noise.uav_speed.cv == 0.0
 
 
-@pytest.fixture
-def batch_available() -> Iterator[None]:
-    if importlib.util.find_spec("dessim.batch") is None:
-        pytest.skip("dessim.batch is not there yet")
-    yield
-
-
 @pytest.mark.slow
 def test_the_batch_engine_agrees_with_simpy(
-    batch_available: None, reference: tuple[Path, pd.DataFrame], tmp_path: Path
+    reference: tuple[Path, pd.DataFrame], tmp_path: Path
 ) -> None:
     run_study(study(engine="batch"), tmp_path, workers=1, report=False, progress=False)
     batch = pd.read_parquet(tmp_path / "runs.parquet")
