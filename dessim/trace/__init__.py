@@ -22,8 +22,9 @@ only by what needs them. docs/traces.md describes the topics.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from dessim.lazy import lazy_exports
 
 if TYPE_CHECKING:
     from dessim.trace.reader import (
@@ -89,10 +90,10 @@ _EXPORTS: dict[str, str] = {
             "uav_frame",
             "uav_status_topic",
         ),
-        "schema",
+        ".schema",
     ),
-    **dict.fromkeys(("Flight", "Replay", "Sample", "leg_from_event"), "replay"),
-    **dict.fromkeys(("TraceWriter", "describe_event"), "writer"),
+    **dict.fromkeys(("Flight", "Replay", "Sample", "leg_from_event"), ".replay"),
+    **dict.fromkeys(("TraceWriter", "describe_event"), ".writer"),
     **dict.fromkeys(
         (
             "EVENT_COLUMNS",
@@ -104,10 +105,10 @@ _EXPORTS: dict[str, str] = {
             "read_info",
             "read_metadata",
         ),
-        "reader",
+        ".reader",
     ),
     **dict.fromkeys(
-        ("RENDER_SUFFIXES", "TraceData", "load_trace", "plot_mission", "render_trace"), "render"
+        ("RENDER_SUFFIXES", "TraceData", "load_trace", "plot_mission", "render_trace"), ".render"
     ),
 }
 
@@ -152,14 +153,4 @@ __all__ = [
 ]  # the names of _EXPORTS, spelled out for the linters
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value  # found once; later look-ups skip this function
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *_EXPORTS})
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
