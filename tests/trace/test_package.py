@@ -32,7 +32,7 @@ def test_public_names_resolve_lazily() -> None:
     assert sorted(dessim.trace.__all__) == sorted(exports)
     for name, module in exports.items():
         value = getattr(dessim.trace, name)
-        assert value is getattr(sys.modules[f"dessim.trace.{module}"], name)
+        assert value is getattr(sys.modules[f"dessim.trace{module}"], name)
     assert set(dessim.trace.__all__) <= set(dir(dessim.trace))
     with pytest.raises(AttributeError):
         _ = dessim.trace.no_such_name  # type: ignore[attr-defined]
