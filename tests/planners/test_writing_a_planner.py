@@ -78,6 +78,7 @@ def test_register_refuses_a_taken_name(tmp_path: Path) -> None:
     assert done.returncode == 1 and "already registered" in done.stderr
 
 
+@pytest.mark.slow
 def test_entry_point_path_reaches_the_command_line(plugin: Path) -> None:
     listed = _python("from dessim.cli import main; main(['planners'])", plugin)
     assert listed.returncode == 0, listed.stderr
