@@ -24,7 +24,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from dessim.boundary import known_dotted_path, load_yaml_mapping, validate_model
-from dessim.errors import InputError
+from dessim.errors import InputError, short_repr
 from dessim.noise import SOURCES, noise_from_mapping
 from dessim.scenario_file import ScenarioModel, scenario_from_mapping
 from studies import grid
@@ -42,6 +42,17 @@ NOISE_FIELDS: tuple[str, ...] = ("dist", "cv", "value")
 _NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
 #: Study and planner-label names: they name files and folders of the results.
 NAME_PATTERN = re.compile(_NAME_PATTERN)
+#: The largest study seed: the ``seed`` column of runs.parquet/runs.csv is a 64-bit integer.
+MAX_SEED = 2**63 - 1
+#: The most replications per cell and planner (the store streams blocks of 256, so
+#: nothing up front grows with the count; runs.parquet is joined in memory at the end).
+MAX_REPLICATIONS = 10**9
+#: The most cells × planners of a study: each is resolved when the file is read, planned
+#: and plotted, so the sweep's cartesian product is bounded before it is built.
+MAX_PLANS = 10_000
+#: The most values (mapping entries, list items, scalars) a study file may hold once its
+#: YAML aliases are expanded: an alias bomb is refused before anything reads it whole.
+MAX_FILE_VALUES = 100_000
 _STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
 
 
@@ -180,15 +191,17 @@ def _load_scenario_data(
     if not path.is_absolute():
         path = study_path.parent / path
     if not path.is_file():
-        raise InputError(source, f"no such scenario file {str(path)!r}", ["scenario"])
-    return load_yaml_mapping(path), str(path)
+        raise InputError(source, f"no such scenario file {short_repr(str(path))}", ["scenario"])
+    data = load_yaml_mapping(path)
+    _count_values(data, str(path))
+    return data, str(path)
 
 
 def _check_scenario_path(dotted: str, source: str, where: list[str | int]) -> None:
     if not known_dotted_path(dotted, ScenarioModel):
         raise InputError(
             source,
-            f"{dotted!r} is not a scenario path (e.g. uav.range, carrier.unload_time), "
+            f"{short_repr(dotted)} is not a scenario path (e.g. uav.range, carrier.unload_time), "
             "a planner parameter (params.NAME) or a noise field (noise.SOURCE.cv)",
             where,
         )
@@ -206,6 +219,14 @@ def _planner_entries(model: StudyModel, source: str) -> tuple[PlannerEntry, ...]
             implementation = get_planner(entry.name, source)
         except InputError as error:
             raise _relocated(error, source, [*where, "name"]) from None
+        for key, value in entry.params.items():
+            if value is not None and not isinstance(value, bool | int | float | str):
+                raise InputError(
+                    source,
+                    f"a planner parameter is a number, a string, true/false or null "
+                    f"(got {short_repr(value)})",
+                    [*where, "params", key],
+                )
         try:
             build_params(implementation, entry.params, source)
         except InputError as error:
@@ -214,7 +235,7 @@ def _planner_entries(model: StudyModel, source: str) -> tuple[PlannerEntry, ...]
         if label in {e.label for e in entries}:
             raise InputError(
                 source,
-                f"planner {label!r} is listed twice; give each entry a distinct 'label'",
+                f"planner {short_repr(label)} is listed twice; give each entry a distinct 'label'",
                 where,
             )
         entries.append(PlannerEntry(label, entry.name, dict(entry.params)))
@@ -229,7 +250,9 @@ def _axis_values(path: str, raw: Any, source: str) -> tuple[Scalar, ...]:
     for index, value in enumerate(values):
         if not isinstance(value, bool | int | float | str):
             raise InputError(
-                source, f"sweep values must be numbers or strings (got {value!r})", [*where, index]
+                source,
+                f"sweep values must be numbers or strings (got {short_repr(value)})",
+                [*where, index],
             )
         if isinstance(value, float) and not math.isfinite(value):
             raise InputError(source, f"must be a finite number (got {value})", [*where, index])
@@ -257,12 +280,12 @@ def _sweep_axes(
                 if name in {f.name for f in dataclasses.fields(get_planner(p.name).Params)}
             ]
             if not having:
-                raise InputError(source, f"no listed planner has a parameter {name!r}", where)
+                raise InputError(source, f"no listed planner has a parameter {short_repr(name)}", where)
             fixed = [p.label for p in planners if name in p.params]
             if fixed:
                 raise InputError(
                     source,
-                    f"{name!r} is swept, so planner {fixed[0]!r} must not also set it",
+                    f"{short_repr(name)} is swept, so planner {short_repr(fixed[0])} must not also set it",
                     where,
                 )
         elif path.startswith(NOISE_PREFIX):
@@ -277,6 +300,14 @@ def _sweep_axes(
         else:
             _check_scenario_path(path, source, where)
         axes.append(SweepAxis(path, _axis_values(path, raw, source)))
+    plans = math.prod(len(axis.values) for axis in axes) * len(planners)
+    if plans > MAX_PLANS:
+        raise InputError(
+            source,
+            f"{plans} cells × planners is more than a study may have ({MAX_PLANS}); "
+            "split the sweep into several studies",
+            ["sweep"],
+        )
     return tuple(axes)
 
 
@@ -286,7 +317,7 @@ def check_name(name: str, source: str, field: tuple[str | int, ...] = ("name",))
     if not NAME_PATTERN.fullmatch(name):
         raise InputError(
             source,
-            f"{name!r} is not a study name: letters, digits, '_', '.' and '-', "
+            f"{short_repr(name)} is not a study name: letters, digits, '_', '.' and '-', "
             "starting with a letter or digit",
             field,
         )
@@ -298,7 +329,7 @@ def _name_from_file(path: Path, source: str) -> str:
     if not NAME_PATTERN.fullmatch(path.stem):
         raise InputError(
             source,
-            f"the study has no name and its file name gives {path.stem!r}, which is not a "
+            f"the study has no name and its file name gives {short_repr(path.stem)}, which is not a "
             "valid name (letters, digits, '_', '.' and '-', starting with a letter or digit); "
             "give the study a name",
             ["name"],
@@ -313,14 +344,66 @@ def _executor(value: str | None, source: str) -> str | None:
         return value
     raise InputError(
         source,
-        f"must be 'local' or a Dask scheduler address such as tcp://HOST:8786 (got {value!r})",
+        "must be 'local' or a Dask scheduler address such as tcp://HOST:8786 "
+        f"(got {short_repr(value)})",
         ["executor"],
     )
 
 
+def _count_values(data: Mapping[str, Any], source: str) -> None:
+    """Refuse a mapping that holds more than :data:`MAX_FILE_VALUES` values once shared
+    (aliased) parts are counted every time they occur; counted without expanding them."""
+    sizes: dict[int, int] = {}
+
+    def size(node: Any) -> int:
+        if not isinstance(node, dict | list):
+            return 1
+        known = sizes.get(id(node))
+        if known is not None:
+            return known
+        sizes[id(node)] = MAX_FILE_VALUES + 1  # a structure that contains itself is too big
+        children = node.values() if isinstance(node, dict) else node
+        total = 1
+        for child in children:
+            total += size(child)
+            if total > MAX_FILE_VALUES:
+                break
+        sizes[id(node)] = total
+        return total
+
+    total = 0
+    for key, value in data.items():
+        total += size(value)
+        if total > MAX_FILE_VALUES:
+            raise InputError(
+                source,
+                f"the file holds more than {MAX_FILE_VALUES} values once its YAML aliases "
+                "are expanded; a study file is small (write repeated parts out, or split it)",
+                [str(key)],
+            )
+
+
+def _bounded(model: StudyModel, source: str) -> None:
+    if model.seed > MAX_SEED:
+        raise InputError(
+            source,
+            f"must be at most 2**63 - 1 = {MAX_SEED} (runs store it as a 64-bit integer; "
+            f"got {short_repr(model.seed)})",
+            ["seed"],
+        )
+    if model.replications > MAX_REPLICATIONS:
+        raise InputError(
+            source,
+            f"at most {MAX_REPLICATIONS} per cell and planner (got {short_repr(model.replications)})",
+            ["replications"],
+        )
+
+
 def study_from_mapping(data: Mapping[str, Any], source: str, path: Path | None = None) -> StudySpec:
     """Validate a study mapping; ``path`` locates a relative scenario file."""
+    _count_values(data, source)
     model = validate_model(StudyModel, dict(data), source)
+    _bounded(model, source)
     study_path = path if path is not None else Path(source)
     scenario_data, scenario_source = _load_scenario_data(model, study_path, source)
     overrides: list[tuple[str, Any]] = []
@@ -366,4 +449,8 @@ def study_from_mapping(data: Mapping[str, Any], source: str, path: Path | None =
 def load_study(path: str | Path) -> StudySpec:
     """Read and validate a study file."""
     path = Path(path)
-    return study_from_mapping(load_yaml_mapping(path), str(path), path)
+    try:
+        data = load_yaml_mapping(path)
+    except ValueError as error:  # PyYAML lets int()'s refusal of a 4300+ digit number through
+        raise InputError(str(path), f"invalid YAML: {short_repr(str(error))}") from None
+    return study_from_mapping(data, str(path), path)

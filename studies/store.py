@@ -32,7 +32,7 @@ import pandas as pd
 import yaml
 
 from dessim.boundary import load_yaml_mapping
-from dessim.errors import InputError
+from dessim.errors import InputError, short_repr
 from dessim.plan import PlanFile, PlanningResult, load_plan_file
 from studies.engines import RESULT_COLUMNS, ChunkResult
 from studies.grid import block_count
@@ -128,7 +128,7 @@ def check_target(root: Path, spec: StudySpec, *, resume: bool, force: bool) -> T
         key = _first_difference(stored, current)
         raise InputError(
             str(stored_path),
-            f"holds a different study ({key!r} differs); force a start over "
+            f"holds a different study ({short_repr(key)} differs); force a start over "
             "or choose another results folder",
         )
     return Target(root, "resume", manifest)
