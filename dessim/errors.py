@@ -83,7 +83,8 @@ def short_repr(value: Any, limit: int = 200) -> str:
                     return False
             return put("}")
         if isinstance(item, list | tuple | set | frozenset):
-            opening, closing = {list: "[]", tuple: "()"}.get(type(item), "{}")
+            brackets = {list: "[]", tuple: "()"}.get(type(item), "{}")
+            opening, closing = brackets[0], brackets[1]
             if not put(opening):
                 return False
             for number, child in enumerate(item):

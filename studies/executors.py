@@ -7,6 +7,16 @@ replications: a local pool gets one block per task (≥ 100 replications keeps
 the pool overhead small), Dask four blocks per task (its per-task cost is
 higher, so ≥ 1,000 replications per task).
 
+Tasks are submitted as the executor takes them, a bounded window at a time
+(:data:`LOCAL_TASKS_IN_FLIGHT` per worker, :data:`DASK_TASKS_IN_FLIGHT` per Dask
+thread), so nothing held in memory grows with the number of replications.
+
+Pool workers die with the study process: on Linux each asks the kernel for
+SIGTERM when its parent dies (``prctl(PR_SET_PDEATHSIG)``), and on every system a
+watchdog thread in each worker exits when ``os.getppid()`` is no longer the
+process that started the pool (checked every :data:`PARENT_CHECK_SECONDS`), so
+a ``kill -9`` of ``dessim study`` leaves no orphaned workers behind.
+
 Bad input found by a task (an :class:`~dessim.errors.InputError`, which pickles)
 comes back from any executor as a :class:`TaskInputError`: the same error, plus
 which task raised it, so the caller can say which cell and planner it was.
@@ -14,12 +24,15 @@ which task raised it, so the caller can say which cell and planner it was.
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
 import os
 import signal
 import sys
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+import threading
+import time
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any, Protocol, TypeVar
 
 from dessim.errors import InputError
@@ -30,6 +43,12 @@ ResultT = TypeVar("ResultT")
 LOCAL_BLOCKS_PER_CHUNK = 1
 DASK_BLOCKS_PER_CHUNK = 4
 DASK_CONNECT_TIMEOUT = "10s"
+#: Tasks submitted but not yet finished, per local worker and per Dask worker thread.
+LOCAL_TASKS_IN_FLIGHT = 2
+DASK_TASKS_IN_FLIGHT = 4
+#: How often (s) a pool worker's watchdog checks that its parent is still alive.
+PARENT_CHECK_SECONDS = 1.0
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 class TaskInputError(InputError):
@@ -52,7 +71,7 @@ class Executor(Protocol):
     blocks_per_chunk: int
 
     def run(
-        self, function: Callable[[TaskT], ResultT], tasks: Sequence[TaskT]
+        self, function: Callable[[TaskT], ResultT], tasks: Iterable[TaskT]
     ) -> Iterator[ResultT]: ...
 
     def close(self) -> None: ...
@@ -75,7 +94,7 @@ class InProcessExecutor:
         self.description = "1 worker (in process)"
 
     def run(
-        self, function: Callable[[TaskT], ResultT], tasks: Sequence[TaskT]
+        self, function: Callable[[TaskT], ResultT], tasks: Iterable[TaskT]
     ) -> Iterator[ResultT]:
         for index, task in enumerate(tasks):
             try:
@@ -88,9 +107,35 @@ class InProcessExecutor:
         pass
 
 
-def _ignore_interrupts() -> None:
-    """Workers leave Ctrl-C to the main process, which stops the pool and reports once."""
+def _watch_parent(parent: int) -> None:
+    """Exit this worker as soon as the process that started it is gone."""
+    while True:
+        time.sleep(PARENT_CHECK_SECONDS)
+        if os.getppid() != parent:
+            os._exit(1)
+
+
+def die_with_parent(parent: int) -> None:
+    """Make this process exit when ``parent`` (its parent now) dies: the kernel's
+    parent-death signal on Linux, and a watchdog thread everywhere."""
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+        except (OSError, AttributeError):  # no libc prctl: the watchdog still works
+            pass
+    if os.getppid() != parent:  # the parent died before the signal was asked for
+        os._exit(1)
+    threading.Thread(
+        target=_watch_parent, args=(parent,), name="dessim-parent-watchdog", daemon=True
+    ).start()
+
+
+def _start_worker(parent: int) -> None:
+    """Pool worker set-up: die with the study process, and leave Ctrl-C to it (it stops
+    the pool and reports once)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent(parent)
 
 
 class LocalPoolExecutor:
@@ -105,23 +150,36 @@ class LocalPoolExecutor:
         self._pool = ProcessPoolExecutor(
             max_workers=workers,
             mp_context=multiprocessing.get_context(method),
-            initializer=_ignore_interrupts,
+            initializer=_start_worker,
+            initargs=(os.getpid(),),
         )
 
     def run(
-        self, function: Callable[[TaskT], ResultT], tasks: Sequence[TaskT]
+        self, function: Callable[[TaskT], ResultT], tasks: Iterable[TaskT]
     ) -> Iterator[ResultT]:
-        futures: list[Future[ResultT]] = [self._pool.submit(function, task) for task in tasks]
-        index = {future: number for number, future in enumerate(futures)}
+        source = enumerate(tasks)
+        pending: dict[Future[ResultT], int] = {}
+
+        def top_up() -> None:
+            for number, task in source:
+                pending[self._pool.submit(function, task)] = number
+                if len(pending) >= self.workers * LOCAL_TASKS_IN_FLIGHT:
+                    return
+
         try:
-            for future in as_completed(futures):
-                try:
-                    result = future.result()
-                except InputError as error:
-                    raise TaskInputError(error, index[future]) from error
-                yield result
+            top_up()
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                finished = sorted((pending.pop(future), future) for future in done)
+                top_up()
+                for number, future in finished:
+                    try:
+                        result = future.result()
+                    except InputError as error:
+                        raise TaskInputError(error, number) from error
+                    yield result
         finally:
-            for future in futures:
+            for future in pending:
                 future.cancel()
 
     def close(self) -> None:
@@ -148,25 +206,40 @@ class DaskExecutor:
             raise InputError(
                 "scheduler", f"cannot reach the Dask scheduler {address}: {error}"
             ) from None
-        workers = len(self._client.scheduler_info().get("workers", {}))
-        self.description = f"Dask scheduler {address} ({workers} workers)"
+        workers = self._client.scheduler_info().get("workers", {})
+        threads = sum(int(info.get("nthreads", 1)) for info in workers.values())
+        self.in_flight = max(threads, 1) * DASK_TASKS_IN_FLIGHT
+        self.description = f"Dask scheduler {address} ({len(workers)} workers)"
 
     def run(
-        self, function: Callable[[TaskT], ResultT], tasks: Sequence[TaskT]
+        self, function: Callable[[TaskT], ResultT], tasks: Iterable[TaskT]
     ) -> Iterator[ResultT]:
         from distributed import as_completed as dask_as_completed
 
-        futures = self._client.map(function, list(tasks), pure=False)
-        index = {future.key: number for number, future in enumerate(futures)}
+        source = enumerate(tasks)
+        pending: dict[str, tuple[int, Any]] = {}
+        completed: Any = dask_as_completed()  # type: ignore[no-untyped-call]
+
+        def top_up() -> None:
+            for number, task in source:
+                future = self._client.submit(function, task, pure=False)
+                pending[future.key] = (number, future)
+                completed.add(future)
+                if len(pending) >= self.in_flight:
+                    return
+
         try:
-            for future in dask_as_completed(futures):  # type: ignore[no-untyped-call]
+            top_up()
+            for future in completed:
+                number, _ = pending.pop(future.key)
+                top_up()
                 try:
                     result = future.result()
                 except InputError as error:
-                    raise TaskInputError(error, index[future.key]) from error
+                    raise TaskInputError(error, number) from error
                 yield result
         finally:
-            self._client.cancel(futures)
+            self._client.cancel([future for _, future in pending.values()])
 
     def close(self) -> None:
         self._client.close()

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import copy
 import itertools
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -142,17 +142,23 @@ def chunk_blocks(
     missing: Iterable[tuple[int, int]], blocks_per_chunk: int
 ) -> list[tuple[int, tuple[int, ...]]]:
     """Group missing (cell, block) pairs into chunks of consecutive blocks of one cell."""
-    chunks: list[tuple[int, tuple[int, ...]]] = []
+    return list(iter_chunks(sorted(missing), blocks_per_chunk))
+
+
+def iter_chunks(
+    missing: Iterable[tuple[int, int]], blocks_per_chunk: int
+) -> Iterator[tuple[int, tuple[int, ...]]]:
+    """:func:`chunk_blocks` of (cell, block) pairs that come sorted, one chunk at a time
+    (so a study of many blocks never holds them all)."""
     current: list[int] = []
     current_cell = -1
-    for cell, block in sorted(missing):
+    for cell, block in missing:
         contiguous = cell == current_cell and current and block == current[-1] + 1
         if contiguous and len(current) < blocks_per_chunk:
             current.append(block)
             continue
         if current:
-            chunks.append((current_cell, tuple(current)))
+            yield current_cell, tuple(current)
         current_cell, current = cell, [block]
     if current:
-        chunks.append((current_cell, tuple(current)))
-    return chunks
+        yield current_cell, tuple(current)

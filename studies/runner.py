@@ -14,16 +14,16 @@ import datetime
 from dataclasses import dataclass
 from pathlib import Path
 
-from dessim.errors import InputError
+from dessim.errors import InputError, short_repr
 from dessim.plan import PlanningResult
-from studies.engines import ChunkTask, PlanTask, plan_cell, run_chunk
+from studies.engines import ChunkTask, PlanTask, plan_cell, run_chunk, trace_path
 from studies.executors import Executor, TaskInputError, make_executor
-from studies.grid import Cell, block_rows, cells, chunk_blocks
+from studies.grid import BLOCK_SIZE, Cell, block_rows, cells, iter_chunks
 from studies.manifest import ResultsLock, describe_kept
 from studies.progress import Progress
 from studies.report import write_report, write_statistics
 from studies.spec import StudySpec, check_name, load_study
-from studies.store import TRACES_DIR, ResultsStore, check_target, missing_blocks
+from studies.store import TRACES_DIR, ResultsStore, check_target, missing_blocks, missing_count
 
 DEFAULT_RESULTS = Path("results")
 
@@ -113,6 +113,24 @@ def results_root(spec: StudySpec, out: str | Path | None) -> Path:
     return root
 
 
+def check_remote(spec: StudySpec, scheduler: str | None, allow_remote: bool) -> None:
+    """Refuse a Dask scheduler named by the study file (``executor:``) unless the caller
+    confirmed it; any address counts, loopback included (a local scheduler may be
+    anyone's). ``scheduler`` given by the caller overrides the file and is confirmed."""
+    if scheduler is not None or allow_remote:
+        return
+    if spec.executor is None or spec.executor == "local":
+        return
+    raise InputError(
+        spec.source,
+        f"names the Dask scheduler {short_repr(spec.executor)}, whose results this process "
+        "would unpickle (running code it sends); a study file may name a scheduler only "
+        "when the caller confirms it (allow_remote, or give the address as scheduler), "
+        "or use executor: local",
+        ["executor"],
+    )
+
+
 def run_study(
     study: str | Path | StudySpec,
     out: str | Path | None = None,
@@ -123,6 +141,7 @@ def run_study(
     *,
     report: bool = True,
     progress: bool = True,
+    allow_remote: bool = False,
 ) -> StudyRun:
     """Run (or resume) a study into ``out`` (default ``results/<name>``).
 
@@ -136,8 +155,14 @@ def run_study(
 
     ``scheduler`` (or the study's ``executor:``) is a Dask scheduler address; without
     one the chunks run on a local pool of ``workers`` processes (default all cores).
+    Results come back from a scheduler unpickled, which runs code the scheduler's
+    workers send, so a study file's ``executor:`` address is used only with
+    ``allow_remote=True`` (an address given as ``scheduler`` is the caller's own
+    choice and needs no confirmation); otherwise it is an InputError naming
+    ``executor``, raised before anything is written.
     """
     spec = study if isinstance(study, StudySpec) else load_study(study)
+    check_remote(spec, scheduler, allow_remote)
     if workers is not None and workers < 1:
         raise InputError("workers", f"must be at least 1 (got {workers})")
     if resume and force:
@@ -185,11 +210,11 @@ def _run_locked(
     damaged: list[tuple[str, str]] = []
     if previous is not None:
         done, damaged = previous.verified_blocks()
-    missing = missing_blocks(spec, len(study_cells), done)
+    missing = missing_count(spec, len(study_cells), done)
     plan_jobs = len(study_cells) * len(spec.planners)
     total = len(study_cells) * len(spec.planners) * spec.replications
     already = sum(block_rows(spec.replications, b) for c, b in done if c < len(study_cells))
-    executor = make_executor(workers, address, max(len(missing), plan_jobs))
+    executor = make_executor(workers, address, max(missing, plan_jobs))
     meter = Progress(spec.name, total, already * len(spec.planners), enabled=progress)
     for name, problem in damaged:
         meter.note(f"{spec.name}: {root / name}: {problem}; computing its runs again")
@@ -203,7 +228,7 @@ def _run_locked(
         for cell, row in zip(study_cells, plans, strict=True):
             for label, plan in zip(spec.labels, row, strict=True):
                 store.save_plan(cell.label, label, plan)
-        tasks = [
+        tasks = (
             ChunkTask(
                 cell=cell,
                 cell_label=study_cells[cell].label,
@@ -219,10 +244,16 @@ def _run_locked(
                 trace_replications=spec.trace_replications,
                 trace_dir=str(store.traces) if spec.trace_replications else None,
             )
-            for cell, blocks in chunk_blocks(missing, executor.blocks_per_chunk)
-        ]
+            for cell, blocks in iter_chunks(
+                missing_blocks(spec, len(study_cells), done), executor.blocks_per_chunk
+            )
+        )
         store.manifest.expect(
-            f"{TRACES_DIR}/{name}" for task in tasks for name in task.trace_names()
+            f"{TRACES_DIR}/{trace_path('', cell.label, label, replication).name}"
+            for cell in study_cells
+            for label in spec.labels
+            for replication in spec.trace_replications
+            if (cell.index, replication // BLOCK_SIZE) not in done
         )
         computed = 0
         try:

@@ -44,9 +44,13 @@ _NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
 NAME_PATTERN = re.compile(_NAME_PATTERN)
 #: The largest study seed: the ``seed`` column of runs.parquet/runs.csv is a 64-bit integer.
 MAX_SEED = 2**63 - 1
-#: The most replications per cell and planner (the store streams blocks of 256, so
-#: nothing up front grows with the count; runs.parquet is joined in memory at the end).
-MAX_REPLICATIONS = 10**9
+#: The most replications per cell and planner, and the most runs (cells × planners ×
+#: replications) of a study. Chunks are made and sent as the workers take them, so
+#: nothing up front grows with the count, but every finished chunk is a part entered
+#: in manifest.json (rewritten each time) and runs.parquet is joined in memory at the
+#: end (about 100 bytes a run): these bound both to what a workstation holds.
+MAX_REPLICATIONS = 10**7
+MAX_RUNS = 10**8
 #: The most cells × planners of a study: each is resolved when the file is read, planned
 #: and plotted, so the sweep's cartesian product is bounded before it is built.
 MAX_PLANS = 10_000
@@ -280,12 +284,15 @@ def _sweep_axes(
                 if name in {f.name for f in dataclasses.fields(get_planner(p.name).Params)}
             ]
             if not having:
-                raise InputError(source, f"no listed planner has a parameter {short_repr(name)}", where)
+                raise InputError(
+                    source, f"no listed planner has a parameter {short_repr(name)}", where
+                )
             fixed = [p.label for p in planners if name in p.params]
             if fixed:
                 raise InputError(
                     source,
-                    f"{short_repr(name)} is swept, so planner {short_repr(fixed[0])} must not also set it",
+                    f"{short_repr(name)} is swept, so planner {short_repr(fixed[0])} "
+                    "must not also set it",
                     where,
                 )
         elif path.startswith(NOISE_PREFIX):
@@ -329,9 +336,9 @@ def _name_from_file(path: Path, source: str) -> str:
     if not NAME_PATTERN.fullmatch(path.stem):
         raise InputError(
             source,
-            f"the study has no name and its file name gives {short_repr(path.stem)}, which is not a "
-            "valid name (letters, digits, '_', '.' and '-', starting with a letter or digit); "
-            "give the study a name",
+            f"the study has no name and its file name gives {short_repr(path.stem)}, which is "
+            "not a valid name (letters, digits, '_', '.' and '-', starting with a letter or "
+            "digit); give the study a name",
             ["name"],
         )
     return path.stem
@@ -394,7 +401,21 @@ def _bounded(model: StudyModel, source: str) -> None:
     if model.replications > MAX_REPLICATIONS:
         raise InputError(
             source,
-            f"at most {MAX_REPLICATIONS} per cell and planner (got {short_repr(model.replications)})",
+            f"at most {MAX_REPLICATIONS} per cell and planner "
+            f"(got {short_repr(model.replications)})",
+            ["replications"],
+        )
+
+
+def _check_runs(spec: StudySpec) -> None:
+    cell_count = math.prod(len(axis.values) for axis in spec.sweep)
+    runs = cell_count * len(spec.planners) * spec.replications
+    if runs > MAX_RUNS:
+        raise InputError(
+            spec.source,
+            f"{spec.replications} × {cell_count} cells × {len(spec.planners)} planners is "
+            f"{runs} runs, more than a study may have ({MAX_RUNS}); use fewer replications "
+            "or split the study",
             ["replications"],
         )
 
@@ -442,6 +463,7 @@ def study_from_mapping(data: Mapping[str, Any], source: str, path: Path | None =
         engine=model.engine,
         executor=_executor(model.executor, source),
     )
+    _check_runs(spec)
     grid.cells(spec)  # every cell must give a valid scenario, noise and planner parameters
     return spec
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import os
 import re
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -311,11 +311,15 @@ class ResultsStore:
 
 def missing_blocks(
     spec: StudySpec, cell_count: int, done: set[tuple[int, int]]
-) -> list[tuple[int, int]]:
-    """The (cell, block) pairs still to compute."""
-    return [
-        (cell, block)
-        for cell in range(cell_count)
-        for block in range(block_count(spec.replications))
-        if (cell, block) not in done
-    ]
+) -> Iterator[tuple[int, int]]:
+    """The (cell, block) pairs still to compute, in order, one at a time."""
+    for cell in range(cell_count):
+        for block in range(block_count(spec.replications)):
+            if (cell, block) not in done:
+                yield cell, block
+
+
+def missing_count(spec: StudySpec, cell_count: int, done: set[tuple[int, int]]) -> int:
+    """How many (cell, block) pairs are still to compute."""
+    blocks = block_count(spec.replications)
+    return cell_count * blocks - sum(1 for c, b in done if c < cell_count and b < blocks)
