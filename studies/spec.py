@@ -260,6 +260,13 @@ def _axis_values(path: str, raw: Any, source: str) -> tuple[Scalar, ...]:
             )
         if isinstance(value, float) and not math.isfinite(value):
             raise InputError(source, f"must be a finite number (got {value})", [*where, index])
+        if isinstance(value, int) and not -(2**63) <= value <= MAX_SEED:
+            raise InputError(
+                source,
+                "an integer of a sweep must fit in 64 bits (its column in runs is int64); write "
+                f"it as a float such as 1.8e+19 if it is that large (got {short_repr(value)})",
+                [*where, index],
+            )
     if len(set(values)) != len(values):
         raise InputError(source, "a sweep axis lists the same value twice", where)
     numeric = all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
