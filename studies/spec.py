@@ -57,6 +57,8 @@ MAX_PLANS = 10_000
 #: The most values (mapping entries, list items, scalars) a study file may hold once its
 #: YAML aliases are expanded: an alias bomb is refused before anything reads it whole.
 MAX_FILE_VALUES = 100_000
+#: The longest problem text passed on from another layer's message (characters).
+MAX_PROBLEM = 400
 _STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
 
 
@@ -183,7 +185,10 @@ def _plain(value: Any) -> Any:
 def _relocated(error: InputError, source: str, prefix: list[str | int]) -> InputError:
     """The same problem reported against the study file at ``prefix`` (+ the error's field)."""
     location: list[str | int] = [*prefix, error.field] if error.field else prefix
-    return InputError(source, error.problem, location)
+    problem = error.problem
+    if len(problem) > MAX_PROBLEM:  # a planner's message may quote a long value whole
+        problem = problem[: MAX_PROBLEM - 3] + "..."
+    return InputError(source, problem, location)
 
 
 def _load_scenario_data(

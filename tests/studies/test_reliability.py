@@ -445,3 +445,14 @@ def test_a_sweep_integer_past_64_bits_is_refused_before_anything_is_written(
         progress=False,
     )
     assert run.runs == 2
+
+
+def test_a_long_planner_parameter_string_is_cut_in_the_message(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    text = BASE.replace(
+        "planners: [nearest]", f"planners: [{{name: lee2016, params: {{order: {'x' * 100000}}}}}]"
+    )
+    status, err = run_cli(["validate", str(write(tmp_path, text))], capsys)
+    assert_bad_input(status, err, "planners[0].params")
+    assert len(err[0]) < 600
