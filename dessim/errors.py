@@ -16,6 +16,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+#: Keys longer than this (characters) are cut in a field path.
+_LONG_KEY = 80
+
 
 def format_location(path: Sequence[str | int]) -> str:
     """Render a field path such as ``("carrier", "max_speed")`` as ``carrier.max_speed``."""
@@ -24,8 +27,21 @@ def format_location(path: Sequence[str | int]) -> str:
         if isinstance(part, int):
             text += f"[{part}]"
         else:
-            text += f".{part}" if text else str(part)
+            name = str(part) if len(str(part)) <= _LONG_KEY else str(part)[: _LONG_KEY - 3] + "..."
+            text += f".{name}" if text else name
     return text
+
+
+#: Every character that ends a line for ``str.splitlines``, and how a message shows it.
+_LINE_BREAKS = {
+    code: f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}"
+    for code in (0x0A, 0x0B, 0x0C, 0x0D, 0x1C, 0x1D, 0x1E, 0x85, 0x2028, 0x2029)
+}
+
+
+def one_line(text: str) -> str:
+    """``text`` with its line breaks escaped (``\\x0a``), so a message stays one line."""
+    return text.translate(_LINE_BREAKS)
 
 
 class InputError(Exception):
@@ -39,9 +55,10 @@ class InputError(Exception):
         super().__init__(self.render(source))
 
     def render(self, source: str) -> str:
-        """The one-line message with ``source`` in place of the original source name."""
+        """The one-line message with ``source`` in place of the original source name (line
+        breaks that came with a key or value from the file are shown escaped)."""
         where = f"{source}: {self.field}" if self.field else source
-        return f"{where}: {self.problem}"
+        return one_line(f"{where}: {self.problem}")
 
     def __reduce__(self) -> tuple[Any, ...]:
         return (type(self), (self.source, self.problem, self.path))

@@ -456,3 +456,14 @@ def test_a_long_planner_parameter_string_is_cut_in_the_message(
     status, err = run_cli(["validate", str(write(tmp_path, text))], capsys)
     assert_bad_input(status, err, "planners[0].params")
     assert len(err[0]) < 600
+
+
+@pytest.mark.parametrize("key", ['"\\r"', '"a\\nb"', '"\\u2028"', "k" * 5000])
+def test_a_key_with_a_line_break_or_of_any_length_stays_one_short_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], key: str
+) -> None:
+    """Found by the fuzz test: an unknown key "\\r" split the error line in two."""
+    study = write(tmp_path, BASE + f"{key}: 1\n")
+    status, err = run_cli(["study", str(study), "--out", str(tmp_path / "out")], capsys)
+    assert_bad_input(status, err, "unknown key")
+    assert len(err[0]) < 500
