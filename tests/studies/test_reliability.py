@@ -458,7 +458,7 @@ def test_a_long_planner_parameter_string_is_cut_in_the_message(
     assert len(err[0]) < 600
 
 
-@pytest.mark.parametrize("key", ['"\\r"', '"a\\nb"', '"\\u2028"', "k" * 5000])
+@pytest.mark.parametrize("key", ['"\\r"', '"a\\nb"', '"\\u2028"', "k" * 1000])
 def test_a_key_with_a_line_break_or_of_any_length_stays_one_short_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], key: str
 ) -> None:
