@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
+from dessim.errors import InputError
 from dessim.noise import FactorBlock, Factors, NoiseSpec
 from dessim.plan import Plan, PlanningResult
 from dessim.scenario import Scenario
@@ -133,7 +134,17 @@ def plan_cell(task: PlanTask) -> PlanResult:
     pickles, so the caller sees it as itself whichever executor ran the task."""
     from planners import make_plan
 
-    return PlanResult(task.cell, task.entry, make_plan(task.scenario, task.planner, task.params))
+    try:
+        result = make_plan(task.scenario, task.planner, task.params)
+    except OverflowError as error:  # e.g. a range of 1e154 m, squared
+        raise InputError("planner", out_of_range(error)) from None
+    return PlanResult(task.cell, task.entry, result)
+
+
+def out_of_range(error: OverflowError) -> str:
+    """The problem of a cell whose numbers overflow a float on the way (bad input: the
+    scenario accepts them, but no computation with them is meaningful)."""
+    return f"its numbers are too large to compute with ({error.__class__.__name__}: {error})"
 
 
 def _simpy_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockRuns:
@@ -200,6 +211,13 @@ def write_trace(
 
 def run_chunk(task: ChunkTask) -> ChunkResult:
     """Simulate every replication of the chunk's blocks for every planner of the cell."""
+    try:
+        return _run_chunk(task)
+    except OverflowError as error:
+        raise InputError("sweep", f"at {task.cell_label}: {out_of_range(error)}") from None
+
+
+def _run_chunk(task: ChunkTask) -> ChunkResult:
     engine = ENGINE_FUNCTIONS[task.engine]
     m = task.scenario.task_count
     frames: list[pd.DataFrame] = []

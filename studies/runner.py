@@ -262,6 +262,8 @@ def _run_locked(
                 store.manifest.record_written(f"{TRACES_DIR}/{name}" for name in result.traces)
                 computed += len(result.rows)
                 meter.update(len(result.rows))
+        except TaskInputError as failure:  # a cell whose numbers no simulation can take
+            raise InputError(spec.source, failure.problem, [failure.source]) from failure.error
         except KeyboardInterrupt:
             meter.close(
                 f"{spec.name}: interrupted; the finished runs are kept in {root}; "

@@ -36,6 +36,7 @@ FLAGS: dict[str, str] = {
     "dpi": "--dpi",
     "workers": "--workers",
     "scheduler": "--scheduler",
+    "allow_remote": "--allow-remote",
     "out": "--out",
     "resume": "--resume",
     "force": "--force",

@@ -21,6 +21,7 @@ def run_study_command(args: argparse.Namespace) -> int:
         scheduler=args.scheduler,
         resume=args.resume,
         force=args.force,
+        allow_remote=args.allow_remote,
     )
     return 0
 
@@ -46,6 +47,12 @@ def register(subparsers: Any) -> None:
         "--scheduler",
         metavar="ADDRESS",
         help="run on this Dask scheduler, e.g. tcp://HOST:8786 (overrides executor: in the file)",
+    )
+    study.add_argument(
+        "--allow-remote",
+        action="store_true",
+        help="use the Dask scheduler the study file names (executor: tcp://...); its results "
+        "are unpickled, so only for a scheduler you trust (see docs/studies.md)",
     )
     study.add_argument("--resume", action="store_true", help="continue an interrupted study in DIR")
     study.add_argument(

@@ -467,3 +467,29 @@ def test_a_key_with_a_line_break_or_of_any_length_stays_one_short_line(
     status, err = run_cli(["study", str(study), "--out", str(tmp_path / "out")], capsys)
     assert_bad_input(status, err, "unknown key")
     assert len(err[0]) < 500
+
+
+def test_a_cell_whose_numbers_overflow_is_bad_input(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Found by the fuzz test: a range of 1.34e154 m is a valid scenario, but its square
+    overflows a float in the planners (OverflowError, exit 1 before)."""
+    study = write(tmp_path, BASE + "sweep: {uav.range: 1.3407807916534788e+154}\n")
+    out = tmp_path / "out"
+    status, err = run_cli(["study", str(study), "--out", str(out), "--workers", "1"], capsys)
+    assert_bad_input(status, err, "planner nearest at uav.range=", "too large to compute with")
+    assert not out.exists()
+
+
+def test_the_command_line_confirms_a_file_scheduler_with_allow_remote(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    study = write(tmp_path, BASE + "executor: tcp://127.0.0.1:1\n")
+    out = tmp_path / "out"
+    started = time.monotonic()
+    args = ["study", str(study), "--out", str(out), "--allow-remote"]
+    status, err = run_cli(args, capsys)
+    assert time.monotonic() - started < 30
+    # confirmed, so it tries to connect (and nobody listens on port 1)
+    assert_bad_input(status, err, "error: --scheduler: cannot reach the Dask scheduler")
+    assert not out.exists()
