@@ -31,6 +31,11 @@ from studies.grid import BLOCK_SIZE, block_factors, block_rows
 if TYPE_CHECKING:
     from studies.spec import Scalar
 
+#: The largest makespan (s) or carrier distance (m) a study accepts: a cell past it
+#: (a τ of 1e307 s) is bad input, since neither the statistics nor the plots (whose
+#: axis arithmetic overflows near the float maximum) can use it.
+MAX_RESULT = 1e300
+
 #: The result columns every part and runs.parquet hold after the sweep columns.
 RESULT_COLUMNS: tuple[str, ...] = (
     "planner",
@@ -138,6 +143,17 @@ def plan_cell(task: PlanTask) -> PlanResult:
         result = make_plan(task.scenario, task.planner, task.params)
     except OverflowError as error:  # e.g. a range of 1e154 m, squared
         raise InputError("planner", out_of_range(error)) from None
+    prediction = result.prediction
+    for name, value in (
+        ("makespan", prediction.makespan),
+        ("distance", prediction.carrier_distance),
+    ):
+        if not abs(value) <= MAX_RESULT:
+            raise InputError(
+                "planner",
+                f"its numbers are too large to compute with (the planned {name} is {value:g}, "
+                f"more than {MAX_RESULT:g})",
+            )
     return PlanResult(task.cell, task.entry, result)
 
 
@@ -212,9 +228,17 @@ def write_trace(
 def run_chunk(task: ChunkTask) -> ChunkResult:
     """Simulate every replication of the chunk's blocks for every planner of the cell."""
     try:
-        return _run_chunk(task)
+        result = _run_chunk(task)
     except OverflowError as error:
         raise InputError("sweep", f"at {task.cell_label}: {out_of_range(error)}") from None
+    for column in ("makespan", "carrier_distance"):
+        if not (np.abs(result.rows[column].to_numpy()) <= MAX_RESULT).all():
+            raise InputError(
+                "sweep",
+                f"at {task.cell_label}: its numbers are too large to compute with "
+                f"(a {column} is not finite or more than {MAX_RESULT:g})",
+            )
+    return result
 
 
 def _run_chunk(task: ChunkTask) -> ChunkResult:

@@ -57,6 +57,9 @@ MAX_PLANS = 10_000
 #: The most values (mapping entries, list items, scalars) a study file may hold once its
 #: YAML aliases are expanded: an alias bomb is refused before anything reads it whole.
 MAX_FILE_VALUES = 100_000
+#: The largest magnitude of a sweep value (the plots' axis arithmetic overflows near
+#: the float maximum; no quantity of a mission comes near it).
+MAX_SWEEP_VALUE = 1e300
 #: The longest problem text passed on from another layer's message (characters).
 MAX_PROBLEM = 400
 _STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
@@ -265,6 +268,13 @@ def _axis_values(path: str, raw: Any, source: str) -> tuple[Scalar, ...]:
             )
         if isinstance(value, float) and not math.isfinite(value):
             raise InputError(source, f"must be a finite number (got {value})", [*where, index])
+        if isinstance(value, float) and abs(value) > MAX_SWEEP_VALUE:
+            raise InputError(
+                source,
+                f"must be at most {MAX_SWEEP_VALUE:g} in size, which the statistics and plots "
+                f"can use (got {value!r})",
+                [*where, index],
+            )
         if isinstance(value, int) and not -(2**63) <= value <= MAX_SEED:
             raise InputError(
                 source,

@@ -493,3 +493,23 @@ def test_the_command_line_confirms_a_file_scheduler_with_allow_remote(
     # confirmed, so it tries to connect (and nobody listens on port 1)
     assert_bad_input(status, err, "error: --scheduler: cannot reach the Dask scheduler")
     assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("line", "needle"),
+    [
+        ("sweep: {carrier.unload_time: 8.98846567431158e+307}", "must be at most 1e+300"),
+        ("sweep: {carrier.unload_time: 1.0e+300}", "the planned makespan is 6e+300"),
+        ("set: {carrier.unload_time: 1.0e+307}", "too large to compute with"),
+    ],
+)
+def test_a_cell_whose_makespan_no_plot_can_draw_is_bad_input(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], line: str, needle: str
+) -> None:
+    """Found by the fuzz test: τ = 9e307 s gave an infinite makespan, and the report's
+    plots failed (exit 1) after the runs were written."""
+    study = write(tmp_path, BASE + line + "\n")
+    out = tmp_path / "out"
+    status, err = run_cli(["study", str(study), "--out", str(out), "--workers", "1"], capsys)
+    assert_bad_input(status, err, needle)
+    assert not out.exists()
