@@ -147,7 +147,7 @@ def test_tasks_are_taken_from_the_study_as_the_workers_need_them() -> None:
     try:
         results = pool.run(abs, tasks())
         assert next(results) in range(4)
-        assert len(pulled) <= 2 * 2 + 2  # a bounded window, not a billion futures
+        assert len(pulled) <= 2 * (2 * 2)  # a window refilled once, not a billion futures
         results.close()
     finally:
         pool.close()
