@@ -45,3 +45,70 @@ class InputError(Exception):
 
     def __reduce__(self) -> tuple[Any, ...]:
         return (type(self), (self.source, self.problem, self.path))
+
+
+#: Integers with more bits than this are described by their size, not written out
+#: (Python refuses to print an int of more than 4300 digits, and a message need not).
+_LONG_INT_BITS = 256
+
+
+def short_repr(value: Any, limit: int = 200) -> str:
+    """``repr(value)`` cut to at most ``limit`` characters, for error messages.
+
+    The walk stops as soon as ``limit`` characters are written, so a value whose full
+    repr is enormous (a YAML alias bomb shares one list a billion times) costs no more
+    than ``limit`` characters of work; a cut repr ends with ``...``. Integers too long to
+    print usefully read ``<an integer of N digits>``.
+    """
+    parts: list[str] = []
+    budget = [max(limit, 4) - 3]
+
+    def put(text: str) -> bool:
+        if budget[0] <= 0:
+            return False
+        parts.append(text[: budget[0]])
+        budget[0] -= len(text)
+        return budget[0] > 0
+
+    def walk(item: Any, depth: int) -> bool:
+        if depth > 50:
+            return put("...")
+        if isinstance(item, dict):
+            if not put("{"):
+                return False
+            for number, (key, child) in enumerate(item.items()):
+                if number and not put(", "):
+                    return False
+                if not walk(key, depth + 1) or not put(": ") or not walk(child, depth + 1):
+                    return False
+            return put("}")
+        if isinstance(item, list | tuple | set | frozenset):
+            brackets = {list: "[]", tuple: "()"}.get(type(item), "{}")
+            opening, closing = brackets[0], brackets[1]
+            if not put(opening):
+                return False
+            for number, child in enumerate(item):
+                if number and not put(", "):
+                    return False
+                if not walk(child, depth + 1):
+                    return False
+            if isinstance(item, tuple) and len(item) == 1 and not put(","):
+                return False
+            return put(closing)
+        if isinstance(item, int) and not isinstance(item, bool):
+            if item.bit_length() > _LONG_INT_BITS:
+                digits = int(item.bit_length() * 0.30103) + 1
+                return put(f"<an integer of about {digits} digits>")
+            return put(repr(item))
+        if isinstance(item, str) and len(item) > limit:
+            return put(repr(item[: limit + 1]))
+        try:
+            return put(repr(item))
+        except Exception:  # a repr that fails must not hide the message around it
+            return put(f"<{type(item).__name__}>")
+
+    complete = walk(value, 0)
+    text = "".join(parts)
+    if complete and budget[0] >= 0:
+        return text
+    return text + "..."

@@ -25,6 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from dessim.boundary import load_json_mapping, validate_model
 from dessim.errors import InputError
+from dessim.files import write_text_atomic
 from dessim.kinematics import flight_distance, within_range
 from dessim.scenario import Point2, Scenario
 
@@ -175,10 +176,7 @@ def load_plan(path: str | Path) -> Plan:
 def save_plan(plan: Plan | PlanningResult, path: str | Path) -> None:
     """Write the plan JSON (with its prediction and statistics when given a result);
     an unwritable path is bad input."""
-    try:
-        Path(path).write_text(plan.to_json(), encoding="utf-8")
-    except OSError as error:
-        raise InputError(str(path), f"cannot write the plan ({error.strerror})") from None
+    write_text_atomic(path, plan.to_json(), what="the plan")
 
 
 def check_plan(plan: Plan, scenario: Scenario, source: str = "<plan>") -> None:

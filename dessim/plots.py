@@ -129,7 +129,7 @@ def save_plan_figure(scenario: Scenario, plan: Plan, path: str | Path) -> None:
         f"{scenario.name} (d_max = {scenario.uav.range:g} m, {len(plan.stops)} stops) — "
         + plan_title(scenario, plan)
     )
-    try:
-        figure.savefig(target, dpi=110)
-    except OSError as error:
-        raise InputError(str(path), f"cannot write the figure: {error.strerror or error}") from None
+    from dessim.files import atomic_write
+
+    with atomic_write(target, "wb", what="the figure") as stream:
+        figure.savefig(stream, dpi=110, format=suffix)

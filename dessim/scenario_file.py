@@ -26,6 +26,7 @@ from dessim.boundary import (
     validate_model,
 )
 from dessim.errors import InputError
+from dessim.files import write_text_atomic
 from dessim.scenario import CarrierSpec, Scenario, UAVSpec
 
 STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
@@ -167,4 +168,4 @@ def dump_scenario(scenario: Scenario, path: str | Path, comment: str = "") -> No
     """Write a scenario file; ``comment`` lines go on top as YAML comments."""
     header = "".join(f"# {line}\n" if line else "#\n" for line in comment.splitlines())
     body = yaml.safe_dump(scenario_to_mapping(scenario), sort_keys=False, default_flow_style=None)
-    Path(path).write_text(header + body, encoding="utf-8")
+    write_text_atomic(path, header + body, what="the scenario")

@@ -34,10 +34,7 @@ def run_import(args: argparse.Namespace) -> int:
 
     scenario, comment = import_scenario(args.format, args.file, args.range, args.overrides)
     comment = f"Command: `{_command(args)}`\n{comment}"
-    try:
-        dump_scenario(scenario, args.output, comment)
-    except OSError as error:
-        raise InputError(args.output, f"cannot write the scenario ({error.strerror})") from None
+    dump_scenario(scenario, args.output, comment)  # atomic; an OSError is an InputError
     print(
         f"{scenario.name}: {scenario.task_count} tasks, range {scenario.uav.range:g} m, "
         f"start {list(scenario.carrier.start)} -> {args.output}",

@@ -64,10 +64,10 @@ def run_events(args: argparse.Namespace) -> int:
     if args.kind:
         events = events[events["kind"].isin(args.kind)]
     if args.csv:
-        try:
-            events.to_csv(args.csv, index=False)
-        except OSError as error:
-            raise InputError(args.csv, f"cannot write: {error.strerror}") from None
+        from dessim.files import atomic_write
+
+        with atomic_write(args.csv, "w", what="the table") as stream:
+            events.to_csv(stream, index=False)
         print(f"{len(events)} events written to {args.csv}", file=sys.stderr)
         return 0
     with pd.option_context("display.max_rows", None, "display.width", 200):

@@ -28,7 +28,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
-from dessim.errors import InputError
+from dessim.errors import InputError, short_repr
+from dessim.files import atomic_write
 from dessim.events import Event
 from dessim.plan import Plan, plan_from_dict
 from dessim.scenario import Scenario
@@ -253,6 +254,11 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
     return ax
 
 
+#: Resolutions ``render_trace`` accepts (dots per inch): below, nothing is legible; above,
+#: a 7 × 6.4 inch picture needs gigabytes.
+DPI_RANGE: tuple[int, int] = (10, 1000)
+
+
 def render_trace(
     trace_path: str | Path, output: str | Path, *, frames: int = 60, dpi: int = 120
 ) -> Path:
@@ -265,28 +271,41 @@ def render_trace(
         )
     if suffix == ".gif" and frames < 2:
         raise InputError("frames", f"a GIF needs at least 2 frames, not {frames}")
-    if dpi < 1:
-        raise InputError("dpi", f"must be a positive number of dots per inch, not {dpi}")
+    if not DPI_RANGE[0] <= dpi <= DPI_RANGE[1]:
+        raise InputError(
+            "dpi", f"must be {DPI_RANGE[0]}–{DPI_RANGE[1]} dots per inch, not {short_repr(dpi)}"
+        )
     trace = load_trace(trace_path)
     figure = Figure(figsize=(7.0, 6.4), layout="constrained")
     FigureCanvasAgg(figure)
     ax = figure.add_subplot()
-    try:
+    with atomic_write(output, "wb", what="the picture") as stream:
         if suffix == ".png":
             plot_mission(trace, ax)
-            figure.savefig(output, dpi=dpi)
+            figure.savefig(stream, dpi=dpi, format="png")
             return output
         from matplotlib.animation import PillowWriter
 
-        writer = PillowWriter(fps=max(1, min(20, frames // 6)))
-        with writer.saving(figure, str(output), dpi):
+        class GifWriter(PillowWriter):
+            """PillowWriter to an open file: the format is named, not read off a suffix."""
+
+            def finish(self) -> None:
+                self._frames[0].save(
+                    self.outfile,
+                    format="GIF",
+                    save_all=True,
+                    append_images=self._frames[1:],
+                    duration=int(1000 / self.fps),
+                    loop=0,
+                )
+
+        writer = GifWriter(fps=max(1, min(20, frames // 6)))
+        with writer.saving(figure, stream, dpi):  # type: ignore[arg-type]
             for time in np.linspace(0.0, trace.end_time, frames):
                 ax.clear()
                 plot_mission(trace, ax, time=float(time))
                 _freeze_limits(ax, trace)
                 writer.grab_frame()
-    except OSError as error:
-        raise InputError(str(output), f"cannot write the picture: {error.strerror}") from None
     return output
 
 

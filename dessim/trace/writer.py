@@ -18,6 +18,7 @@ plan and seed give byte-identical files. docs/traces.md lists the topics.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 from collections.abc import Mapping
@@ -37,7 +38,7 @@ from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 from mcap_protobuf.schema import register_schema
 
-from dessim.errors import InputError
+from dessim.files import atomic_write
 from dessim.events import Event
 from dessim.noise import NoiseSpec
 from dessim.plan import Plan, Prediction, plan_json_text
@@ -173,35 +174,43 @@ class TraceWriter:
         self._uav_status = classes["UAVStatus"]
         self._carrier_status = classes["CarrierStatus"]
         self._mission_progress = classes["MissionProgress"]
-        try:
-            self._stream: IO[bytes] = self.path.open("wb")
-        except OSError as error:
-            raise InputError(str(path), f"cannot write the trace: {error.strerror}") from None
-        self._mcap = McapWriter(self._stream, compression=CompressionType.ZSTD)
-        self._mcap.start(profile="", library=f"dessim/{__version__}")
-        self._schemas: dict[str, int] = {}
-        self._channels: dict[str, int] = {}
-        self._sequence: dict[int, int] = {}
+        # written to a temporary file beside ``path`` that replaces it on close():
+        # an interrupted run leaves an existing trace untouched (dessim.files)
+        self._exit = contextlib.ExitStack()
+        self._stream: IO[bytes] = self._exit.enter_context(
+            atomic_write(self.path, "wb", what="the trace")
+        )
         self._closed = False
+        try:
+            self._mcap = McapWriter(self._stream, compression=CompressionType.ZSTD)
+            self._mcap.start(profile="", library=f"dessim/{__version__}")
+            self._schemas: dict[str, int] = {}
+            self._channels: dict[str, int] = {}
+            self._sequence: dict[int, int] = {}
+            self._closed = False
 
-        # the state, rebuilt from the events; what is drawn of it, built once and copied
-        self._replay = Replay(scenario, plan.task_order, self.period_ns)
-        uavs = self._replay.uavs
-        self._transforms = [FrameTransform() for _ in uavs]  # world → uav/N, but for the pose
-        self._start_points = [Point3() for _ in uavs]
-        self._bodies: dict[int, tuple[str, SceneEntity]] = {}
-        self._done: list[scene.Finished] = []
-        self._recent: list[scene.Finished] = []
-        self._keyframe_every = max(8, math.isqrt(max(1, len(uavs))))
-        self._last_counts: tuple[int, ...] = ()
-        self._scale = scene.marker_scale(scenario)
+            # the state, rebuilt from the events; what is drawn of it, built once and copied
+            self._replay = Replay(scenario, plan.task_order, self.period_ns)
+            uavs = self._replay.uavs
+            # world → uav/N, but for the pose
+            self._transforms = [FrameTransform() for _ in uavs]
+            self._start_points = [Point3() for _ in uavs]
+            self._bodies: dict[int, tuple[str, SceneEntity]] = {}
+            self._done: list[scene.Finished] = []
+            self._recent: list[scene.Finished] = []
+            self._keyframe_every = max(8, math.isqrt(max(1, len(uavs))))
+            self._last_counts: tuple[int, ...] = ()
+            self._scale = scene.marker_scale(scenario)
 
-        self._write_metadata(seed, noise, rate, __version__, dict(run or {}))
-        self._register_channels()
-        self._write(TOPIC_STATIC, scene.static_scene(scenario, plan.stops, self._scale, 0), 0)
-        self._write_carrier_scene(0)
-        for track in uavs:
-            self._write_uav_status(0, track)
+            self._write_metadata(seed, noise, rate, __version__, dict(run or {}))
+            self._register_channels()
+            self._write(TOPIC_STATIC, scene.static_scene(scenario, plan.stops, self._scale, 0), 0)
+            self._write_carrier_scene(0)
+            for track in uavs:
+                self._write_uav_status(0, track)
+        except BaseException as error:
+            self.abort(error)
+            raise
 
     # --- MCAP plumbing -------------------------------------------------------------------
 
@@ -467,6 +476,18 @@ class TraceWriter:
                 "json": json.dumps(outcome.to_dict(), sort_keys=True),
             },
         )
-        self._mcap.finish()  # type: ignore[no-untyped-call]
-        self._stream.close()
+        try:
+            self._mcap.finish()  # type: ignore[no-untyped-call]
+        except BaseException as error:
+            self.abort(error)
+            raise
         self._closed = True
+        self._exit.close()
+
+    def abort(self, error: BaseException | None = None) -> None:
+        """Drop the partial trace: the temporary file goes, an existing file at ``path`` stays."""
+        if self._closed:
+            return
+        self._closed = True
+        failure = error if error is not None else RuntimeError("trace aborted")
+        self._exit.__exit__(type(failure), failure, failure.__traceback__)
