@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
@@ -20,32 +21,193 @@ from typing import Any, TypeVar
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from dessim.errors import InputError
+from dessim.errors import InputError, short_repr
 
 ModelT = TypeVar("ModelT", bound=BaseModel)
 
 
+#: Largest file dessim reads (bytes): 256 MiB holds ~3 million tasks in YAML.
+MAX_FILE_BYTES = 256 * 1024 * 1024
+#: Deepest nesting of mappings and lists accepted in a YAML or JSON file.
+MAX_DEPTH = 64
+#: Most nodes a YAML document may have with its aliases expanded (an "alias bomb"
+#: of 9 levels of 9 aliases is 9**9 ≈ 387 million); a million-task file has ~4 million.
+MAX_YAML_NODES = 20_000_000
+#: Most aliases (``*name``) in one YAML document.
+MAX_YAML_ALIASES = 10_000
+
+#: YAML 1.2 (core schema) floats that YAML 1.1 reads as strings: an exponent without a
+#: sign or without a dot (``1e3``, ``1e308``, ``5e-324``, ``2.5E3``).
+_YAML12_FLOAT = re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$")
+
+_BaseLoader: type[yaml.SafeLoader] = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class _Duplicate(Exception):
+    """A key given twice in one mapping (raised while constructing, turned into InputError)."""
+
+    def __init__(self, key: Any, first: int | None, second: int | None) -> None:
+        super().__init__(key)
+        self.key, self.first, self.second = key, first, second
+
+
+def _line(node: Any) -> int | None:
+    mark = getattr(node, "start_mark", None)
+    return mark.line + 1 if mark is not None else None
+
+
+def _check_duplicates(node: yaml.MappingNode) -> None:
+    seen: dict[Any, Any] = {}
+    for key_node, _ in node.value:
+        if not isinstance(key_node, yaml.ScalarNode) or key_node.tag == "tag:yaml.org,2002:merge":
+            continue
+        key = (key_node.tag, key_node.value)
+        if key in seen:
+            raise _Duplicate(key_node.value, _line(seen[key]), _line(key_node))
+        seen[key] = key_node
+
+
+class _Loader(_BaseLoader):  # type: ignore[misc,valid-type]
+    """The safe loader (C where libyaml is present) with YAML 1.2 floats, refusing
+    duplicate keys, deep nesting and documents that grow too large through aliases."""
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+        if isinstance(node, yaml.MappingNode):
+            _check_duplicates(node)
+        return yaml.constructor.SafeConstructor.construct_mapping(self, node, deep=deep)
+
+    def construct_document(self, node: Any) -> Any:
+        _check_size(node)
+        return yaml.constructor.SafeConstructor.construct_document(self, node)
+
+
+class _PurePythonLoader(yaml.SafeLoader):
+    """The same rules on PyYAML's pure-Python loader (used when libyaml is missing; tested)."""
+
+    construct_mapping = _Loader.construct_mapping
+    construct_document = _Loader.construct_document
+
+
+for _loader in (_Loader, _PurePythonLoader):
+    _loader.add_implicit_resolver("tag:yaml.org,2002:float", _YAML12_FLOAT, list("-+0123456789."))
+
+
+class _TooLarge(Exception):
+    pass
+
+
+def _check_size(root: Any) -> None:
+    """Refuse a node graph that is too deep, or too large with its aliases expanded.
+
+    Aliases share nodes, so the expanded size is counted with memoisation: linear in
+    the distinct nodes, however large the expansion. Iterative (no recursion limit).
+    """
+    sizes: dict[int, int] = {}
+    aliases = 0
+    stack: list[tuple[Any, int, bool]] = [(root, 1, False)]
+    on_path: set[int] = set()
+    while stack:
+        node, depth, done = stack.pop()
+        key = id(node)
+        if done:
+            on_path.discard(key)
+            children = _children(node)
+            sizes[key] = 1 + sum(sizes.get(id(child), 1) for child in children)
+            if sizes[key] > MAX_YAML_NODES:
+                raise _TooLarge(
+                    f"more than {MAX_YAML_NODES:,} values once its aliases are expanded"
+                )
+            continue
+        if key in sizes:
+            aliases += 1
+            if aliases > MAX_YAML_ALIASES:
+                raise _TooLarge(f"more than {MAX_YAML_ALIASES:,} aliases")
+            continue
+        if key in on_path:
+            raise _TooLarge("an alias refers to a collection that contains it")
+        if depth > MAX_DEPTH:
+            raise _TooLarge(f"nested more than {MAX_DEPTH} levels deep")
+        children = _children(node)
+        if not children:
+            sizes[key] = 1
+            continue
+        on_path.add(key)
+        stack.append((node, depth, True))
+        stack.extend((child, depth + 1, False) for child in reversed(children))
+
+
+def _children(node: Any) -> list[Any]:
+    if isinstance(node, yaml.SequenceNode):
+        return list(node.value)
+    if isinstance(node, yaml.MappingNode):
+        return [part for pair in node.value for part in pair]
+    return []
+
+
+def yaml_loader(pure_python: bool = False) -> type[yaml.SafeLoader]:
+    """The loader class dessim reads YAML with (``pure_python`` for PyYAML's own parser)."""
+    return _PurePythonLoader if pure_python else _Loader
+
+
+def load_yaml_text(text: str, source: str, *, pure_python: bool = False) -> Any:
+    """Parse one YAML document with dessim's rules; problems are InputErrors naming ``source``."""
+    try:
+        return yaml.load(text, Loader=yaml_loader(pure_python))  # a safe loader
+    except _Duplicate as error:
+        lines = (
+            f" (lines {error.first} and {error.second})"
+            if error.first is not None and error.second is not None
+            else ""
+        )
+        raise InputError(source, f"duplicate key {short_repr(error.key)}{lines}") from None
+    except _TooLarge as error:
+        raise InputError(source, f"the YAML document is refused: {error}") from None
+    except RecursionError:
+        raise InputError(
+            source, f"the YAML document is nested more than {MAX_DEPTH} levels deep"
+        ) from None
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        problem = getattr(error, "problem", None) or "malformed YAML"
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        if "maximum nesting depth" in str(problem):  # libyaml's own limit (1000)
+            raise InputError(
+                source, f"the YAML document is nested more than {MAX_DEPTH} levels deep"
+            ) from None
+        raise InputError(source, f"invalid YAML{where}: {str(problem)[:200]}") from None
+    except (ValueError, OverflowError) as error:  # e.g. a timestamp out of range
+        raise InputError(source, f"invalid YAML: {short_repr(str(error))}") from None
+
+
 def read_text(path: Path) -> str:
-    """The file's text, or an InputError when it cannot be read."""
+    """The file's text, or an InputError when it cannot be read or is too large."""
+    try:
+        size = path.stat().st_size
+    except FileNotFoundError:
+        raise InputError(str(path), "no such file") from None
+    except OSError as error:
+        raise InputError(str(path), f"cannot be read ({error.strerror})") from None
+    if size > MAX_FILE_BYTES:
+        raise InputError(
+            str(path), f"the file is {size:,} bytes, more than the limit of {MAX_FILE_BYTES:,}"
+        )
     try:
         return path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise InputError(str(path), "no such file") from None
     except IsADirectoryError:
         raise InputError(str(path), "is a directory, not a file") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise InputError(str(path), f"cannot be read ({error.__class__.__name__})") from None
+    except UnicodeDecodeError as error:
+        raise InputError(
+            str(path), f"is not UTF-8 text (byte {error.start}: {error.reason})"
+        ) from None
+    except OSError as error:
+        raise InputError(str(path), f"cannot be read ({error.strerror})") from None
 
 
 def parse_yaml_mapping(text: str, source: str) -> dict[str, Any]:
     """Parse YAML text whose top level must be a mapping (safe loader only)."""
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        problem = getattr(error, "problem", None) or "malformed YAML"
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise InputError(source, f"invalid YAML{where}: {problem}") from None
+    data = load_yaml_text(text, source)
     if data is None:
         raise InputError(source, "the file is empty")
     if not isinstance(data, dict):
@@ -59,18 +221,101 @@ def load_yaml_mapping(path: Path) -> dict[str, Any]:
     return parse_yaml_mapping(read_text(path), str(path))
 
 
+def _refuse_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    result = dict(pairs)
+    if len(result) != len(pairs):
+        seen: set[str] = set()
+        for key, _ in pairs:
+            if key in seen:
+                raise _Duplicate(key, None, None)
+            seen.add(key)
+    return result
+
+
+def _json_key_lines(text: str, key: str) -> tuple[int, int] | None:
+    """Lines of the first key given twice in one object, found by a slow re-scan."""
+    decoder = json.JSONDecoder()
+    whitespace = re.compile(r"[ \t\n\r]*")
+    found: list[tuple[int, int]] = []
+
+    def line_of(index: int) -> int:
+        return text.count("\n", 0, index) + 1
+
+    def value(index: int, depth: int) -> int:
+        index = whitespace.match(text, index).end()  # type: ignore[union-attr]
+        char = text[index : index + 1]
+        if char == "{":
+            index += 1
+            seen: dict[str, int] = {}
+            while True:
+                index = whitespace.match(text, index).end()  # type: ignore[union-attr]
+                if text[index : index + 1] == "}":
+                    return index + 1
+                name, end = json.decoder.scanstring(text, index + 1)
+                if name in seen and name == key and not found:
+                    found.append((line_of(seen[name]), line_of(index)))
+                seen.setdefault(name, index)
+                index = whitespace.match(text, end).end() + 1  # type: ignore[union-attr]
+                index = value(index, depth + 1)
+                index = whitespace.match(text, index).end()  # type: ignore[union-attr]
+                if text[index : index + 1] == ",":
+                    index += 1
+        if char == "[":
+            index += 1
+            while True:
+                index = whitespace.match(text, index).end()  # type: ignore[union-attr]
+                if text[index : index + 1] == "]":
+                    return index + 1
+                index = value(index, depth + 1)
+                index = whitespace.match(text, index).end()  # type: ignore[union-attr]
+                if text[index : index + 1] == ",":
+                    index += 1
+        _, end = decoder.raw_decode(text, index)
+        return end
+
+    try:
+        value(0, 0)
+    except (ValueError, IndexError, RecursionError):
+        return None
+    return found[0] if found else None
+
+
 def load_json_mapping(path: Path) -> dict[str, Any]:
-    """Read a JSON file whose top level is an object."""
+    """Read a JSON file whose top level is an object (no key twice in one object)."""
     text = read_text(path)
     try:
-        data = json.loads(text)
+        data = json.loads(text, object_pairs_hook=_refuse_duplicates)
     except json.JSONDecodeError as error:
         raise InputError(
             str(path), f"invalid JSON at line {error.lineno}, column {error.colno}: {error.msg}"
         ) from None
+    except _Duplicate as error:
+        lines = _json_key_lines(text, error.key)
+        where = f" (lines {lines[0]} and {lines[1]})" if lines else ""
+        raise InputError(str(path), f"duplicate key {short_repr(error.key)}{where}") from None
+    except RecursionError:
+        raise InputError(str(path), "the JSON document is nested too deeply") from None
+    except ValueError as error:  # e.g. an integer of more than 4300 digits
+        raise InputError(str(path), f"invalid JSON: {short_repr(str(error))}") from None
     if not isinstance(data, dict):
         raise InputError(str(path), "the top level must be a JSON object")
+    _check_json_depth(data, str(path))
     return data
+
+
+def _check_json_depth(data: Any, source: str) -> None:
+    stack: list[tuple[Any, int]] = [(data, 1)]
+    while stack:
+        item, depth = stack.pop()
+        if isinstance(item, dict):
+            children: Any = item.values()
+        elif isinstance(item, list):
+            children = item
+        else:
+            continue
+        if depth > MAX_DEPTH:
+            raise InputError(source, f"the JSON document is nested more than {MAX_DEPTH} levels")
+        stack.extend((child, depth + 1) for child in children if isinstance(child, dict | list))
 
 
 def _describe(error: Mapping[str, Any]) -> str:
@@ -84,9 +329,7 @@ def _describe(error: Mapping[str, Any]) -> str:
         return f"must be a finite number (got {value})"
     message = str(error.get("msg", "invalid value"))
     message = message.removeprefix("Value error, ")
-    shown = repr(value)
-    if len(shown) > 40:
-        shown = shown[:37] + "..."
+    shown = short_repr(value, 60)
     if isinstance(value, dict | list):
         return message[0].lower() + message[1:]
     return f"{message[0].lower() + message[1:]} (got {shown})"
@@ -118,9 +361,11 @@ def parse_assignment(text: str, source: str = "overrides") -> tuple[str, Any]:
     if not sep or not key:
         raise InputError(source, f"expected KEY=VALUE, got {text!r}")
     try:
-        value = yaml.safe_load(raw) if raw.strip() else ""
-    except yaml.YAMLError:
-        raise InputError(source, f"cannot read the value {raw!r}", key.split(".")) from None
+        value = load_yaml_text(raw, source) if raw.strip() else ""
+    except InputError as error:
+        raise InputError(
+            source, f"cannot read the value {short_repr(raw)}: {error.problem}", key.split(".")
+        ) from None
     return key, value
 
 

@@ -124,7 +124,7 @@ def test_bad_dpi_names_the_flag(
     path = fig7_trace[0]
     assert main(["trace", "render", str(path), "-o", str(tmp_path / "x.png"), "--dpi", "0"]) == 2
     line = _one_line_error(capsys)
-    assert line.startswith("error: --dpi: ") and "positive" in line
+    assert line.startswith("error: --dpi: ") and "10–1000" in line
     assert main(["trace", "render", str(path), "-o", str(tmp_path / "x.gif"), "--frames", "1"]) == 2
     assert _one_line_error(capsys).startswith("error: --frames: ")
 
