@@ -11,7 +11,8 @@ and the batch engine can consume exactly the same draws.
 
 A :class:`FactorDistribution` is checked when it is built, in Python or from a
 file, by one function (:func:`distribution_problem`): an unknown distribution, a
-negative or non-finite cv, or a cv that would let a factor reach zero raise
+negative, non-finite or out-of-range cv (non-zero cvs lie in [1e-6, 10]), or a
+cv that would let a factor reach zero raise
 :class:`~dessim.errors.InputError`. SciPy (the normal quantile of ``truncnorm``)
 is imported on the first truncated-normal draw, not with this module.
 """
@@ -55,6 +56,13 @@ _TRUNC_STD = math.sqrt(
 TRUNCNORM_MAX_CV = _TRUNC_STD / TRUNCATION
 #: Largest cv for which uniform stays positive: 1 - √3·cv > 0.
 UNIFORM_MAX_CV = 1.0 / math.sqrt(3.0)
+#: A non-zero cv lies in [MIN_CV, MAX_CV] (docs/formats.md): below, gamma's shape 1/cv²
+#: overflows; above, lognormal's draws overflow and no mission time means anything.
+MIN_CV = 1e-6
+MAX_CV = 10.0
+#: ``fixed``'s value lies in [MIN_VALUE, MAX_VALUE].
+MIN_VALUE = 1e-6
+MAX_VALUE = 1e6
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -76,13 +84,19 @@ def distribution_problem(dist: object, cv: object, value: object) -> str | None:
     for name, number in (("cv", cv), ("value", value)):
         if not _is_number(number):
             return f"{name} must be a number, got {number!r}"
+        if isinstance(number, int) and abs(number) > 2**1023:
+            return f"{name} must be a finite number, got an integer too large for a float"
         if not math.isfinite(float(number)):  # type: ignore[arg-type]
             return f"{name} must be a finite number, got {number!r}"
     cv_, value_ = float(cv), float(value)  # type: ignore[arg-type]
     if cv_ < 0.0:
         return f"cv must be ≥ 0, got {cv_}"
+    if cv_ != 0.0 and not MIN_CV <= cv_ <= MAX_CV:
+        return f"cv must be 0 or between {MIN_CV:g} and {MAX_CV:g}, got {cv_}"
     if value_ <= 0.0:
         return f"value must be > 0, got {value_}"
+    if not MIN_VALUE <= value_ <= MAX_VALUE:
+        return f"value must be between {MIN_VALUE:g} and {MAX_VALUE:g}, got {value_}"
     if dist == "truncnorm" and cv_ >= TRUNCNORM_MAX_CV:
         return f"truncnorm needs cv < {TRUNCNORM_MAX_CV:.3f} to stay positive; use lognormal"
     if dist == "uniform" and cv_ >= UNIFORM_MAX_CV:

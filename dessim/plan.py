@@ -19,7 +19,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -28,6 +28,7 @@ from dessim.errors import InputError
 from dessim.files import write_text_atomic
 from dessim.kinematics import flight_distance, within_range
 from dessim.scenario import Point2, Scenario
+from dessim.scenario_file import MAX_COORDINATE, MAX_TASKS
 
 
 @dataclass(frozen=True)
@@ -124,18 +125,24 @@ def _file_dict(
     return data
 
 
+#: Bounds of a plan file (docs/formats.md): stop coordinates as a scenario's
+#: (|x|, |y| ≤ 1e7 m), task indices below a scenario's task limit, at most that many stops.
+MAX_STOPS = MAX_TASKS
+_Coordinate = Annotated[float, Field(ge=-MAX_COORDINATE, le=MAX_COORDINATE)]
+
+
 class _StopModel(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
-    position: list[float] = Field(min_length=2, max_length=2)
-    tasks: list[int] = Field(min_length=1)
+    position: list[_Coordinate] = Field(min_length=2, max_length=2)
+    tasks: list[Annotated[int, Field(ge=0, lt=MAX_STOPS)]] = Field(min_length=1)
 
 
 class _PlanModel(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
-    scenario: str = ""
-    planner: str = "unknown"
+    scenario: str = Field(default="", max_length=200)
+    planner: str = Field(default="unknown", max_length=200)
     params: dict[str, Any] = Field(default_factory=dict)
-    stops: list[_StopModel] = Field(min_length=1)
+    stops: list[_StopModel] = Field(min_length=1, max_length=MAX_STOPS)
     predicted: dict[str, float | None] = Field(default_factory=dict)
     stats: dict[str, float] = Field(default_factory=dict)
 

@@ -13,8 +13,9 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
+import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
@@ -25,50 +26,67 @@ from dessim.boundary import (
     parse_yaml_mapping,
     validate_model,
 )
-from dessim.errors import InputError
+from dessim.errors import InputError, short_repr
 from dessim.files import write_text_atomic
 from dessim.scenario import CarrierSpec, Scenario, UAVSpec
 
 STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
 
+#: Physical bounds (docs/formats.md, "Bounds"), chosen so that no formula can overflow
+#: or divide by a subnormal number: coordinates, heights and the range stay within a
+#: continent, rates within (MIN_RATE, MAX_RATE]; products and squares of these stay far
+#: below 1e308, and every time they give is finite.
+MAX_COORDINATE = 1e7  # |x|, |y| of the start, the tasks and plan stops (m)
+MAX_HEIGHT = 1e5  # task z (m)
+MAX_RANGE = 1e7  # uav.range (m)
+MIN_RATE = 1e-6  # speeds (m/s), acceleration (m/s²), turn rate (rad/s): the least
+MAX_RATE = 1e5  # ... and the most
+MAX_UNLOAD_TIME = 1e6  # τ (s)
+MAX_HEADING = 1e4  # |heading| (rad)
+#: Most tasks in a scenario, and most UAVs on the carrier.
+MAX_TASKS = 1_000_000
+MAX_UAVS = 10_000_000
+
+
+def _rate() -> Any:
+    return Field(ge=MIN_RATE, le=MAX_RATE)
+
 
 class CarrierModel(BaseModel):
     model_config = STRICT
 
-    start: list[float] = Field(default=[0.0, 0.0], min_length=2, max_length=2)
-    heading: float = 0.0
-    max_speed: float = Field(gt=0)
-    acceleration: float = Field(gt=0)
-    turn_rate: float = Field(gt=0)
-    unload_time: float = Field(ge=0)
+    start: list[Annotated[float, Field(ge=-MAX_COORDINATE, le=MAX_COORDINATE)]] = Field(
+        default=[0.0, 0.0], min_length=2, max_length=2
+    )
+    heading: float = Field(default=0.0, ge=-MAX_HEADING, le=MAX_HEADING)
+    max_speed: float = _rate()
+    acceleration: float = _rate()
+    turn_rate: float = _rate()
+    unload_time: float = Field(ge=0, le=MAX_UNLOAD_TIME)
     unload: Literal["per_stop", "per_uav"] = "per_stop"
-    uavs: int | None = Field(default=None, ge=1)
+    uavs: int | None = Field(default=None, ge=1, le=MAX_UAVS)
 
 
 class UAVModel(BaseModel):
     model_config = STRICT
 
-    speed: float = Field(gt=0)
-    range: float = Field(gt=0)
+    speed: float = _rate()
+    range: float = Field(ge=MIN_RATE, le=MAX_RANGE)
     battery: Literal["distance", "endurance"] = "distance"
 
 
 class ScenarioModel(BaseModel):
     model_config = STRICT
 
-    name: str = Field(default="scenario", min_length=1)
+    name: str = Field(default="scenario", min_length=1, max_length=200)
     carrier: CarrierModel
     uav: UAVModel
-    tasks: list[list[float]] = Field(min_length=1)
+    tasks: Any = Field()
 
-    @field_validator("tasks", mode="before")
+    @field_validator("tasks", mode="plain")
     @classmethod
     def _tasks_are_xyz(cls, value: Any) -> Any:
-        if isinstance(value, list):
-            for index, task in enumerate(value):
-                if isinstance(task, list) and len(task) != 3:
-                    raise ValueError(f"task {index} must be [x, y, z], got {len(task)} numbers")
-        return value
+        return check_tasks(value)
 
     def to_scenario(self) -> Scenario:
         c, u = self.carrier, self.uav
@@ -83,8 +101,57 @@ class ScenarioModel(BaseModel):
             uavs=c.uavs if c.uavs is not None else len(self.tasks),
         )
         uav = UAVSpec(speed=float(u.speed), range=float(u.range), battery=u.battery)
-        tasks = tuple((float(x), float(y), float(z)) for x, y, z in self.tasks)
-        return Scenario(name=self.name, carrier=carrier, uav=uav, tasks=tasks)
+        return Scenario(name=self.name, carrier=carrier, uav=uav, tasks=self.tasks)
+
+
+class _TaskError(ValueError):
+    """A problem with one task: pydantic puts it at ``tasks``; the index is added after."""
+
+    def __init__(self, index: int | None, message: str) -> None:
+        super().__init__(message)
+        self.index = index
+
+
+def _is_real(value: Any) -> bool:
+    return type(value) is float or (type(value) is int and abs(value) <= 2**1023)
+
+
+def check_tasks(value: Any) -> tuple[tuple[float, float, float], ...]:
+    """``tasks`` as tuples of floats, checked in one numpy pass: a list of at most
+    :data:`MAX_TASKS` ``[x, y, z]`` lists of finite numbers with |x|, |y| ≤ MAX_COORDINATE
+    and 0 ≤ z ≤ MAX_HEIGHT. A problem raises ``_TaskError`` naming the first bad task."""
+    if not isinstance(value, list):
+        raise _TaskError(None, f"must be a list of [x, y, z] tasks, not a {type(value).__name__}")
+    if not value:
+        raise _TaskError(None, "must list at least one task")
+    if len(value) > MAX_TASKS:
+        raise _TaskError(None, f"{len(value):,} tasks are more than the limit of {MAX_TASKS:,}")
+    for index, task in enumerate(value):
+        if type(task) is not list or len(task) != 3:
+            if isinstance(task, list):
+                raise _TaskError(index, f"must be [x, y, z], got {len(task)} numbers")
+            raise _TaskError(index, f"must be a list [x, y, z], got {short_repr(task, 60)}")
+        x, y, z = task
+        if not (_is_real(x) and _is_real(y) and _is_real(z)):
+            bad = next(v for v in task if not _is_real(v))
+            raise _TaskError(index, f"must be [x, y, z] numbers, got {short_repr(bad, 60)}")
+    array = np.asarray(value, dtype=float)
+    finite = np.isfinite(array).all(axis=1)
+    if not finite.all():
+        index = int(np.argmin(finite))
+        raise _TaskError(index, f"must be finite numbers, got {value[index]}")
+    planar = (np.abs(array[:, :2]) <= MAX_COORDINATE).all(axis=1)
+    if not planar.all():
+        index = int(np.argmin(planar))
+        raise _TaskError(index, f"|x| and |y| must be ≤ {MAX_COORDINATE:g} m, got {value[index]}")
+    z = array[:, 2]
+    if (z < 0).any():
+        index = int(np.argmax(z < 0))
+        raise _TaskError(index, f"z = {z[index]} < 0: tasks lie above the ground")
+    if (z > MAX_HEIGHT).any():
+        index = int(np.argmax(z > MAX_HEIGHT))
+        raise _TaskError(index, f"z = {z[index]} m is above the limit of {MAX_HEIGHT:g} m")
+    return tuple(map(tuple, array.tolist()))  # type: ignore[arg-type]
 
 
 def plain_data(value: Any) -> Any:
@@ -111,24 +178,38 @@ def scenario_from_mapping(
 ) -> Scenario:
     """Validate a raw scenario mapping (after applying dotted overrides)."""
     data = apply_assignments(data, overrides, ScenarioModel, source)
-    model = validate_model(ScenarioModel, data, source)
+    try:
+        model = validate_model(ScenarioModel, data, source)
+    except InputError as error:
+        cause = _task_error(data)
+        if error.path[:1] == ("tasks",) and cause is not None:
+            field: list[str | int] = ["tasks"] if cause.index is None else ["tasks", cause.index]
+            raise InputError(source, str(cause), field) from None
+        raise
     range_ = model.uav.range
-    for index, (_, _, z) in enumerate(model.tasks):
-        if z < 0:
-            raise InputError(source, f"z = {z} < 0: tasks lie above the ground", ["tasks", index])
-        if z > range_:
-            raise InputError(
-                source,
-                f"task {index} is {z} m high, above the UAV range {range_} m: "
-                "no ground point reaches it",
-                ["tasks", index],
-            )
+    z = np.asarray(model.tasks, dtype=float)[:, 2]
+    if (z > range_).any():
+        index = int(np.argmax(z > range_))
+        raise InputError(
+            source,
+            f"task {index} is {z[index]} m high, above the UAV range {range_} m: "
+            "no ground point reaches it",
+            ["tasks", index],
+        )
     uavs = model.carrier.uavs
     if uavs is not None and uavs < len(model.tasks):
         raise InputError(
             source, f"{uavs} UAVs are fewer than the {len(model.tasks)} tasks", ["carrier", "uavs"]
         )
     return model.to_scenario()
+
+
+def _task_error(data: Any) -> _TaskError | None:
+    try:
+        check_tasks(data.get("tasks") if isinstance(data, dict) else None)
+    except _TaskError as error:
+        return error
+    return None
 
 
 def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:

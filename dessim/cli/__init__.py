@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import io
 import os
+import re
 import sys
 import traceback
 from collections.abc import Sequence
@@ -46,7 +48,58 @@ FLAGS: dict[str, str] = {
 
 def error_line(error: InputError) -> str:
     """The one line printed for bad input: argument names become the flags that set them."""
-    return error.render(FLAGS.get(error.source, error.source))
+    return clean(error.render(FLAGS.get(error.source, error.source))).replace("\n", "\\n").replace("\r", "\\r")
+
+
+#: Characters never printed raw: C0 controls but tab, newline and carriage return, DEL,
+#: C1 controls, and the bidirectional overrides that reorder what a terminal shows.
+_CONTROL = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\x7f-\x9f\u200e\u200f\u202a-\u202e\u2066-\u2069]")
+
+
+def clean(text: str) -> str:
+    """``text`` with terminal control characters shown as escapes (``\\x1b``), never raw:
+    file names, scenario names and trace metadata are user input and reach a terminal."""
+    return _CONTROL.sub(lambda match: ascii(match.group())[1:-1], text)
+
+
+class _CleanStream(io.TextIOBase):
+    """A text stream that passes everything written through :func:`clean`."""
+
+    def __init__(self, target: Any) -> None:
+        self._target = target
+
+    def write(self, text: str) -> int:
+        self._target.write(clean(text))
+        return len(text)
+
+    def flush(self) -> None:
+        self._target.flush()
+
+    def isatty(self) -> bool:
+        return bool(getattr(self._target, "isatty", lambda: False)())
+
+    def fileno(self) -> int:
+        return int(self._target.fileno())
+
+    @property
+    def encoding(self) -> str:  # type: ignore[override]
+        return str(getattr(self._target, "encoding", "utf-8"))
+
+
+def seed_number(text: str) -> int:
+    """``--seed``: an integer from 0 to 2**63 - 1 (what ``numpy.random.default_rng`` takes
+    and a study's seed may be)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer, not {text[:40]!r}") from None
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"must be from 0 to 2**63 - 1, not {text[:40]}")
+    return value
+
+
+#: Largest seed accepted.
+MAX_SEED = 2**63 - 1
 
 
 #: Modules that add subcommands, in the order ``dessim --help`` lists them.
@@ -108,7 +161,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run one command; returns the exit status."""
+    """Run one command; returns the exit status. Output is passed through :func:`clean`."""
+    stdout, stderr = sys.stdout, sys.stderr
+    sys.stdout, sys.stderr = _CleanStream(stdout), _CleanStream(stderr)
+    try:
+        return _main(argv)
+    finally:
+        sys.stdout, sys.stderr = stdout, stderr
+
+
+def _main(argv: Sequence[str] | None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
@@ -125,8 +187,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except RecursionError:
+        print("error: the input is nested too deeply", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("error: out of memory (the input is too large)", file=sys.stderr)
+        return 2
     except Exception as error:  # an internal error: say so in one line, details on request
-        print(f"internal error: {error.__class__.__name__}: {error}", file=sys.stderr)
+        text = str(error).splitlines()[0][:300] if str(error) else ""
+        print(f"internal error: {error.__class__.__name__}: {text}", file=sys.stderr)
         if os.environ.get("DESSIM_DEBUG"):
             traceback.print_exc()
         else:

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from dessim.cli import add_set_option
+from dessim.cli import add_set_option, seed_number
 from dessim.errors import InputError
 
 if TYPE_CHECKING:
@@ -105,6 +105,19 @@ def resolve_plan(args: argparse.Namespace, scenario: Scenario) -> PlanningResult
 
     stored = load_plan_file(args.plan)
     plan = stored.plan
+    if plan.scenario and plan.scenario != scenario.name:
+        if not getattr(args, "allow_other_scenario", False):
+            raise InputError(
+                args.plan,
+                f"the plan was made for scenario {plan.scenario[:80]!r}, not "
+                f"{scenario.name[:80]!r} (--allow-other-scenario simulates it anyway)",
+                ["scenario"],
+            )
+        print(
+            f"warning: {args.plan}: the plan was made for scenario {plan.scenario[:80]!r}, "
+            f"not {scenario.name[:80]!r}",
+            file=sys.stderr,
+        )
     check_plan(plan, scenario, args.plan)
     for task, distance in flights_out_of_range(plan, scenario):
         print(
@@ -183,9 +196,14 @@ def run_simulate(args: argparse.Namespace) -> int:
             prediction=result.prediction,
         )
         observers.append(trace.observe)
-    outcome = simulate(scenario, plan, factors, observers)
-    if trace is not None:
-        trace.close(outcome)
+    try:
+        outcome = simulate(scenario, plan, factors, observers)
+        if trace is not None:
+            trace.close(outcome)
+    except BaseException as error:  # an interrupted run leaves an existing trace unchanged
+        if trace is not None:
+            trace.abort(error)
+        raise
     if args.json:
         print(json.dumps(outcome_json(outcome, scenario, result, args.seed), indent=2))
     else:
@@ -249,8 +267,15 @@ def register(subparsers: Any) -> None:
     _add_scenario_options(sim)
     _add_planner_options(sim, None)
     sim.add_argument("--plan", metavar="PLAN.json", help="simulate this plan file")
+    sim.add_argument(
+        "--allow-other-scenario",
+        action="store_true",
+        help="simulate a --plan made for a scenario of another name (with a warning)",
+    )
     sim.add_argument("--noise", metavar="NOISE.yaml", help="noise specification (YAML)")
-    sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    sim.add_argument(
+        "--seed", type=seed_number, default=0, help="random seed, 0 to 2**63 - 1 (default 0)"
+    )
     sim.add_argument("--trace", metavar="RUN.mcap", help="write an MCAP trace for Foxglove")
     sim.add_argument(
         "--trace-rate", type=float, default=10.0, metavar="HZ", help="trace sampling rate (10)"

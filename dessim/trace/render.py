@@ -257,6 +257,8 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
 #: Resolutions ``render_trace`` accepts (dots per inch): below, nothing is legible; above,
 #: a 7 × 6.4 inch picture needs gigabytes.
 DPI_RANGE: tuple[int, int] = (10, 1000)
+#: Most frames of a GIF.
+MAX_FRAMES = 1000
 
 
 def render_trace(
@@ -269,8 +271,10 @@ def render_trace(
         raise InputError(
             str(output), f"unknown picture type {suffix or '(none)'!r}; use .png or .gif"
         )
-    if suffix == ".gif" and frames < 2:
-        raise InputError("frames", f"a GIF needs at least 2 frames, not {frames}")
+    if suffix == ".gif" and not 2 <= frames <= MAX_FRAMES:
+        raise InputError(
+            "frames", f"a GIF needs 2 to {MAX_FRAMES} frames, not {short_repr(frames)}"
+        )
     if not DPI_RANGE[0] <= dpi <= DPI_RANGE[1]:
         raise InputError(
             "dpi", f"must be {DPI_RANGE[0]}–{DPI_RANGE[1]} dots per inch, not {short_repr(dpi)}"

@@ -40,10 +40,18 @@ from dessim.trace.schema import UAV_STATES, to_nanoseconds
 MOVING_PHASES = frozenset({"turn", "accelerate", "cruise", "decelerate"})
 
 
+#: Sampling rates a trace accepts (Hz of simulation time): at least one sample in
+#: 1000 s, at most one per microsecond.
+MIN_RATE_HZ = 1e-3
+MAX_RATE_HZ = 1e6
+
+
 def sampling_period_ns(rate: float) -> int:
     """The sampling period in ns of a sampling ``rate`` in Hz of simulation time."""
-    if not (math.isfinite(rate) and rate > 0.0):
-        raise InputError("rate", f"must be a positive number of Hz, not {rate}")
+    if not (math.isfinite(rate) and MIN_RATE_HZ <= rate <= MAX_RATE_HZ):
+        raise InputError(
+            "rate", f"must be a number of Hz from {MIN_RATE_HZ:g} to {MAX_RATE_HZ:g}, not {rate}"
+        )
     return max(1, round(1e9 / rate))
 
 

@@ -94,7 +94,7 @@ def test_bad_render_and_trace_options_exit_2(
     assert main(["trace", "render", str(path), "-o", str(tmp_path / "x.jpg")]) == 2
     assert ".png or .gif" in _one_line_error(capsys)
     assert main(["trace", "render", str(path), "-o", str(tmp_path / "x.gif"), "--frames", "1"]) == 2
-    assert "at least 2 frames" in _one_line_error(capsys)
+    assert "2 to 1000 frames" in _one_line_error(capsys)
     assert main(["trace", "render", str(path), "-o", str(tmp_path / "no" / "x.png")]) == 2
     assert "cannot write" in _one_line_error(capsys)
     assert main(["trace", "events", str(path), "--csv", str(tmp_path / "no" / "e.csv")]) == 2

@@ -68,10 +68,10 @@ def test_pictures(fig7_trace: tuple[Path, Outcome, Read], tmp_path: Path) -> Non
 
 def test_errors_name_the_arguments(fig7_trace: tuple[Path, Outcome, Read], tmp_path: Path) -> None:
     path = fig7_trace[0]
-    with pytest.raises(InputError, match="at least 2 frames") as caught:
+    with pytest.raises(InputError, match="2 to 1000 frames") as caught:
         render_trace(path, tmp_path / "x.gif", frames=1)
     assert caught.value.source == "frames"
-    with pytest.raises(InputError, match="positive") as caught:
+    with pytest.raises(InputError, match="10–1000") as caught:
         render_trace(path, tmp_path / "x.png", dpi=0)
     assert caught.value.source == "dpi"
     with pytest.raises(InputError, match=r"\.png or \.gif") as caught:

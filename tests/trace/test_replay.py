@@ -118,9 +118,9 @@ def test_flights_of_a_failed_mission(tmp_path: Path) -> None:
     assert replay.phase == "done"
 
 
-@pytest.mark.parametrize("rate", [0.0, -1.0, math.nan, math.inf])
+@pytest.mark.parametrize("rate", [0.0, -1.0, math.nan, math.inf, 1e-300, 1e300])
 def test_bad_rates_name_the_argument(rate: float) -> None:
-    with pytest.raises(InputError, match="positive number of Hz") as caught:
+    with pytest.raises(InputError, match="number of Hz from") as caught:
         sampling_period_ns(rate)
     assert caught.value.source == "rate"
 

@@ -140,7 +140,7 @@ def test_rate_sets_the_sampling(fig7_nearest: tuple[Scenario, Plan], tmp_path: P
     slow = read_all(tmp_path / "slow.mcap").times(TOPIC_TF)
     fast = read_all(tmp_path / "fast.mcap").times(TOPIC_TF)
     assert 5 * len(slow) < len(fast)
-    with pytest.raises(InputError, match=r"^rate: must be a positive number of Hz") as caught:
+    with pytest.raises(InputError, match=r"^rate: must be a number of Hz from") as caught:
         TraceWriter(tmp_path / "bad.mcap", scenario, plan, seed=0, noise=NO_NOISE, rate=0.0)
     assert caught.value.source == "rate"  # the argument; the command line names its flag
     assert not (tmp_path / "bad.mcap").exists()
