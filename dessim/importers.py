@@ -22,9 +22,9 @@ from pathlib import Path
 from typing import Any
 
 from dessim.boundary import apply_assignments, parse_assignment, read_text
-from dessim.errors import InputError
+from dessim.errors import InputError, short_repr
 from dessim.scenario import Point2, Point3, Scenario
-from dessim.scenario_file import ScenarioModel, scenario_from_mapping
+from dessim.scenario_file import MAX_TASKS, ScenarioModel, scenario_from_mapping
 
 FORMATS: tuple[str, ...] = ("cetsp", "behdani", "tspd")
 
@@ -43,7 +43,13 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     "uav": {"speed": 1.0, "battery": "distance"},
 }
 
-_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+#: A number in an instance file: plain ASCII decimal notation only (no ``_`` digit
+#: separators, no non-ASCII digits, no ``inf``/``nan``), as ``float`` alone would allow.
+_NUMBER = r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
+_NUMBER_TOKEN = re.compile(rf"{_NUMBER}\Z")
+#: Truck and drone costs per distance (TSP-D) lie in [MIN_COST, MAX_COST].
+MIN_COST = 1e-6
+MAX_COST = 1e6
 _DEPOT_COMMENT = re.compile(
     rf"^//\s*depot\s*(?::|is)\s*({_NUMBER})\s*,?\s*({_NUMBER})\s*(?:,?\s*({_NUMBER}))?\s*$",
     re.IGNORECASE,
@@ -67,12 +73,14 @@ class Instance:
 
 
 def _numbers(text: str, source: str, line: int, expected: str) -> list[float]:
-    try:
-        values = [float(token) for token in text.split()]
-    except ValueError:
+    tokens = text.split()
+    if not all(_NUMBER_TOKEN.match(token) for token in tokens):
         raise InputError(
-            source, f"expected numbers `{expected}`, got {text.strip()!r}", [f"line {line}"]
-        ) from None
+            source,
+            f"expected numbers `{expected}`, got {short_repr(text.strip(), 80)}",
+            [f"line {line}"],
+        )
+    values = [float(token) for token in tokens]
     for value in values:
         if not math.isfinite(value):
             raise InputError(source, f"non-finite number in {text.strip()!r}", [f"line {line}"])
@@ -226,6 +234,10 @@ def read_tspd(path: str | Path) -> Instance:
             values = _numbers(text[len("#MAXFLY") :], source, number, "#MAXFLY distance")
             if len(values) != 1 or values[0] <= 0.0:
                 raise InputError(source, "#MAXFLY needs one positive distance", where)
+            if maxfly is not None:
+                raise InputError(
+                    source, f"#MAXFLY given twice (lines {maxfly[1]} and {number})", where
+                )
             maxfly = (values[0], number)
             continue
         if len(header) < 3:
@@ -234,12 +246,20 @@ def read_tspd(path: str | Path) -> Instance:
                 raise InputError(source, f"expected one number, got {len(values)}", where)
             if values[0] <= 0.0:
                 raise InputError(source, f"{values[0]} must be positive", where)
+            if len(header) < 2 and not MIN_COST <= values[0] <= MAX_COST:
+                raise InputError(
+                    source,
+                    f"a cost per distance must be from {MIN_COST:g} to {MAX_COST:g}, "
+                    f"got {values[0]}",
+                    where,
+                )
             header.append((number, values[0]))
             if len(header) == 3:
-                if not values[0].is_integer() or values[0] < 2:
+                if not values[0].is_integer() or not 2 <= values[0] <= MAX_TASKS + 1:
                     raise InputError(
                         source,
-                        f"the number of nodes must be an integer ≥ 2, got {values[0]}",
+                        f"the number of nodes must be an integer from 2 to {MAX_TASKS + 1:,}, "
+                        f"got {values[0]}",
                         where,
                     )
                 count = int(values[0])

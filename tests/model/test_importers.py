@@ -157,7 +157,7 @@ def _expect_line_error(reader: object, path: Path, text: str, line: int | None, 
     [
         ("1 2 3 4 5\n1 2 3\n//Depot: 0, 0, 0\n", 2, "expected 5 numbers"),
         ("1 2 3 4 5\n1 2 x 4 5\n//Depot: 0, 0, 0\n", 2, "expected numbers"),
-        ("1 2 nan 4 5\n//Depot: 0, 0, 0\n", 1, "non-finite"),
+        ("1 2 nan 4 5\n//Depot: 0, 0, 0\n", 1, "expected numbers"),
         ("1 2 -1 4 5\n//Depot: 0, 0, 0\n", 1, "z = -1.0 < 0"),
         ("1 2 3 0 5\n//Depot: 0, 0, 0\n", 1, "radius 0.0 must be positive"),
         ("1 2 3 4 5\n//Depot: 0, 0, 2\n", 2, "on the ground"),

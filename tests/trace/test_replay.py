@@ -128,7 +128,7 @@ def test_bad_rates_name_the_argument(rate: float) -> None:
 def test_sampling_periods() -> None:
     assert sampling_period_ns(10.0) == 100_000_000
     assert sampling_period_ns(3.0) == 333_333_333
-    assert sampling_period_ns(1e12) == 1
+    assert sampling_period_ns(1e6) == 1000
 
 
 def test_replay_is_pure_python() -> None:
