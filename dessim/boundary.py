@@ -40,7 +40,31 @@ MAX_YAML_ALIASES = 10_000
 #: sign or without a dot (``1e3``, ``1e308``, ``5e-324``, ``2.5E3``).
 _YAML12_FLOAT = re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$")
 
+_PLAIN_FLOAT = re.compile(r"[-+]?[0-9]+\.[0-9]*\Z")
+_PLAIN_INT = re.compile(r"[-+]?(?:0|[1-9][0-9]*)\Z")
+
 _BaseLoader: type[yaml.SafeLoader] = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+_FLOAT_TAG = "tag:yaml.org,2002:float"
+_INT_TAG = "tag:yaml.org,2002:int"
+
+
+def _plain_numbers(children: list[Any]) -> list[Any] | None:
+    """The numbers of a sequence of plain decimal scalars, or None if any is something else."""
+    if not children or len(children) > 16:
+        return None
+    values: list[Any] = []
+    for child in children:
+        if type(child) is not yaml.ScalarNode or child.style is not None:
+            return None
+        if child.tag == _FLOAT_TAG and _PLAIN_FLOAT.match(child.value):
+            values.append(float(child.value))
+        elif child.tag == _INT_TAG and _PLAIN_INT.match(child.value):
+            values.append(int(child.value))
+        else:
+            return None
+    return values
 
 
 class _Duplicate(Exception):
@@ -71,6 +95,25 @@ class _Loader(_BaseLoader):  # type: ignore[misc,valid-type]
     """The safe loader (C where libyaml is present) with YAML 1.2 floats, refusing
     duplicate keys, deep nesting and documents that grow too large through aliases."""
 
+    def resolve(self, kind: Any, value: Any, implicit: Any) -> Any:
+        # fast path for the plain decimals that make up task lists (same tags as YAML 1.1)
+        if kind is yaml.ScalarNode and implicit[0] and isinstance(value, str):
+            if _PLAIN_FLOAT.match(value):
+                return "tag:yaml.org,2002:float"
+            if _PLAIN_INT.match(value):
+                return "tag:yaml.org,2002:int"
+        return yaml.resolver.Resolver.resolve(self, kind, value, implicit)
+
+    def construct_object(self, node: Any, deep: bool = False) -> Any:
+        # fast path for a list of plain decimals (a task [x, y, z]); the same values as
+        # PyYAML's constructors give, without a Python call per number
+        if type(node) is yaml.SequenceNode and node not in self.constructed_objects:
+            values = _plain_numbers(node.value)
+            if values is not None:
+                self.constructed_objects[node] = values
+                return values
+        return yaml.constructor.SafeConstructor.construct_object(self, node, deep=deep)
+
     def construct_mapping(self, node: Any, deep: bool = False) -> Any:
         if isinstance(node, yaml.MappingNode):
             _check_duplicates(node)
@@ -84,6 +127,8 @@ class _Loader(_BaseLoader):  # type: ignore[misc,valid-type]
 class _PurePythonLoader(yaml.SafeLoader):
     """The same rules on PyYAML's pure-Python loader (used when libyaml is missing; tested)."""
 
+    resolve = _Loader.resolve
+    construct_object = _Loader.construct_object
     construct_mapping = _Loader.construct_mapping
     construct_document = _Loader.construct_document
 
@@ -99,20 +144,49 @@ class _TooLarge(Exception):
 def _check_size(root: Any) -> None:
     """Refuse a node graph that is too deep, or too large with its aliases expanded.
 
-    Aliases share nodes, so the expanded size is counted with memoisation: linear in
-    the distinct nodes, however large the expansion. Iterative (no recursion limit).
+    A first pass over the collections checks the depth and whether any collection is
+    shared (an alias); only then is the expanded size counted (:func:`_check_expansion`).
+    Iterative: no recursion limit, whatever the depth.
     """
+    seen: set[int] = set()
+    shared = False
+    stack: list[tuple[Any, int]] = [(root, 1)]
+    scalar = yaml.ScalarNode
+    while stack:
+        node, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise _TooLarge(f"nested more than {MAX_DEPTH} levels deep")
+        key = id(node)
+        if key in seen:
+            shared = True
+            continue
+        seen.add(key)
+        if isinstance(node, yaml.MappingNode):
+            children = [part for pair in node.value for part in pair]
+        elif isinstance(node, yaml.SequenceNode):
+            children = node.value
+        else:
+            continue
+        for child in children:
+            if type(child) is not scalar:
+                stack.append((child, depth + 1))
+    if shared:
+        _check_expansion(root)
+
+
+def _check_expansion(root: Any) -> None:
+    """Count the nodes of ``root`` with aliases expanded, memoised (linear in distinct
+    nodes); refuse too many, too many aliases, and an alias inside its own anchor."""
     sizes: dict[int, int] = {}
     aliases = 0
-    stack: list[tuple[Any, int, bool]] = [(root, 1, False)]
+    stack: list[tuple[Any, bool]] = [(root, False)]
     on_path: set[int] = set()
     while stack:
-        node, depth, done = stack.pop()
+        node, done = stack.pop()
         key = id(node)
         if done:
             on_path.discard(key)
-            children = _children(node)
-            sizes[key] = 1 + sum(sizes.get(id(child), 1) for child in children)
+            sizes[key] = 1 + sum(sizes.get(id(child), 1) for child in _children(node))
             if sizes[key] > MAX_YAML_NODES:
                 raise _TooLarge(
                     f"more than {MAX_YAML_NODES:,} values once its aliases are expanded"
@@ -125,15 +199,13 @@ def _check_size(root: Any) -> None:
             continue
         if key in on_path:
             raise _TooLarge("an alias refers to a collection that contains it")
-        if depth > MAX_DEPTH:
-            raise _TooLarge(f"nested more than {MAX_DEPTH} levels deep")
         children = _children(node)
         if not children:
             sizes[key] = 1
             continue
         on_path.add(key)
-        stack.append((node, depth, True))
-        stack.extend((child, depth + 1, False) for child in reversed(children))
+        stack.append((node, True))
+        stack.extend((child, False) for child in reversed(children))
 
 
 def _children(node: Any) -> list[Any]:

@@ -104,7 +104,9 @@ def yaml_text(draw: st.DrawFn, base: Any) -> str:
     """A YAML file: a mutated ``base``, then perhaps damaged as text."""
     text = yaml.safe_dump(draw(mutated(base)), sort_keys=False, allow_unicode=True)
     lines = text.splitlines()
-    kind = draw(st.sampled_from(["plain", "plain", "spelling", "duplicate", "deep", "alias", "cut"]))
+    kind = draw(
+        st.sampled_from(["plain", "plain", "spelling", "duplicate", "deep", "alias", "cut"])
+    )
     if kind == "spelling" and lines:
         index = draw(st.integers(0, len(lines) - 1))
         head = lines[index].rsplit(" ", 1)[0]

@@ -291,11 +291,11 @@ def render_trace(
         from matplotlib.animation import PillowWriter
 
         class GifWriter(PillowWriter):
-            """PillowWriter to an open file: the format is named, not read off a suffix."""
+            """PillowWriter whose frames go to the open temporary file (``dessim.files``)."""
 
             def finish(self) -> None:
                 self._frames[0].save(
-                    self.outfile,
+                    stream,
                     format="GIF",
                     save_all=True,
                     append_images=self._frames[1:],
@@ -304,7 +304,7 @@ def render_trace(
                 )
 
         writer = GifWriter(fps=max(1, min(20, frames // 6)))
-        with writer.saving(figure, stream, dpi):  # type: ignore[arg-type]
+        with writer.saving(figure, str(output), dpi):  # records the name; finish() writes
             for time in np.linspace(0.0, trace.end_time, frames):
                 ax.clear()
                 plot_mission(trace, ax, time=float(time))
