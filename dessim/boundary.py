@@ -102,7 +102,7 @@ class _Loader(_BaseLoader):  # type: ignore[misc,valid-type]
                 return "tag:yaml.org,2002:float"
             if _PLAIN_INT.match(value):
                 return "tag:yaml.org,2002:int"
-        return yaml.resolver.Resolver.resolve(self, kind, value, implicit)
+        return yaml.resolver.Resolver.resolve(self, kind, value, implicit)  # type: ignore[no-untyped-call]
 
     def construct_object(self, node: Any, deep: bool = False) -> Any:
         # fast path for a list of plain decimals (a task [x, y, z]); the same values as
@@ -323,7 +323,9 @@ def _json_key_lines(text: str, key: str) -> tuple[int, int] | None:
                 index = whitespace.match(text, index).end()  # type: ignore[union-attr]
                 if text[index : index + 1] == "}":
                     return index + 1
-                name, end = json.decoder.scanstring(text, index + 1)
+                name, end = json.decoder.scanstring(  # type: ignore[attr-defined]
+                    text, index + 1
+                )
                 if name in seen and name == key and not found:
                     found.append((line_of(seen[name]), line_of(index)))
                 seen.setdefault(name, index)

@@ -151,7 +151,7 @@ def check_tasks(value: Any) -> tuple[tuple[float, float, float], ...]:
     if (z > MAX_HEIGHT).any():
         index = int(np.argmax(z > MAX_HEIGHT))
         raise _TaskError(index, f"z = {z[index]} m is above the limit of {MAX_HEIGHT:g} m")
-    return tuple(map(tuple, array.tolist()))  # type: ignore[arg-type]
+    return tuple(map(tuple, array.tolist()))
 
 
 def plain_data(value: Any) -> Any:

@@ -243,13 +243,34 @@ def test_mission_commands_exit_0_or_2(
             check(["plan", files[0], "--planner", "nearest", "-o", str(here / "out.json")])
         elif command == "simulate":
             check(
-                ["simulate", files[0], "--planner", "nearest", "--noise", files[1]]
-                + ["--seed", str(seed), "--trace", str(here / "t.mcap"), "--trace-rate", rate]
+                [
+                    "simulate",
+                    files[0],
+                    "--planner",
+                    "nearest",
+                    "--noise",
+                    files[1],
+                    "--seed",
+                    str(seed),
+                    "--trace",
+                    str(here / "t.mcap"),
+                    "--trace-rate",
+                    rate,
+                ]
             )
         else:
             check(
-                ["simulate", str(FIG7), "--plan", files[2], "--noise", files[1]]
-                + ["--seed", str(seed), "--allow-other-scenario"]
+                [
+                    "simulate",
+                    str(FIG7),
+                    "--plan",
+                    files[2],
+                    "--noise",
+                    files[1],
+                    "--seed",
+                    str(seed),
+                    "--allow-other-scenario",
+                ]
             )
 
 

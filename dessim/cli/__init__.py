@@ -48,7 +48,11 @@ FLAGS: dict[str, str] = {
 
 def error_line(error: InputError) -> str:
     """The one line printed for bad input: argument names become the flags that set them."""
-    return clean(error.render(FLAGS.get(error.source, error.source))).replace("\n", "\\n").replace("\r", "\\r")
+    return (
+        clean(error.render(FLAGS.get(error.source, error.source)))
+        .replace("\n", "\\n")
+        .replace("\r", "\\r")
+    )
 
 
 #: Characters never printed raw: C0 controls but tab, newline and carriage return, DEL,

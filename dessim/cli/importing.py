@@ -12,7 +12,6 @@ import sys
 from typing import Any
 
 from dessim.cli import add_set_option
-from dessim.errors import InputError
 
 #: The instance formats (``dessim.importers.FORMATS``, repeated so that ``--help``
 #: needs no import of the library; tests/cli checks that they agree).

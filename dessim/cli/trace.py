@@ -10,8 +10,6 @@ import argparse
 import sys
 from typing import Any
 
-from dessim.errors import InputError
-
 #: Longest metadata value printed in full by ``trace info`` (longer ones: first line).
 _SHORT_VALUE = 80
 

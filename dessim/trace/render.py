@@ -29,8 +29,8 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
 from dessim.errors import InputError, short_repr
-from dessim.files import atomic_write
 from dessim.events import Event
+from dessim.files import atomic_write
 from dessim.plan import Plan, plan_from_dict
 from dessim.scenario import Scenario
 from dessim.scenario_file import parse_scenario_text
@@ -294,11 +294,11 @@ def render_trace(
             """PillowWriter whose frames go to the open temporary file (``dessim.files``)."""
 
             def finish(self) -> None:
-                self._frames[0].save(
+                self._frames[0].save(  # type: ignore[attr-defined]
                     stream,
                     format="GIF",
                     save_all=True,
-                    append_images=self._frames[1:],
+                    append_images=self._frames[1:],  # type: ignore[attr-defined]
                     duration=int(1000 / self.fps),
                     loop=0,
                 )

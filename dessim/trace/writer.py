@@ -38,8 +38,8 @@ from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 from mcap_protobuf.schema import register_schema
 
-from dessim.files import atomic_write
 from dessim.events import Event
+from dessim.files import atomic_write
 from dessim.noise import NoiseSpec
 from dessim.plan import Plan, Prediction, plan_json_text
 from dessim.scenario import Scenario

@@ -50,7 +50,10 @@ def test_create_fills_in_the_file_defaults() -> None:
     [
         ({"uav": {"speed": 1.0}}, "Scenario: uav.range: missing required key"),
         ({"tasks": [(0.0, 0.0, 9.0)]}, "Scenario: tasks[0]: task 0 is 9.0 m high"),
-        ({"carrier": {"max_speed": -1}}, "carrier.max_speed: input should be greater than or equal to 0.000001"),
+        (
+            {"carrier": {"max_speed": -1}},
+            "carrier.max_speed: input should be greater than or equal to 0.000001",
+        ),
     ],
 )
 def test_create_validates_like_the_file(change: dict[str, object], fragment: str) -> None:
