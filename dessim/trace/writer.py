@@ -38,6 +38,7 @@ from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 from mcap_protobuf.schema import register_schema
 
+from dessim.errors import InputError
 from dessim.events import Event
 from dessim.files import atomic_write
 from dessim.noise import NoiseSpec
@@ -47,6 +48,7 @@ from dessim.scenario_file import scenario_to_mapping
 from dessim.simulation import Outcome
 from dessim.trace import scene
 from dessim.trace.replay import (
+    MIN_RATE_HZ,
     MOVING_PHASES,
     Replay,
     Sample,
@@ -142,6 +144,10 @@ def _add_transform(
     rotation.z, rotation.w = math.sin(0.5 * heading), math.cos(0.5 * heading)
 
 
+#: Most samples a trace takes (the mission's predicted makespan × the rate).
+MAX_SAMPLES = 1_000_000
+
+
 class TraceWriter:
     """Write one mission's events as an MCAP trace; pass :meth:`observe` to ``simulate``.
 
@@ -164,6 +170,14 @@ class TraceWriter:
     ) -> None:
         self.prediction = prediction
         self.period_ns = sampling_period_ns(rate)
+        if prediction is not None and prediction.makespan * rate > MAX_SAMPLES:
+            most = MAX_SAMPLES / prediction.makespan
+            advice = f"use at most {most:.3g} Hz" if most >= MIN_RATE_HZ else "too long to trace"
+            raise InputError(
+                "rate",
+                f"{rate:g} Hz over the predicted {prediction.makespan:.6g} s of the mission "
+                f"is more than {MAX_SAMPLES:,} samples: {advice}",
+            )
         from dessim.version import __version__
 
         self.path = Path(path)
