@@ -15,6 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from dessim.errors import InputError
+from dessim.files import atomic_write
 
 #: The folders whose files ship, relative to the repository (and to ``_resources``).
 FOLDERS: tuple[str, ...] = ("configs", "data/scenarios")
@@ -58,8 +59,10 @@ def write_examples(directory: str | Path, force: bool = False) -> list[Path]:
     for target, source in targets.items():
         try:
             target.parent.mkdir(parents=True, exist_ok=True)
-            target.write_bytes(source.read_bytes())
+            data = source.read_bytes()
         except OSError as error:
             raise InputError(str(target), f"cannot write ({error.strerror})") from None
+        with atomic_write(target, "wb", what="the example file") as stream:
+            stream.write(data)
         written.append(target)
     return written
