@@ -367,29 +367,13 @@ def load_json_mapping(path: Path) -> dict[str, Any]:
         lines = _json_key_lines(text, error.key)
         where = f" (lines {lines[0]} and {lines[1]})" if lines else ""
         raise InputError(str(path), f"duplicate key {short_repr(error.key)}{where}") from None
-    except RecursionError:
+    except RecursionError:  # the C decoder stops at the interpreter's recursion limit
         raise InputError(str(path), "the JSON document is nested too deeply") from None
     except ValueError as error:  # e.g. an integer of more than 4300 digits
         raise InputError(str(path), f"invalid JSON: {short_repr(str(error))}") from None
     if not isinstance(data, dict):
         raise InputError(str(path), "the top level must be a JSON object")
-    _check_json_depth(data, str(path))
     return data
-
-
-def _check_json_depth(data: Any, source: str) -> None:
-    stack: list[tuple[Any, int]] = [(data, 1)]
-    while stack:
-        item, depth = stack.pop()
-        if isinstance(item, dict):
-            children: Any = item.values()
-        elif isinstance(item, list):
-            children = item
-        else:
-            continue
-        if depth > MAX_DEPTH:
-            raise InputError(source, f"the JSON document is nested more than {MAX_DEPTH} levels")
-        stack.extend((child, depth + 1) for child in children if isinstance(child, dict | list))
 
 
 def _describe(error: Mapping[str, Any]) -> str:
