@@ -28,8 +28,9 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
-from dessim.errors import InputError
+from dessim.errors import InputError, short_repr
 from dessim.events import Event
+from dessim.files import atomic_write
 from dessim.plan import Plan, plan_from_dict
 from dessim.scenario import Scenario
 from dessim.scenario_file import parse_scenario_text
@@ -253,6 +254,13 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
     return ax
 
 
+#: Resolutions ``render_trace`` accepts (dots per inch): below, nothing is legible; above,
+#: a 7 × 6.4 inch picture needs gigabytes.
+DPI_RANGE: tuple[int, int] = (10, 1000)
+#: Most frames of a GIF.
+MAX_FRAMES = 1000
+
+
 def render_trace(
     trace_path: str | Path, output: str | Path, *, frames: int = 60, dpi: int = 120
 ) -> Path:
@@ -263,30 +271,45 @@ def render_trace(
         raise InputError(
             str(output), f"unknown picture type {suffix or '(none)'!r}; use .png or .gif"
         )
-    if suffix == ".gif" and frames < 2:
-        raise InputError("frames", f"a GIF needs at least 2 frames, not {frames}")
-    if dpi < 1:
-        raise InputError("dpi", f"must be a positive number of dots per inch, not {dpi}")
+    if suffix == ".gif" and not 2 <= frames <= MAX_FRAMES:
+        raise InputError(
+            "frames", f"a GIF needs 2 to {MAX_FRAMES} frames, not {short_repr(frames)}"
+        )
+    if not DPI_RANGE[0] <= dpi <= DPI_RANGE[1]:
+        raise InputError(
+            "dpi", f"must be {DPI_RANGE[0]}–{DPI_RANGE[1]} dots per inch, not {short_repr(dpi)}"
+        )
     trace = load_trace(trace_path)
     figure = Figure(figsize=(7.0, 6.4), layout="constrained")
     FigureCanvasAgg(figure)
     ax = figure.add_subplot()
-    try:
+    with atomic_write(output, "wb", what="the picture") as stream:
         if suffix == ".png":
             plot_mission(trace, ax)
-            figure.savefig(output, dpi=dpi)
+            figure.savefig(stream, dpi=dpi, format="png")
             return output
         from matplotlib.animation import PillowWriter
 
-        writer = PillowWriter(fps=max(1, min(20, frames // 6)))
-        with writer.saving(figure, str(output), dpi):
+        class GifWriter(PillowWriter):
+            """PillowWriter whose frames go to the open temporary file (``dessim.files``)."""
+
+            def finish(self) -> None:
+                self._frames[0].save(  # type: ignore[attr-defined]
+                    stream,
+                    format="GIF",
+                    save_all=True,
+                    append_images=self._frames[1:],  # type: ignore[attr-defined]
+                    duration=int(1000 / self.fps),
+                    loop=0,
+                )
+
+        writer = GifWriter(fps=max(1, min(20, frames // 6)))
+        with writer.saving(figure, str(output), dpi):  # records the name; finish() writes
             for time in np.linspace(0.0, trace.end_time, frames):
                 ax.clear()
                 plot_mission(trace, ax, time=float(time))
                 _freeze_limits(ax, trace)
                 writer.grab_frame()
-    except OSError as error:
-        raise InputError(str(output), f"cannot write the picture: {error.strerror}") from None
     return output
 
 

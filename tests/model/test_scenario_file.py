@@ -18,16 +18,22 @@ SCENARIO_CASES = {
     "bool as int": (fig7_with(carrier__uavs=True), "carrier.uavs"),
     "nan": (fig7_with(uav__speed=float("nan")), "uav.speed: must be a finite number"),
     "inf": (fig7_with(carrier__heading=float("inf")), "carrier.heading: must be a finite"),
-    "zero speed": (fig7_with(uav__speed=0), "uav.speed: input should be greater than 0"),
+    "zero speed": (
+        fig7_with(uav__speed=0),
+        "uav.speed: input should be greater than or equal to 0.000001",
+    ),
     "negative rate": (fig7_with(carrier__turn_rate=-3.0), "carrier.turn_rate: input should be"),
     "negative tau": (fig7_with(carrier__unload_time=-1), "carrier.unload_time"),
     "bad unload": (fig7_with(carrier__unload="each"), "carrier.unload: input should be"),
     "bad battery": (fig7_with(uav__battery="solar"), "uav.battery: input should be"),
-    "two coordinates": (fig7_with(tasks=[[1, 2], [3, 4, 5]]), "tasks: task 0 must be [x, y, z]"),
+    "two coordinates": (
+        fig7_with(tasks=[[1, 2], [3, 4, 5]]),
+        "tasks[0]: must be [x, y, z], got 2 numbers",
+    ),
     "negative z": (fig7_with(tasks=[[1, 2, -1]]), "tasks[0]: z = -1.0 < 0"),
     "too few uavs": (fig7_with(carrier__uavs=3), "carrier.uavs: 3 UAVs are fewer than the 6"),
     "above range": (fig7_with(tasks=[[0, 0, 1], [5, 5, 9]]), "tasks[1]: task 1 is 9.0 m high"),
-    "no tasks": (fig7_with(tasks=[]), "tasks: list should have at least 1 item"),
+    "no tasks": (fig7_with(tasks=[]), "tasks: must list at least one task"),
     "start of three": (fig7_with(carrier__start=[0, 0, 0]), "carrier.start"),
 }
 

@@ -118,9 +118,9 @@ def test_flights_of_a_failed_mission(tmp_path: Path) -> None:
     assert replay.phase == "done"
 
 
-@pytest.mark.parametrize("rate", [0.0, -1.0, math.nan, math.inf])
+@pytest.mark.parametrize("rate", [0.0, -1.0, math.nan, math.inf, 1e-300, 1e300])
 def test_bad_rates_name_the_argument(rate: float) -> None:
-    with pytest.raises(InputError, match="positive number of Hz") as caught:
+    with pytest.raises(InputError, match="number of Hz from") as caught:
         sampling_period_ns(rate)
     assert caught.value.source == "rate"
 
@@ -128,7 +128,7 @@ def test_bad_rates_name_the_argument(rate: float) -> None:
 def test_sampling_periods() -> None:
     assert sampling_period_ns(10.0) == 100_000_000
     assert sampling_period_ns(3.0) == 333_333_333
-    assert sampling_period_ns(1e12) == 1
+    assert sampling_period_ns(1e6) == 1000
 
 
 def test_replay_is_pure_python() -> None:
