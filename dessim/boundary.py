@@ -403,9 +403,33 @@ def validate_model(
     try:
         return model.model_validate(data)
     except ValidationError as error:
-        first = error.errors()[0]
-        location = [*prefix, *(part for part in first["loc"] if isinstance(part, str | int))]
-        raise InputError(source, _describe(first), location) from None
+        problems = error.errors()
+        paths = [_data_path(data, problem["loc"], problem["type"]) for problem in problems]
+        # A value that fits none of a union's members gets one error per member; the one
+        # that got furthest into the value (a bad field of a mapping member) says most.
+        chosen = max(
+            (i for i, path in enumerate(paths) if path[: len(paths[0])] == paths[0]),
+            key=lambda i: len(paths[i]),
+        )
+        location = [*prefix, *paths[chosen]]
+        raise InputError(source, _describe(problems[chosen]), location) from None
+
+
+def _data_path(data: Any, loc: Sequence[Any], kind: str) -> list[str | int]:
+    """The error's location as a path into ``data``: the tags pydantic inserts for a
+    union's members (``str``, a model's class name) are not keys of the data and go."""
+    path: list[str | int] = []
+    current = data
+    last = len(loc) - 1
+    for index, part in enumerate(loc):
+        if isinstance(current, Mapping) and part in current:
+            current = current[part]
+        elif isinstance(current, list | tuple) and isinstance(part, int):
+            current = current[part] if 0 <= part < len(current) else None
+        elif not (isinstance(current, Mapping) and index == last and kind == "missing"):
+            continue  # a union member's tag (the missing field itself is kept)
+        path.append(part)
+    return path
 
 
 def parse_assignment(text: str, source: str = "overrides") -> tuple[str, Any]:

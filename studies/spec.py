@@ -456,6 +456,8 @@ def study_from_mapping(data: Mapping[str, Any], source: str, path: Path | None =
     try:
         scenario_from_mapping(scenario_data, scenario_source, overrides)
     except InputError as error:
+        if error.field in model.set:  # the value came from this study's set:
+            raise InputError(source, error.problem, ["set", error.field]) from None
         if scenario_source.startswith(source):
             raise _relocated(error, source, ["scenario"]) from None
         raise

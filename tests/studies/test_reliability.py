@@ -26,7 +26,7 @@ from dessim.errors import InputError, short_repr
 from studies.executors import LocalPoolExecutor
 from studies.grid import iter_chunks
 from studies.runner import run_study
-from studies.spec import MAX_REPLICATIONS, MAX_SEED, _axis_values
+from studies.spec import MAX_REPLICATIONS, MAX_SEED, _axis_values, load_study
 from tests.helpers import FIG7
 
 BASE = f"""
@@ -167,7 +167,7 @@ def test_an_alias_bomb_in_a_sweep_is_refused_quickly_and_briefly(
     started = time.monotonic()
     status, err = run_cli(["study", str(study), "--out", str(out), "--workers", "1"], capsys)
     assert time.monotonic() - started < 5
-    assert_bad_input(status, err, f"{study}: sweep:", "YAML aliases")
+    assert_bad_input(status, err, f"{study}:", "aliases")
     assert len(err[0]) < 500
     assert not out.exists()
 
@@ -189,7 +189,7 @@ def test_an_alias_bomb_anywhere_in_the_file_is_refused_quickly(
     started = time.monotonic()
     status, err = run_cli(["validate", str(study)], capsys)
     assert time.monotonic() - started < 5
-    assert_bad_input(status, err, "YAML aliases")
+    assert_bad_input(status, err, "aliases")
     assert len(err[0]) < 500
 
 
@@ -203,7 +203,7 @@ def test_a_planner_parameter_bomb_is_refused_quickly(
     started = time.monotonic()
     status, err = run_cli(["validate", str(study)], capsys)
     assert time.monotonic() - started < 5
-    assert_bad_input(status, err, "planners")
+    assert_bad_input(status, err, "aliases")
     assert len(err[0]) < 500
 
 
@@ -438,7 +438,7 @@ def test_a_sweep_integer_past_64_bits_is_refused_before_anything_is_written(
     assert_bad_input(status, err, "sweep.uav.range[0]: an integer of a sweep must fit in 64 bits")
     assert not out.exists()
     run = run_study(
-        write(tmp_path, BASE + "sweep: {uav.range: 1.8e+19}\n", "float.yaml"),
+        write(tmp_path, BASE + "sweep: {uav.range: 9.0e+6}\n", "float.yaml"),
         tmp_path / "float",
         workers=1,
         report=False,
@@ -472,12 +472,12 @@ def test_a_key_with_a_line_break_or_of_any_length_stays_one_short_line(
 def test_a_cell_whose_numbers_overflow_is_bad_input(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """Found by the fuzz test: a range of 1.34e154 m is a valid scenario, but its square
-    overflows a float in the planners (OverflowError, exit 1 before)."""
+    """Found by the fuzz test: a range of 1.34e154 m squared overflows a float in the
+    planners (OverflowError, exit 1 before); the scenario's bounds now refuse it first."""
     study = write(tmp_path, BASE + "sweep: {uav.range: 1.3407807916534788e+154}\n")
     out = tmp_path / "out"
     status, err = run_cli(["study", str(study), "--out", str(out), "--workers", "1"], capsys)
-    assert_bad_input(status, err, "planner nearest at uav.range=", "too large to compute with")
+    assert_bad_input(status, err, "uav.range: input should be less than or equal to 10000000")
     assert not out.exists()
 
 
@@ -499,8 +499,8 @@ def test_the_command_line_confirms_a_file_scheduler_with_allow_remote(
     ("line", "needle"),
     [
         ("sweep: {carrier.unload_time: 8.98846567431158e+307}", "must be at most 1e+300"),
-        ("sweep: {carrier.unload_time: 1.0e+300}", "the planned makespan is 6e+300"),
-        ("set: {carrier.unload_time: 1.0e+307}", "too large to compute with"),
+        ("sweep: {carrier.unload_time: 1.0e+300}", "less than or equal to 1000000"),
+        ("set: {carrier.unload_time: 1.0e+307}", "less than or equal to 1000000"),
     ],
 )
 def test_a_cell_whose_makespan_no_plot_can_draw_is_bad_input(
@@ -513,3 +513,29 @@ def test_a_cell_whose_makespan_no_plot_can_draw_is_bad_input(
     status, err = run_cli(["study", str(study), "--out", str(out), "--workers", "1"], capsys)
     assert_bad_input(status, err, needle)
     assert not out.exists()
+
+
+def test_a_bad_set_value_is_blamed_on_the_study_file(tmp_path: Path) -> None:
+    study = tmp_path / "s.yaml"
+    study.write_text(
+        f"scenario: {FIG7}\nset: {{uav.range: -1}}\nplanners: [lee2016]\nreplications: 2\n"
+    )
+    with pytest.raises(InputError) as caught:
+        load_study(study)
+    assert caught.value.source == str(study) and caught.value.field == "set.uav.range"
+
+
+@pytest.mark.parametrize(
+    ("entry", "field"),
+    [
+        ('{name: tsp, label: "a b"}', "planners[1].label"),
+        ("5", "planners[1]"),
+        ("{label: x}", "planners[1].name"),
+    ],
+)
+def test_a_bad_planner_entry_names_its_own_field(tmp_path: Path, entry: str, field: str) -> None:
+    study = tmp_path / "s.yaml"
+    study.write_text(f"scenario: {FIG7}\nplanners: [lee2016, {entry}]\nreplications: 2\n")
+    with pytest.raises(InputError) as caught:
+        load_study(study)
+    assert caught.value.field == field and ".str" not in str(caught.value)
