@@ -29,7 +29,7 @@ from dessim.kinematics import (
 from dessim.noise import FactorBlock
 from dessim.plan import Plan
 from dessim.scenario import Scenario
-from dessim.schedule import leg_profiles
+from dessim.schedule import leg_profiles, return_leg_profile
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -40,7 +40,8 @@ BoolArray = npt.NDArray[np.bool_]
 class BlockOutcome:
     """Outcomes of B replications of one plan; columns of the (B, m) arrays are task indices.
 
-    ``makespan`` is the latest arrival or depletion (s), as in the SimPy model;
+    ``makespan`` is the latest arrival or depletion (s), or the carrier's return to its
+    start if that is later (``carrier.return_to_start``), as in the SimPy model;
     ``arrival`` is NaN where the task's UAV ran dry, ``failed_at`` NaN where it
     arrived; ``launch`` is each task's UAV launch time (s).
     """
@@ -114,6 +115,14 @@ def evaluate_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockO
     arrival = np.where(arrived, launch + distance[None, :] / speed, np.nan)
     failed_at = np.where(arrived, np.nan, launch + max_time)
     makespan = np.where(arrived, arrival, failed_at).max(axis=1)
+    carrier_distance = sum(leg.distance for leg in legs)
+    home = return_leg_profile(scenario, legs[-1] if legs else None)
+    if home is not None:
+        ramp, cruise = drive_phases_array(
+            home.distance, carrier.max_speed * block.return_leg_array(), carrier.acceleration
+        )
+        makespan = np.maximum(makespan, clock + home.turn_time + ramp + cruise + ramp)
+        carrier_distance += home.distance
     return BlockOutcome(
         makespan=makespan,
         success=np.asarray(arrived.all(axis=1), dtype=bool),
@@ -121,5 +130,5 @@ def evaluate_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockO
         launch=launch,
         arrival=arrival,
         failed_at=failed_at,
-        carrier_distance=sum(leg.distance for leg in legs),
+        carrier_distance=carrier_distance,
     )

@@ -5,7 +5,9 @@ Every event is (time in seconds, kind, entity, data). Entities are ``carrier``,
 can occur: ``start``; per leg ``leg`` (the whole profile), ``turn``,
 ``accelerate``, ``cruise``, ``decelerate`` (phase starts; zero-length phases are
 skipped), ``arrive``; per stop ``unload`` (one per unload), ``launch`` (one per
-UAV), ``depart``; per UAV ``arrival`` or ``depleted``; finally ``end``.
+UAV), ``depart``; per UAV ``arrival`` or ``depleted``; with
+``carrier.return_to_start`` a last ``leg`` (numbered one past the last stop's) and
+its phases, then ``home``; finally ``end``.
 docs/formats.md lists the data fields of each kind.
 """
 

@@ -1,11 +1,15 @@
 """Stochastic speeds and unload times: multiplicative factors with mean 1.
 
-A noise specification names, for each of three sources, a distribution of a
+A noise specification names, for each of four sources, a distribution of a
 dimensionless factor with mean 1 and a coefficient of variation (cv):
-``carrier_speed`` multiplies v_C^max on each carrier leg, ``uav_speed``
-multiplies v_R on each flight, ``unload_time`` multiplies τ on each unload.
-A run's factors are drawn up front from a ``numpy.random.Generator`` alone, as
-arrays indexed by leg, by task (its flight) and by unload, so every planner sees
+``carrier_speed`` multiplies v_C^max on each carrier leg (and on the return leg
+of ``carrier.return_to_start``), ``uav_speed`` multiplies v_R on each flight,
+``unload_time`` multiplies τ on each unload and ``service_time`` multiplies a
+collect mission's service time of each task. A run's factors are drawn up front
+from a ``numpy.random.Generator`` alone, as arrays indexed by leg, by task (its
+flight, its service) and by unload, in the order legs, flights, unloads, services,
+return leg (the sources added later are drawn last, so the earlier draws of a seed
+never change), so every planner sees
 the same numbers for the same seed (common random numbers) and the SimPy model
 and the batch engine can consume exactly the same draws.
 
@@ -35,7 +39,9 @@ from dessim.errors import InputError
 
 Distribution = Literal["fixed", "truncnorm", "lognormal", "uniform", "gamma"]
 DISTRIBUTIONS: tuple[str, ...] = ("fixed", "truncnorm", "lognormal", "uniform", "gamma")
-SOURCES: tuple[str, ...] = ("carrier_speed", "uav_speed", "unload_time")
+SOURCES: tuple[str, ...] = ("carrier_speed", "uav_speed", "unload_time", "service_time")
+#: Sources a noise specification always writes out; the later ones only when not fixed at 1.
+_FIRST_SOURCES = ("carrier_speed", "uav_speed", "unload_time")
 
 #: truncnorm is cut symmetrically at ±TRUNCATION standard deviations around 1,
 #: which keeps the mean at exactly 1; the underlying σ is widened so that the
@@ -154,7 +160,7 @@ class FactorDistribution:
 
 @dataclass(frozen=True)
 class NoiseSpec:
-    """Factor distributions for the three noise sources; the default is no noise.
+    """Factor distributions for the four noise sources; the default is no noise.
 
     ``NoiseSpec(uav_speed=FactorDistribution("lognormal", 0.1))`` in Python, or
     :meth:`from_dict` with a noise file's mapping.
@@ -163,6 +169,7 @@ class NoiseSpec:
     carrier_speed: FactorDistribution = field(default_factory=FactorDistribution)
     uav_speed: FactorDistribution = field(default_factory=FactorDistribution)
     unload_time: FactorDistribution = field(default_factory=FactorDistribution)
+    service_time: FactorDistribution = field(default_factory=FactorDistribution)
 
     def __post_init__(self) -> None:
         for name in SOURCES:
@@ -186,6 +193,8 @@ class NoiseSpec:
         out: dict[str, dict[str, Any]] = {}
         for name in SOURCES:
             d: FactorDistribution = getattr(self, name)
+            if name not in _FIRST_SOURCES and d == FactorDistribution():
+                continue
             entry: dict[str, Any] = {"dist": d.dist}
             if d.dist == "fixed":
                 entry["value"] = d.value
@@ -201,51 +210,92 @@ NO_NOISE = NoiseSpec()
 @dataclass(frozen=True)
 class Factors:
     """One replication's factors: ``leg[i]`` for carrier leg i, ``flight[q]`` for task q's
-    flight, ``unload[j]`` for the j-th unload (per stop or per UAV). Length m each."""
+    flight, ``unload[j]`` for the j-th unload (per stop or per UAV), ``service[q]`` for
+    task q's service (collect missions). Length m each. ``return_leg`` scales v_C^max on
+    the drive back to the start (``carrier.return_to_start``). ``service`` None means
+    all ones (a caller that builds factors for a deploy mission need not give it)."""
 
     leg: FloatArray
     flight: FloatArray
     unload: FloatArray
+    service: FloatArray | None = None
+    return_leg: float = 1.0
 
     @staticmethod
     def ones(task_count: int) -> Factors:
         one = np.ones(task_count)
-        return Factors(one, one, one)
+        return Factors(one, one, one, one, 1.0)
+
+    def service_factor(self, task: int) -> float:
+        """The service-time factor of ``task`` (1 when none was drawn)."""
+        return 1.0 if self.service is None else float(self.service[task])
 
 
 @dataclass(frozen=True)
 class FactorBlock:
-    """A block of replications' factors: arrays of shape (replications, m)."""
+    """A block of replications' factors: arrays of shape (replications, m), and
+    ``return_leg`` of shape (replications,). ``service`` None means all ones."""
 
     leg: FloatArray
     flight: FloatArray
     unload: FloatArray
+    service: FloatArray | None = None
+    return_leg: FloatArray | None = None
 
     @property
     def replications(self) -> int:
         return int(self.leg.shape[0])
 
+    def service_array(self, task_count: int) -> FloatArray:
+        """The (B, m) service factors (ones when none were drawn)."""
+        if self.service is None:
+            return np.ones((self.replications, task_count))
+        return np.asarray(self.service[:, :task_count])
+
+    def return_leg_array(self) -> FloatArray:
+        """The (B,) return-leg speed factors (ones when none were drawn)."""
+        if self.return_leg is None:
+            return np.ones(self.replications)
+        return np.asarray(self.return_leg)
+
     def row(self, index: int) -> Factors:
-        return Factors(self.leg[index], self.flight[index], self.unload[index])
+        return Factors(
+            self.leg[index],
+            self.flight[index],
+            self.unload[index],
+            None if self.service is None else self.service[index],
+            1.0 if self.return_leg is None else float(self.return_leg[index]),
+        )
 
     def rows(self, start: int, stop: int) -> FactorBlock:
-        return FactorBlock(self.leg[start:stop], self.flight[start:stop], self.unload[start:stop])
+        return FactorBlock(
+            self.leg[start:stop],
+            self.flight[start:stop],
+            self.unload[start:stop],
+            None if self.service is None else self.service[start:stop],
+            None if self.return_leg is None else self.return_leg[start:stop],
+        )
 
 
 def draw_block(
     noise: NoiseSpec, rng: np.random.Generator, replications: int, task_count: int
 ) -> FactorBlock:
-    """Draw a block of factors, always in the order legs, flights, unloads.
+    """Draw a block of factors, always in the order legs, flights, unloads, services,
+    return legs.
 
     m legs, m flights and m unloads per replication cover every plan of m tasks
     (a plan has at most m stops and at most m unloads), so planners with
-    different stop counts still share the draws of each leg, task and unload.
+    different stop counts still share the draws of each leg, task and unload. The
+    service factors (m) and the return leg's speed factor (one) come last, so that
+    the draws of the first three sources are those of a generator that stops there.
     """
     shape = (replications, task_count)
     return FactorBlock(
         leg=noise.carrier_speed.sample(rng, shape),
         flight=noise.uav_speed.sample(rng, shape),
         unload=noise.unload_time.sample(rng, shape),
+        service=noise.service_time.sample(rng, shape),
+        return_leg=noise.carrier_speed.sample(rng, (replications,)),
     )
 
 
@@ -282,12 +332,13 @@ class _DistributionModel(BaseModel):
 
 
 class NoiseModel(BaseModel):
-    """The noise file: any of the three sources, each ``{dist: NAME, cv: C}``."""
+    """The noise file: any of the four sources, each ``{dist: NAME, cv: C}``."""
 
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
     carrier_speed: _DistributionModel | None = None
     uav_speed: _DistributionModel | None = None
     unload_time: _DistributionModel | None = None
+    service_time: _DistributionModel | None = None
 
     def to_spec(self) -> NoiseSpec:
         def convert(model: _DistributionModel | None) -> FactorDistribution:
@@ -296,7 +347,10 @@ class NoiseModel(BaseModel):
             return FactorDistribution(model.dist, model.cv, model.value)  # type: ignore[arg-type]
 
         return NoiseSpec(
-            convert(self.carrier_speed), convert(self.uav_speed), convert(self.unload_time)
+            convert(self.carrier_speed),
+            convert(self.uav_speed),
+            convert(self.unload_time),
+            convert(self.service_time),
         )
 
 

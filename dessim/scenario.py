@@ -38,6 +38,9 @@ class CarrierSpec:
     unload_time: float  # τ, s
     unload: UnloadMode
     uavs: int
+    #: Whether the mission ends with the carrier back at ``start`` (any heading): the
+    #: makespan is then at least the time it gets there after its last stop.
+    return_to_start: bool = False
 
 
 @dataclass(frozen=True)

@@ -65,6 +65,7 @@ class CarrierModel(BaseModel):
     unload_time: float = Field(ge=0, le=MAX_UNLOAD_TIME)
     unload: Literal["per_stop", "per_uav"] = "per_stop"
     uavs: int | None = Field(default=None, ge=1, le=MAX_UAVS)
+    return_to_start: bool = False
 
 
 class UAVModel(BaseModel):
@@ -99,6 +100,7 @@ class ScenarioModel(BaseModel):
             unload_time=float(c.unload_time),
             unload=c.unload,
             uavs=c.uavs if c.uavs is not None else len(self.tasks),
+            return_to_start=c.return_to_start,
         )
         uav = UAVSpec(speed=float(u.speed), range=float(u.range), battery=u.battery)
         return Scenario(name=self.name, carrier=carrier, uav=uav, tasks=self.tasks)
@@ -226,20 +228,28 @@ def parse_scenario_text(text: str, source: str = "<scenario>") -> Scenario:
 
 
 def scenario_to_mapping(scenario: Scenario) -> dict[str, Any]:
-    """The scenario as the plain mapping of the file format."""
+    """The scenario as the plain mapping of the file format.
+
+    Keys added after the first release (``carrier.return_to_start``) appear only when
+    they differ from their defaults, so a scenario that does not use them is written
+    exactly as before.
+    """
     c, u = scenario.carrier, scenario.uav
+    carrier: dict[str, Any] = {
+        "start": list(c.start),
+        "heading": c.heading,
+        "max_speed": c.max_speed,
+        "acceleration": c.acceleration,
+        "turn_rate": c.turn_rate,
+        "unload_time": c.unload_time,
+        "unload": c.unload,
+        "uavs": c.uavs,
+    }
+    if c.return_to_start:
+        carrier["return_to_start"] = True
     return {
         "name": scenario.name,
-        "carrier": {
-            "start": list(c.start),
-            "heading": c.heading,
-            "max_speed": c.max_speed,
-            "acceleration": c.acceleration,
-            "turn_rate": c.turn_rate,
-            "unload_time": c.unload_time,
-            "unload": c.unload,
-            "uavs": c.uavs,
-        },
+        "carrier": carrier,
         "uav": {"speed": u.speed, "range": u.range, "battery": u.battery},
         "tasks": [list(task) for task in scenario.tasks],
     }

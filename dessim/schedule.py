@@ -4,7 +4,10 @@ For stop α the carrier arrives at Σ_{k≤α} (f(w_{k-1}, w_k) + unload_k), whe
 the turn-plus-drive time of :func:`dessim.kinematics.carrier_leg`; eq. (1) has one
 τ per stop, and ``per_uav`` unloading spends τ per UAV in turn. Each UAV launches
 when its unload ends and arrives after flight distance / speed; the makespan is
-the latest arrival, eq. (2). With noise factors (legs, flights, unloads) the same
+the latest arrival, eq. (2). With ``carrier.return_to_start`` the carrier then
+drives back to its start (turn + accelerated leg, any final heading; its speed
+factor is ``Factors.return_leg``), and the makespan is the later of the last
+arrival and the carrier's return. With noise factors (legs, flights, unloads) the same
 formulas apply with the scaled speeds and τ, and a UAV whose battery runs out
 before its task is recorded as failed at the time and place it ran dry. This is
 the one place that turns a plan into a schedule; the SimPy model must agree
@@ -85,6 +88,9 @@ class Schedule:
     makespan: float  # latest arrival, or the latest depletion if that is later
     carrier_distance: float
     success: bool
+    #: The drive back to the start (``carrier.return_to_start``) and when it ends (s).
+    return_leg: LegProfile | None = None
+    returned: float | None = None
 
     @property
     def failed_uavs(self) -> int:
@@ -111,6 +117,28 @@ def leg_profiles(
         legs.append(leg)
         position, heading = stop.position, leg.heading
     return legs
+
+
+def return_leg_profile(
+    scenario: Scenario, last: LegProfile | None, factor: float = 1.0
+) -> LegProfile | None:
+    """The leg from the last stop back to the start, or None without
+    ``carrier.return_to_start``. It turns from the last leg's heading (the start
+    heading if there is no leg) and drives at v_max·``factor``; the heading on
+    arrival does not matter, so there is no final turn."""
+    carrier = scenario.carrier
+    if not carrier.return_to_start:
+        return None
+    position = carrier.start if last is None else last.end
+    heading = carrier.heading if last is None else last.heading
+    return carrier_leg(
+        position,
+        carrier.start,
+        heading,
+        carrier.max_speed * factor,
+        carrier.acceleration,
+        carrier.turn_rate,
+    )
 
 
 def stop_unload_factors(
@@ -176,11 +204,24 @@ def evaluate(scenario: Scenario, plan: Plan, factors: Factors | None = None) -> 
         clock = arrive + offsets[-1]
         stops.append(StopTiming(stop.position, arrive, clock))
     makespan = max(u.end for u in uavs)
+    home = return_leg_profile(
+        scenario, legs[-1] if legs else None, 1.0 if factors is None else factors.return_leg
+    )
+    returned = None
+    distance = sum(leg.distance for leg in legs)
+    if home is not None:
+        returned = (
+            clock + home.turn_time + home.accelerate_time + home.cruise_time + home.decelerate_time
+        )
+        makespan = max(makespan, returned)
+        distance += home.distance
     return Schedule(
         legs=tuple(legs),
         stops=tuple(stops),
         uavs=tuple(uavs),
         makespan=makespan,
-        carrier_distance=sum(leg.distance for leg in legs),
+        carrier_distance=distance,
         success=all(u.arrival is not None for u in uavs),
+        return_leg=home,
+        returned=returned,
     )

@@ -32,7 +32,7 @@ from dessim.kinematics import (
 from dessim.noise import Factors
 from dessim.plan import Plan
 from dessim.scenario import Point2, Scenario
-from dessim.schedule import UAVResult, leg_profiles, stop_unload_factors
+from dessim.schedule import UAVResult, leg_profiles, return_leg_profile, stop_unload_factors
 
 
 @dataclass(frozen=True)
@@ -160,40 +160,18 @@ class Carrier:
         legs: list[LegProfile],
         uavs: list[list[UAV]],
         unload_factors: list[list[float]],
+        home: LegProfile | None = None,
     ) -> None:
         self.mission = mission
         self.legs, self.uavs, self.unload_factors = legs, uavs, unload_factors
+        self.home = home
         self.process = mission.env.process(self.run())
 
     def run(self) -> Generator[simpy.Event, Any, None]:
         mission, env = self.mission, self.mission.env
         carrier = mission.scenario.carrier
         for index, leg in enumerate(self.legs):
-            mission.emit(
-                "leg",
-                CARRIER,
-                leg=index,
-                start=list(leg.start),
-                end=list(leg.end),
-                distance=leg.distance,
-                start_heading=leg.start_heading,
-                heading=leg.heading,
-                turn_time=leg.turn_time,
-                accelerate_time=leg.accelerate_time,
-                cruise_time=leg.cruise_time,
-                decelerate_time=leg.decelerate_time,
-                peak_speed=leg.peak_speed,
-                acceleration=leg.acceleration,
-            )
-            for phase, duration in (
-                ("turn", leg.turn_time),
-                ("accelerate", leg.accelerate_time),
-                ("cruise", leg.cruise_time),
-                ("decelerate", leg.decelerate_time),
-            ):
-                if duration > 0.0:
-                    mission.emit(phase, CARRIER, leg=index, duration=duration)
-                    yield env.timeout(duration)
+            yield from drive(mission, index, leg)
             mission.emit("arrive", CARRIER, stop=index, position=list(leg.end))
             stop_uavs = self.uavs[index]
             factors = self.unload_factors[index]
@@ -216,6 +194,45 @@ class Carrier:
                     yield env.timeout(duration)
                     uav.launched.succeed()
             mission.emit("depart", CARRIER, stop=index)
+        if self.home is not None:
+            yield from drive_home(mission, len(self.legs), self.home)
+
+
+def drive(mission: _Mission, index: int, leg: LegProfile) -> Generator[simpy.Event, Any, None]:
+    """Drive one leg: the ``leg`` event with its whole profile, then each timed phase."""
+    env = mission.env
+    mission.emit(
+        "leg",
+        CARRIER,
+        leg=index,
+        start=list(leg.start),
+        end=list(leg.end),
+        distance=leg.distance,
+        start_heading=leg.start_heading,
+        heading=leg.heading,
+        turn_time=leg.turn_time,
+        accelerate_time=leg.accelerate_time,
+        cruise_time=leg.cruise_time,
+        decelerate_time=leg.decelerate_time,
+        peak_speed=leg.peak_speed,
+        acceleration=leg.acceleration,
+    )
+    for phase, duration in (
+        ("turn", leg.turn_time),
+        ("accelerate", leg.accelerate_time),
+        ("cruise", leg.cruise_time),
+        ("decelerate", leg.decelerate_time),
+    ):
+        if duration > 0.0:
+            mission.emit(phase, CARRIER, leg=index, duration=duration)
+            yield env.timeout(duration)
+
+
+def drive_home(mission: _Mission, index: int, leg: LegProfile) -> Generator[simpy.Event, Any, None]:
+    """The return leg of ``carrier.return_to_start`` (leg number ``index``, one past the
+    last stop's), ending with the ``home`` event at the start."""
+    yield from drive(mission, index, leg)
+    mission.emit("home", CARRIER, leg=index, position=list(leg.end))
 
 
 def simulate(
@@ -250,8 +267,14 @@ def simulate(
         )
         count += len(stop.tasks)
     legs = leg_profiles(scenario, plan, factors)
-    Carrier(mission, legs, uavs, stop_unload_factors(scenario, plan, factors))
-    env.run(until=env.all_of([u.process for stop_uavs in uavs for u in stop_uavs]))
+    home = return_leg_profile(
+        scenario, legs[-1] if legs else None, 1.0 if factors is None else factors.return_leg
+    )
+    carrier = Carrier(mission, legs, uavs, stop_unload_factors(scenario, plan, factors), home)
+    processes = [u.process for stop_uavs in uavs for u in stop_uavs]
+    if home is not None:
+        processes.append(carrier.process)
+    env.run(until=env.all_of(processes))
     outcomes = tuple(sorted(mission.outcomes, key=lambda o: o.uav))
     success = all(o.arrival is not None for o in outcomes)
     mission.emit(
@@ -263,7 +286,8 @@ def simulate(
     )
     return Outcome(
         makespan=env.now,
-        carrier_distance=sum(leg.distance for leg in legs),
+        carrier_distance=sum(leg.distance for leg in legs)
+        + (0.0 if home is None else home.distance),
         success=success,
         uavs=outcomes,
         raw_events=tuple(mission.log),

@@ -29,6 +29,7 @@ def make_scenario(
     speed: float = 2.0,
     range_: float = 30.0,
     battery: str = "distance",
+    return_to_start: bool = False,
 ) -> Scenario:
     """A scenario with the paper's Fig. 3 rates unless told otherwise."""
     carrier = CarrierSpec(
@@ -40,6 +41,7 @@ def make_scenario(
         unload_time=unload_time,
         unload=unload,  # type: ignore[arg-type]
         uavs=len(tasks),
+        return_to_start=return_to_start,
     )
     uav = UAVSpec(speed=speed, range=range_, battery=battery)  # type: ignore[arg-type]
     return Scenario("test", carrier, uav, tuple(tasks))

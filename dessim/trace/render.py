@@ -158,8 +158,10 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
                 color=_STOP,
             )
     route = np.array([scenario.carrier.start] + [s.position for s in plan.stops], dtype=float)
-    ax.plot(route[:, 0], route[:, 1], ls="--", lw=1.0, color=_PLAN, zorder=2)
     stops = route[1:]
+    if scenario.carrier.return_to_start:  # the planned drive back to the start
+        route = np.vstack([route, route[:1]])
+    ax.plot(route[:, 0], route[:, 1], ls="--", lw=1.0, color=_PLAN, zorder=2)
     ax.scatter(stops[:, 0], stops[:, 1], marker="s", s=14 if many else 30, color=_STOP, zorder=4)
 
     shown = trace.carrier_t <= now

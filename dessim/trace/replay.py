@@ -316,7 +316,7 @@ class Replay:
             self.carrier_heading = self.leg.heading
         elif kind in MOVING_PHASES:
             self.phase = kind
-        elif kind == "arrive" or kind == "depart":
+        elif kind == "arrive" or kind == "depart" or kind == "home":
             self.phase = "stopped"
         elif kind == "unload":
             self.phase = "unloading"

@@ -112,6 +112,8 @@ def static_scene(scenario: Scenario, stops: Sequence[Stop], scale: float, ns: in
     route = [(*scenario.carrier.start, 0.0)] + [
         (stop.position[0], stop.position[1], 0.0) for stop in stops
     ]
+    if scenario.carrier.return_to_start:  # the planned drive back to the start
+        route.append(route[0])
     plan = SceneEntity(timestamp=now, frame_id=WORLD, id="plan")
     plan.lines.append(
         LinePrimitive(
