@@ -15,6 +15,7 @@ point additions as the closed form, so it equals ``schedule.evaluate`` and
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -30,6 +31,9 @@ from dessim.noise import FactorBlock
 from dessim.plan import Plan
 from dessim.scenario import Scenario
 from dessim.schedule import leg_profiles, return_leg_profile
+
+if TYPE_CHECKING:
+    from dessim.collect import CollectBlock
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -53,6 +57,9 @@ class BlockOutcome:
     arrival: FloatArray  # (B, m)
     failed_at: FloatArray  # (B, m)
     carrier_distance: float  # m, the same for every replication
+    #: A collect mission's landings, losses and waiting (:mod:`dessim.collect`); the
+    #: ``arrival`` above is then the end of each landing, ``failed_at`` each loss.
+    collect: CollectBlock | None = None
 
     @property
     def replications(self) -> int:
@@ -80,6 +87,10 @@ def evaluate_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockO
     under ``per_uav``).
     """
     _check_block(scenario, block)
+    if scenario.mission == "collect":
+        from dessim.collect import evaluate_collect_block
+
+        return evaluate_collect_block(scenario, plan, block)
     carrier, uav = scenario.carrier, scenario.uav
     replications, m = block.replications, scenario.task_count
     per_stop = carrier.unload == "per_stop"

@@ -390,3 +390,15 @@ def unload_duration(unload_mode: str, tau: float, uav_count: int) -> float:
     """How long the carrier stays at a stop (s): one τ (per_stop, eq. 1) or k·τ (per_uav),
     the last of :func:`nominal_unload_offsets`."""
     return tau if unload_mode == "per_stop" else tau * uav_count
+
+
+def flight_back_position(task: Point3, stop: Point2, travelled: float) -> Point3:
+    """Point ``travelled`` metres along the straight flight from a 3D ``task`` back down to
+    the ground point ``stop`` (x, y, 0): a collect mission's return flight."""
+    length = flight_distance(stop, task)
+    s = 1.0 if length == 0.0 else min(travelled / length, 1.0)
+    return (
+        task[0] + s * (stop[0] - task[0]),
+        task[1] + s * (stop[1] - task[1]),
+        task[2] - s * task[2],
+    )

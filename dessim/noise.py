@@ -8,8 +8,9 @@ of ``carrier.return_to_start``), ``uav_speed`` multiplies v_R on each flight,
 collect mission's service time of each task. A run's factors are drawn up front
 from a ``numpy.random.Generator`` alone, as arrays indexed by leg, by task (its
 flight, its service) and by unload, in the order legs, flights, unloads, services,
-return leg (the sources added later are drawn last, so the earlier draws of a seed
-never change), so every planner sees
+return leg, legs m … 2m − 1 (a collect plan may have up to 2m stops; the sources
+added later are drawn last, so the earlier draws of a seed never change), so every
+planner sees
 the same numbers for the same seed (common random numbers) and the SimPy model
 and the batch engine can consume exactly the same draws.
 
@@ -213,18 +214,29 @@ class Factors:
     flight, ``unload[j]`` for the j-th unload (per stop or per UAV), ``service[q]`` for
     task q's service (collect missions). Length m each. ``return_leg`` scales v_C^max on
     the drive back to the start (``carrier.return_to_start``). ``service`` None means
-    all ones (a caller that builds factors for a deploy mission need not give it)."""
+    all ones (a caller that builds factors for a deploy mission need not give it).
+    ``extra_leg[k]`` scales leg m + k of a collect plan with more stops than tasks."""
 
     leg: FloatArray
     flight: FloatArray
     unload: FloatArray
     service: FloatArray | None = None
     return_leg: float = 1.0
+    extra_leg: FloatArray | None = None
 
     @staticmethod
     def ones(task_count: int) -> Factors:
         one = np.ones(task_count)
-        return Factors(one, one, one, one, 1.0)
+        return Factors(one, one, one, one, 1.0, one)
+
+    def leg_factor(self, index: int) -> float:
+        """The v_max factor of leg ``index``, past ``len(leg)`` from ``extra_leg``."""
+        count = len(self.leg)
+        if index < count:
+            return float(self.leg[index])
+        if self.extra_leg is None or index - count >= len(self.extra_leg):
+            raise ValueError(f"no speed factor was drawn for carrier leg {index}")
+        return float(self.extra_leg[index - count])
 
     def service_factor(self, task: int) -> float:
         """The service-time factor of ``task`` (1 when none was drawn)."""
@@ -241,6 +253,7 @@ class FactorBlock:
     unload: FloatArray
     service: FloatArray | None = None
     return_leg: FloatArray | None = None
+    extra_leg: FloatArray | None = None
 
     @property
     def replications(self) -> int:
@@ -258,6 +271,15 @@ class FactorBlock:
             return np.ones(self.replications)
         return np.asarray(self.return_leg)
 
+    def leg_column(self, index: int) -> FloatArray:
+        """The (B,) v_max factors of leg ``index``, past m from ``extra_leg``."""
+        count = self.leg.shape[1]
+        if index < count:
+            return np.asarray(self.leg[:, index])
+        if self.extra_leg is None or index - count >= self.extra_leg.shape[1]:
+            raise ValueError(f"no speed factor was drawn for carrier leg {index}")
+        return np.asarray(self.extra_leg[:, index - count])
+
     def row(self, index: int) -> Factors:
         return Factors(
             self.leg[index],
@@ -265,6 +287,7 @@ class FactorBlock:
             self.unload[index],
             None if self.service is None else self.service[index],
             1.0 if self.return_leg is None else float(self.return_leg[index]),
+            None if self.extra_leg is None else self.extra_leg[index],
         )
 
     def rows(self, start: int, stop: int) -> FactorBlock:
@@ -274,6 +297,7 @@ class FactorBlock:
             self.unload[start:stop],
             None if self.service is None else self.service[start:stop],
             None if self.return_leg is None else self.return_leg[start:stop],
+            None if self.extra_leg is None else self.extra_leg[start:stop],
         )
 
 
@@ -287,7 +311,8 @@ def draw_block(
     (a plan has at most m stops and at most m unloads), so planners with
     different stop counts still share the draws of each leg, task and unload. The
     service factors (m) and the return leg's speed factor (one) come last, so that
-    the draws of the first three sources are those of a generator that stops there.
+    the draws of the first three sources are those of a generator that stops there;
+    the v_max factors of legs m … 2m − 1 (collect plans only) are drawn last of all.
     """
     shape = (replications, task_count)
     return FactorBlock(
@@ -296,6 +321,7 @@ def draw_block(
         unload=noise.unload_time.sample(rng, shape),
         service=noise.service_time.sample(rng, shape),
         return_leg=noise.carrier_speed.sample(rng, (replications,)),
+        extra_leg=noise.carrier_speed.sample(rng, shape),
     )
 
 

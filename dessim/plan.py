@@ -1,15 +1,17 @@
-"""A deployment plan: the carrier's stops in visiting order and the tasks unloaded at each.
+"""A plan: the carrier's stops in visiting order and the tasks unloaded at each.
 
 A stop is a ground point (x, y) in metres; its ``tasks`` are 0-based indices
-into the scenario's task list, in unloading order. A :class:`Plan` is only that:
-the scenario's name, the planner, its parameters and the stops. What a planner
-run also produced lives beside it, as in PyVRP's Solution/Result split: a
-:class:`PlanningResult` holds the plan, its :class:`Prediction` (the closed-form
-makespan and carrier distance and the lower bound, seconds and metres) and the
-planner's statistics such as ``planning_seconds``. Plan files are written as
-JSON in the contract of docs/formats.md, with ``predicted`` and ``stats`` as
-output sections; reading one gives the plan, and the file's prediction
-separately for comparison.
+into the scenario's task list, in unloading order. In a collect mission a stop
+also lists in ``recover`` the tasks whose UAVs land there (a UAV lands at or
+after the stop that launched it); such a stop may launch nothing (a rendezvous
+point). A :class:`Plan` is only that: the scenario's name, the planner, its
+parameters and the stops. What a planner run also produced lives beside it, as
+in PyVRP's Solution/Result split: a :class:`PlanningResult` holds the plan, its
+:class:`Prediction` (the closed-form makespan and carrier distance and the lower
+bound, seconds and metres) and the planner's statistics such as
+``planning_seconds``. Plan files are written as JSON in the contract of
+docs/formats.md, with ``predicted`` and ``stats`` as output sections; reading
+one gives the plan, and the file's prediction separately for comparison.
 """
 
 from __future__ import annotations
@@ -33,10 +35,23 @@ from dessim.scenario_file import MAX_COORDINATE, MAX_TASKS
 
 @dataclass(frozen=True)
 class Stop:
-    """One deployment point and the tasks whose UAVs launch there, in unloading order."""
+    """One stop: the tasks whose UAVs launch there, in unloading order, and (collect
+    missions) the tasks whose UAVs land there."""
 
     position: Point2
     tasks: tuple[int, ...]
+    recover: tuple[int, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """The stop's JSON object; ``recover`` only when it lists a UAV, so a deploy
+        plan's JSON is what it always was."""
+        data: dict[str, Any] = {
+            "position": [self.position[0], self.position[1]],
+            "tasks": list(self.tasks),
+        }
+        if self.recover:
+            data["recover"] = list(self.recover)
+        return data
 
 
 @dataclass(frozen=True)
@@ -58,10 +73,7 @@ class Plan:
             "scenario": self.scenario,
             "planner": self.planner,
             "params": dict(self.params),
-            "stops": [
-                {"position": [stop.position[0], stop.position[1]], "tasks": list(stop.tasks)}
-                for stop in self.stops
-            ],
+            "stops": [stop.to_dict() for stop in self.stops],
         }
 
     def to_json(self) -> str:
@@ -134,7 +146,8 @@ _Coordinate = Annotated[float, Field(ge=-MAX_COORDINATE, le=MAX_COORDINATE)]
 class _StopModel(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
     position: list[_Coordinate] = Field(min_length=2, max_length=2)
-    tasks: list[Annotated[int, Field(ge=0, lt=MAX_STOPS)]] = Field(min_length=1)
+    tasks: list[Annotated[int, Field(ge=0, lt=MAX_STOPS)]]
+    recover: list[Annotated[int, Field(ge=0, lt=MAX_STOPS)]] = Field(default_factory=list)
 
 
 class _PlanModel(BaseModel):
@@ -142,7 +155,7 @@ class _PlanModel(BaseModel):
     scenario: str = Field(default="", max_length=200)
     planner: str = Field(default="unknown", max_length=200)
     params: dict[str, Any] = Field(default_factory=dict)
-    stops: list[_StopModel] = Field(min_length=1, max_length=MAX_STOPS)
+    stops: list[_StopModel] = Field(min_length=1, max_length=2 * MAX_STOPS)
     predicted: dict[str, float | None] = Field(default_factory=dict)
     stats: dict[str, float] = Field(default_factory=dict)
 
@@ -151,7 +164,11 @@ def plan_file_from_dict(data: Mapping[str, Any], source: str = "<plan>") -> Plan
     """Validate a plan mapping (the JSON contract) with its optional output sections."""
     model = validate_model(_PlanModel, dict(data), source)
     stops = tuple(
-        Stop(position=(float(s.position[0]), float(s.position[1])), tasks=tuple(s.tasks))
+        Stop(
+            position=(float(s.position[0]), float(s.position[1])),
+            tasks=tuple(s.tasks),
+            recover=tuple(s.recover),
+        )
         for s in model.stops
     )
     plan = Plan(model.scenario, model.planner, stops, model.params)
@@ -187,11 +204,25 @@ def save_plan(plan: Plan | PlanningResult, path: str | Path) -> None:
 
 
 def check_plan(plan: Plan, scenario: Scenario, source: str = "<plan>") -> None:
-    """Refuse a plan that does not fit the scenario: every task exactly once, valid indices."""
+    """Refuse a plan that does not fit the scenario: every task exactly once, valid indices;
+    in a collect mission also every UAV recovered once, at or after its launch, within its
+    endurance without noise (:func:`check_recoveries`)."""
+    collect = scenario.mission == "collect"
     seen: dict[int, int] = {}
     for stop_index, stop in enumerate(plan.stops):
-        if not stop.tasks:
-            raise InputError(source, "a stop must unload at least one task", ["stops", stop_index])
+        if stop.recover and not collect:
+            raise InputError(
+                source,
+                "recover is only for a collect mission (mission: collect)",
+                ["stops", stop_index, "recover"],
+            )
+        if not stop.tasks and not (collect and stop.recover):
+            message = (
+                "a stop must launch or recover at least one UAV"
+                if collect
+                else "a stop must unload at least one task"
+            )
+            raise InputError(source, message, ["stops", stop_index])
         for slot, task in enumerate(stop.tasks):
             where: list[str | int] = ["stops", stop_index, "tasks", slot]
             if not 0 <= task < scenario.task_count:
@@ -212,6 +243,56 @@ def check_plan(plan: Plan, scenario: Scenario, source: str = "<plan>") -> None:
         raise InputError(source, f"tasks {missing} are not served by any stop", ["stops"])
     if scenario.carrier.uavs < scenario.task_count:
         raise InputError(source, "the carrier carries fewer UAVs than there are tasks")
+    if collect:
+        check_recoveries(plan, scenario, seen, source)
+
+
+def check_recoveries(
+    plan: Plan, scenario: Scenario, launched_at: Mapping[int, int], source: str
+) -> None:
+    """A collect plan's recoveries: each UAV lands once, at a stop j ≥ the stop that
+    launched it, and without noise no UAV's flight time (launch to landing complete,
+    hovering and queueing included) exceeds its endurance."""
+    recovered: dict[int, int] = {}
+    for stop_index, stop in enumerate(plan.stops):
+        for slot, task in enumerate(stop.recover):
+            where: list[str | int] = ["stops", stop_index, "recover", slot]
+            if not 0 <= task < scenario.task_count:
+                raise InputError(
+                    source,
+                    f"task {task} does not exist (the scenario has {scenario.task_count})",
+                    where,
+                )
+            if task in recovered:
+                raise InputError(
+                    source,
+                    f"the UAV of task {task} is recovered twice (also at stop {recovered[task]})",
+                    where,
+                )
+            if launched_at[task] > stop_index:
+                raise InputError(
+                    source,
+                    f"the UAV of task {task} is recovered at stop {stop_index}, before its "
+                    f"launch at stop {launched_at[task]}",
+                    where,
+                )
+            recovered[task] = stop_index
+    never = sorted(set(range(scenario.task_count)) - set(recovered))
+    if never:
+        raise InputError(source, f"the UAVs of tasks {never} are never recovered", ["stops"])
+    from dessim.collect import evaluate_collect  # the collect closed form uses this module
+
+    schedule = evaluate_collect(scenario, plan)
+    assert schedule.collect is not None
+    for uav in schedule.collect.uavs:
+        if uav.lost:
+            raise InputError(
+                source,
+                f"without noise the UAV of task {uav.task} cannot be stowed within its "
+                f"endurance of {scenario.uav.endurance:.6g} s (out, service, back, hovering "
+                f"and landing): it is lost at {uav.lost_at:.6g} s",
+                ["stops", recovered[uav.task], "recover"],
+            )
 
 
 def flights_out_of_range(plan: Plan, scenario: Scenario) -> list[tuple[int, float]]:

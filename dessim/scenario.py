@@ -21,6 +21,7 @@ import numpy.typing as npt
 
 UnloadMode = Literal["per_stop", "per_uav"]
 BatteryModel = Literal["distance", "endurance"]
+MissionKind = Literal["deploy", "collect"]
 
 Point2 = tuple[float, float]
 Point3 = tuple[float, float, float]
@@ -41,6 +42,8 @@ class CarrierSpec:
     #: Whether the mission ends with the carrier back at ``start`` (any heading): the
     #: makespan is then at least the time it gets there after its last stop.
     return_to_start: bool = False
+    #: Seconds to land and stow one UAV on the pad (collect missions).
+    recover_time: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -50,6 +53,9 @@ class UAVSpec:
     speed: float  # v_R, m/s
     range: float  # d_max, m
     battery: BatteryModel
+    #: Seconds each UAV serves its task airborne (collect missions): one number for
+    #: every task, or one per task (a tuple of the scenario's task count).
+    service_time: float | tuple[float, ...] = 0.0
 
     @property
     def endurance(self) -> float:
@@ -65,6 +71,9 @@ class Scenario:
     carrier: CarrierSpec
     uav: UAVSpec
     tasks: tuple[Point3, ...]
+    #: ``deploy`` (the paper's mission: UAVs fly to their tasks and stay) or ``collect``
+    #: (they serve their tasks and land on the carrier again at their recovery stops).
+    mission: MissionKind = "deploy"
 
     @classmethod
     def create(
@@ -73,6 +82,7 @@ class Scenario:
         carrier: Mapping[str, Any],
         uav: Mapping[str, Any],
         name: str | None = None,
+        mission: str | None = None,
     ) -> Scenario:
         """A validated scenario from the sections of a scenario file, given in Python.
 
@@ -80,8 +90,9 @@ class Scenario:
         keys of docs/formats.md (``max_speed``, ``acceleration``, ``turn_rate``,
         ``unload_time``; ``speed``, ``range``) with the file's defaults for the
         rest (start (0, 0), heading 0, ``per_stop`` unloading, one UAV per task,
-        ``distance`` battery). Bad values raise :class:`~dessim.errors.InputError`
-        with the message a file would get, naming ``Scenario`` as the source.
+        ``distance`` battery, a ``deploy`` mission). Bad values raise
+        :class:`~dessim.errors.InputError` with the message a file would get, naming
+        ``Scenario`` as the source.
         """
         from dessim.scenario_file import plain_data, scenario_from_mapping
 
@@ -92,6 +103,8 @@ class Scenario:
         }
         if name is not None:
             data["name"] = name
+        if mission is not None:
+            data["mission"] = mission
         return scenario_from_mapping(data, "Scenario")
 
     @property
@@ -104,6 +117,18 @@ class Scenario:
         array = np.array(self.tasks, dtype=float).reshape(-1, 3)
         array.setflags(write=False)
         return array
+
+    @property
+    def is_collect(self) -> bool:
+        return self.mission == "collect"
+
+    @cached_property
+    def service_times(self) -> tuple[float, ...]:
+        """Each task's nominal service time (s), whether given once or per task."""
+        value = self.uav.service_time
+        if isinstance(value, tuple):
+            return value
+        return (float(value),) * self.task_count
 
     def with_range(self, new_range: float) -> Scenario:
         """The same scenario with another UAV range (used for planning margins)."""

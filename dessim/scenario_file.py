@@ -42,6 +42,8 @@ MAX_RANGE = 1e7  # uav.range (m)
 MIN_RATE = 1e-6  # speeds (m/s), acceleration (m/s²), turn rate (rad/s): the least
 MAX_RATE = 1e5  # ... and the most
 MAX_UNLOAD_TIME = 1e6  # τ (s)
+MAX_SERVICE_TIME = 1e6  # uav.service_time (s), each
+MAX_RECOVER_TIME = 1e6  # carrier.recover_time (s)
 MAX_HEADING = 1e4  # |heading| (rad)
 #: Most tasks in a scenario, and most UAVs on the carrier.
 MAX_TASKS = 1_000_000
@@ -66,6 +68,10 @@ class CarrierModel(BaseModel):
     unload: Literal["per_stop", "per_uav"] = "per_stop"
     uavs: int | None = Field(default=None, ge=1, le=MAX_UAVS)
     return_to_start: bool = False
+    recover_time: float = Field(default=0.0, ge=0, le=MAX_RECOVER_TIME)
+
+
+_ServiceTime = Annotated[float, Field(ge=0, le=MAX_SERVICE_TIME)]
 
 
 class UAVModel(BaseModel):
@@ -74,12 +80,14 @@ class UAVModel(BaseModel):
     speed: float = _rate()
     range: float = Field(ge=MIN_RATE, le=MAX_RANGE)
     battery: Literal["distance", "endurance"] = "distance"
+    service_time: _ServiceTime | list[_ServiceTime] = 0.0
 
 
 class ScenarioModel(BaseModel):
     model_config = STRICT
 
     name: str = Field(default="scenario", min_length=1, max_length=200)
+    mission: Literal["deploy", "collect"] = "deploy"
     carrier: CarrierModel
     uav: UAVModel
     tasks: Any = Field()
@@ -101,9 +109,19 @@ class ScenarioModel(BaseModel):
             unload=c.unload,
             uavs=c.uavs if c.uavs is not None else len(self.tasks),
             return_to_start=c.return_to_start,
+            recover_time=float(c.recover_time),
         )
-        uav = UAVSpec(speed=float(u.speed), range=float(u.range), battery=u.battery)
-        return Scenario(name=self.name, carrier=carrier, uav=uav, tasks=self.tasks)
+        service = (
+            tuple(float(v) for v in u.service_time)
+            if isinstance(u.service_time, list)
+            else float(u.service_time)
+        )
+        uav = UAVSpec(
+            speed=float(u.speed), range=float(u.range), battery=u.battery, service_time=service
+        )
+        return Scenario(
+            name=self.name, carrier=carrier, uav=uav, tasks=self.tasks, mission=self.mission
+        )
 
 
 class _TaskError(ValueError):
@@ -203,7 +221,41 @@ def scenario_from_mapping(
         raise InputError(
             source, f"{uavs} UAVs are fewer than the {len(model.tasks)} tasks", ["carrier", "uavs"]
         )
+    _check_mission(model, source)
     return model.to_scenario()
+
+
+def _check_mission(model: ScenarioModel, source: str) -> None:
+    """The keys of a collect mission: an endurance battery, service times for every task,
+    and no collect-only keys on a deploy mission."""
+    service, m = model.uav.service_time, len(model.tasks)
+    if isinstance(service, list) and len(service) != m:
+        raise InputError(
+            source,
+            f"lists {len(service)} service times for {m} tasks: give one number, or one per task",
+            ["uav", "service_time"],
+        )
+    if model.mission == "collect":
+        if model.uav.battery != "endurance":
+            raise InputError(
+                source,
+                "a collect mission needs battery: endurance (a UAV drains its battery per "
+                "second while it serves, flies back and hovers), not distance",
+                ["uav", "battery"],
+            )
+        return
+    collect_only: list[tuple[list[str | int], bool]] = [
+        (["uav", "service_time"], service != 0.0 and service != [0.0] * m),
+        (["carrier", "recover_time"], model.carrier.recover_time != 0.0),
+    ]
+    for field, used in collect_only:
+        if used:
+            raise InputError(
+                source,
+                "is only for a collect mission (mission: collect); a deploy mission's UAVs "
+                "stay at their tasks",
+                field,
+            )
 
 
 def _task_error(data: Any) -> _TaskError | None:
@@ -230,7 +282,8 @@ def parse_scenario_text(text: str, source: str = "<scenario>") -> Scenario:
 def scenario_to_mapping(scenario: Scenario) -> dict[str, Any]:
     """The scenario as the plain mapping of the file format.
 
-    Keys added after the first release (``carrier.return_to_start``) appear only when
+    Keys added after the first release (``mission``, ``carrier.return_to_start``,
+    ``carrier.recover_time``, ``uav.service_time``) appear only when
     they differ from their defaults, so a scenario that does not use them is written
     exactly as before.
     """
@@ -247,12 +300,18 @@ def scenario_to_mapping(scenario: Scenario) -> dict[str, Any]:
     }
     if c.return_to_start:
         carrier["return_to_start"] = True
-    return {
-        "name": scenario.name,
-        "carrier": carrier,
-        "uav": {"speed": u.speed, "range": u.range, "battery": u.battery},
-        "tasks": [list(task) for task in scenario.tasks],
-    }
+    if c.recover_time != 0.0:
+        carrier["recover_time"] = c.recover_time
+    uav: dict[str, Any] = {"speed": u.speed, "range": u.range, "battery": u.battery}
+    if isinstance(u.service_time, tuple):
+        uav["service_time"] = list(u.service_time)
+    elif u.service_time != 0.0:
+        uav["service_time"] = u.service_time
+    data: dict[str, Any] = {"name": scenario.name}
+    if scenario.mission != "deploy":
+        data["mission"] = scenario.mission
+    data.update({"carrier": carrier, "uav": uav, "tasks": [list(task) for task in scenario.tasks]})
+    return data
 
 
 def dump_scenario(scenario: Scenario, path: str | Path, comment: str = "") -> None:

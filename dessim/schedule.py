@@ -17,7 +17,7 @@ with it to 1e-9 s.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from dessim.kinematics import (
     LegProfile,
@@ -31,6 +31,9 @@ from dessim.kinematics import (
 from dessim.noise import Factors
 from dessim.plan import Plan
 from dessim.scenario import Point2, Point3, Scenario
+
+if TYPE_CHECKING:
+    from dessim.collect import CollectSummary
 
 
 @dataclass(frozen=True)
@@ -91,6 +94,8 @@ class Schedule:
     #: The drive back to the start (``carrier.return_to_start``) and when it ends (s).
     return_leg: LegProfile | None = None
     returned: float | None = None
+    #: A collect mission's UAVs and waiting (:mod:`dessim.collect`); None for deploy.
+    collect: CollectSummary | None = None
 
     @property
     def failed_uavs(self) -> int:
@@ -144,12 +149,14 @@ def return_leg_profile(
 def stop_unload_factors(
     scenario: Scenario, plan: Plan, factors: Factors | None
 ) -> list[list[float]]:
-    """Per stop, the τ factors it uses: one per stop (per_stop) or one per UAV (per_uav)."""
+    """Per stop, the τ factors it uses: one per stop (per_stop) or one per UAV (per_uav);
+    none at a stop that launches nothing."""
     per_stop = scenario.carrier.unload == "per_stop"
     result: list[list[float]] = []
     unload_index = 0
     for stop in plan.stops:
-        count = 1 if per_stop else len(stop.tasks)
+        # A collect stop that launches nothing unloads nothing (deploy stops always launch).
+        count = (1 if stop.tasks else 0) if per_stop else len(stop.tasks)
         if factors is None:
             result.append([1.0] * count)
         else:
@@ -181,7 +188,14 @@ def fly(
 
 
 def evaluate(scenario: Scenario, plan: Plan, factors: Factors | None = None) -> Schedule:
-    """The closed-form schedule of a plan, eq. (1)–(2); ``factors=None`` means no noise."""
+    """The closed-form schedule of a plan, eq. (1)–(2); ``factors=None`` means no noise.
+
+    A collect mission's schedule comes from :func:`dessim.collect.evaluate_collect`.
+    """
+    if scenario.mission == "collect":
+        from dessim.collect import evaluate_collect
+
+        return evaluate_collect(scenario, plan, factors)
     carrier = scenario.carrier
     legs = leg_profiles(scenario, plan, factors)
     unloads = stop_unload_factors(scenario, plan, factors)

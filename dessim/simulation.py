@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Generator, Iterable
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import simpy
 
@@ -34,6 +34,9 @@ from dessim.plan import Plan
 from dessim.scenario import Point2, Scenario
 from dessim.schedule import UAVResult, leg_profiles, return_leg_profile, stop_unload_factors
 
+if TYPE_CHECKING:
+    from dessim.collect import CollectSummary
+
 
 @dataclass(frozen=True)
 class Outcome:
@@ -44,6 +47,8 @@ class Outcome:
     success: bool
     uavs: tuple[UAVResult, ...]
     raw_events: tuple[tuple[float, str, str, dict[str, Any]], ...] = field(repr=False)
+    #: A collect mission's UAVs (landings, losses) and waiting; None for deploy.
+    collect: CollectSummary | None = None
 
     @cached_property
     def events(self) -> tuple[Event, ...]:
@@ -55,13 +60,16 @@ class Outcome:
         return sum(1 for u in self.uavs if u.arrival is None)
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        data = {
             "makespan": self.makespan,
             "carrier_distance": self.carrier_distance,
             "success": self.success,
             "failed_uavs": self.failed_uavs,
             "uavs": [u.to_dict() for u in self.uavs],
         }
+        if self.collect is not None:  # only then: a deploy outcome stays as it was
+            data.update(self.collect.to_dict())
+        return data
 
 
 class Battery:
@@ -244,8 +252,13 @@ def simulate(
     """Run the mission in SimPy; ``factors=None`` means no noise.
 
     ``observers`` are called with every :class:`~dessim.events.Event` as it
-    happens; the outcome always carries the full event log too.
+    happens; the outcome always carries the full event log too. A collect mission
+    runs the model of :mod:`dessim.collect_simulation`.
     """
+    if scenario.mission == "collect":
+        from dessim.collect_simulation import simulate_collect
+
+        return simulate_collect(scenario, plan, factors, observers)
     mission = _Mission(scenario, plan, factors, observers)
     env = mission.env
     mission.emit(

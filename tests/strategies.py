@@ -70,3 +70,60 @@ def factors(draw: st.DrawFn, task_count: int) -> Factors:
         return np.array([draw(st.floats(0.5, 1.5)) for _ in range(task_count)])
 
     return Factors(array(), array(), array())
+
+
+@st.composite
+def collect_missions(draw: st.DrawFn, max_tasks: int = 6) -> tuple[Scenario, Plan]:
+    """A random collect mission and plan: launch groups at stops, each UAV recovered at its
+    launch stop or a later one (rendezvous stops may launch nothing), service times, a
+    landing time, and an endurance short enough that some UAVs hover dry."""
+    m = draw(st.integers(1, max_tasks))
+    speed = draw(st.floats(0.5, 10.0))
+    endurance = draw(st.floats(5.0, 150.0))
+    spread = draw(st.sampled_from([0.0, 5.0, 30.0]))  # 0: identical tasks, tied arrivals
+    near = st.floats(-spread, spread, allow_nan=False)
+    height = min(10.0, speed * endurance)
+    tasks = tuple((draw(near), draw(near), draw(st.floats(0.0, height))) for _ in range(m))
+    carrier = CarrierSpec(
+        start=(draw(coordinate), draw(coordinate)),
+        heading=draw(st.floats(-math.pi, math.pi)),
+        max_speed=draw(positive),
+        acceleration=draw(positive),
+        turn_rate=draw(positive),
+        unload_time=draw(st.sampled_from([0.0, 1.0, draw(st.floats(0.0, 10.0))])),
+        unload=draw(st.sampled_from(["per_stop", "per_uav"])),
+        uavs=m,
+        return_to_start=draw(st.booleans()),
+        recover_time=draw(st.sampled_from([0.0, 2.0, draw(st.floats(0.0, 10.0))])),
+    )
+    services = draw(
+        st.one_of(
+            st.sampled_from([0.0, 5.0]),
+            st.tuples(*[st.floats(0.0, 30.0) for _ in range(m)]),
+        )
+    )
+    uav = UAVSpec(speed=speed, range=speed * endurance, battery="endurance", service_time=services)
+    scenario = Scenario("hypothesis", carrier, uav, tasks, mission="collect")
+    count = draw(st.integers(1, 2 * m))
+    positions = [(draw(near), draw(near)) for _ in range(count)]
+    launch = [draw(st.integers(0, count - 1)) for _ in range(m)]
+    recover = [draw(st.integers(launch[q], count - 1)) for q in range(m)]
+    used = sorted(set(launch) | set(recover))
+    renumber = {old: new for new, old in enumerate(used)}
+    stops = []
+    for old in used:
+        tasks_here = draw(st.permutations([q for q in range(m) if launch[q] == old]))
+        recover_here = draw(st.permutations([q for q in range(m) if recover[q] == old]))
+        stops.append(Stop(positions[old], tuple(tasks_here), tuple(recover_here)))
+    assert len(renumber) == len(stops)
+    return scenario, Plan(scenario.name, "hypothesis", tuple(stops))
+
+
+@st.composite
+def collect_factors(draw: st.DrawFn, task_count: int) -> Factors:
+    """Factors for a collect mission: every source, 2m legs, the return leg."""
+
+    def array() -> np.ndarray:
+        return np.array([draw(st.floats(0.5, 1.5)) for _ in range(task_count)])
+
+    return Factors(array(), array(), array(), array(), draw(st.floats(0.5, 1.5)), array())
