@@ -117,8 +117,10 @@ def test_every_uav_ends_stowed_or_lost_and_the_carrier_leaves_each_stop(
     # The mission ends with its last UAV: a carrier bound for a stop whose UAVs are all
     # lost already need not get there, unless it must drive home.
     departs = kinds.count("depart")
-    assert departs == len(plan.stops) if scenario.carrier.return_to_start else departs <= len(
-        plan.stops
+    assert (
+        departs == len(plan.stops)
+        if scenario.carrier.return_to_start
+        else departs <= len(plan.stops)
     )
     assert kinds.count("landing") == kinds.count("stowed")
     for uav in outcome.collect.uavs if outcome.collect else ():
