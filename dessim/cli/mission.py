@@ -118,8 +118,9 @@ def resolve_plan(args: argparse.Namespace, scenario: Scenario) -> PlanningResult
             f"not {scenario.name[:80]!r}",
             file=sys.stderr,
         )
-    check_plan(plan, scenario, args.plan)
-    for task, distance in flights_out_of_range(plan, scenario):
+    check_plan(plan, scenario, args.plan)  # a collect plan: also its endurance, no noise
+    too_long = [] if scenario.mission == "collect" else flights_out_of_range(plan, scenario)
+    for task, distance in too_long:
         print(
             f"warning: {args.plan}: the flight to task {task} is {distance:.3f} m, beyond the "
             f"range {scenario.uav.range} m: it will run dry",
@@ -151,7 +152,31 @@ def outcome_json(
     return data
 
 
+def _print_collect_outcome(outcome: Outcome, plan: Plan) -> None:
+    summary = outcome.collect
+    assert summary is not None
+    verdict = "success" if outcome.success else f"FAILED ({summary.lost_uavs} UAVs lost)"
+    print(
+        f"{plan.planner}: makespan {outcome.makespan:.3f} s, carrier distance "
+        f"{outcome.carrier_distance:.2f} m, {len(plan.stops)} stops, {summary.landed_uavs} "
+        f"UAVs stowed, carrier waited {summary.carrier_wait_time:.3f} s, {verdict}"
+    )
+    print(
+        f"{'uav':>4} {'task':>5} {'stop':>5} {'lands':>5} {'launch s':>10} {'stowed s':>10} "
+        f"{'airtime':>7}"
+    )
+    for uav in summary.uavs:
+        stowed = f"{uav.stowed:10.3f}" if uav.stowed is not None else f"{'lost@':>5}{uav.end:5.1f}"
+        print(
+            f"{uav.uav:>4} {uav.task:>5} {uav.stop:>5} {uav.recover_stop:>5} {uav.launch:10.3f} "
+            f"{stowed} {uav.airtime_fraction:7.1%}"
+        )
+
+
 def _print_outcome(outcome: Outcome, plan: Plan) -> None:
+    if outcome.collect is not None:
+        _print_collect_outcome(outcome, plan)
+        return
     verdict = "success" if outcome.success else f"FAILED ({outcome.failed_uavs} UAVs ran dry)"
     print(
         f"{plan.planner}: makespan {outcome.makespan:.3f} s, carrier distance "
