@@ -31,6 +31,7 @@ BENCHMARKS: tuple[str, ...] = (
     "benchmarks.planning_time",
     "benchmarks.simulation_cost",
     "benchmarks.batch_speed",
+    "benchmarks.collect_cost",
     "benchmarks.study_throughput",
     "benchmarks.startup",
 )

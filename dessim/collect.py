@@ -34,7 +34,7 @@ numpy, with the same floating-point additions, so both agree with the SimPy mode
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -207,8 +207,7 @@ def recovery_stops(plan: Plan) -> dict[int, int]:
     return {task: index for index, stop in enumerate(plan.stops) for task in stop.recover}
 
 
-@dataclass(frozen=True)
-class Flight:
+class Flight(NamedTuple):
     """A launched UAV's planned round trip (s): launch, at the task, service over, at the
     recovery point, out of battery (launch + endurance), and the three phase durations
     (out, service, back) whose sums give those times."""

@@ -5,24 +5,27 @@ missions"). Processes: the carrier and one per UAV; the landing pad is a
 ``simpy.PriorityResource`` of capacity one.
 
 - The **carrier** drives its legs as in a deploy mission, unloads and launches the
-  stop's UAVs (τ per the unload mode), then *opens* the stop to landings. It holds
-  the pad itself whenever no UAV lands, and hands it over one landing at a time
-  until every UAV assigned to the stop is stowed or lost, then leaves.
+  stop's UAVs (τ per the unload mode), then *opens* the stop to landings: only
+  then may its UAVs request the pad. It leaves when every UAV assigned to the stop
+  is stowed or lost.
 - A **UAV** flies out, serves its task, flies back to its recovery stop's ground
-  point and hovers there: an interruptible wait on its battery (a timeout at
-  launch + endurance), which ends when the stop is open and the pad is granted,
-  or when the battery runs dry. Its pad request is keyed by (arrival at the ground
-  point, task), so the queue is first come first served with ties by task index.
-  A UAV whose landing, begun when the pad is granted, would end after its battery
-  does never takes the pad: it hands the pad back at once and the carrier stops
-  waiting for it.
+  point and hovers there: a wait that its battery (an event at launch + endurance)
+  interrupts, and that ends when the stop is open and the pad is granted. Its pad
+  request is keyed by (arrival at the ground point, task), so the queue is first
+  come first served with ties by task index. A UAV whose landing, begun when the
+  pad is granted, would not end in time never takes the pad: it hands the pad on
+  at once and the carrier stops waiting for it.
 
 Same-instant ordering is made explicit so that the result does not depend on the
-order SimPy happens to process simultaneous events: before it hands the pad over,
-the carrier waits for a zero-delay event of priority :data:`SETTLE` (after every
-ordinary event of that instant, so every UAV arriving then is in the queue), and a
-battery runs dry at priority :data:`BATTERY` (after that), so a landing that ends
-exactly when the battery does still counts. All times come from the same
+order SimPy happens to process simultaneous events: a UAV's arrival at the ground
+point fires at a priority between :data:`SETTLE` and :data:`BATTERY` growing with
+its task index (after every ordinary event of that instant, such as the carrier
+opening the stop, and in task order among arrivals of one instant); UAVs that
+arrived before the stop opened request the pad in the order they arrived (their
+callbacks on the opening run in that order); and a battery runs dry at priority
+:data:`BATTERY`, after all that, so a landing granted at that very instant is
+decided first.
+All times come from the same
 additions as the closed form, so the engines agree to 1e-9 s (in fact to the bit).
 Times are seconds, positions metres.
 """
@@ -51,21 +54,21 @@ from dessim.scenario import Point2, Scenario
 from dessim.schedule import return_leg_profile, stop_unload_factors
 from dessim.simulation import Outcome, _Mission, drive, drive_home
 
-#: Event priorities after SimPy's URGENT (0) and NORMAL (1): the carrier's settle step,
-#: then a battery running dry.
+#: Event priorities after SimPy's URGENT (0) and NORMAL (1): arrivals at a ground point
+#: in [SETTLE, BATTERY), then a battery running dry.
 SETTLE = 2
 BATTERY = 3
-#: The carrier's own pad request sorts before every UAV's (arrival, task) key.
-_CARRIER_KEY = (float("-inf"), -1)
 
 
 class _Late(simpy.Event):
     """An event that fires ``delay`` s from now at a priority after the ordinary ones."""
 
-    def __init__(self, env: simpy.Environment, delay: float, priority: int) -> None:
-        super().__init__(env)
-        self._ok = True
+    def __init__(self, env: simpy.Environment, delay: float, priority: float) -> None:
+        # Inlined Event.__init__, as simpy.Timeout does.
+        self.env = env
+        self.callbacks: list[Any] = []
         self._value = None
+        self._ok = True
         env.schedule(self, priority, delay)  # type: ignore[arg-type]
 
 
@@ -84,11 +87,8 @@ class _Collect(_Mission):
         self.results: list[CollectUAV] = []
         self.carrier_wait = 0.0
 
-    def settle(self) -> simpy.Event:
-        return _Late(self.env, 0.0, SETTLE)
-
     def notify(self, stop: int) -> None:
-        """Wake the carrier waiting at ``stop`` (a UAV queued, landed or was lost)."""
+        """Wake the carrier waiting at ``stop`` (a UAV landed or was lost)."""
         event = self.wake[stop]
         if event is not None and not event.triggered:
             event.succeed()
@@ -112,7 +112,17 @@ class CollectUAVProcess:
         self.mission = mission
         self.uav, self.task, self.stop, self.recover_stop = uav, task, stop, recover_stop
         self.launched = mission.env.event()
+        self.hovering = False
+        self.request: simpy.resources.resource.PriorityRequest | None = None
         self.process = mission.env.process(self.run())
+
+    def _dry(self, _: simpy.Event) -> None:
+        """The battery ran out: if the UAV is still hovering, it leaves the queue, lost."""
+        if self.hovering:
+            self.hovering = False
+            if self.request is not None:
+                self.request.cancel()
+            self.process.interrupt("battery")
 
     def run(self) -> Generator[simpy.Event, Any, None]:
         mission, env = self.mission, self.mission.env
@@ -150,28 +160,36 @@ class CollectUAVProcess:
             (flight.back, flight.reached, "waiting"),
         )
         outcome: dict[str, Any] = {}
+        # The arrival at the ground point fires in a band after the ordinary events of its
+        # instant, in task order: arrivals of one instant then queue in task order.
+        arrival_priority = SETTLE + (self.task + 1.0) / (scenario.task_count + 2.0)
         for duration, end, kind in phases:
             if end > flight.dies:
                 yield battery
                 self._lost(flight, outcome)
                 return
-            if duration > 0.0:
+            if kind == "waiting":
+                yield _Late(env, duration, arrival_priority)  # now + duration, as below
+            elif duration > 0.0:
                 yield env.timeout(duration)  # now + duration: the closed form's addition
             outcome[kind] = env.now
             self._emit_phase(kind, flight, target, home)
-        # Hovering at the recovery stop: until it opens and the pad is ours, or dry.
-        if not mission.opened[self.recover_stop].triggered:
-            yield mission.opened[self.recover_stop] | battery
+        # Hovering at the recovery stop until it is open and the pad is granted: a wait
+        # that the battery interrupts (_dry) if it runs out first.
+        self.hovering = True
+        battery.callbacks.append(self._dry)
+        try:
+            # Before the stop opens, the hovering UAVs wait in the order they arrived
+            # (callbacks run in order), so the first to request is the first to come.
             if not mission.opened[self.recover_stop].triggered:
-                self._lost(flight, outcome)
-                return
-        request = mission.pad.request(priority=(flight.reached, self.task))  # type: ignore[arg-type]
-        mission.notify(self.recover_stop)
-        yield request | battery
-        if not request.triggered:
-            request.cancel()
+                yield mission.opened[self.recover_stop]
+            self.request = mission.pad.request(priority=(flight.reached, self.task))  # type: ignore[arg-type]
+            yield self.request
+        except simpy.Interrupt:
             self._lost(flight, outcome)
             return
+        self.hovering = False
+        request = self.request
         start = env.now
         recover_time = scenario.carrier.recover_time
         if start >= flight.dies or start + recover_time > flight.dies:
@@ -286,9 +304,6 @@ class CollectCarrier:
         mission, env = self.mission, self.mission.env
         carrier = mission.scenario.carrier
         unloads = stop_unload_factors(mission.scenario, mission.plan, mission.factors)
-        pad = mission.pad
-        hold = pad.request(priority=_CARRIER_KEY)  # type: ignore[arg-type]
-        yield hold
         for index, leg in enumerate(self.legs):
             yield from drive(mission, index, leg)
             mission.emit("arrive", CARRIER, stop=index, position=list(leg.end))
@@ -315,16 +330,10 @@ class CollectCarrier:
                         yield env.timeout(duration)
                         uav.launched.succeed()
             launched = env.now
+            # The hovering UAVs request the pad now, in the order they arrived; the pad
+            # is free (every UAV of the last stop is stowed or lost).
             mission.opened[index].succeed()
             while mission.remaining[index] > 0:
-                yield mission.settle()  # every UAV arriving at this instant is queued now
-                if mission.remaining[index] == 0:
-                    break
-                if pad.put_queue:
-                    yield pad.release(hold)  # the queue's head is granted the pad
-                    hold = pad.request(priority=_CARRIER_KEY)  # type: ignore[arg-type]
-                    yield hold  # back when that UAV has landed (or given up)
-                    continue
                 wake = env.event()
                 mission.wake[index] = wake
                 yield wake

@@ -125,3 +125,32 @@ def test_every_uav_ends_stowed_or_lost_and_the_carrier_leaves_each_stop(
     assert kinds.count("landing") == kinds.count("stowed")
     for uav in outcome.collect.uavs if outcome.collect else ():
         assert uav.flight_time <= scenario.uav.endurance * (1 + 1e-12)
+
+
+@pytest.mark.slow
+def test_the_random_missions_reach_the_hard_cases() -> None:
+    """The strategy above does produce the cases the property must cover."""
+    from hypothesis import find
+
+    def outcome(mission: tuple[Scenario, Plan]):  # type: ignore[no-untyped-def]
+        schedule = evaluate(*mission)
+        assert schedule.collect is not None
+        return schedule.collect.uavs
+
+    def hovered_dry(mission: tuple[Scenario, Plan]) -> bool:
+        return any(u.lost and u.reached is not None for u in outcome(mission))
+
+    def met_later(mission: tuple[Scenario, Plan]) -> bool:
+        return any(
+            u.recover_stop > u.stop and u.landing is not None and u.reached is not None
+            for u in outcome(mission)
+        )
+
+    def queued(mission: tuple[Scenario, Plan]) -> bool:
+        return any(
+            u.landing is not None and u.reached is not None and u.landing > u.reached
+            for u in outcome(mission)
+        )
+
+    for predicate in (hovered_dry, met_later, queued):
+        find(collect_missions(), predicate, settings=settings(max_examples=2000, database=None))
