@@ -127,7 +127,7 @@ def run(config: Config) -> Section:
                     "SimPy / batch",
                 ],
                 rows,
-            ),  # fmt: skip
+            ),
             "",
             f"A collect replication costs {over:.2f}× a deploy one in SimPy (each UAV has "
             "three more phases and a landing, the carrier a queue to serve).",

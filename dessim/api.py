@@ -4,7 +4,9 @@
 replication (carrier-speed, UAV-speed and unload-time multipliers, mean 1) are
 drawn from ``numpy.random.default_rng(seed)`` by :func:`run_factors`, then the
 SimPy model runs with them, so the same scenario, plan, noise and seed give the
-same makespan (seconds) in Python and on the command line. The engine call
+same makespan (seconds) in Python and on the command line. A collect mission
+(``mission: collect``) runs the collect model; its outcome's ``collect`` holds the
+landings, losses and the carrier's waiting. The engine call
 underneath, :func:`dessim.simulation.simulate` with explicit factors and
 observers, is what the studies use.
 """

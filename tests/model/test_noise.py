@@ -103,3 +103,30 @@ def test_the_truncation_constant_equals_scipys() -> None:
     from dessim.noise import _PHI_TRUNCATION, TRUNCATION
 
     assert float(ndtr(TRUNCATION)) == _PHI_TRUNCATION
+
+
+def test_the_later_sources_leave_the_first_draws_unchanged() -> None:
+    """Service times, the return leg and the legs past m are drawn after legs, flights and
+    unloads, so those three are what a generator drawing only them gives (golden runs)."""
+    from dessim.noise import FactorDistribution, NoiseSpec
+
+    spec = NoiseSpec(
+        carrier_speed=FactorDistribution("lognormal", 0.1),
+        uav_speed=FactorDistribution("gamma", 0.2),
+        unload_time=FactorDistribution("uniform", 0.1),
+        service_time=FactorDistribution("lognormal", 0.3),
+    )
+    block = draw_block(spec, np.random.default_rng(9), 4, 5)
+    rng = np.random.default_rng(9)
+    for name, source in (
+        ("leg", "carrier_speed"),
+        ("flight", "uav_speed"),
+        ("unload", "unload_time"),
+    ):
+        assert np.array_equal(getattr(block, name), getattr(spec, source).sample(rng, (4, 5)))
+    assert np.array_equal(block.service, spec.service_time.sample(rng, (4, 5)))
+    assert np.array_equal(block.return_leg, spec.carrier_speed.sample(rng, (4,)))
+    assert np.array_equal(block.extra_leg, spec.carrier_speed.sample(rng, (4, 5)))
+    assert block.row(2).leg_factor(6) == block.extra_leg[2, 1]
+    assert "service_time" not in NoiseSpec().to_dict()
+    assert spec.to_dict()["service_time"] == {"dist": "lognormal", "cv": 0.3}

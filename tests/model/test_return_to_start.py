@@ -143,3 +143,29 @@ def test_a_non_boolean_is_refused_naming_the_field() -> None:
         parse_scenario_text(TEXT % ", return_to_start: 'yes'", "s.yaml")
     assert "carrier.return_to_start" in str(caught.value)
     assert "\n" not in str(caught.value)
+
+
+def test_collect_keys_round_trip_through_the_file_mapping() -> None:
+    from dessim.scenario import Scenario
+    from dessim.scenario_file import scenario_from_mapping
+
+    scenario = Scenario.create(
+        tasks=[(40, 0, 6), (10, 10, 2)],
+        carrier={
+            "max_speed": 10,
+            "acceleration": 5,
+            "turn_rate": 2,
+            "unload_time": 1,
+            "recover_time": 2.5,
+        },
+        uav={"speed": 2, "range": 100, "battery": "endurance", "service_time": [3, 4]},
+        mission="collect",
+    )
+    assert scenario.is_collect and scenario.service_times == (3.0, 4.0)
+    mapping = scenario_to_mapping(scenario)
+    assert mapping["mission"] == "collect"
+    assert mapping["uav"]["service_time"] == [3.0, 4.0]
+    assert mapping["carrier"]["recover_time"] == 2.5
+    assert scenario_from_mapping(mapping, "again") == scenario
+    deploy = scenario_to_mapping(parse_scenario_text(TEXT % ""))
+    assert "mission" not in deploy and "service_time" not in deploy["uav"]
