@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import difflib
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -223,6 +223,8 @@ class Factors:
     service: FloatArray | None = None
     return_leg: float = 1.0
     extra_leg: FloatArray | None = None
+    #: Draws ``extra_leg`` on first use when it was not given (a row of a drawn block).
+    lazy_extra_leg: Callable[[], FloatArray] | None = field(default=None, repr=False, compare=False)
 
     @staticmethod
     def ones(task_count: int) -> Factors:
@@ -234,9 +236,12 @@ class Factors:
         count = len(self.leg)
         if index < count:
             return float(self.leg[index])
-        if self.extra_leg is None or index - count >= len(self.extra_leg):
+        extra = self.extra_leg
+        if extra is None and self.lazy_extra_leg is not None:
+            extra = self.lazy_extra_leg()
+        if extra is None or index - count >= len(extra):
             raise ValueError(f"no speed factor was drawn for carrier leg {index}")
-        return float(self.extra_leg[index - count])
+        return float(extra[index - count])
 
     def service_factor(self, task: int) -> float:
         """The service-time factor of ``task`` (1 when none was drawn)."""
@@ -254,6 +259,9 @@ class FactorBlock:
     service: FloatArray | None = None
     return_leg: FloatArray | None = None
     extra_leg: FloatArray | None = None
+    #: Draws ``extra_leg`` on first use (:func:`draw_block` defers it: only a collect
+    #: plan with more stops than tasks needs those factors).
+    lazy_extra_leg: Callable[[], FloatArray] | None = field(default=None, repr=False, compare=False)
 
     @property
     def replications(self) -> int:
@@ -271,14 +279,21 @@ class FactorBlock:
             return np.ones(self.replications)
         return np.asarray(self.return_leg)
 
+    def extra_leg_array(self) -> FloatArray | None:
+        """The (B, m) factors of legs m … 2m − 1, drawn now if they were deferred."""
+        if self.extra_leg is None and self.lazy_extra_leg is not None:
+            return self.lazy_extra_leg()
+        return self.extra_leg
+
     def leg_column(self, index: int) -> FloatArray:
         """The (B,) v_max factors of leg ``index``, past m from ``extra_leg``."""
         count = self.leg.shape[1]
         if index < count:
             return np.asarray(self.leg[:, index])
-        if self.extra_leg is None or index - count >= self.extra_leg.shape[1]:
+        extra = self.extra_leg_array()
+        if extra is None or index - count >= extra.shape[1]:
             raise ValueError(f"no speed factor was drawn for carrier leg {index}")
-        return np.asarray(self.extra_leg[:, index - count])
+        return np.asarray(extra[:, index - count])
 
     def row(self, index: int) -> Factors:
         return Factors(
@@ -288,6 +303,7 @@ class FactorBlock:
             None if self.service is None else self.service[index],
             1.0 if self.return_leg is None else float(self.return_leg[index]),
             None if self.extra_leg is None else self.extra_leg[index],
+            _row_of(self.lazy_extra_leg, index) if self.extra_leg is None else None,
         )
 
     def rows(self, start: int, stop: int) -> FactorBlock:
@@ -298,7 +314,38 @@ class FactorBlock:
             None if self.service is None else self.service[start:stop],
             None if self.return_leg is None else self.return_leg[start:stop],
             None if self.extra_leg is None else self.extra_leg[start:stop],
+            _rows_of(self.lazy_extra_leg, start, stop) if self.extra_leg is None else None,
         )
+
+
+def _row_of(draw: Callable[[], FloatArray] | None, index: int) -> Callable[[], FloatArray] | None:
+    return None if draw is None else (lambda: draw()[index])
+
+
+def _rows_of(
+    draw: Callable[[], FloatArray] | None, start: int, stop: int
+) -> Callable[[], FloatArray] | None:
+    return None if draw is None else (lambda: draw()[start:stop])
+
+
+class _DeferredDraw:
+    """Factors drawn on first use from a generator's state as it was when deferred, so they
+    are the numbers an eager draw at that point would have given (then cached)."""
+
+    def __init__(
+        self, distribution: FactorDistribution, rng: np.random.Generator, shape: tuple[int, ...]
+    ) -> None:
+        self.distribution, self.shape = distribution, shape
+        self.bit_generator = type(rng.bit_generator)
+        self.state = rng.bit_generator.state
+        self.value: FloatArray | None = None
+
+    def __call__(self) -> FloatArray:
+        if self.value is None:
+            bits = self.bit_generator()
+            bits.state = self.state
+            self.value = self.distribution.sample(np.random.Generator(bits), self.shape)
+        return self.value
 
 
 def draw_block(
@@ -321,7 +368,14 @@ def draw_block(
         unload=noise.unload_time.sample(rng, shape),
         service=noise.service_time.sample(rng, shape),
         return_leg=noise.carrier_speed.sample(rng, (replications,)),
-        extra_leg=noise.carrier_speed.sample(rng, shape),
+        lazy_extra_leg=(
+            None
+            if noise.carrier_speed.is_constant
+            else _DeferredDraw(noise.carrier_speed, rng, shape)
+        ),
+        extra_leg=noise.carrier_speed.sample(rng, shape)
+        if noise.carrier_speed.is_constant
+        else None,
     )
 
 

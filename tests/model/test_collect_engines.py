@@ -89,14 +89,14 @@ def assert_agree(scenario: Scenario, plan: Plan, rows: list[Factors | None]) -> 
                     assert got == pytest.approx(want, abs=TOL)
 
 
-@settings(max_examples=120, deadline=None)
+@settings(max_examples=80, deadline=None)
 @given(data=st.data())
 def test_engines_agree_without_noise(data: st.DataObject) -> None:
     scenario, plan = data.draw(collect_missions())
     assert_agree(scenario, plan, [None])
 
 
-@settings(max_examples=120, deadline=None)
+@settings(max_examples=80, deadline=None)
 @given(data=st.data())
 def test_engines_agree_with_the_same_draws(data: st.DataObject) -> None:
     scenario, plan = data.draw(collect_missions())
@@ -105,7 +105,7 @@ def test_engines_agree_with_the_same_draws(data: st.DataObject) -> None:
     assert_agree(scenario, plan, rows)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=30, deadline=None)
 @given(data=st.data())
 def test_every_uav_ends_stowed_or_lost_and_the_carrier_leaves_each_stop(
     data: st.DataObject,

@@ -126,7 +126,10 @@ def test_the_later_sources_leave_the_first_draws_unchanged() -> None:
         assert np.array_equal(getattr(block, name), getattr(spec, source).sample(rng, (4, 5)))
     assert np.array_equal(block.service, spec.service_time.sample(rng, (4, 5)))
     assert np.array_equal(block.return_leg, spec.carrier_speed.sample(rng, (4,)))
-    assert np.array_equal(block.extra_leg, spec.carrier_speed.sample(rng, (4, 5)))
-    assert block.row(2).leg_factor(6) == block.extra_leg[2, 1]
+    extra = spec.carrier_speed.sample(rng, (4, 5))
+    assert block.extra_leg is None  # deferred: drawn when a plan with > m stops needs it
+    assert block.row(2).leg_factor(6) == extra[2, 1]
+    assert np.array_equal(block.rows(1, 3).leg_column(7), extra[1:3, 2])
+    assert np.array_equal(block.extra_leg_array(), extra)
     assert "service_time" not in NoiseSpec().to_dict()
     assert spec.to_dict()["service_time"] == {"dist": "lognormal", "cv": 0.3}
