@@ -169,3 +169,16 @@ def test_collect_keys_round_trip_through_the_file_mapping() -> None:
     assert scenario_from_mapping(mapping, "again") == scenario
     deploy = scenario_to_mapping(parse_scenario_text(TEXT % ""))
     assert "mission" not in deploy and "service_time" not in deploy["uav"]
+
+
+def test_the_trace_replay_follows_the_return_leg() -> None:
+    from dessim.trace.replay import Replay
+
+    scenario = make_scenario([(40.0, 0.0, 6.0)], return_to_start=True)
+    outcome = simulate(scenario, PLAN)
+    samples = list(Replay(scenario, PLAN.task_order, 100_000_000).run(outcome.events))
+    xs = [s.carrier[0] for s in samples]
+    assert max(xs) == pytest.approx(40.0) and xs[-1] == pytest.approx(0.0, abs=1e-9)
+    assert samples[-1].phase == "done"
+    back = [s for s in samples if s.leg == 1 and s.carrier_moving]
+    assert back and all(0.0 <= s.carrier[0] <= 40.0 for s in back)
