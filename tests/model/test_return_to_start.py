@@ -143,3 +143,42 @@ def test_a_non_boolean_is_refused_naming_the_field() -> None:
         parse_scenario_text(TEXT % ", return_to_start: 'yes'", "s.yaml")
     assert "carrier.return_to_start" in str(caught.value)
     assert "\n" not in str(caught.value)
+
+
+def test_collect_keys_round_trip_through_the_file_mapping() -> None:
+    from dessim.scenario import Scenario
+    from dessim.scenario_file import scenario_from_mapping
+
+    scenario = Scenario.create(
+        tasks=[(40, 0, 6), (10, 10, 2)],
+        carrier={
+            "max_speed": 10,
+            "acceleration": 5,
+            "turn_rate": 2,
+            "unload_time": 1,
+            "recover_time": 2.5,
+        },
+        uav={"speed": 2, "range": 100, "battery": "endurance", "service_time": [3, 4]},
+        mission="collect",
+    )
+    assert scenario.is_collect and scenario.service_times == (3.0, 4.0)
+    mapping = scenario_to_mapping(scenario)
+    assert mapping["mission"] == "collect"
+    assert mapping["uav"]["service_time"] == [3.0, 4.0]
+    assert mapping["carrier"]["recover_time"] == 2.5
+    assert scenario_from_mapping(mapping, "again") == scenario
+    deploy = scenario_to_mapping(parse_scenario_text(TEXT % ""))
+    assert "mission" not in deploy and "service_time" not in deploy["uav"]
+
+
+def test_the_trace_replay_follows_the_return_leg() -> None:
+    from dessim.trace.replay import Replay
+
+    scenario = make_scenario([(40.0, 0.0, 6.0)], return_to_start=True)
+    outcome = simulate(scenario, PLAN)
+    samples = list(Replay(scenario, PLAN.task_order, 100_000_000).run(outcome.events))
+    xs = [s.carrier[0] for s in samples]
+    assert max(xs) == pytest.approx(40.0) and xs[-1] == pytest.approx(0.0, abs=1e-9)
+    assert samples[-1].phase == "done"
+    back = [s for s in samples if s.leg == 1 and s.carrier_moving]
+    assert back and all(0.0 <= s.carrier[0] <= 40.0 for s in back)
