@@ -79,20 +79,23 @@ def drive_time(distance: float, max_speed: float, acceleration: float) -> float:
 
 
 def drive_phases_array(
-    distance: float, max_speed: FloatArray, acceleration: float
+    distance: float | FloatArray, max_speed: FloatArray, acceleration: float
 ) -> tuple[FloatArray, FloatArray]:
-    """Vectorised drive phases of one leg over an array of v_max values (the batch engine).
+    """Vectorised drive phases over an array of v_max values: of one leg (``distance`` a
+    float; the batch engine) or of many (``distance`` an array of leg lengths, broadcast
+    against ``max_speed``; the SimPy model's legs of one replication).
 
     Returns (ramp, cruise) in seconds, element for element the ``accelerate_time``
     (= ``decelerate_time``) and ``cruise_time`` that :func:`carrier_leg` computes:
     trapezoidal ``ramp = v/a, cruise = d/v - v/a`` if ``d ≥ v²/a``, else triangular
-    ``ramp = sqrt(d/a), cruise = 0``; a zero-length leg has no phases.
+    ``ramp = sqrt(d/a), cruise = 0``; a zero-length leg has no phases (triangular with
+    d = 0 gives exactly that).
     """
     speed = np.asarray(max_speed, dtype=float)
-    if distance <= 0.0:
+    if np.ndim(distance) == 0 and distance <= 0.0:
         return np.zeros_like(speed), np.zeros_like(speed)
     trapezoid = distance >= speed * speed / acceleration
-    ramp = np.where(trapezoid, speed / acceleration, math.sqrt(distance / acceleration))
+    ramp = np.where(trapezoid, speed / acceleration, np.sqrt(np.divide(distance, acceleration)))
     cruise = np.where(trapezoid, distance / speed - speed / acceleration, 0.0)
     return ramp, cruise
 
