@@ -28,10 +28,12 @@ counting frees all of it.
 from __future__ import annotations
 
 import gc
+import threading
 from collections.abc import Generator, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import cached_property
+from types import MethodType
 from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
@@ -291,7 +293,20 @@ class DeployModel:
         it happens; ``record`` builds the event log without any."""
         deployment = _Deployment(self, factors, observers, record)
         deployment.env.run()
-        return deployment.outcome()
+        outcome = deployment.outcome()
+        unbind(deployment.env)
+        return outcome
+
+
+def unbind(env: simpy.Environment) -> None:
+    """Break the one reference cycle of a finished run: SimPy binds its event factories
+    (``env.timeout``, ``env.event``, …) to each environment as attributes of the
+    environment itself (``BoundClass.bind_early``). Without them the class's descriptors
+    still work, and reference counting frees the environment."""
+    attributes = vars(env)
+    for name, value in list(attributes.items()):
+        if isinstance(value, MethodType) and value.__self__ is env:
+            del attributes[name]
 
 
 class _Deployment(_Mission):
@@ -491,6 +506,7 @@ class _DeployOutcome(Outcome):
 
 
 _MODELS: dict[tuple[int, int], DeployModel] = {}
+_MODELS_LOCK = threading.Lock()
 #: How many (scenario, plan) pairs :func:`deploy_model` keeps prepared.
 MODEL_CACHE_SIZE = 8
 
@@ -506,9 +522,10 @@ def deploy_model(scenario: Scenario, plan: Plan) -> DeployModel:
     model = _MODELS.get(key)
     if model is None or model.scenario is not scenario or model.plan is not plan:
         model = DeployModel(scenario, plan)
-        while len(_MODELS) >= MODEL_CACHE_SIZE:
-            del _MODELS[next(iter(_MODELS))]
-        _MODELS[key] = model
+        with _MODELS_LOCK:  # Dask workers may run tasks in threads
+            while len(_MODELS) >= MODEL_CACHE_SIZE:
+                del _MODELS[next(iter(_MODELS))]
+            _MODELS[key] = model
     return model
 
 
@@ -516,12 +533,14 @@ def deploy_model(scenario: Scenario, plan: Plan) -> DeployModel:
 def paused_gc() -> Iterator[None]:
     """Pause Python's cyclic garbage collector for a batch of replications, then restore it.
 
-    Safe because a run of this model makes no reference cycles (the callbacks and the
-    carrier's generator are released when the run ends; ``tests/model/test_lean.py``
-    checks that a collection after a run finds nothing), so reference counting frees a
-    replication as soon as it is done and memory does not grow. Cycles that other code
-    makes meanwhile wait for the next collection after the collector is restored, which
-    runs as usual. The collector stays as it was if it was already disabled.
+    Safe because a deploy run leaves no reference cycle (the callbacks and the carrier's
+    generator are released as the run ends, and :func:`unbind` breaks SimPy's own;
+    ``tests/model/test_lean.py`` checks that a collection after a run finds nothing of
+    it), so reference counting frees each replication as soon as it is done and memory
+    does not grow. Cycles that other code makes meanwhile (at most a few per
+    replication, e.g. a collect mission's processes) wait, bounded by the batch, for the
+    first collection after the collector is restored, which runs as usual. A collector
+    that was disabled before stays disabled.
     """
     enabled = gc.isenabled()
     gc.disable()
