@@ -25,7 +25,7 @@ from dessim.errors import InputError
 from dessim.noise import FactorBlock, Factors, NoiseSpec
 from dessim.plan import Plan, PlanningResult
 from dessim.scenario import Scenario
-from dessim.simulation import Outcome, simulate
+from dessim.simulation import Outcome, paused_gc, simulate
 from studies.grid import BLOCK_SIZE, block_factors, block_rows
 
 if TYPE_CHECKING:
@@ -164,7 +164,8 @@ def out_of_range(error: OverflowError) -> str:
 
 
 def _simpy_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockRuns:
-    outcomes = [simulate(scenario, plan, block.row(i)) for i in range(block.replications)]
+    with paused_gc():  # a run leaves no reference cycles: see dessim.simulation.paused_gc
+        outcomes = [simulate(scenario, plan, block.row(i)) for i in range(block.replications)]
     return BlockRuns(
         makespan=np.array([o.makespan for o in outcomes], dtype=float),
         carrier_distance=np.array([o.carrier_distance for o in outcomes], dtype=float),
