@@ -66,9 +66,18 @@ CHOICES = """\
   wall time and the CPU time of `make_plan`; the profile uses a CPU-time clock with the
   garbage collector paused (GC is measured apart), so a descheduled process does not charge
   its wait to a random function; the throughput table shows the CPU each run obtained.
-- **The SimPy goal** ("most time in SimPy itself") is read as: SimPy's own share of the
-  profile exceeds our model's (no per-event overhead of ours above SimPy's). Built-ins
-  (heapq, generator `send`), called almost only by SimPy's loop, are shown apart.
+- **The SimPy goals.** Events/s: a replication's SimPy events (calls of
+  `Environment.step`) over its CPU time, against SimPy's bare loop (one process yielding
+  as many plain timeouts) timed in alternating rounds in the same run; the ratio is the
+  median of the rounds' ratios, so machine load slows both alike. A lean model has
+  fewer events (one timeout per flight, no process per UAV), so the ratio measures our
+  overhead per event that SimPy still processes, not the event count. "Most time in
+  SimPy itself" is read as: SimPy's share of the profile exceeds our model's, with each
+  built-in's time (heapq, generator `send`, numpy's C functions) counted with its
+  caller. The garbage-collection goal is measured with the collector running as usual
+  (`gc.callbacks`); study workers also pause it around each SimPy block
+  (`dessim.simulation.paused_gc`), which is safe because a run leaves no reference
+  cycle (`tests/model/test_lean.py`), so memory is freed by reference counting.
 - **Batch engine.** `dessim.batch.evaluate_block` evaluates the closed form of
   `dessim.schedule` on whole (B, m) factor blocks with the vectorised formulas of
   `dessim.kinematics` (`drive_phases_array`, `flight_endurance_array`,
