@@ -234,10 +234,10 @@ class DeployModel:
         self.tasks: list[int] = []
         self.stops: list[int] = []
         #: Per stop, the UAVs each of its unloads releases (one unload, or one per UAV).
-        self.releases: list[list[tuple[int, ...]]] = []
+        self.releases: list[list[range]] = []
         for index, stop in enumerate(plan.stops):
-            uavs = tuple(range(len(self.tasks), len(self.tasks) + len(stop.tasks)))
-            self.releases.append([uavs] if per_stop else [(uav,) for uav in uavs])
+            uavs = range(len(self.tasks), len(self.tasks) + len(stop.tasks))
+            self.releases.append([uavs] if per_stop else [range(uav, uav + 1) for uav in uavs])
             self.tasks.extend(stop.tasks)
             self.stops.extend([index] * len(stop.tasks))
         self.unload_count = sum(len(releases) for releases in self.releases)
@@ -332,8 +332,8 @@ class _Deployment(_Mission):
             model.legs[-1] if model.legs else None,
             1.0 if factors is None else factors.return_leg,
         )
-        #: Per UAV (launch order): when it took off (s).
-        self.launches = [0.0] * len(model.tasks)
+        #: Each release so far: its UAVs and when they took off (s).
+        self.released: list[tuple[range, float]] = []
         if self.recording:
             self.emit(
                 "start",
@@ -348,7 +348,7 @@ class _Deployment(_Mission):
     def carrier(self) -> Generator[simpy.Event, Any, None]:
         """For each stop: drive the leg, arrive, unload and release, depart; then home."""
         env, recording = self.env, self.recording
-        launch = self.launch
+        timeout, launch = env.timeout, self.launch
         unload_times = iter(self.unload_times)
         for index, (leg, phases) in enumerate(zip(self.legs, self.phases, strict=True)):
             if recording:
@@ -357,14 +357,14 @@ class _Deployment(_Mission):
                 if duration > 0.0:
                     if recording:
                         self.emit(phase, CARRIER, leg=index, duration=duration)
-                    yield env.timeout(duration)
+                    yield timeout(duration)
             if recording:
                 self.emit("arrive", CARRIER, stop=index, position=list(leg.end))
             for uavs in self.model.releases[index]:
                 duration = next(unload_times)
                 if recording:
                     self.emit("unload", CARRIER, stop=index, uavs=list(uavs), duration=duration)
-                yield env.timeout(duration)
+                yield timeout(duration)
                 released = env.event()
                 released.callbacks.append(launch)
                 released.succeed(uavs)
@@ -376,18 +376,16 @@ class _Deployment(_Mission):
     def launch(self, released: simpy.Event) -> None:
         """The released UAVs take off: each flight is a timeout of its duration. Observed,
         a flight reports its end (:meth:`land`); unobserved, it is a plain timeout."""
-        now = self.env.now
-        timeout, duration, launches = self.env.timeout, self.flights.duration, self.launches
-        uavs = cast("tuple[int, ...]", released.value)
+        timeout, duration = self.env.timeout, self.flights.duration
+        uavs = cast(range, released.value)
+        self.released.append((uavs, self.env.now))
         if self.recording:
             for uav in uavs:
-                launches[uav] = now
                 self.emit_launch(uav)
                 timeout(duration[uav], uav).callbacks.append(self.land)
         else:
-            for uav in uavs:
-                launches[uav] = now
-                timeout(duration[uav])
+            for seconds in duration[uavs.start : uavs.stop]:
+                timeout(seconds)
 
     def land(self, flight: simpy.Event) -> None:
         """An observed flight ended: the UAV reached its task, or its battery ran dry."""
@@ -431,6 +429,9 @@ class _Deployment(_Mission):
         """Every UAV's :class:`~dessim.schedule.UAVResult`, in launch order: its flight
         ends when its timeout fires, at take-off + duration (SimPy's own addition)."""
         model, flights = self.model, self.flights
+        launches = [0.0] * len(model.tasks)
+        for uavs, time in self.released:
+            launches[uavs.start : uavs.stop] = [time] * len(uavs)
         return tuple(
             UAVResult(uav, task, stop, launch, launch + duration, None, None, energy)
             if arrives
@@ -441,7 +442,7 @@ class _Deployment(_Mission):
                 zip(
                     model.tasks,
                     model.stops,
-                    self.launches,
+                    launches,
                     flights.duration,
                     flights.arrives.tolist(),
                     flights.energy_left,
