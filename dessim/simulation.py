@@ -10,7 +10,7 @@ A deploy mission is one SimPy process and one timeout per flight:
   (carried → flying → arrived | depleted). The battery drains while the UAV flies: per
   metre under ``battery: distance``, per second under ``endurance``; the duration, the
   verdict and the charge left come from :mod:`dessim.kinematics` before the flight
-  starts (:meth:`DeployModel.flights`), since nothing can change them in flight.
+  starts (:class:`Flights`), since nothing can change them in flight.
 
 Times are seconds, positions metres. All motion comes from :mod:`dessim.kinematics`,
 and the random factors are given up front (:class:`dessim.noise.Factors`), so with the
@@ -20,9 +20,10 @@ The model pays only for what is read. Events (:mod:`dessim.events`) are built on
 observers are attached; an outcome's :attr:`Outcome.events` of a run without observers
 replays the run, recording, on first use. The per-UAV results are built on first use as
 well, so a study that reads the makespan, distance and success of each replication
-allocates no per-event object of ours. :func:`paused_gc` pauses Python's cyclic garbage
-collector around a batch of replications: a run makes no reference cycles, so reference
-counting frees all of it.
+allocates no per-event object of ours. What no factor changes is prepared once per
+scenario and plan (:class:`DeployModel`, :func:`deploy_model`). :func:`paused_gc` pauses
+Python's cyclic garbage collector around a batch of replications: a run leaves no
+reference cycle (:func:`unbind`), so reference counting frees all of it.
 """
 
 from __future__ import annotations
@@ -41,8 +42,8 @@ import simpy
 
 from dessim.events import CARRIER, MISSION, Event, Observer, uav_entity
 from dessim.kinematics import (
-    FloatArray,
     LegProfile,
+    battery_drain_rate,
     drive_phases_array,
     flight_distance,
     flight_endurance_array,
@@ -202,20 +203,24 @@ class Flights:
         self.failed = len(self.duration) - int(np.count_nonzero(self.arrives))
 
     @cached_property
-    def drain_rate(self) -> FloatArray:
-        """Fraction of a full battery used per second of flight
-        (:func:`dessim.kinematics.battery_drain_rate`)."""
+    def drain_rate(self) -> list[float]:
+        """Fraction of a full battery used per second of each flight."""
         uav = self.model.scenario.uav
-        if uav.battery == "distance":
-            return np.asarray(self.speed / uav.range)
-        return np.full(len(self.speed), uav.speed / uav.range)
+        return [
+            battery_drain_rate(uav.battery, uav.range, uav.speed, speed)
+            for speed in self.speed.tolist()
+        ]
 
     @cached_property
     def energy_left(self) -> list[float]:
-        """Fraction of a full battery left at the end of each flight (0 if it ran dry)."""
-        with np.errstate(all="ignore"):
-            level = 1.0 - self.drain_rate * self.flight  # a full battery, drained in flight
-        return np.where(self.arrives & (level > 0.0), level, 0.0).tolist()  # type: ignore[no-any-return]
+        """Fraction of a full battery left at the end of each flight (0 if it ran dry):
+        a full battery drained at its rate for the flight."""
+        return [
+            max(0.0, 1.0 - rate * seconds) if arrives else 0.0
+            for rate, seconds, arrives in zip(
+                self.drain_rate, self.flight.tolist(), self.arrives.tolist(), strict=True
+            )
+        ]
 
 
 class DeployModel:
@@ -422,7 +427,7 @@ class _Deployment(_Mission):
             position=[stop[0], stop[1], 0.0],
             target=list(self.scenario.tasks[model.tasks[uav]]),
             speed=float(flights.speed[uav]),
-            drain_rate=float(flights.drain_rate[uav]),
+            drain_rate=flights.drain_rate[uav],
         )
 
     def results(self) -> tuple[UAVResult, ...]:
