@@ -567,7 +567,8 @@ def simulate(
 
     ``observers`` are called with every :class:`~dessim.events.Event` as it
     happens; the outcome carries the full event log too (without observers it is
-    replayed on first use). A collect mission runs the model of
+    replayed on first use, from the same ``factors``: change none of their arrays in
+    between). A collect mission runs the model of
     :mod:`dessim.collect_simulation`.
     """
     if scenario.mission == "collect":
