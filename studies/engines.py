@@ -1,25 +1,37 @@
 """Running one chunk of a study: whole blocks of replications of one cell, every planner.
 
-A chunk carries everything a worker needs (scenario, noise, the cell's plans,
-seed and block indices), so it runs the same in this process, in a local
-process pool or on a Dask worker. Each block's factors are drawn once and fed
-to every planner (common random numbers). The ``simpy`` engine, the reference,
-runs :func:`dessim.simulation.simulate` per replication; the ``batch`` engine
-evaluates a whole block at once with :func:`dessim.batch.evaluate_block`.
-Results are rows of seconds (makespan), metres (carrier distance), success and
-the number of UAVs that ran dry.
+A chunk is a :class:`CellJob` (everything a worker needs about the cell: scenario,
+noise, the cell's plans, seed, engine) and the indices of the blocks to run, so it
+runs the same in this process, in a local process pool or on a Dask worker (which
+receives the cell's job once and the blocks per task). Each block's factors are
+drawn once and fed to every planner (common random numbers).
+
+Engines (``engine:`` of the study file):
+
+- ``simpy``, the reference: :func:`dessim.simulation.simulate` per replication;
+- ``batch``: :func:`dessim.batch.evaluate_block` on all the chunk's blocks at once;
+- ``auto`` (the default): the batch engine for every replication that needs no trace,
+  SimPy for the traced ones, and a **shadow check**: the first ``shadow``
+  replications of every cell (and every traced one) run on both engines, and a
+  difference of more than :data:`SHADOW_TOLERANCE` s in makespan (or any difference
+  in success or failed UAVs) stops the study with :class:`EngineMismatch`.
+
+Results are columns, never Python objects per replication: seconds (makespan),
+metres (carrier distance), success and the number of UAVs that ran dry, one
+numpy array each, planner-major (all replications of the first planner, then the
+next), ready to become one Arrow table per chunk.
 """
 
 from __future__ import annotations
 
 import os
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
+import numpy.typing as npt
 
 from dessim.errors import InputError
 from dessim.noise import FactorBlock, Factors, NoiseSpec
@@ -35,6 +47,11 @@ if TYPE_CHECKING:
 #: (a τ of 1e307 s) is bad input, since neither the statistics nor the plots (whose
 #: axis arithmetic overflows near the float maximum) can use it.
 MAX_RESULT = 1e300
+#: The largest makespan difference (s) the shadow check accepts between the engines;
+#: past 1e3 s of makespan the bound is relative (1e-12 of it, a few thousand ulps),
+#: since a float cannot hold 1e-9 s of a very long mission.
+SHADOW_TOLERANCE = 1e-9
+SHADOW_RELATIVE = 1e-12
 
 #: The result columns every part and runs.parquet hold after the sweep columns.
 RESULT_COLUMNS: tuple[str, ...] = (
@@ -48,70 +65,176 @@ RESULT_COLUMNS: tuple[str, ...] = (
     "planned_makespan",
 )
 
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
+
+
+class EngineMismatch(RuntimeError):
+    """The shadow check found the batch engine and the SimPy model disagreeing: a bug in
+    dessim (never bad input), so the study stops rather than store unchecked results."""
+
 
 @dataclass(frozen=True)
-class ChunkTask:
-    """Consecutive blocks of one cell to simulate for every planner."""
+class CellJob:
+    """What every chunk of one cell shares: sent to a Dask cluster once per cell."""
 
     cell: int
     cell_label: str
     values: tuple[tuple[str, Scalar], ...]
-    blocks: tuple[int, ...]
     scenario: Scenario
     noise: NoiseSpec
     labels: tuple[str, ...]
     plans: tuple[PlanningResult, ...]
     seed: int
     replications: int
-    engine: str = "simpy"
+    engine: str = "auto"
+    #: ``auto`` only: replications 0 … shadow − 1 of the cell also run on SimPy.
+    shadow: int = 0
     trace_replications: tuple[int, ...] = ()
     trace_dir: str | None = None
+
+    def describe(self) -> str:
+        where = ", ".join(f"{path}={value}" for path, value in self.values)
+        return f"{self.cell_label} ({where})" if where else self.cell_label
+
+
+@dataclass(frozen=True)
+class ChunkTask:
+    """Consecutive blocks of one cell to simulate for every planner."""
+
+    job: CellJob
+    blocks: tuple[int, ...]
+
+    @property
+    def cell(self) -> int:
+        return self.job.cell
 
     @property
     def size(self) -> int:
         """Replications in this chunk (per planner)."""
-        return sum(block_rows(self.replications, block) for block in self.blocks)
+        return sum(block_rows(self.job.replications, block) for block in self.blocks)
+
+    def split(self) -> tuple[CellJob, tuple[int, ...]]:
+        """The part shared by every chunk of the cell, and this chunk's own part."""
+        return self.job, self.blocks
+
+    @staticmethod
+    def join(job: CellJob, blocks: tuple[int, ...]) -> ChunkTask:
+        return ChunkTask(job, blocks)
 
     def traced(self) -> list[tuple[str, int]]:
         """(planner label, replication) of every trace this chunk writes, in writing order."""
-        if self.trace_dir is None:
+        job = self.job
+        if job.trace_dir is None:
             return []
         mine = [
             replication
-            for replication in self.trace_replications
-            if any(
-                block * BLOCK_SIZE <= replication < block * BLOCK_SIZE + BLOCK_SIZE
-                for block in self.blocks
-            )
+            for replication in job.trace_replications
+            if replication // BLOCK_SIZE in self.blocks and replication < job.replications
         ]
-        return [(label, replication) for label in self.labels for replication in mine]
+        return [(label, replication) for label in job.labels for replication in mine]
 
     def trace_names(self) -> list[str]:
         """The file names (in ``trace_dir``) of the traces this chunk writes."""
         return [
-            trace_path("", self.cell_label, label, replication).name
+            trace_path("", self.job.cell_label, label, replication).name
             for label, replication in self.traced()
         ]
 
 
+def chunk_task(
+    cell: int,
+    cell_label: str,
+    values: tuple[tuple[str, Scalar], ...],
+    blocks: tuple[int, ...],
+    scenario: Scenario,
+    noise: NoiseSpec,
+    labels: tuple[str, ...],
+    plans: tuple[PlanningResult, ...],
+    seed: int,
+    replications: int,
+    engine: str = "auto",
+    shadow: int = 0,
+    trace_replications: tuple[int, ...] = (),
+    trace_dir: str | None = None,
+) -> ChunkTask:
+    """A chunk of a one-off cell (benchmarks, tests): its job and its blocks."""
+    job = CellJob(
+        cell, cell_label, values, scenario, noise, labels, plans, seed, replications,
+        engine, shadow, trace_replications, trace_dir,
+    )  # fmt: skip
+    return ChunkTask(job, blocks)
+
+
+@dataclass(frozen=True)
+class ShadowCheck:
+    """What the shadow check of a chunk compared: runs on both engines, largest |Δ| (s)."""
+
+    runs: int = 0
+    largest: float = 0.0
+
+    def __add__(self, other: ShadowCheck) -> ShadowCheck:
+        return ShadowCheck(self.runs + other.runs, max(self.largest, other.largest))
+
+
 @dataclass(frozen=True)
 class ChunkResult:
-    """The rows of one chunk (cell, sweep columns, then :data:`RESULT_COLUMNS`)."""
+    """The runs of one chunk as columns: ``cell``, the sweep columns, then
+    :data:`RESULT_COLUMNS` (``planner`` as codes into ``labels``), planner-major."""
 
     cell: int
     blocks: tuple[int, ...]
-    rows: pd.DataFrame
+    columns: Mapping[str, np.ndarray[Any, Any]]
+    labels: tuple[str, ...]
+    values: tuple[tuple[str, Scalar], ...]
     traces: tuple[str, ...] = ()
+    shadow: ShadowCheck = field(default_factory=ShadowCheck)
+
+    def __len__(self) -> int:
+        return int(self.columns["replication"].shape[0])
+
+    def table(self) -> Any:
+        """The runs as a ``pyarrow.Table`` (planner as strings, sweep values repeated)."""
+        import pyarrow as pa
+
+        count = len(self)
+        arrays: dict[str, Any] = {"cell": pa.array(np.full(count, self.cell, dtype=np.int64))}
+        for path, value in self.values:
+            arrays[path] = sweep_column(value, count)
+        for name in RESULT_COLUMNS:
+            if name == "planner":
+                codes = pa.array(self.columns["planner"].astype(np.int32))
+                labels = pa.array(list(self.labels), type=pa.string())
+                arrays[name] = pa.DictionaryArray.from_arrays(codes, labels).cast(pa.string())
+            else:
+                arrays[name] = pa.array(self.columns[name])
+        return pa.table(arrays)
+
+
+def sweep_column(value: Scalar, count: int) -> Any:
+    """A sweep value repeated ``count`` times, typed as pandas would type it."""
+    import pyarrow as pa
+
+    if isinstance(value, bool):
+        return pa.array(np.full(count, value, dtype=bool))
+    if isinstance(value, int):
+        return pa.array(np.full(count, value, dtype=np.int64))
+    if isinstance(value, float):
+        return pa.array(np.full(count, value, dtype=np.float64))
+    return pa.DictionaryArray.from_arrays(
+        pa.array(np.zeros(count, dtype=np.int32)), pa.array([value], type=pa.string())
+    ).cast(pa.string())
 
 
 @dataclass(frozen=True)
 class BlockRuns:
-    """One planner's results over the rows of one block."""
+    """One planner's results over the rows of one or more blocks."""
 
-    makespan: np.ndarray[Any, np.dtype[np.float64]]
-    carrier_distance: np.ndarray[Any, np.dtype[np.float64]]
-    success: np.ndarray[Any, np.dtype[np.bool_]]
-    failed_uavs: np.ndarray[Any, np.dtype[np.int64]]
+    makespan: FloatArray
+    carrier_distance: FloatArray
+    success: BoolArray
+    failed_uavs: IntArray
 
 
 @dataclass(frozen=True)
@@ -163,14 +286,17 @@ def out_of_range(error: OverflowError) -> str:
     return f"its numbers are too large to compute with ({error.__class__.__name__}: {error})"
 
 
-def _simpy_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockRuns:
-    outcomes = [simulate(scenario, plan, block.row(i)) for i in range(block.replications)]
+def _outcomes(outcomes: list[Outcome]) -> BlockRuns:
     return BlockRuns(
         makespan=np.array([o.makespan for o in outcomes], dtype=float),
         carrier_distance=np.array([o.carrier_distance for o in outcomes], dtype=float),
         success=np.array([o.success for o in outcomes], dtype=bool),
         failed_uavs=np.array([o.failed_uavs for o in outcomes], dtype=np.int64),
     )
+
+
+def _simpy_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockRuns:
+    return _outcomes([simulate(scenario, plan, block.row(i)) for i in range(block.replications)])
 
 
 def _batch_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockRuns:
@@ -186,9 +312,11 @@ def _batch_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockRun
     )
 
 
+#: Each engine's whole-block function (``auto`` evaluates blocks with the batch engine).
 ENGINE_FUNCTIONS: dict[str, Callable[[Scenario, Plan, FactorBlock], BlockRuns]] = {
     "simpy": _simpy_block,
     "batch": _batch_block,
+    "auto": _batch_block,
 }
 
 
@@ -198,7 +326,7 @@ def trace_path(trace_dir: str | Path, cell_label: str, planner: str, replication
 
 
 def write_trace(
-    task: ChunkTask,
+    job: CellJob,
     trace_dir: str,
     label: str,
     result: PlanningResult,
@@ -208,18 +336,18 @@ def write_trace(
     """Simulate one replication again with a trace observer; written atomically."""
     from dessim.trace import TraceWriter
 
-    final = trace_path(trace_dir, task.cell_label, label, replication)
+    final = trace_path(trace_dir, job.cell_label, label, replication)
     temporary = final.with_name(f".tmp-{os.getpid()}-{final.name}")
     writer = TraceWriter(
         temporary,
-        task.scenario,
+        job.scenario,
         result.plan,
-        seed=task.seed,
-        noise=task.noise,
+        seed=job.seed,
+        noise=job.noise,
         rate=10.0,
         prediction=result.prediction,
     )
-    outcome = simulate(task.scenario, result.plan, factors, [writer.observe])
+    outcome = simulate(job.scenario, result.plan, factors, [writer.observe])
     writer.close(outcome)
     os.replace(temporary, final)
     return outcome
@@ -227,51 +355,118 @@ def write_trace(
 
 def run_chunk(task: ChunkTask) -> ChunkResult:
     """Simulate every replication of the chunk's blocks for every planner of the cell."""
+    job = task.job
     try:
         result = _run_chunk(task)
     except OverflowError as error:
-        raise InputError("sweep", f"at {task.cell_label}: {out_of_range(error)}") from None
+        raise InputError("sweep", f"at {job.cell_label}: {out_of_range(error)}") from None
     for column in ("makespan", "carrier_distance"):
-        if not (np.abs(result.rows[column].to_numpy()) <= MAX_RESULT).all():
+        if not (np.abs(result.columns[column]) <= MAX_RESULT).all():
             raise InputError(
                 "sweep",
-                f"at {task.cell_label}: its numbers are too large to compute with "
+                f"at {job.cell_label}: its numbers are too large to compute with "
                 f"(a {column} is not finite or more than {MAX_RESULT:g})",
             )
     return result
 
 
+def shadow_tolerance(makespan: float) -> float:
+    """The largest makespan difference (s) the shadow check accepts at this makespan."""
+    return max(SHADOW_TOLERANCE, SHADOW_RELATIVE * abs(makespan))
+
+
+def check_shadow(
+    job: CellJob, label: str, replication: int, batch: tuple[float, bool, int], simpy: Outcome
+) -> float:
+    """Compare one replication on both engines; returns |Δ makespan| (s), or raises
+    :class:`EngineMismatch` naming the cell, planner and replication."""
+    makespan, success, failed = batch
+    difference = abs(makespan - simpy.makespan)
+    if (
+        difference <= shadow_tolerance(simpy.makespan)
+        and success == simpy.success
+        and failed == simpy.failed_uavs
+    ):
+        return difference
+    raise EngineMismatch(
+        f"shadow check failed at {job.describe()}, planner {label}, replication {replication}: "
+        f"the batch engine gives makespan {makespan!r} s, success {success}, "
+        f"{failed} failed UAVs; the SimPy model {simpy.makespan!r} s, {simpy.success}, "
+        f"{simpy.failed_uavs} (makespans differ by {difference:.3g} s, more than "
+        f"{SHADOW_TOLERANCE:g} s); the results are not stored: run the study with "
+        "engine: simpy, and report this"
+    )
+
+
 def _run_chunk(task: ChunkTask) -> ChunkResult:
-    engine = ENGINE_FUNCTIONS[task.engine]
-    m = task.scenario.task_count
-    frames: list[pd.DataFrame] = []
+    job = task.job
+    m = job.scenario.task_count
+    planners, size = len(job.labels), task.size
+    # Factors of every block of the chunk, drawn once and shared by every planner.
+    parts: list[FactorBlock] = []
+    replications = np.empty(size, dtype=np.int64)
+    offset = 0
     for block_index in task.blocks:
-        rows = block_rows(task.replications, block_index)
-        block = block_factors(task.noise, task.seed, task.cell, block_index, m).rows(0, rows)
+        rows = block_rows(job.replications, block_index)
+        parts.append(block_factors(job.noise, job.seed, job.cell, block_index, m).rows(0, rows))
         first = block_index * BLOCK_SIZE
-        replications = np.arange(first, first + rows, dtype=np.int64)
-        for label, result in zip(task.labels, task.plans, strict=True):
-            runs = engine(task.scenario, result.plan, block)
-            frame = pd.DataFrame(
-                {
-                    "planner": label,
-                    "replication": replications,
-                    "seed": np.int64(task.seed),
-                    "makespan": runs.makespan,
-                    "carrier_distance": runs.carrier_distance,
-                    "success": runs.success,
-                    "failed_uavs": runs.failed_uavs,
-                    "planned_makespan": result.prediction.makespan,
-                }
-            )
-            frames.append(frame)
-            if task.trace_dir is not None:
-                for replication in task.trace_replications:
-                    if first <= replication < first + rows:
-                        factors = block.row(replication - first)
-                        write_trace(task, task.trace_dir, label, result, replication, factors)
-    rows_frame = pd.concat(frames, ignore_index=True)
-    for position, (path, value) in enumerate(task.values):
-        rows_frame.insert(position, path, value)
-    rows_frame.insert(0, "cell", np.int64(task.cell))
-    return ChunkResult(task.cell, task.blocks, rows_frame, tuple(task.trace_names()))
+        replications[offset : offset + rows] = np.arange(first, first + rows)
+        offset += rows
+    block = (
+        parts[0]
+        if len(parts) == 1
+        else FactorBlock(
+            leg=np.concatenate([p.leg for p in parts]),
+            flight=np.concatenate([p.flight for p in parts]),
+            unload=np.concatenate([p.unload for p in parts]),
+        )
+    )
+    first_replication = int(replications[0])
+    shadowed = range(first_replication, min(job.shadow, job.replications, first_replication + size))
+    if job.engine != "auto":
+        shadowed = range(0)
+    traced = {r for _, r in task.traced()}
+
+    makespan = np.empty((planners, size))
+    distance = np.empty((planners, size))
+    success = np.empty((planners, size), dtype=bool)
+    failed = np.empty((planners, size), dtype=np.int64)
+    engine = ENGINE_FUNCTIONS[job.engine]
+    check = ShadowCheck()
+    for index, (label, result) in enumerate(zip(job.labels, job.plans, strict=True)):
+        runs = engine(job.scenario, result.plan, block)
+        makespan[index], distance[index] = runs.makespan, runs.carrier_distance
+        success[index], failed[index] = runs.success, runs.failed_uavs
+        for replication in sorted(traced | set(shadowed)):
+            row = int(np.searchsorted(replications, replication))
+            factors = block.row(row)
+            if replication in traced:
+                assert job.trace_dir is not None
+                outcome = write_trace(job, job.trace_dir, label, result, replication, factors)
+            else:
+                outcome = simulate(job.scenario, result.plan, factors)
+            if job.engine == "auto":
+                batch = (float(makespan[index, row]), bool(success[index, row]),
+                         int(failed[index, row]))  # fmt: skip
+                difference = check_shadow(job, label, replication, batch, outcome)
+                check += ShadowCheck(1, difference)
+                # SimPy, the reference, gives the stored row of a traced replication.
+                makespan[index, row] = outcome.makespan
+                distance[index, row] = outcome.carrier_distance
+                success[index, row] = outcome.success
+                failed[index, row] = outcome.failed_uavs
+    columns: dict[str, np.ndarray[Any, Any]] = {
+        "planner": np.repeat(np.arange(planners, dtype=np.int32), size),
+        "replication": np.tile(replications, planners),
+        "seed": np.full(planners * size, job.seed, dtype=np.int64),
+        "makespan": makespan.reshape(-1),
+        "carrier_distance": distance.reshape(-1),
+        "success": success.reshape(-1),
+        "failed_uavs": failed.reshape(-1),
+        "planned_makespan": np.repeat(
+            np.array([r.prediction.makespan for r in job.plans], dtype=float), size
+        ),
+    }
+    return ChunkResult(
+        job.cell, task.blocks, columns, job.labels, job.values, tuple(task.trace_names()), check
+    )

@@ -17,6 +17,12 @@ watchdog thread in each worker exits when ``os.getppid()`` is no longer the
 process that started the pool (checked every :data:`PARENT_CHECK_SECONDS`), so
 a ``kill -9`` of ``dessim study`` leaves no orphaned workers behind.
 
+A task may name a part it shares with many other tasks (``task.split()`` →
+(shared, own), and ``type(task).join(shared, own)`` to rebuild it; a study's
+chunks share their cell's scenario, noise and plans). Dask sends each shared
+part to the workers once (``Client.scatter``) and each task only its own part,
+so a chunk costs the scheduler a few hundred bytes instead of a pickled cell.
+
 Bad input found by a task (an :class:`~dessim.errors.InputError`, which pickles)
 comes back from any executor as a :class:`TaskInputError`: the same error, plus
 which task raised it, so the caller can say which cell and planner it was.
@@ -69,6 +75,8 @@ class Executor(Protocol):
 
     description: str
     blocks_per_chunk: int
+    #: Tasks that can run at once (worker processes, or Dask worker threads).
+    slots: int
 
     def run(
         self, function: Callable[[TaskT], ResultT], tasks: Iterable[TaskT]
@@ -89,6 +97,7 @@ class InProcessExecutor:
     """One worker: run the chunks here, one after another (no process start-up at all)."""
 
     blocks_per_chunk = LOCAL_BLOCKS_PER_CHUNK
+    slots = 1
 
     def __init__(self) -> None:
         self.description = "1 worker (in process)"
@@ -145,6 +154,7 @@ class LocalPoolExecutor:
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
+        self.slots = workers
         self.description = f"{workers} local worker processes"
         method = "fork" if sys.platform.startswith("linux") else None
         self._pool = ProcessPoolExecutor(
@@ -186,6 +196,17 @@ class LocalPoolExecutor:
         self._pool.shutdown(wait=True, cancel_futures=True)
 
 
+#: Shared task parts a Dask run keeps scattered at once (the cells in flight).
+SCATTERED_PARTS = 64
+
+
+def _joined_call(
+    function: Callable[[Any], Any], join: Callable[[Any, Any], Any], part: Any, own: Any
+) -> Any:
+    """On a Dask worker: rebuild a task from its scattered shared part and run it."""
+    return function(join(part, own))
+
+
 class DaskExecutor:
     """Chunks sent to an existing Dask distributed scheduler (``tcp://HOST:PORT``)."""
 
@@ -208,7 +229,8 @@ class DaskExecutor:
             ) from None
         workers = self._client.scheduler_info().get("workers", {})
         threads = sum(int(info.get("nthreads", 1)) for info in workers.values())
-        self.in_flight = max(threads, 1) * DASK_TASKS_IN_FLIGHT
+        self.slots = max(threads, 1)
+        self.in_flight = self.slots * DASK_TASKS_IN_FLIGHT
         self.description = f"Dask scheduler {address} ({len(workers)} workers)"
 
     def run(
@@ -219,10 +241,25 @@ class DaskExecutor:
         source = enumerate(tasks)
         pending: dict[str, tuple[int, Any]] = {}
         completed: Any = dask_as_completed()  # type: ignore[no-untyped-call]
+        shared: dict[int, tuple[Any, Any]] = {}  # id(shared part) → (the part, its future)
+
+        def submit(task: Any) -> Any:
+            split = getattr(task, "split", None)
+            if split is None:
+                return self._client.submit(function, task, pure=False)
+            part, own = split()
+            if id(part) not in shared:
+                if len(shared) >= SCATTERED_PARTS:  # tasks come in order: drop the oldest
+                    shared.pop(next(iter(shared)))
+                future = self._client.scatter(part, hash=False)
+                shared[id(part)] = (part, future)
+            return self._client.submit(
+                _joined_call, function, type(task).join, shared[id(part)][1], own, pure=False
+            )
 
         def top_up() -> None:
             for number, task in source:
-                future = self._client.submit(function, task, pure=False)
+                future = submit(task)
                 pending[future.key] = (number, future)
                 completed.add(future)
                 if len(pending) >= self.in_flight:
@@ -240,6 +277,7 @@ class DaskExecutor:
                 yield result
         finally:
             self._client.cancel([future for _, future in pending.values()])
+            shared.clear()
 
     def close(self) -> None:
         self._client.close()

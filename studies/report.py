@@ -26,7 +26,7 @@ from studies.executors import LocalPoolExecutor, available_cores
 from studies.grid import Cell, cells
 from studies.manifest import ResultsLock
 from studies.spec import StudySpec, load_study
-from studies.stats import compare, summarise
+from studies.stats import Runs, cell_frames, compare, summarise
 from studies.store import STUDY_FILE, ResultsStore
 
 REPORT_FILE = "report.md"
@@ -73,12 +73,12 @@ def _sweep_figure(
     plots.save_figure(figure, path)
 
 
-def _ecdf_figure(runs: pd.DataFrame, study_cells: Sequence[Cell], path: Path) -> None:
+def _ecdf_figure(runs: Runs, study_cells: Sequence[Cell], path: Path) -> None:
     shown = list(study_cells)[:MAX_PANELS]
     rows, columns = _grid(len(shown))
     figure = Figure(figsize=(4.2 * columns, 3.2 * rows))
     axes = figure.subplots(rows, columns, squeeze=False, sharex=True)
-    by_cell = dict(tuple(runs.groupby("cell", sort=True)))
+    by_cell = cell_frames(runs, {cell.index for cell in shown})
     for ax, cell in zip(axes.flat, shown, strict=False):
         plots.plot_makespan_ecdf(by_cell[cell.index], ax=ax, title=cell.describe())
     for ax in list(axes.flat)[len(shown) :]:
@@ -91,7 +91,7 @@ def draw_figures(
     spec: StudySpec,
     study_cells: Sequence[Cell],
     summary: pd.DataFrame,
-    runs: pd.DataFrame,
+    runs: Runs,
 ) -> list[tuple[str, str]]:
     """Every summary figure as (caption, path relative to the results directory)."""
     store.add_directory(store.plots)
@@ -294,7 +294,7 @@ def render_report(
 
 
 def write_statistics(
-    store: ResultsStore, spec: StudySpec, runs: pd.DataFrame
+    store: ResultsStore, spec: StudySpec, runs: Runs
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Write summary.csv and comparisons.csv; returns (summary, comparisons)."""
     summary = summarise(runs, spec.sweep_paths, spec.labels)
@@ -308,7 +308,7 @@ def write_report(
     store: ResultsStore,
     spec: StudySpec,
     study_cells: Sequence[Cell],
-    runs: pd.DataFrame,
+    runs: Runs,
     workers: int | None = None,
 ) -> Path:
     """Write summary.csv, comparisons.csv, the plots and report.md; returns report.md."""
@@ -331,4 +331,4 @@ def rebuild_report(directory: str | Path, workers: int | None = None) -> Path:
     with ResultsLock(root, str(root)):
         store = ResultsStore.existing(root)
         spec = load_study(store.study_file)
-        return write_report(store, spec, cells(spec), store.read_runs(), workers)
+        return write_report(store, spec, cells(spec), store.runs_file(spec), workers)

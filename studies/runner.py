@@ -3,29 +3,52 @@
 Each planner plans once per cell (in parallel on the executor); the chunks still
 missing from the results directory are sent to the executor, and each finished
 chunk is written as it arrives, so an interrupted study resumes where it
-stopped. When every run is stored the parts are joined into runs.parquet and
-the statistics, plots and report are written.
+stopped. When every run is stored the parts are joined into runs.parquet (a
+stream, one part at a time) and the statistics, plots and report are written
+from it one cell at a time, so memory does not grow with the number of runs.
+
+Chunk size follows the engine: a SimPy chunk is what the executor asks for (one
+block of 256 replications locally, four on Dask); a batch (or ``auto``) chunk is
+up to :data:`BATCH_CHUNK_VALUES` factor values (so up to 64 blocks when m is
+small, fewer for big missions), but never so large that the workers run out of
+chunks to share.
 """
 
 from __future__ import annotations
 
 import contextlib
 import datetime
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from dessim.errors import InputError, short_repr
 from dessim.plan import PlanningResult
-from studies.engines import ChunkTask, PlanTask, plan_cell, run_chunk, trace_path
+from studies.engines import (
+    CellJob,
+    ChunkTask,
+    PlanTask,
+    ShadowCheck,
+    plan_cell,
+    run_chunk,
+    trace_path,
+)
 from studies.executors import Executor, TaskInputError, make_executor
-from studies.grid import BLOCK_SIZE, Cell, block_rows, cells, iter_chunks
+from studies.grid import BLOCK_SIZE, Cell, block_count, block_rows, cells, iter_chunks
 from studies.manifest import ResultsLock, describe_kept
 from studies.progress import Progress
-from studies.report import write_report, write_statistics
 from studies.spec import StudySpec, check_name, load_study
+from studies.stats import RunsFile
 from studies.store import TRACES_DIR, ResultsStore, check_target, missing_blocks, missing_count
 
 DEFAULT_RESULTS = Path("results")
+REPORT_FILE = "report.md"
+#: The most factor values (replications × tasks × 3 sources) of one batch-engine chunk.
+BATCH_CHUNK_VALUES = 3 * 2**20
+#: The most blocks of one batch-engine chunk (64 × 256 = 16,384 replications).
+BATCH_MAX_BLOCKS = 64
+#: Chunks per executor slot a batch study is cut into at least (load balance).
+CHUNKS_PER_SLOT = 4
 
 
 @dataclass(frozen=True)
@@ -40,6 +63,10 @@ class StudyRun:
     report: Path | None
     #: Files ``force`` left in the folder because dessim did not write them (relative).
     kept: tuple[str, ...] = ()
+    #: Runs the shadow check ran on both engines, and their largest makespan gap (s).
+    shadow: ShadowCheck = field(default_factory=ShadowCheck)
+    #: Seconds until every run was stored with its statistics (before plots and report).
+    runs_seconds: float = math.nan
 
 
 def _stored_result(stored: ResultsStore, cell: Cell, label: str) -> PlanningResult:
@@ -129,6 +156,65 @@ def check_remote(spec: StudySpec, scheduler: str | None, allow_remote: bool) -> 
         "or use executor: local",
         ["executor"],
     )
+
+
+def cell_jobs(
+    spec: StudySpec,
+    study_cells: list[Cell],
+    plans: list[list[PlanningResult]],
+    store: ResultsStore,
+) -> list[CellJob]:
+    """What every chunk of each cell shares (one object per cell, sent once to Dask)."""
+    return [
+        CellJob(
+            cell=cell.index,
+            cell_label=cell.label,
+            values=cell.values,
+            scenario=cell.scenario,
+            noise=cell.noise,
+            labels=spec.labels,
+            plans=tuple(plans[cell.index]),
+            seed=spec.seed,
+            replications=spec.replications,
+            engine=spec.engine,
+            shadow=spec.shadow if spec.engine == "auto" else 0,
+            trace_replications=spec.trace_replications,
+            trace_dir=str(store.traces) if spec.trace_replications else None,
+        )
+        for cell in study_cells
+    ]
+
+
+def chunk_blocks(spec: StudySpec, study_cells: list[Cell], executor: Executor, missing: int) -> int:
+    """Blocks per chunk: the executor's choice for SimPy; for the batch engine (and
+    ``auto``) as many as fit :data:`BATCH_CHUNK_VALUES` (at most
+    :data:`BATCH_MAX_BLOCKS`), cut so every executor slot gets several chunks."""
+    if spec.engine == "simpy":
+        return executor.blocks_per_chunk
+    tasks = max((cell.scenario.task_count for cell in study_cells), default=1)
+    fit = max(1, BATCH_CHUNK_VALUES // (3 * BLOCK_SIZE * max(tasks, 1)))
+    per_cell = block_count(spec.replications)
+    share = -(-missing // max(1, executor.slots * CHUNKS_PER_SLOT))
+    return max(1, min(fit, BATCH_MAX_BLOCKS, per_cell, max(share, executor.blocks_per_chunk)))
+
+
+def statistics_and_report(
+    store: ResultsStore,
+    spec: StudySpec,
+    study_cells: list[Cell],
+    runs: RunsFile,
+    workers: int | None,
+    *,
+    report: bool,
+) -> Path | None:
+    """summary.csv and comparisons.csv (read from runs.parquet a cell at a time), and
+    with ``report`` the plots and report.md; returns report.md's path, if written."""
+    from studies.report import write_report, write_statistics
+
+    if report:
+        return write_report(store, spec, study_cells, runs, workers)
+    write_statistics(store, spec, runs)
+    return None
 
 
 def run_study(
@@ -228,24 +314,12 @@ def _run_locked(
         for cell, row in zip(study_cells, plans, strict=True):
             for label, plan in zip(spec.labels, row, strict=True):
                 store.save_plan(cell.label, label, plan)
+        jobs = cell_jobs(spec, study_cells, plans, store)
+        blocks_per_chunk = chunk_blocks(spec, study_cells, executor, missing)
         tasks = (
-            ChunkTask(
-                cell=cell,
-                cell_label=study_cells[cell].label,
-                values=study_cells[cell].values,
-                blocks=blocks,
-                scenario=study_cells[cell].scenario,
-                noise=study_cells[cell].noise,
-                labels=spec.labels,
-                plans=tuple(plans[cell]),
-                seed=spec.seed,
-                replications=spec.replications,
-                engine=spec.engine,
-                trace_replications=spec.trace_replications,
-                trace_dir=str(store.traces) if spec.trace_replications else None,
-            )
+            ChunkTask(jobs[cell], blocks)
             for cell, blocks in iter_chunks(
-                missing_blocks(spec, len(study_cells), done), executor.blocks_per_chunk
+                missing_blocks(spec, len(study_cells), done), blocks_per_chunk
             )
         )
         store.manifest.expect(
@@ -256,12 +330,14 @@ def _run_locked(
             if (cell.index, replication // BLOCK_SIZE) not in done
         )
         computed = 0
+        shadow = ShadowCheck()
         try:
             for result in executor.run(run_chunk, tasks):
                 store.write_part(result)
                 store.manifest.record_written(f"{TRACES_DIR}/{name}" for name in result.traces)
-                computed += len(result.rows)
-                meter.update(len(result.rows))
+                computed += len(result)
+                shadow += result.shadow
+                meter.update(len(result))
         except TaskInputError as failure:  # a cell whose numbers no simulation can take
             raise InputError(spec.source, failure.problem, [failure.source]) from failure.error
         except KeyboardInterrupt:
@@ -272,13 +348,24 @@ def _run_locked(
             raise
     meter.finish_bar()
     runs = store.collect_runs(spec, len(study_cells))
-    if report:
-        report_path: Path | None = write_report(store, spec, study_cells, runs, workers)
-    else:
-        write_statistics(store, spec, runs)
-        report_path = None
-    where = str(report_path) if report_path is not None else str(root)
-    meter.close(meter.summary(where))
+    runs_seconds = meter.elapsed  # the runs are computed and stored; statistics follow
+    where = str(root / REPORT_FILE) if report else str(root)
+    summary = meter.summary(where)
+    if shadow.runs:
+        meter.note(
+            f"{spec.name}: shadow check: {shadow.runs} runs agree on the batch engine and "
+            f"the SimPy model (largest makespan difference {shadow.largest:.3g} s)"
+        )
+    report_path = statistics_and_report(store, spec, study_cells, runs, workers, report=report)
+    meter.close(summary)
     return StudyRun(
-        root, len(runs), computed, meter.elapsed, executor.description, report_path, tuple(kept)
+        root,
+        spec.replications * len(study_cells) * len(spec.planners),
+        computed,
+        meter.elapsed,
+        executor.description,
+        report_path,
+        tuple(kept),
+        shadow,
+        runs_seconds,
     )

@@ -32,8 +32,12 @@ from studies import grid
 #: A value a sweep axis can take (one column of the results).
 Scalar = bool | int | float | str
 
-Engine = Literal["simpy", "batch"]
-ENGINES: tuple[str, ...] = ("simpy", "batch")
+#: ``auto`` (the default): the batch engine for untraced replications, SimPy for traced
+#: ones, with a shadow check of both on a few replications per cell (docs/studies.md).
+Engine = Literal["auto", "simpy", "batch"]
+ENGINES: tuple[str, ...] = ("auto", "simpy", "batch")
+#: Replications per cell that an ``auto`` study also runs on SimPy (the shadow check).
+DEFAULT_SHADOW = 8
 
 PARAMS_PREFIX = "params."
 NOISE_PREFIX = "noise."
@@ -90,7 +94,8 @@ class StudyModel(BaseModel):
     replications: int = Field(gt=0)
     seed: int = Field(default=0, ge=0)
     traces: _TracesModel | None = None
-    engine: Engine = "simpy"
+    engine: Engine = "auto"
+    shadow: int = Field(default=DEFAULT_SHADOW, ge=0, le=grid.BLOCK_SIZE)
     executor: str | None = None
     provenance: dict[str, str] | None = None
 
@@ -136,7 +141,9 @@ class StudySpec:
     replications: int
     seed: int
     trace_replications: tuple[int, ...] = ()
-    engine: Engine = "simpy"
+    engine: Engine = "auto"
+    #: Replications per cell run on both engines by an ``auto`` study (0: no check).
+    shadow: int = DEFAULT_SHADOW
     executor: str | None = None
 
     @property
@@ -170,6 +177,7 @@ class StudySpec:
         data["seed"] = self.seed
         data["traces"] = {"replications": list(self.trace_replications)}
         data["engine"] = self.engine
+        data["shadow"] = self.shadow
         data["executor"] = self.executor
         if provenance:
             data["provenance"] = dict(provenance)
@@ -485,6 +493,7 @@ def study_from_mapping(data: Mapping[str, Any], source: str, path: Path | None =
         seed=model.seed,
         trace_replications=tuple(sorted(set(traces))),
         engine=model.engine,
+        shadow=model.shadow,
         executor=_executor(model.executor, source),
     )
     _check_runs(spec)

@@ -8,13 +8,21 @@ order statistics (numpy's default). A comparison pairs replication r of a
 planner with replication r of the reference planner (the first listed), which
 saw the same random draws, and gives the mean paired difference with its t
 interval.
+
+The statistics read the runs one cell at a time (:class:`RunsFile` streams
+runs.parquet in order), so a study of millions of runs is summarised in the
+memory of its largest cell; the numbers are the same as those computed from all
+runs at once (each group goes through the same pandas and numpy reductions).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -109,10 +117,84 @@ def _summarise(group: pd.DataFrame) -> dict[str, float]:
     }
 
 
-def summarise(runs: pd.DataFrame, sweep: Sequence[str], planners: Sequence[str]) -> pd.DataFrame:
-    """summary.csv: one row per cell × planner (cells in order, planners as listed)."""
+#: Rows read from runs.parquet at a time by :class:`RunsFile`.
+READ_BATCH = 1 << 18
+
+
+@dataclass(frozen=True)
+class RunsFile:
+    """runs.parquet (sorted by cell, planner as listed, replication), read in order one
+    cell at a time so the statistics never hold more than one cell's runs."""
+
+    path: Path
+    planners: tuple[str, ...]
+    sweep: tuple[str, ...]
+
+    def cells(self, columns: Sequence[str] | None = None) -> Iterator[pd.DataFrame]:
+        """Every cell's runs (all planners), in order, as one DataFrame each."""
+        import pyarrow.parquet as pq
+
+        wanted = list(columns) if columns is not None else None
+        if wanted is not None:
+            wanted = list(dict.fromkeys(["cell", *self.sweep, "planner", *wanted]))
+        reader = pq.ParquetFile(self.path)
+        pending: list[Any] = []
+        current: int | None = None
+        for batch in reader.iter_batches(batch_size=READ_BATCH, columns=wanted):
+            cell = batch.column("cell").to_numpy()
+            starts = [0, *(np.flatnonzero(np.diff(cell)) + 1).tolist(), len(cell)]
+            for begin, end in itertools.pairwise(starts):
+                if begin == end:
+                    continue
+                value = int(cell[begin])
+                if current is not None and value != current:
+                    yield _frame(pending)
+                    pending = []
+                current = value
+                pending.append(batch.slice(begin, end - begin))
+        if pending:
+            yield _frame(pending)
+
+
+def _frame(batches: list[Any]) -> pd.DataFrame:
+    import pyarrow as pa
+
+    frame: pd.DataFrame = pa.Table.from_batches(batches).to_pandas()
+    return frame
+
+
+Runs = pd.DataFrame | RunsFile
+
+
+def _cells(runs: Runs, columns: Sequence[str]) -> Iterator[pd.DataFrame]:
+    if isinstance(runs, RunsFile):
+        yield from runs.cells(columns)
+    else:
+        for _, group in runs.groupby("cell", sort=True):
+            yield group
+
+
+#: The most replications per planner an ECDF plot of one cell reads (the first ones:
+#: replications are independent, so they are a random sample of the cell's runs).
+PLOT_SAMPLE = 100_000
+
+
+def cell_frames(runs: Runs, wanted: set[int], limit: int = PLOT_SAMPLE) -> dict[int, pd.DataFrame]:
+    """The runs (planner, replication, makespan) of the cells in ``wanted``, at most
+    ``limit`` replications per planner each, for plots."""
+    frames: dict[int, pd.DataFrame] = {}
+    for cell_runs in _cells(runs, ("replication", "makespan")):
+        cell = int(cell_runs["cell"].iloc[0])
+        if cell in wanted:
+            frames[cell] = cell_runs[cell_runs["replication"] < limit]
+        if len(frames) == len(wanted):
+            break
+    return frames
+
+
+def _summary_rows(cell_runs: pd.DataFrame, sweep: Sequence[str]) -> list[dict[str, Any]]:
     rows = []
-    for _, group in runs.groupby(["cell", "planner"], sort=False):
+    for _, group in cell_runs.groupby("planner", sort=False):
         first = group.iloc[0]
         cell, planner = first["cell"], first["planner"]
         rows.append(
@@ -123,44 +205,61 @@ def summarise(runs: pd.DataFrame, sweep: Sequence[str], planners: Sequence[str])
                 **_summarise(group),
             }
         )
+    return rows
+
+
+def summarise(runs: Runs, sweep: Sequence[str], planners: Sequence[str]) -> pd.DataFrame:
+    """summary.csv: one row per cell × planner (cells in order, planners as listed)."""
+    rows = []
+    columns = ("makespan", "success", "failed_uavs", "carrier_distance", "planned_makespan")
+    for cell_runs in _cells(runs, columns):
+        rows += _summary_rows(cell_runs, sweep)
     summary = pd.DataFrame(rows, columns=["cell", *sweep, "planner", *SUMMARY_COLUMNS])
     return _ordered(summary, planners)
 
 
-def compare(runs: pd.DataFrame, sweep: Sequence[str], planners: Sequence[str]) -> pd.DataFrame:
+def _comparison_rows(
+    group: pd.DataFrame, sweep: Sequence[str], planners: Sequence[str]
+) -> list[dict[str, Any]]:
+    reference = planners[0]
+    by_planner = {
+        name: frame.set_index("replication").sort_index()
+        for name, frame in group.groupby("planner", sort=False)
+    }
+    base = by_planner[reference]
+    first = group.iloc[0]
+    cell = first["cell"]
+    rows = []
+    for planner in planners[1:]:
+        other = by_planner[planner]
+        difference = (other["makespan"] - base["makespan"]).to_numpy(dtype=float)
+        interval = mean_interval(difference)
+        success_diff = other["success"].astype(float) - base["success"].astype(float)
+        rows.append(
+            {
+                "cell": int(cell),
+                **{path: first[path] for path in sweep},
+                "planner": planner,
+                "reference": reference,
+                "n": difference.size,
+                "makespan_diff_mean": interval.estimate,
+                "makespan_diff_std": (
+                    float(difference.std(ddof=1)) if difference.size > 1 else math.nan
+                ),
+                "makespan_diff_ci95_low": interval.low,
+                "makespan_diff_ci95_high": interval.high,
+                "success_rate_diff": float(success_diff.mean()),
+            }
+        )
+    return rows
+
+
+def compare(runs: Runs, sweep: Sequence[str], planners: Sequence[str]) -> pd.DataFrame:
     """comparisons.csv: per cell, every planner minus the reference (the first listed),
     paired by replication."""
-    reference = planners[0]
     rows = []
-    for _, group in runs.groupby("cell", sort=True):
-        by_planner = {
-            name: frame.set_index("replication").sort_index()
-            for name, frame in group.groupby("planner", sort=False)
-        }
-        base = by_planner[reference]
-        first = group.iloc[0]
-        cell = first["cell"]
-        for planner in planners[1:]:
-            other = by_planner[planner]
-            difference = (other["makespan"] - base["makespan"]).to_numpy(dtype=float)
-            interval = mean_interval(difference)
-            success_diff = other["success"].astype(float) - base["success"].astype(float)
-            rows.append(
-                {
-                    "cell": int(cell),
-                    **{path: first[path] for path in sweep},
-                    "planner": planner,
-                    "reference": reference,
-                    "n": difference.size,
-                    "makespan_diff_mean": interval.estimate,
-                    "makespan_diff_std": (
-                        float(difference.std(ddof=1)) if difference.size > 1 else math.nan
-                    ),
-                    "makespan_diff_ci95_low": interval.low,
-                    "makespan_diff_ci95_high": interval.high,
-                    "success_rate_diff": float(success_diff.mean()),
-                }
-            )
+    for cell_runs in _cells(runs, ("replication", "makespan", "success")):
+        rows += _comparison_rows(cell_runs, sweep, planners)
     comparisons = pd.DataFrame(rows, columns=["cell", *sweep, "planner", *COMPARISON_COLUMNS])
     return _ordered(comparisons, planners)
 
