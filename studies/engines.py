@@ -123,24 +123,44 @@ class ChunkTask:
     def join(job: CellJob, blocks: tuple[int, ...]) -> ChunkTask:
         return ChunkTask(job, blocks)
 
-    def traced(self) -> list[tuple[str, int]]:
-        """(planner label, replication) of every trace this chunk writes, in writing order."""
+    def traced(self) -> list[int]:
+        r"""The replications of this chunk that are traced (their rows come from SimPy
+        under ``auto``; the traces themselves are :class:`TraceTask`\ s)."""
         job = self.job
         if job.trace_dir is None:
             return []
-        mine = [
-            replication
-            for replication in job.trace_replications
-            if replication // BLOCK_SIZE in self.blocks and replication < job.replications
-        ]
-        return [(label, replication) for label in job.labels for replication in mine]
+        return [r for r in job.trace_replications if r // BLOCK_SIZE in self.blocks]
 
-    def trace_names(self) -> list[str]:
-        """The file names (in ``trace_dir``) of the traces this chunk writes."""
-        return [
-            trace_path("", self.job.cell_label, label, replication).name
-            for label, replication in self.traced()
-        ]
+
+@dataclass(frozen=True)
+class TraceTask:
+    """Write the MCAP trace of one replication of one planner (a task of its own, so
+    traces spread over the workers like chunks do)."""
+
+    job: CellJob
+    planner: int
+    replication: int
+
+    @property
+    def name(self) -> str:
+        """The trace's file name in ``trace_dir``."""
+        label = self.job.labels[self.planner]
+        return trace_path("", self.job.cell_label, label, self.replication).name
+
+    def split(self) -> tuple[CellJob, tuple[int, int]]:
+        return self.job, (self.planner, self.replication)
+
+    @staticmethod
+    def join(job: CellJob, own: tuple[int, int]) -> TraceTask:
+        return TraceTask(job, *own)
+
+
+@dataclass(frozen=True)
+class TraceResult:
+    """A trace written: its cell and file name (in ``trace_dir``)."""
+
+    cell: int
+    name: str
 
 
 def chunk_task(
@@ -188,7 +208,6 @@ class ChunkResult:
     columns: Mapping[str, np.ndarray[Any, Any]]
     labels: tuple[str, ...]
     values: tuple[tuple[str, Scalar], ...]
-    traces: tuple[str, ...] = ()
     shadow: ShadowCheck = field(default_factory=ShadowCheck)
 
     def __len__(self) -> int:
@@ -333,7 +352,7 @@ def write_trace(
     replication: int,
     factors: Factors,
 ) -> Outcome:
-    """Simulate one replication again with a trace observer; written atomically."""
+    """Simulate one replication with a trace observer; the trace is written atomically."""
     from dessim.trace import TraceWriter
 
     final = trace_path(trace_dir, job.cell_label, label, replication)
@@ -351,6 +370,27 @@ def write_trace(
     writer.close(outcome)
     os.replace(temporary, final)
     return outcome
+
+
+def run_trace(task: TraceTask) -> TraceResult:
+    """Write one trace: the replication's own row of its block's factors, simulated by
+    the SimPy model with the trace observer."""
+    job = task.job
+    assert job.trace_dir is not None
+    block = block_factors(
+        job.noise, job.seed, job.cell, task.replication // BLOCK_SIZE, job.scenario.task_count
+    )
+    factors = block.row(task.replication % BLOCK_SIZE)
+    label, result = job.labels[task.planner], job.plans[task.planner]
+    write_trace(job, job.trace_dir, label, result, task.replication, factors)
+    return TraceResult(job.cell, task.name)
+
+
+def run_task(task: ChunkTask | TraceTask) -> ChunkResult | TraceResult:
+    """Run a chunk or write a trace (the one function every executor is given)."""
+    if isinstance(task, TraceTask):
+        return run_trace(task)
+    return run_chunk(task)
 
 
 def run_chunk(task: ChunkTask) -> ChunkResult:
@@ -398,63 +438,80 @@ def check_shadow(
     )
 
 
+#: Factor values per array (replications × m) of one batch evaluation: the batch
+#: engine is fastest per replication when its (B, m) arrays stay in cache (measured:
+#: 0.5 µs at B·m ≈ 25,000 against 1.4 µs at 400,000, m = 25), so a chunk of many
+#: blocks is evaluated a few blocks at a time.
+EVALUATION_VALUES = 2**14
+
+
+def _factors(job: CellJob, blocks: tuple[int, ...]) -> FactorBlock:
+    """The used rows of consecutive blocks' factors, as one block."""
+    m = job.scenario.task_count
+    parts = [
+        block_factors(job.noise, job.seed, job.cell, b, m).rows(0, block_rows(job.replications, b))
+        for b in blocks
+    ]
+    if len(parts) == 1:
+        return parts[0]
+    return FactorBlock(
+        leg=np.concatenate([p.leg for p in parts]),
+        flight=np.concatenate([p.flight for p in parts]),
+        unload=np.concatenate([p.unload for p in parts]),
+    )
+
+
 def _run_chunk(task: ChunkTask) -> ChunkResult:
     job = task.job
-    m = job.scenario.task_count
     planners, size = len(job.labels), task.size
-    # Factors of every block of the chunk, drawn once and shared by every planner.
-    parts: list[FactorBlock] = []
-    replications = np.empty(size, dtype=np.int64)
-    offset = 0
-    for block_index in task.blocks:
-        rows = block_rows(job.replications, block_index)
-        parts.append(block_factors(job.noise, job.seed, job.cell, block_index, m).rows(0, rows))
-        first = block_index * BLOCK_SIZE
-        replications[offset : offset + rows] = np.arange(first, first + rows)
-        offset += rows
-    block = (
-        parts[0]
-        if len(parts) == 1
-        else FactorBlock(
-            leg=np.concatenate([p.leg for p in parts]),
-            flight=np.concatenate([p.flight for p in parts]),
-            unload=np.concatenate([p.unload for p in parts]),
-        )
-    )
-    first_replication = int(replications[0])
-    shadowed = range(first_replication, min(job.shadow, job.replications, first_replication + size))
-    if job.engine != "auto":
-        shadowed = range(0)
-    traced = {r for _, r in task.traced()}
-
+    replications = np.concatenate(
+        [
+            np.arange(b * BLOCK_SIZE, b * BLOCK_SIZE + block_rows(job.replications, b))
+            for b in task.blocks
+        ]
+    ).astype(np.int64)
     makespan = np.empty((planners, size))
     distance = np.empty((planners, size))
     success = np.empty((planners, size), dtype=bool)
     failed = np.empty((planners, size), dtype=np.int64)
     engine = ENGINE_FUNCTIONS[job.engine]
+    # Under auto, the first `shadow` replications of the cell and the traced ones run on
+    # SimPy too (the traces themselves are TraceTasks, from the same factors).
+    checked: set[int] = set()
+    if job.engine == "auto" and replications[0] < job.shadow:
+        checked.update(range(int(replications[0]), min(job.shadow, job.replications)))
+    if job.engine == "auto":
+        checked.update(task.traced())
+    step = (
+        1
+        if job.engine == "simpy"
+        else max(1, EVALUATION_VALUES // (BLOCK_SIZE * max(job.scenario.task_count, 1)))
+    )
     check = ShadowCheck()
-    for index, (label, result) in enumerate(zip(job.labels, job.plans, strict=True)):
-        runs = engine(job.scenario, result.plan, block)
-        makespan[index], distance[index] = runs.makespan, runs.carrier_distance
-        success[index], failed[index] = runs.success, runs.failed_uavs
-        for replication in sorted(traced | set(shadowed)):
-            row = int(np.searchsorted(replications, replication))
-            factors = block.row(row)
-            if replication in traced:
-                assert job.trace_dir is not None
-                outcome = write_trace(job, job.trace_dir, label, result, replication, factors)
-            else:
-                outcome = simulate(job.scenario, result.plan, factors)
-            if job.engine == "auto":
+    start = 0
+    for group in range(0, len(task.blocks), step):
+        blocks = task.blocks[group : group + step]
+        factors = _factors(job, blocks)  # drawn once, shared by every planner
+        stop = start + factors.replications
+        here = replications[start:stop]
+        for index, (label, result) in enumerate(zip(job.labels, job.plans, strict=True)):
+            runs = engine(job.scenario, result.plan, factors)
+            makespan[index, start:stop] = runs.makespan
+            distance[index, start:stop] = runs.carrier_distance
+            success[index, start:stop] = runs.success
+            failed[index, start:stop] = runs.failed_uavs
+            for replication in sorted(r for r in checked if here[0] <= r <= here[-1]):
+                row = start + int(np.searchsorted(here, replication))
+                outcome = simulate(job.scenario, result.plan, factors.row(row - start))
                 batch = (float(makespan[index, row]), bool(success[index, row]),
                          int(failed[index, row]))  # fmt: skip
-                difference = check_shadow(job, label, replication, batch, outcome)
-                check += ShadowCheck(1, difference)
-                # SimPy, the reference, gives the stored row of a traced replication.
+                check += ShadowCheck(1, check_shadow(job, label, replication, batch, outcome))
+                # SimPy, the reference, gives the stored row of a checked replication.
                 makespan[index, row] = outcome.makespan
                 distance[index, row] = outcome.carrier_distance
                 success[index, row] = outcome.success
                 failed[index, row] = outcome.failed_uavs
+        start = stop
     columns: dict[str, np.ndarray[Any, Any]] = {
         "planner": np.repeat(np.arange(planners, dtype=np.int32), size),
         "replication": np.tile(replications, planners),
@@ -467,6 +524,4 @@ def _run_chunk(task: ChunkTask) -> ChunkResult:
             np.array([r.prediction.makespan for r in job.plans], dtype=float), size
         ),
     }
-    return ChunkResult(
-        job.cell, task.blocks, columns, job.labels, job.values, tuple(task.trace_names()), check
-    )
+    return ChunkResult(job.cell, task.blocks, columns, job.labels, job.values, check)

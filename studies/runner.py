@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import contextlib
 import datetime
+import itertools
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -29,8 +31,10 @@ from studies.engines import (
     ChunkTask,
     PlanTask,
     ShadowCheck,
+    TraceResult,
+    TraceTask,
     plan_cell,
-    run_chunk,
+    run_task,
     trace_path,
 )
 from studies.executors import Executor, TaskInputError, make_executor
@@ -185,6 +189,22 @@ def cell_jobs(
     ]
 
 
+def trace_tasks(
+    spec: StudySpec, jobs: list[CellJob], done: set[tuple[int, int]], store: ResultsStore
+) -> list[TraceTask]:
+    """The traces still to write: those of blocks still to compute, and any other whose
+    file the manifest does not record as written (a run killed before it landed)."""
+    tasks = []
+    for job in jobs:
+        for planner, label in enumerate(spec.labels):
+            for replication in spec.trace_replications:
+                name = f"{TRACES_DIR}/{trace_path('', job.cell_label, label, replication).name}"
+                block_done = (job.cell, replication // BLOCK_SIZE) in done
+                if not block_done or store.manifest.problem(name) is not None:
+                    tasks.append(TraceTask(job, planner, replication))
+    return tasks
+
+
 def chunk_blocks(spec: StudySpec, study_cells: list[Cell], executor: Executor, missing: int) -> int:
     """Blocks per chunk: the executor's choice for SimPy; for the batch engine (and
     ``auto``) as many as fit :data:`BATCH_CHUNK_VALUES` (at most
@@ -315,26 +335,25 @@ def _run_locked(
             for label, plan in zip(spec.labels, row, strict=True):
                 store.save_plan(cell.label, label, plan)
         jobs = cell_jobs(spec, study_cells, plans, store)
+        traces = trace_tasks(spec, jobs, done, store)
+        store.manifest.expect(f"{TRACES_DIR}/{task.name}" for task in traces)
         blocks_per_chunk = chunk_blocks(spec, study_cells, executor, missing)
-        tasks = (
+        chunks = (
             ChunkTask(jobs[cell], blocks)
             for cell, blocks in iter_chunks(
                 missing_blocks(spec, len(study_cells), done), blocks_per_chunk
             )
         )
-        store.manifest.expect(
-            f"{TRACES_DIR}/{trace_path('', cell.label, label, replication).name}"
-            for cell in study_cells
-            for label in spec.labels
-            for replication in spec.trace_replications
-            if (cell.index, replication // BLOCK_SIZE) not in done
-        )
         computed = 0
         shadow = ShadowCheck()
         try:
-            for result in executor.run(run_chunk, tasks):
+            # Traces first: the longest tasks, so the chunks fill the gaps they leave.
+            work: Iterator[ChunkTask | TraceTask] = itertools.chain(traces, chunks)
+            for result in executor.run(run_task, work):
+                if isinstance(result, TraceResult):
+                    store.manifest.record_written([f"{TRACES_DIR}/{result.name}"])
+                    continue
                 store.write_part(result)
-                store.manifest.record_written(f"{TRACES_DIR}/{name}" for name in result.traces)
                 computed += len(result)
                 shadow += result.shadow
                 meter.update(len(result))
