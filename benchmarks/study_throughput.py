@@ -32,28 +32,29 @@ ROUNDS = 3
 
 
 def chunk_tasks(blocks_per_chunk: int, blocks: int, engine: str) -> list[Any]:
-    """The study's chunk tasks for one cell: ``blocks`` blocks of 256 replications."""
+    """The study's chunk tasks for one cell: ``blocks`` blocks of 256 replications (one
+    shared :class:`studies.engines.CellJob`, as a study makes them)."""
     from planners import make_plan
-    from studies.engines import ChunkTask
+    from studies.engines import CellJob, ChunkTask
     from studies.grid import BLOCK_SIZE
 
     scenario, plan = mission(TASKS, SEED)
     result = make_plan(scenario, plan.planner)
     replications = blocks * BLOCK_SIZE
+    job = CellJob(
+        cell=0,
+        cell_label="c0",
+        values=(),
+        scenario=scenario,
+        noise=NOISE,
+        labels=(plan.planner,),
+        plans=(result,),
+        seed=SEED,
+        replications=replications,
+        engine=engine,
+    )
     return [
-        ChunkTask(
-            cell=0,
-            cell_label="c0",
-            values=(),
-            blocks=tuple(range(first, min(first + blocks_per_chunk, blocks))),
-            scenario=scenario,
-            noise=NOISE,
-            labels=(plan.planner,),
-            plans=(result,),
-            seed=SEED,
-            replications=replications,
-            engine=engine,
-        )
+        ChunkTask(job, tuple(range(first, min(first + blocks_per_chunk, blocks))))
         for first in range(0, blocks, blocks_per_chunk)
     ]
 

@@ -33,6 +33,7 @@ noise:
   unload_time: {{dist: lognormal, cv: 0.2}}
 replications: {BLOCKS * BLOCK_SIZE}
 seed: 11
+engine: simpy  # one block per chunk, slow enough to be killed part-way
 """
 
 
