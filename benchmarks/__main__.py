@@ -2,10 +2,10 @@
 
 Runs, in this order and side by side on this machine: plan quality, planning
 time against m, SimPy simulation cost and profile, the batch engine against
-SimPy, study throughput, and the start-up time of ``dessim --help``. Every
-table of the document is generated from this run's measurements. Other scripts
-in ``benchmarks/`` (paper_fig7.py, trace_speed.py, …) belong to other issues and
-are not run here.
+SimPy, study throughput, a study of ten million runs, and the start-up time of
+``dessim --help``. Every table of the document is generated from this run's
+measurements. Other scripts in ``benchmarks/`` (paper_fig7.py, trace_speed.py, …)
+belong to other issues and are not run here.
 
 Usage: ``python -m benchmarks [--quick] [--only NAME ...] [--out PATH]``.
 """
@@ -33,6 +33,7 @@ BENCHMARKS: tuple[str, ...] = (
     "benchmarks.batch_speed",
     "benchmarks.collect_cost",
     "benchmarks.study_throughput",
+    "benchmarks.big_study",
     "benchmarks.startup",
 )
 DEFAULT_OUT = ROOT / "docs" / "benchmarks.md"
@@ -73,8 +74,13 @@ CHOICES = """\
   `dessim.schedule` on whole (B, m) factor blocks with the vectorised formulas of
   `dessim.kinematics` (`drive_phases_array`, `flight_endurance_array`,
   `within_range_array`), adding floats in the same order as the closed form, so it equals
-  both the closed form and the SimPy model (tests/test_batch.py); studies use it with
-  `engine: batch`.
+  both the closed form and the SimPy model (tests/test_batch.py); studies use it by
+  default (`engine: auto`: batch for untraced replications, SimPy for traced ones, and a
+  shadow check of both on the first 8 replications of every cell).
+- **The pipeline goal** ("marginal cost per batch replication in a study ≤ 3× the engine's
+  own") counts the block's factor draws as the engine's own work: every use of the engine
+  needs them, and in this study layout they cost more than the evaluation itself. The
+  ratio to `evaluate_block` alone is reported next to it.
 """
 
 

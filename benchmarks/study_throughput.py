@@ -19,11 +19,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from benchmarks.common import Config, Goal, Section, table
+from benchmarks.common import ROOT, Config, Goal, Section, table
 from benchmarks.simulation_cost import NOISE, mission, reference_planner
 from dessim.scenario_file import scenario_to_mapping
 
 GOAL_SPEEDUP = 1.8
+GOAL_DASK = 1.8
+GOAL_MAKE_STUDY_SECONDS = 3.0
+GOAL_PIPELINE = 3.0
+#: The study of the pipeline measure: one cell, one planner, m tasks, two sizes.
+PIPELINE_TASKS = 25
+PIPELINE_SIZES = (2_000, 40_000)
 TASKS = 20
 BLOCKS = 32
 QUICK_BLOCKS = 4
@@ -150,6 +156,102 @@ def study_rows(
     return rows
 
 
+def _cpu_study(spec: Any, out: Path) -> float:
+    """CPU seconds of this process for one in-process study (no report)."""
+    from studies import run_study
+
+    started = time.process_time()
+    run_study(spec, out, workers=1, report=False, progress=False)
+    return time.process_time() - started
+
+
+def pipeline_figures(rounds: int) -> dict[str, float]:
+    """Per-replication CPU µs of the batch engine inside a study (marginal: the
+    difference of a 40,000- and a 2,000-replication study, one cell and planner, in
+    process) and in isolation (``evaluate_block`` on a block of 256, and the block's
+    draws plus ``evaluate_block``)."""
+    from planners import make_plan
+    from studies import study_from_mapping
+    from studies.grid import BLOCK_SIZE, block_factors
+
+    scenario, plan = mission(PIPELINE_TASKS, SEED)
+    mapping = {
+        "name": "pipeline",
+        "scenario": scenario_to_mapping(scenario),
+        "planners": [plan.planner],
+        "noise": NOISE.to_dict(),
+        "seed": SEED,
+        "engine": "batch",
+    }
+    small, large = PIPELINE_SIZES
+    costs: dict[int, float] = {}
+    with tempfile.TemporaryDirectory(prefix="dessim-bench-") as folder:
+        for size in PIPELINE_SIZES:
+            spec = study_from_mapping({**mapping, "replications": size}, "<benchmark study>")
+            if size == small:
+                _cpu_study(spec, Path(folder) / "warm")
+            costs[size] = min(
+                _cpu_study(spec, Path(folder) / f"r{size}-{index}") for index in range(rounds + 2)
+            )
+    from dessim.batch import evaluate_block
+
+    result = make_plan(scenario, plan.planner)
+    block = block_factors(NOISE, SEED, 0, 0, PIPELINE_TASKS)
+    calls = 200
+    evaluate = draw = math.inf
+    for _ in range(rounds + 2):
+        started = time.process_time()
+        for _ in range(calls):
+            evaluate_block(scenario, result.plan, block)
+        evaluate = min(evaluate, (time.process_time() - started) / (calls * BLOCK_SIZE))
+        started = time.process_time()
+        for index in range(calls):
+            block_factors(NOISE, SEED, 0, index, PIPELINE_TASKS)
+        draw = min(draw, (time.process_time() - started) / (calls * BLOCK_SIZE))
+    marginal = (costs[large] - costs[small]) / (large - small)
+    return {
+        "marginal": marginal * 1e6,
+        "evaluate": evaluate * 1e6,
+        "draw": draw * 1e6,
+        "small": costs[small],
+        "large": costs[large],
+    }
+
+
+def make_study_figures(compare_simpy: bool) -> dict[str, Any]:
+    """``make study`` (configs/dmax_sweep.yaml) on ``auto`` with 2 workers: seconds until
+    its runs are stored, and its summary.csv against the SimPy engine's (if run)."""
+    from studies import load_study, run_study
+
+    spec = load_study(ROOT / "configs" / "dmax_sweep.yaml")
+    figures: dict[str, Any] = {"runs": 0, "auto": math.nan, "simpy": math.nan}
+    with tempfile.TemporaryDirectory(prefix="dessim-bench-") as folder:
+        auto = run_study(spec, Path(folder) / "auto", workers=2, report=False, progress=False)
+        figures.update(runs=auto.runs, auto=auto.runs_seconds, shadow=auto.shadow.runs)
+        if compare_simpy:
+            import dataclasses
+
+            import numpy as np
+            import pandas as pd
+
+            simpy_spec = dataclasses.replace(spec, engine="simpy")
+            simpy = run_study(
+                simpy_spec, Path(folder) / "simpy", workers=2, report=False, progress=False
+            )
+            figures["simpy"] = simpy.runs_seconds
+            mine = pd.read_csv(Path(folder) / "auto" / "summary.csv")
+            reference = pd.read_csv(Path(folder) / "simpy" / "summary.csv")
+            numbers = mine.select_dtypes("number").columns
+            a, b = mine[numbers].to_numpy(float), reference[numbers].to_numpy(float)
+            scale = np.maximum(np.abs(b), 1e-300)
+            relative = np.where(np.isnan(a) & np.isnan(b), 0.0, np.abs(a - b) / scale)
+            figures["identical"] = (Path(folder) / "auto" / "summary.csv").read_bytes() == (
+                Path(folder) / "simpy" / "summary.csv"
+            ).read_bytes()
+            figures["relative"] = float(np.nanmax(relative))
+    return figures
+
+
 def run(config: Config) -> Section:
     from studies.executors import InProcessExecutor, LocalPoolExecutor
 
@@ -248,16 +350,67 @@ def run(config: Config) -> Section:
     assert batch is not None
     rows.append(row("batch", "1 worker, in process", 256, 0.0, batch, count))
     load_after = os.getloadavg()
+    pipeline = pipeline_figures(rounds)
+    make_study = make_study_figures(compare_simpy=not config.quick)
 
     goals = [
         Goal(
             "study throughput scales on 2 workers",
             f"≥ {GOAL_SPEEDUP}× with chunks of ≥ 100 replications",
-            f"{two_speedup:.2f}× (local pool, 256 per chunk); Dask {dask_speedup:.2f}×",
+            f"{two_speedup:.2f}× (local pool, 256 per chunk)",
             two_speedup >= GOAL_SPEEDUP,
             throughput_note(one, two, load_before[0], load_after[0]),
         )
     ]
+    if on_dask is not None:
+        dask_cores = on_dask.cores / one.cores
+        goals.append(
+            Goal(
+                "Dask LocalCluster scales on 2 workers",
+                f"≥ {GOAL_DASK}× with chunks of ≥ 1,000 replications",
+                f"{dask_speedup:.2f}× (1024 per chunk); per core obtained "
+                f"{dask_speedup / dask_cores:.2f}×",
+                dask_speedup >= GOAL_DASK,
+                f"the Dask workers obtained {on_dask.cores:.2f} cores (the single worker "
+                f"{one.cores:.2f}); each cell's job (scenario, noise, plans) is scattered once, "
+                "a task carries only its block indices",
+            )
+        )
+    in_isolation = pipeline["draw"] + pipeline["evaluate"]
+    ratio = pipeline["marginal"] / in_isolation
+    goals.append(
+        Goal(
+            "the study pipeline keeps up with the batch engine",
+            f"marginal cost per replication in a study ≤ {GOAL_PIPELINE:g}× the engine's own",
+            f"{ratio:.2f}× the engine's own work on a block (its factors drawn and evaluated: "
+            f"{in_isolation:.2f} µs); {pipeline['marginal'] / pipeline['evaluate']:.1f}× "
+            "`evaluate_block` alone",
+            ratio <= GOAL_PIPELINE,
+            f"m = {PIPELINE_TASKS}, CPU time; the factors alone ({pipeline['draw']:.2f} µs) "
+            f"cost {pipeline['draw'] / pipeline['evaluate']:.1f}× the evaluation, and every "
+            "study draws them (the seeding of docs/studies.md), so they are counted as the "
+            "engine's work",
+        )
+    )
+    identical = make_study.get("identical")
+    goals.append(
+        Goal(
+            "`make study` on engine auto",
+            f"runs in < {GOAL_MAKE_STUDY_SECONDS:g} s on 2 cores, summary.csv as SimPy's "
+            "(< 1e-9 relative)",
+            f"{make_study['auto']:.2f} s for {make_study['runs']:,} runs; summary.csv "
+            + (
+                "not compared (quick run)"
+                if identical is None
+                else ("identical" if identical else f"{make_study['relative']:.1e} relative")
+            ),
+            make_study["auto"] < GOAL_MAKE_STUDY_SECONDS
+            and (identical is True or make_study.get("relative", 1.0) < 1e-9),
+            f"{make_study.get('shadow', 0)} runs shadow-checked on SimPy; the 21 traces are "
+            "the largest part of the time; load average "
+            f"{os.getloadavg()[0]:.2f}",
+        )
+    )
     parts = [
         f"{count:,} replications of one cell ({TASKS} tasks, a `{reference_planner()}` plan, "
         "lognormal noise cv 0.1), as the study runs them: whole blocks of 256 per chunk "
@@ -294,6 +447,54 @@ def run(config: Config) -> Section:
         "plots left out), one run each:",
         "",
         table(["engine", "how", "runs", "seconds", "runs / s"], end_to_end),
+    ]
+    parts += [
+        "",
+        "The batch engine inside a study and in isolation, CPU µs per replication "
+        f"(m = {PIPELINE_TASKS}, one cell, one planner, in process). *In a study*: the "
+        f"difference of a {PIPELINE_SIZES[1]:,}- and a {PIPELINE_SIZES[0]:,}-replication "
+        "study (`engine: batch`, plan, chunks, parts, runs.parquet, runs.csv and the "
+        "statistics included) over the extra replications; *in isolation*: "
+        "`evaluate_block` on one block of 256, and the block's factor draws.",
+        "",
+        table(
+            [
+                "in a study",
+                "draws",
+                "evaluate_block",
+                "draws + evaluate",
+                "ratio",
+                "ratio to evaluate",
+            ],
+            [
+                [
+                    pipeline["marginal"],
+                    pipeline["draw"],
+                    pipeline["evaluate"],
+                    in_isolation,
+                    ratio,
+                    pipeline["marginal"] / pipeline["evaluate"],
+                ]
+            ],
+        ),
+        "",
+        "`make study` (configs/dmax_sweep.yaml, 2 workers, no plots): seconds until every "
+        "run is stored, on `auto` and on `simpy`.",
+        "",
+        table(
+            ["runs", "auto s", "simpy s", "shadow-checked runs", "summary.csv"],
+            [
+                [
+                    make_study["runs"],
+                    make_study["auto"],
+                    make_study["simpy"],
+                    make_study.get("shadow", 0),
+                    "not compared"
+                    if identical is None
+                    else ("identical" if identical else f"{make_study['relative']:.1e} rel."),
+                ]
+            ],
+        ),
     ]
     if notes:
         parts += ["", *notes]
