@@ -24,6 +24,7 @@ next), ready to become one Arrow table per chunk.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -454,11 +455,11 @@ def _factors(job: CellJob, blocks: tuple[int, ...]) -> FactorBlock:
     ]
     if len(parts) == 1:
         return parts[0]
-    return FactorBlock(
-        leg=np.concatenate([p.leg for p in parts]),
-        flight=np.concatenate([p.flight for p in parts]),
-        unload=np.concatenate([p.unload for p in parts]),
-    )
+    joined: dict[str, Any] = {}
+    for item in dataclasses.fields(FactorBlock):
+        arrays = [getattr(part, item.name) for part in parts]
+        joined[item.name] = None if arrays[0] is None else np.concatenate(arrays)
+    return FactorBlock(**joined)
 
 
 def _run_chunk(task: ChunkTask) -> ChunkResult:

@@ -131,9 +131,7 @@ def test_the_shadow_check_fails_the_command_in_one_line(
     assert "planner nearest, replication 0" in err[0]
 
 
-def test_shadow_zero_turns_the_check_off(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_shadow_zero_turns_the_check_off(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """shadow: 0 turns the check off; the run then stores the engine's rows as they are."""
     monkeypatch.setitem(engines.ENGINE_FUNCTIONS, "auto", _perturbed(5))
     run = run_study(study(shadow=0), tmp_path / "out", workers=1, report=False, progress=False)
