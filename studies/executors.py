@@ -200,6 +200,15 @@ class LocalPoolExecutor:
 SCATTERED_PARTS = 64
 
 
+def warm_worker() -> None:
+    """Import what chunks need (SimPy model, batch engine, pyarrow), so that no worker's
+    first chunk pays for it while the others wait."""
+    import importlib
+
+    for name in ("studies.engines", "dessim.simulation", "dessim.batch", "pyarrow"):
+        importlib.import_module(name)
+
+
 def _joined_call(
     function: Callable[[Any], Any], join: Callable[[Any, Any], Any], part: Any, own: Any
 ) -> Any:
@@ -229,6 +238,7 @@ class DaskExecutor:
             ) from None
         workers = self._client.scheduler_info().get("workers", {})
         threads = sum(int(info.get("nthreads", 1)) for info in workers.values())
+        self._client.run(warm_worker)  # every worker imports the model now, in parallel
         self.slots = max(threads, 1)
         self.in_flight = self.slots * DASK_TASKS_IN_FLIGHT
         self.description = f"Dask scheduler {address} ({len(workers)} workers)"
