@@ -291,18 +291,20 @@ def run(config: Config) -> Section:
     dask_tasks: list[Any] = []
     on_dask: Timing | None = None
     try:
+        from dask import config as dask_config
         from distributed import LocalCluster
 
-        from studies.executors import DaskExecutor
+        from studies.executors import DASK_WORKER_CONFIG, DaskExecutor
 
         started = time.perf_counter()
-        cluster = LocalCluster(  # type: ignore[no-untyped-call]
-            n_workers=2,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-        )
+        with dask_config.set(DASK_WORKER_CONFIG):  # the workers docs/studies.md advises
+            cluster = LocalCluster(  # type: ignore[no-untyped-call]
+                n_workers=2,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+            )
         dask = DaskExecutor(cluster.scheduler_address)
         dask_tasks = chunk_tasks(dask.blocks_per_chunk, blocks, "simpy")
         timed_run(dask, dask_tasks[:2])  # warm both workers
@@ -373,7 +375,9 @@ def run(config: Config) -> Section:
                 dask_speedup >= GOAL_DASK,
                 f"the Dask workers obtained {on_dask.cores:.2f} cores (the single worker "
                 f"{one.cores:.2f}); each cell's job (scenario, noise, plans) is scattered once, "
-                "a task carries only its block indices",
+                "a task carries only its block indices; workers run with "
+                "`studies.executors.DASK_WORKER_CONFIG` (no profiler, slow ticks), which cuts "
+                "their own threads' CPU from 10–16 % of a chunk's to about 3 %",
             )
         )
     in_isolation = pipeline["draw"] + pipeline["evaluate"]

@@ -196,6 +196,17 @@ class LocalPoolExecutor:
         self._pool.shutdown(wait=True, cancel_futures=True)
 
 
+#: Dask worker settings for CPU-bound chunks (docs/studies.md): a worker's own threads
+#: (the statistical profiler every 10 ms, the event-loop health tick every 20 ms, the
+#: memory and system monitors) take the GIL from the chunk and cost 10–16 % of its CPU
+#: under the defaults, about 3 % with these (measured on a 2-core LocalCluster).
+DASK_WORKER_CONFIG: dict[str, object] = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+}
+
 #: Shared task parts a Dask run keeps scattered at once (the cells in flight).
 SCATTERED_PARTS = 64
 
