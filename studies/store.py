@@ -480,7 +480,8 @@ def float_text(values: Any) -> Any:
     import pyarrow.compute as pc
 
     values = np.asarray(values, dtype=np.float64)
-    if len(values) > 1 and values[0] == values[-1] and (values == values[0]).all():
+    bits = values.view(np.int64)  # bit for bit: 0.0 and -0.0 print differently
+    if len(values) > 1 and bits[0] == bits[-1] and (bits == bits[0]).all():
         return pa.repeat(float_text(values[:1])[0], len(values))  # one value (a plan's)
     text = pc.cast(pa.array(values), pa.string())
     magnitude = np.abs(values)

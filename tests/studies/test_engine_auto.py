@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from dessim.cli import main
@@ -156,7 +156,8 @@ FLOATS = st.one_of(
 )
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=100, deadline=None)
+@example(values=[0.0, -0.0], text="tsp", flag=False)  # equal, yet printed differently
 @given(
     values=st.lists(FLOATS, min_size=1, max_size=30),
     text=st.sampled_from(["tsp", "a,b", 'q"uote', "x y"]),
