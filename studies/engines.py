@@ -25,6 +25,7 @@ next), ready to become one Arrow table per chunk.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -457,9 +458,21 @@ def _factors(job: CellJob, blocks: tuple[int, ...]) -> FactorBlock:
         return parts[0]
     joined: dict[str, Any] = {}
     for item in dataclasses.fields(FactorBlock):
-        arrays = [getattr(part, item.name) for part in parts]
-        joined[item.name] = None if arrays[0] is None else np.concatenate(arrays)
+        values = [getattr(part, item.name) for part in parts]
+        if all(isinstance(value, np.ndarray) for value in values):
+            joined[item.name] = np.concatenate(values)
+        elif all(value is None for value in values):
+            joined[item.name] = None
+        elif all(callable(value) for value in values):  # a deferred draw: join on first use
+            joined[item.name] = functools.partial(_join_draws, tuple(values))
+        else:
+            raise ValueError(f"factor blocks disagree on {item.name!r}")
     return FactorBlock(**joined)
+
+
+def _join_draws(draws: tuple[Callable[[], FloatArray], ...]) -> FloatArray:
+    """Deferred draws of consecutive blocks (each drawn once), as one array."""
+    return np.concatenate([draw() for draw in draws])
 
 
 def _run_chunk(task: ChunkTask) -> ChunkResult:
