@@ -207,7 +207,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     plan = result.plan
     factors = run_factors(noise, args.seed, scenario.task_count)
     observers = []
-    trace = None
+    trace = layout = None
     if args.trace:
         from dessim.trace import TraceWriter
 
@@ -225,6 +225,9 @@ def run_simulate(args: argparse.Namespace) -> int:
         outcome = simulate(scenario, plan, factors, observers)
         if trace is not None:
             trace.close(outcome)
+            from dessim.trace.layout import write_layout
+
+            layout = write_layout(args.trace)  # RUN.layout.json beside the trace
     except BaseException as error:  # an interrupted run leaves an existing trace unchanged
         if trace is not None:
             trace.abort(error)
@@ -234,7 +237,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     else:
         _print_outcome(outcome, plan)
         if args.trace:
-            print(f"trace written to {args.trace}")
+            print(f"trace written to {args.trace}, its layout to {layout}")
     return 0
 
 
@@ -301,7 +304,11 @@ def register(subparsers: Any) -> None:
     sim.add_argument(
         "--seed", type=seed_number, default=0, help="random seed, 0 to 2**63 - 1 (default 0)"
     )
-    sim.add_argument("--trace", metavar="RUN.mcap", help="write an MCAP trace for Foxglove")
+    sim.add_argument(
+        "--trace",
+        metavar="RUN.mcap",
+        help="write an MCAP trace for Foxglove (and RUN.layout.json beside it)",
+    )
     sim.add_argument(
         "--trace-rate", type=float, default=10.0, metavar="HZ", help="trace sampling rate (10)"
     )

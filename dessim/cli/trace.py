@@ -1,7 +1,10 @@
-"""``dessim trace info | events | render``: inspect an MCAP trace without a viewer.
+"""``dessim trace info | events | render | layout | extract``: a trace without a viewer.
 
-All three read the file back with the ``mcap`` reader (:mod:`dessim.trace.reader`);
-times are printed in seconds from the mission start, the trace's epoch.
+All read the file back with the ``mcap`` reader (:mod:`dessim.trace.reader`);
+times are printed in seconds from the mission start. ``layout`` writes a
+Foxglove/Lichtblick layout fitted to the trace (:mod:`dessim.trace.layout`);
+``extract`` writes the scenario, plan and noise files embedded in the trace as
+attachments, from which ``dessim simulate`` replays the same trace.
 """
 
 from __future__ import annotations
@@ -27,9 +30,14 @@ def run_info(args: argparse.Namespace) -> int:
     info = read_info(args.trace)
     print(f"{info.path}: MCAP written by {info.library or 'an unknown library'}")
     print(
-        f"time span: {info.start_ns / 1e9:.3f} s – {info.end_ns / 1e9:.3f} s "
-        f"({info.duration:.3f} s; epoch = mission start), {info.message_count} messages"
+        f"time span: {info.start:.3f} s – {info.end:.3f} s from the mission start "
+        f"({info.duration:.3f} s), {info.message_count} messages"
     )
+    if info.epoch_ns:
+        from datetime import UTC, datetime
+
+        start = datetime.fromtimestamp(info.epoch_ns // 1_000_000_000, tz=UTC)
+        print(f"mission start at log time {info.epoch_ns} ns ({start:%Y-%m-%d %H:%M:%S} UTC)")
     channels = sorted(info.channels, key=lambda c: c.topic)
     uav_topics = [c for c in channels if c.topic.startswith("/uav/")]
     shown = [c for c in channels if not c.topic.startswith("/uav/")]
@@ -46,6 +54,8 @@ def run_info(args: argparse.Namespace) -> int:
             f"{sum(c.messages for c in uav_topics):>9}  ({len(uav_topics)} topics, one per UAV; "
             f"--all-topics lists them)"
         )
+    for attachment in info.attachments:
+        print(f"attachment {attachment.name} ({attachment.media_type}, {attachment.size:,} bytes)")
     for name, record in info.metadata.items():
         print(f"metadata {name}:")
         for key, value in record.items():
@@ -82,8 +92,46 @@ def run_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_layout(args: argparse.Namespace) -> int:
+    from dessim.trace.layout import write_layout
+
+    path = write_layout(args.trace, args.output)
+    print(f"layout written to {path}")
+    return 0
+
+
+def run_extract(args: argparse.Namespace) -> int:
+    from dessim.errors import InputError
+    from dessim.files import atomic_write
+    from dessim.trace.reader import read_attachments
+    from dessim.trace.schema import ATTACHMENT_NOISE, ATTACHMENT_PLAN, ATTACHMENT_SCENARIO
+
+    wanted = [
+        (name, out)
+        for name, out in (
+            (ATTACHMENT_SCENARIO, args.scenario),
+            (ATTACHMENT_PLAN, args.plan),
+            (ATTACHMENT_NOISE, args.noise),
+        )
+        if out
+    ]
+    if not wanted:
+        raise InputError("extract", "name at least one of --scenario, --plan, --noise")
+    attachments = read_attachments(args.trace)
+    for name, out in wanted:
+        attachment = attachments.get(name)
+        if attachment is None:
+            raise InputError(args.trace, f"the trace has no attachment {name!r}")
+        with atomic_write(out, "wb", what="the file") as stream:
+            stream.write(attachment.data)
+        print(f"{name} written to {out}")
+    return 0
+
+
 def register(subparsers: Any) -> None:
-    trace = subparsers.add_parser("trace", help="inspect an MCAP trace (info, events, render)")
+    trace = subparsers.add_parser(
+        "trace", help="inspect an MCAP trace (info, events, render, layout, extract)"
+    )
     commands = trace.add_subparsers(dest="trace_command", metavar="COMMAND")
     commands.required = True
 
@@ -112,3 +160,21 @@ def register(subparsers: Any) -> None:
     render.add_argument("--frames", type=int, default=60, help="GIF frames (default 60)")
     render.add_argument("--dpi", type=int, default=120, help="resolution (default 120)")
     render.set_defaults(handler=run_render)
+
+    layout = commands.add_parser(
+        "layout", help="a Foxglove/Lichtblick layout fitted to the trace (JSON)"
+    )
+    layout.add_argument("trace", metavar="RUN.mcap")
+    layout.add_argument(
+        "-o", "--output", required=True, metavar="layout.json", help="layout file to write"
+    )
+    layout.set_defaults(handler=run_layout)
+
+    extract = commands.add_parser(
+        "extract", help="write the scenario, plan and noise files embedded in the trace"
+    )
+    extract.add_argument("trace", metavar="RUN.mcap")
+    extract.add_argument("--scenario", metavar="SCENARIO.yaml", help="write the scenario here")
+    extract.add_argument("--plan", metavar="PLAN.json", help="write the plan here")
+    extract.add_argument("--noise", metavar="NOISE.yaml", help="write the noise file here")
+    extract.set_defaults(handler=run_extract)

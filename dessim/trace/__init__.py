@@ -14,6 +14,7 @@ integer nanoseconds from the mission start; metres in the fixed frame
 - :mod:`dessim.trace.reader`: ``read_info``, ``iter_messages``, ``read_metadata``,
   ``read_events`` (needs no part of the writer);
 - :mod:`dessim.trace.render`: the top view as PNG or GIF, from a trace file.
+- :mod:`dessim.trace.layout`: a Foxglove/Lichtblick layout fitted to a trace.
 
 Importing this package is cheap: the public names below are loaded from their
 module on first access, so protobuf, mcap, pandas and matplotlib are imported
@@ -27,12 +28,16 @@ from typing import TYPE_CHECKING
 from dessim.lazy import lazy_exports
 
 if TYPE_CHECKING:
+    from dessim.trace.layout import layout_path_for, mission_layout, trace_layout, write_layout
     from dessim.trace.reader import (
         EVENT_COLUMNS,
+        AttachmentSummary,
         ChannelSummary,
         DecodedMessage,
+        TraceAttachment,
         TraceInfo,
         iter_messages,
+        read_attachments,
         read_events,
         read_info,
         read_metadata,
@@ -48,6 +53,7 @@ if TYPE_CHECKING:
     from dessim.trace.schema import (
         CARRIER_FRAME,
         EPOCH,
+        EPOCH_NS,
         TOPIC_CARRIER_SCENE,
         TOPIC_CARRIER_STATUS,
         TOPIC_DONE_SCENE,
@@ -73,6 +79,7 @@ _EXPORTS: dict[str, str] = {
         (
             "CARRIER_FRAME",
             "EPOCH",
+            "EPOCH_NS",
             "TOPIC_CARRIER_SCENE",
             "TOPIC_CARRIER_STATUS",
             "TOPIC_DONE_SCENE",
@@ -95,12 +102,18 @@ _EXPORTS: dict[str, str] = {
     **dict.fromkeys(("Flight", "Replay", "Sample", "leg_from_event"), ".replay"),
     **dict.fromkeys(("TraceWriter", "describe_event"), ".writer"),
     **dict.fromkeys(
+        ("layout_path_for", "mission_layout", "trace_layout", "write_layout"), ".layout"
+    ),
+    **dict.fromkeys(
         (
             "EVENT_COLUMNS",
+            "AttachmentSummary",
             "ChannelSummary",
             "DecodedMessage",
+            "TraceAttachment",
             "TraceInfo",
             "iter_messages",
+            "read_attachments",
             "read_events",
             "read_info",
             "read_metadata",
@@ -115,6 +128,7 @@ _EXPORTS: dict[str, str] = {
 __all__ = [
     "CARRIER_FRAME",
     "EPOCH",
+    "EPOCH_NS",
     "EVENT_COLUMNS",
     "RENDER_SUFFIXES",
     "TOPIC_CARRIER_SCENE",
@@ -130,26 +144,33 @@ __all__ = [
     "TOPIC_UAV_SCENE",
     "UAV_STATES",
     "WORLD",
+    "AttachmentSummary",
     "ChannelSummary",
     "DecodedMessage",
     "Flight",
     "Replay",
     "Sample",
+    "TraceAttachment",
     "TraceData",
     "TraceInfo",
     "TraceWriter",
     "describe_event",
     "iter_messages",
+    "layout_path_for",
     "leg_from_event",
     "load_trace",
+    "mission_layout",
     "plot_mission",
+    "read_attachments",
     "read_events",
     "read_info",
     "read_metadata",
     "render_trace",
     "to_nanoseconds",
+    "trace_layout",
     "uav_frame",
     "uav_status_topic",
+    "write_layout",
 ]  # the names of _EXPORTS, spelled out for the linters
 
 

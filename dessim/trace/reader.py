@@ -3,7 +3,11 @@
 Everything goes through the ``mcap`` reader with the ``mcap-protobuf-support``
 decoder, the same path the tests use, so what ``dessim trace info`` reports is
 what a viewer gets. Times in the results are seconds from the mission start
-(the trace epoch, see :mod:`dessim.trace.schema`) unless a name ends in ``_ns``.
+unless a name ends in ``_ns``: those are log times, nanoseconds from the Unix
+epoch, and the mission starts at the trace's ``epoch_ns`` (the ``run`` metadata;
+:data:`dessim.trace.schema.EPOCH_NS`, or 0 in traces written before it).
+Attachments (the scenario, plan and noise files) are listed by
+:func:`read_info` and read whole by :func:`read_attachments`.
 
 A file that cannot be read (missing, not MCAP, truncated, a damaged chunk or
 message) raises :class:`dessim.errors.InputError` naming the file and saying why.
@@ -28,6 +32,9 @@ from mcap.writer import MCAP0_MAGIC
 from mcap_protobuf.decoder import DecoderFactory
 
 from dessim.errors import InputError
+from dessim.plan import Plan, plan_from_dict
+from dessim.scenario import Scenario
+from dessim.scenario_file import parse_scenario_text
 from dessim.trace.schema import TOPIC_EVENTS
 
 EVENT_COLUMNS: tuple[str, ...] = ("time", "kind", "entity", "uav", "task", "stop", "data")
@@ -44,8 +51,21 @@ class ChannelSummary:
 
 
 @dataclass(frozen=True)
+class AttachmentSummary:
+    """One attachment of a trace: its name, media type and size in bytes."""
+
+    name: str
+    media_type: str
+    size: int
+
+
+@dataclass(frozen=True)
 class TraceInfo:
-    """What ``dessim trace info`` prints: header, topics, message counts, span, metadata."""
+    """What ``dessim trace info`` prints: header, topics, message counts, span, metadata.
+
+    ``start_ns`` and ``end_ns`` are log times (ns from the Unix epoch); ``epoch_ns`` is
+    the log time of the mission start, so ``start`` and ``end`` are seconds from it.
+    """
 
     path: str
     library: str
@@ -55,10 +75,42 @@ class TraceInfo:
     start_ns: int
     end_ns: int
     metadata: dict[str, dict[str, str]]
+    attachments: tuple[AttachmentSummary, ...] = ()
+    epoch_ns: int = 0
 
     @property
     def duration(self) -> float:
         return (self.end_ns - self.start_ns) / 1e9
+
+    @property
+    def start(self) -> float:
+        """The first message's time in seconds from the mission start."""
+        return (self.start_ns - self.epoch_ns) / 1e9
+
+    @property
+    def end(self) -> float:
+        """The last message's time in seconds from the mission start."""
+        return (self.end_ns - self.epoch_ns) / 1e9
+
+
+@dataclass(frozen=True)
+class TraceAttachment:
+    """An attachment read back whole: name, media type and bytes."""
+
+    name: str
+    media_type: str
+    data: bytes
+
+
+def epoch_of(path: str | Path, metadata: dict[str, dict[str, str]]) -> int:
+    """The log time of a trace's mission start: ``run.epoch_ns``, 0 where it is absent."""
+    text = metadata.get("run", {}).get("epoch_ns", "0")
+    try:
+        return int(text)
+    except ValueError:
+        raise InputError(
+            str(path), f"run metadata: epoch_ns {text[:40]!r} is not an integer"
+        ) from None
 
 
 @dataclass(frozen=True)
@@ -148,6 +200,10 @@ def read_info(path: str | Path) -> TraceInfo:
         )
         for channel_id, channel in sorted(summary.channels.items())
     )
+    attachments = tuple(
+        AttachmentSummary(index.name, index.media_type, index.data_size)
+        for index in summary.attachment_indexes
+    )
     return TraceInfo(
         path=str(path),
         library=header.library,
@@ -157,6 +213,8 @@ def read_info(path: str | Path) -> TraceInfo:
         start_ns=stats.message_start_time,
         end_ns=stats.message_end_time,
         metadata=metadata,
+        attachments=attachments,
+        epoch_ns=epoch_of(path, metadata),
     )
 
 
@@ -189,6 +247,39 @@ def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
             return {record.name: dict(record.metadata) for record in reader.iter_metadata()}
         except _DAMAGED as error:
             raise _damaged(path, "reading the metadata", error) from None
+
+
+def read_attachments(path: str | Path) -> dict[str, TraceAttachment]:
+    """Every attachment of a trace by name, its bytes read whole."""
+    with _open(path) as stream:
+        reader = _reader(stream, path)
+        try:
+            return {
+                record.name: TraceAttachment(record.name, record.media_type, bytes(record.data))
+                for record in reader.iter_attachments()
+            }
+        except _DAMAGED as error:
+            raise _damaged(path, "reading the attachments", error) from None
+
+
+def trace_scenario_plan(
+    path: str | Path, metadata: dict[str, dict[str, str]] | None = None
+) -> tuple[Scenario, Plan]:
+    """The scenario and plan a trace was written for, from its metadata records."""
+    if metadata is None:
+        metadata = read_metadata(path)
+    if "scenario" not in metadata or "plan" not in metadata:
+        raise InputError(str(path), "not a dessim trace: no scenario/plan metadata records")
+    try:
+        scenario_text = metadata["scenario"]["yaml"]
+    except KeyError:
+        raise InputError(str(path), "scenario metadata: no scenario YAML") from None
+    scenario = parse_scenario_text(scenario_text, f"{path}: scenario metadata")
+    try:
+        plan_data = json.loads(metadata["plan"]["json"])
+    except (KeyError, ValueError) as error:
+        raise InputError(str(path), f"plan metadata: no plan JSON ({error})") from None
+    return scenario, plan_from_dict(plan_data, f"{path}: plan metadata")
 
 
 def _optional_int(value: Any) -> Any:

@@ -31,10 +31,9 @@ from matplotlib.patches import Circle
 from dessim.errors import InputError, short_repr
 from dessim.events import Event
 from dessim.files import atomic_write
-from dessim.plan import Plan, plan_from_dict
+from dessim.plan import Plan
 from dessim.scenario import Scenario
-from dessim.scenario_file import parse_scenario_text
-from dessim.trace.reader import iter_messages, read_metadata
+from dessim.trace.reader import iter_messages, read_metadata, trace_scenario_plan
 from dessim.trace.replay import Flight, Replay, sampling_period_ns
 from dessim.trace.schema import TOPIC_EVENTS
 
@@ -96,14 +95,7 @@ def _sampling_period(path: str | Path, run: dict[str, str]) -> int:
 def load_trace(path: str | Path) -> TraceData:
     """Read the scenario, plan and events of a dessim trace; replay them as the writer did."""
     metadata = read_metadata(path)
-    if "scenario" not in metadata or "plan" not in metadata:
-        raise InputError(str(path), "not a dessim trace: no scenario/plan metadata records")
-    scenario = parse_scenario_text(metadata["scenario"]["yaml"], f"{path}: scenario metadata")
-    try:
-        plan_data = json.loads(metadata["plan"]["json"])
-    except (KeyError, ValueError) as error:
-        raise InputError(str(path), f"plan metadata: no plan JSON ({error})") from None
-    plan = plan_from_dict(plan_data, f"{path}: plan metadata")
+    scenario, plan = trace_scenario_plan(path, metadata)
     run = metadata.get("run", {})
     period_ns = _sampling_period(path, run)
     events = read_trace_events(path)

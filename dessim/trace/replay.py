@@ -34,7 +34,7 @@ from dessim.events import Event
 from dessim.kinematics import LegProfile, flight_position
 from dessim.scenario import Point3 as Point3D
 from dessim.scenario import Scenario
-from dessim.trace.schema import UAV_STATES, to_nanoseconds
+from dessim.trace.schema import UAV_STATES, clean_energy, to_nanoseconds
 
 #: The carrier's phases while it turns or drives (the phase-start event kinds).
 MOVING_PHASES = frozenset({"turn", "accelerate", "cruise", "decelerate"})
@@ -90,7 +90,11 @@ class UAVTrack:
     ``position`` is the last one computed: at the last sample while the UAV flies,
     the carrier's deck while it is carried or unloaded, the end of its flight after.
     ``heading`` is its frame's +x: the carrier's heading from the unload on, then its
-    flight's ground track (0 for a vertical climb).
+    flight's ground track (0 for a vertical climb). ``energy`` is the fraction of a full
+    battery left, like ``position`` the last one computed: in flight it falls from 1 at
+    the launch at the launch event's ``drain_rate`` (per second, the battery model of
+    :func:`dessim.kinematics.battery_drain_rate`), clamped to [0, 1] and rounded
+    (:func:`dessim.trace.schema.clean_energy`); at the end it is the event's.
     """
 
     uav: int
@@ -104,6 +108,7 @@ class UAVTrack:
     position: Point3D = (0.0, 0.0, 0.0)
     heading: float = 0.0
     energy: float = 1.0
+    drain_rate: float = 0.0
     end_time: float | None = None
 
     @property
@@ -243,6 +248,7 @@ class Replay:
                 track.position = flown_position(
                     track.start, track.target, track.speed, track.launch_time, t
                 )
+                track.energy = clean_energy(1.0 - track.drain_rate * (t - track.launch_time))
                 flying.append(track)
             live.append(track)
         changed: tuple[int, ...] = ()
@@ -334,6 +340,8 @@ class Replay:
             track.stop = int(d["stop"])
             track.launch_time = event.time
             track.speed = float(d["speed"])
+            track.drain_rate = float(d.get("drain_rate", 0.0))
+            track.energy = 1.0
             track.position = track.start
             dx, dy = track.target[0] - track.start[0], track.target[1] - track.start[1]
             track.heading = math.atan2(dy, dx) if (dx or dy) else 0.0
@@ -342,7 +350,7 @@ class Replay:
         elif kind in ("arrival", "depleted"):
             track = self.uavs[uav_index(event.entity)]
             track.position = _xyz(d["position"])
-            track.energy = float(d["energy_left"]) if kind == "arrival" else 0.0
+            track.energy = clean_energy(float(d["energy_left"])) if kind == "arrival" else 0.0
             track.end_time = event.time
             self._set_state(track, "arrived" if kind == "arrival" else "depleted")
             self.active.pop(track.uav, None)

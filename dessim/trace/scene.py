@@ -5,7 +5,8 @@ ground, z up) for the tasks, the plan and the finished flights; in the frame
 ``carrier`` for the carrier's body; in ``uav/N`` for a UAV being unloaded or
 flying. Marker sizes scale with the field (:func:`marker_scale`); colours are
 RGBA in [0, 1]. Poses turn by a heading in radians about +z. Timestamps are
-simulation nanoseconds from the mission start (:mod:`dessim.trace.schema`).
+the simulation's nanoseconds from the mission start plus the fixed epoch
+(:mod:`dessim.trace.schema`).
 
 Used by the trace writer only; the builders here make the messages, the writer
 decides when they are written.
@@ -36,7 +37,7 @@ from google.protobuf.timestamp_pb2 import Timestamp
 from dessim.plan import Stop
 from dessim.scenario import Point3 as Point3D
 from dessim.scenario import Scenario
-from dessim.trace.schema import CARRIER_FRAME, WORLD, uav_frame
+from dessim.trace.schema import CARRIER_FRAME, WORLD, log_time_ns, uav_frame
 
 # --- colours (RGBA in [0, 1]) ----------------------------------------------------------------
 
@@ -53,7 +54,8 @@ DEPLETED = Color(r=0.95, g=0.1, b=0.1, a=1.0)
 
 
 def stamp(ns: int) -> Timestamp:
-    """A protobuf timestamp of ``ns`` nanoseconds from the mission start."""
+    """The protobuf timestamp of ``ns`` nanoseconds after the mission start (epoch added)."""
+    ns = log_time_ns(ns)
     return Timestamp(seconds=ns // 1_000_000_000, nanos=ns % 1_000_000_000)
 
 
@@ -203,7 +205,10 @@ def carrier_scene(aboard: int, scale: float, ns: int) -> SceneUpdate:
 
 
 def uav_body(uav: int, task: int, state: str, scale: float) -> SceneEntity:
-    """A UAV's marker in its own frame: orange while unloaded, cyan in flight (no timestamp)."""
+    """A UAV's marker in its own frame: orange while unloaded, cyan and labelled in flight.
+
+    No timestamp (the writer stamps a copy).
+    """
     s = scale
     colour = FLYING if state == "flying" else UNLOADING
     frame = uav_frame(uav)
@@ -211,6 +216,9 @@ def uav_body(uav: int, task: int, state: str, scale: float) -> SceneEntity:
     body.cubes.append(
         CubePrimitive(pose=IDENTITY, size=Vector3(x=0.6 * s, y=0.6 * s, z=0.2 * s), color=colour)
     )
+    if state != "flying":
+        # on the deck: the carrier's label says how many are aboard (no overlapping labels)
+        return body
     body.texts.append(
         TextPrimitive(
             pose=pose(0.0, 0.0, 0.6 * s),

@@ -1,9 +1,12 @@
 """What a dessim trace holds: topic names, frames, the time epoch and the ``dessim.*`` schemas.
 
 Positions are metres in the fixed frame ``world`` (x, y on the ground, z up);
-headings radians. The epoch is the mission start: a message's log time,
-publish time and header timestamp are all the simulation time in integer
-nanoseconds, ``round(t · 1e9)`` (:func:`to_nanoseconds`), never wall-clock time.
+headings radians. Times: the simulation works in seconds from the mission
+start, and :func:`to_nanoseconds` turns them into integer nanoseconds
+``round(t · 1e9)``; a message's log time, publish time and header timestamp are
+those nanoseconds plus the fixed epoch :data:`EPOCH_NS` (the mission starts at
+2000-01-01 00:00:00 UTC, so a viewer's UTC time of day reads the time since the
+start; :func:`log_time_ns`), never wall-clock time.
 
 Panels draw Foxglove's well-known protobuf schemas (``foxglove.SceneUpdate``,
 ``foxglove.FrameTransform``, ``foxglove.Log``); plots, state panels and the
@@ -34,8 +37,25 @@ TOPIC_PROGRESS = "/mission/progress"
 TOPIC_LOG = "/log"
 TOPIC_EVENTS = "/events"
 
-#: Written into the MCAP header and the ``run`` metadata record.
-EPOCH = "simulation time: 0 ns = mission start (t = 0 s); log_time = round(t * 1e9)"
+#: The log time of the mission start, t = 0: 2000-01-01T00:00:00Z in ns from the Unix
+#: epoch. A fixed date (never the wall clock), so traces stay byte-identical, and at
+#: midnight UTC, so that a viewer's UTC time of day is the time since the mission start.
+EPOCH_NS = 946_684_800_000_000_000
+EPOCH_ISO = "2000-01-01T00:00:00Z"
+
+#: Written into the ``run`` metadata record (with ``epoch_ns``).
+EPOCH = f"mission start (t = 0 s) = {EPOCH_ISO}; log_time = {EPOCH_NS} + round(t * 1e9) ns"
+
+#: The files a trace embeds as MCAP attachments (besides the metadata records), by name:
+#: the scenario file, the plan file (without its wall-clock stats) and the noise file.
+ATTACHMENT_SCENARIO = "scenario.yaml"
+ATTACHMENT_PLAN = "plan.json"
+ATTACHMENT_NOISE = "noise.yaml"
+ATTACHMENT_MEDIA_TYPES: dict[str, str] = {
+    ATTACHMENT_SCENARIO: "application/yaml",
+    ATTACHMENT_PLAN: "application/json",
+    ATTACHMENT_NOISE: "application/yaml",
+}
 
 #: UAV states, in the order they occur (the state-transitions panel shows them).
 UAV_STATES: tuple[str, ...] = ("carried", "unloading", "flying", "arrived", "depleted")
@@ -52,8 +72,22 @@ def uav_status_topic(uav: int) -> str:
 
 
 def to_nanoseconds(seconds: float) -> int:
-    """Simulation seconds → integer nanoseconds from the mission start (the trace epoch)."""
+    """Simulation seconds → integer nanoseconds from the mission start."""
     return round(seconds * 1e9)
+
+
+def log_time_ns(ns: int) -> int:
+    """The log time (ns from the Unix epoch) of ``ns`` nanoseconds after the mission start."""
+    return EPOCH_NS + ns
+
+
+#: Fraction of a full battery below which energies are rounded (float noise: 2.2e-16 → 0).
+ENERGY_DIGITS = 9
+
+
+def clean_energy(energy: float) -> float:
+    """An energy for the plots: clamped to [0, 1], rounded to :data:`ENERGY_DIGITS` digits."""
+    return min(1.0, max(0.0, round(energy, ENERGY_DIGITS)))
 
 
 # --- the dessim.* protobuf schemas (numeric fields for Plot and state panels) ---------------

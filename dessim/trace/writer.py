@@ -57,8 +57,13 @@ from dessim.trace.replay import (
     uav_index,
 )
 from dessim.trace.schema import (
+    ATTACHMENT_MEDIA_TYPES,
+    ATTACHMENT_NOISE,
+    ATTACHMENT_PLAN,
+    ATTACHMENT_SCENARIO,
     CARRIER_FRAME,
     EPOCH,
+    EPOCH_NS,
     TOPIC_CARRIER_SCENE,
     TOPIC_CARRIER_STATUS,
     TOPIC_DONE_SCENE,
@@ -72,6 +77,7 @@ from dessim.trace.schema import (
     TOPIC_UAV_SCENE,
     UAV_STATES,
     WORLD,
+    log_time_ns,
     message_classes,
     to_nanoseconds,
     uav_frame,
@@ -265,11 +271,12 @@ class TraceWriter:
         channel = self._channels[topic]
         sequence = self._sequence[channel]
         self._sequence[channel] = sequence + 1
+        time = log_time_ns(ns)
         self._mcap.add_message(
             channel_id=channel,
-            log_time=ns,
+            log_time=time,
             data=message.SerializeToString(),
-            publish_time=ns,
+            publish_time=time,
             sequence=sequence,
         )
 
@@ -279,8 +286,24 @@ class TraceWriter:
         scenario_yaml = yaml.safe_dump(
             scenario_to_mapping(self.scenario), sort_keys=False, default_flow_style=None
         )
+        plan = plan_metadata(self.plan, self.prediction)
+        noise_yaml = yaml.safe_dump(noise.to_dict(), sort_keys=True, default_flow_style=None)
         self._mcap.add_metadata("scenario", {"name": self.scenario.name, "yaml": scenario_yaml})
-        self._mcap.add_metadata("plan", plan_metadata(self.plan, self.prediction))
+        self._mcap.add_metadata("plan", plan)
+        # the same files as attachments, so that viewers list them and `dessim trace
+        # extract` gets them back: a trace is a complete, replayable record
+        for name, text in (
+            (ATTACHMENT_SCENARIO, scenario_yaml),
+            (ATTACHMENT_PLAN, plan["json"]),
+            (ATTACHMENT_NOISE, noise_yaml),
+        ):
+            self._mcap.add_attachment(
+                create_time=0,
+                log_time=EPOCH_NS,
+                name=name,
+                media_type=ATTACHMENT_MEDIA_TYPES[name],
+                data=text.encode("utf-8"),
+            )
         self._mcap.add_metadata(
             "run",
             {
@@ -290,6 +313,7 @@ class TraceWriter:
                 "rate_hz": repr(float(rate)),
                 "dessim_version": version,
                 "epoch": EPOCH,
+                "epoch_ns": str(EPOCH_NS),
                 "frame": f"{WORLD}: x, y metres on the ground, z up",
                 **{str(key): str(value) for key, value in run.items()},
             },
@@ -397,9 +421,14 @@ class TraceWriter:
             flights = [(self._start_points[t.uav], t.position) for t in sample.flying]
             paths = scene.flying_paths(stamp, flights, self._scale)
             self._write(TOPIC_PATH_SCENE, SceneUpdate(entities=[paths]), ns)
-        if sample.at_event:
+        if not sample.at_event:
+            # every flying UAV's status at the sampling rate: the battery plots are curves
+            for track in sample.flying:
+                self._write_uav_status(ns, track)
+        else:
             uavs = self._replay.uavs
-            for uav in sample.changed:
+            flying = {track.uav for track in sample.flying}
+            for uav in sorted(flying.union(sample.changed)):
                 self._write_uav_status(ns, uavs[uav])
             if sample.changed:
                 active = self._replay.active

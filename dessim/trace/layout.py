@@ -1,0 +1,398 @@
+"""Foxglove / Lichtblick layouts fitted to one trace: every UAV, the mission's extent, its size.
+
+A layout is the JSON a viewer imports (layouts menu → import from file): a
+``configById`` of panel settings and a ``layout`` mosaic of splits (fractions in
+per cent), plus ``globalVariables``, ``userNodes`` and ``playbackConfig``. This
+module builds one for a mission from what the trace holds (the scenario and
+plan metadata, the number of UAV topics, the file's size and duration):
+
+- a **3D** panel in the fixed frame ``world`` (follow-none), its camera aimed
+  at the centre of the mission's extent (tasks, start and stops; metres) from a
+  distance that frames all of it, and a grid of round spacing (1, 2 or 5 ×
+  10^k m) covering it;
+- **battery plots** of every UAV's ``/uav/N/status.energy`` (fraction of a full
+  battery, 0–1): one Plot panel of all UAVs up to :data:`SERIES_PER_PLOT`, and
+  for more UAVs a Tab panel of Plot panels of :data:`SERIES_PER_PLOT` UAVs each
+  (*groups*: UAVs 0–19, 20–39, …);
+- **state rows** of every UAV's ``/uav/N/status.state`` with the carrier's
+  phase: at most :data:`UAV_ROWS` UAV rows and the carrier row per State
+  Transitions panel, several in a Tab panel when the mission has more UAVs, and
+  the panel's height set so that its rows fit a 1600 × 1000 px window (the
+  panel draws each row 64 px high, plus 30 px for the time axis, and scrolls
+  what does not fit);
+- a plot of the carrier's speed and the progress counts, and the Log panel.
+
+Titles are written under both keys the viewers read: ``foxglovePanelTitle``
+(Foxglove) and ``lichtblickPanelTitle`` (Lichtblick). Transform preloading
+(the 3D panel keeps every ``/tf`` message in memory to seek instantly) is on
+for traces up to :data:`PRELOAD_MAX_BYTES` and off above, where it would
+exhaust the viewer's message cache. The playback speed is the smallest of
+1, 2, 3 and 5 × that plays the mission in about two minutes.
+
+docs/traces.md describes the layout; ``configs/foxglove-layout.json`` is the one
+of the Figure 7 trace.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from dessim.plan import Plan
+from dessim.scenario import Scenario
+from dessim.trace.schema import (
+    TOPIC_CARRIER_SCENE,
+    TOPIC_CARRIER_STATUS,
+    TOPIC_DONE_SCENE,
+    TOPIC_LOG,
+    TOPIC_PATH_SCENE,
+    TOPIC_PROGRESS,
+    TOPIC_RECENT_SCENE,
+    TOPIC_STATIC,
+    TOPIC_TF,
+    TOPIC_UAV_SCENE,
+    WORLD,
+    uav_status_topic,
+)
+
+#: UAVs per battery Plot panel: more go into groups of this many, one Plot per tab.
+SERIES_PER_PLOT = 20
+#: UAV rows per State Transitions panel (plus the carrier's phase row).
+UAV_ROWS = 6
+#: Traces up to this size (bytes) have the 3D panel preload every transform.
+PRELOAD_MAX_BYTES = 256 * 2**20
+#: The window a layout is sized for (px) and the panel heights of the viewer (px).
+WINDOW_HEIGHT = 1000
+_LAYOUT_HEIGHT = WINDOW_HEIGHT - 120  # app bar and playback controls
+_ROW_PX, _AXIS_PX, _PANEL_PX, _TAB_PX = 64, 30, 16, 32
+#: Playback speeds offered, and the playback time aimed at (s).
+_SPEEDS = (1, 2, 3, 5)
+_PLAYBACK_SECONDS = 120.0
+#: Vertical field of view of the camera (degrees) and the margin around the extent.
+_FOVY = 45.0
+_MARGIN = 1.2
+
+_PALETTE = (
+    "#4e98e2",
+    "#f5774d",
+    "#61cbff",
+    "#b1b0ff",
+    "#edcc61",
+    "#f2a7d0",
+    "#2ca02c",
+    "#d62728",
+    "#9467bd",
+    "#8c564b",
+)
+
+_SCENE_TOPICS = (
+    TOPIC_STATIC,
+    TOPIC_CARRIER_SCENE,
+    TOPIC_UAV_SCENE,
+    TOPIC_PATH_SCENE,
+    TOPIC_DONE_SCENE,
+    TOPIC_RECENT_SCENE,
+)
+
+
+def _titled(title: str, config: dict[str, Any]) -> dict[str, Any]:
+    """A panel's settings with its title under the keys Foxglove and Lichtblick read."""
+    return {"foxglovePanelTitle": title, "lichtblickPanelTitle": title, **config}
+
+
+def mission_extent(scenario: Scenario, plan: Plan) -> tuple[float, float, float, float]:
+    """The ground box (x_min, y_min, x_max, y_max) in m of the tasks, the start and the stops."""
+    xs = [scenario.carrier.start[0], *(t[0] for t in scenario.tasks)]
+    ys = [scenario.carrier.start[1], *(t[1] for t in scenario.tasks)]
+    xs += [stop.position[0] for stop in plan.stops]
+    ys += [stop.position[1] for stop in plan.stops]
+    return min(xs), min(ys), max(xs), max(ys)
+
+
+def grid_spacing(span: float) -> float:
+    """A round grid spacing (1, 2 or 5 × 10^k m) giving about 10 cells over ``span`` m."""
+    raw = max(span, 1e-3) / 10.0
+    power = 10.0 ** math.floor(math.log10(raw))
+    for step in (1.0, 2.0, 5.0, 10.0):
+        if raw <= step * power * (1 + 1e-9):
+            return step * power
+    return 10.0 * power  # pragma: no cover (the loop always returns)
+
+
+def _round(value: float) -> float:
+    """A coordinate for the JSON: 6 significant decimals, no -0."""
+    return round(value, 6) + 0.0
+
+
+def three_d_panel(scenario: Scenario, plan: Plan, *, preload: bool, uavs: int) -> dict[str, Any]:
+    """The 3D panel: world frame, camera framing the extent, a grid over it, every scene topic."""
+    x0, y0, x1, y1 = mission_extent(scenario, plan)
+    cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    span = max(x1 - x0, y1 - y0, 1.0)
+    spacing = grid_spacing(span)
+    divisions = math.ceil(_MARGIN * span / spacing) + 1
+    divisions += divisions % 2  # even: the lines fall on multiples of the spacing
+    distance = _MARGIN * span / (2.0 * math.tan(math.radians(_FOVY) / 2.0))
+    from dessim.trace.scene import marker_scale
+
+    scale = marker_scale(scenario)
+    return _titled(
+        "Mission (world frame, m)",
+        {
+            "cameraState": {
+                "perspective": True,
+                "distance": _round(distance),
+                "phi": 35,
+                "thetaOffset": 0,
+                "targetOffset": [_round(cx), _round(cy), 0],
+                "target": [0, 0, 0],
+                "targetOrientation": [0, 0, 0, 1],
+                "fovy": _FOVY,
+                "near": _round(max(0.01, distance / 1000.0)),
+                "far": _round(max(5000.0, 20.0 * distance)),
+            },
+            "followMode": "follow-none",
+            "followTf": WORLD,
+            "scene": {
+                "enableStats": False,
+                "transforms": {
+                    "showLabel": uavs <= SERIES_PER_PLOT,
+                    "editable": False,
+                    "enablePreloading": preload,
+                    "axisScale": _round(scale),
+                    "labelSize": _round(0.6 * scale),
+                },
+            },
+            "transforms": {},
+            "topics": {topic: {"visible": True} for topic in _SCENE_TOPICS},
+            "layers": {
+                "grid-world": {
+                    "visible": True,
+                    "frameLocked": True,
+                    "label": f"Grid (world, {spacing:g} m)",
+                    "instanceId": "grid-world",
+                    "layerId": "foxglove.Grid",
+                    "frameId": WORLD,
+                    "size": _round(divisions * spacing),
+                    "divisions": divisions,
+                    "lineWidth": 1,
+                    "color": "#248eff",
+                    "position": [
+                        _round(round(cx / spacing) * spacing),
+                        _round(round(cy / spacing) * spacing),
+                        0,
+                    ],
+                    "rotation": [0, 0, 0],
+                    "order": 1,
+                }
+            },
+        },
+    )
+
+
+def _series(value: str, label: str, colour: str) -> dict[str, Any]:
+    return {
+        "value": value,
+        "enabled": True,
+        "timestampMethod": "receiveTime",
+        "label": label,
+        "color": colour,
+    }
+
+
+def _plot(title: str, paths: list[dict[str, Any]], *, energy: bool) -> dict[str, Any]:
+    config: dict[str, Any] = {"paths": paths}
+    if energy:
+        config |= {"minYValue": 0, "maxYValue": 1}
+    config |= {
+        "showXAxisLabels": True,
+        "showYAxisLabels": True,
+        "showLegend": True,
+        "legendDisplay": "floating" if len(paths) <= 8 else "left",
+        "showPlotValuesInLegend": True,
+        "isSynced": True,
+        "xAxisVal": "timestamp",
+        "sidebarDimension": 240,
+    }
+    return _titled(title, config)
+
+
+def _groups(count: int, size: int) -> list[range]:
+    return [range(start, min(count, start + size)) for start in range(0, count, size)]
+
+
+def _span(group: range) -> str:
+    return f"UAV {group[0]}" if len(group) == 1 else f"UAVs {group[0]}–{group[-1]}"
+
+
+def battery_plot(group: range) -> dict[str, Any]:
+    """A Plot of the energy left of the UAVs of ``group``."""
+    paths = [
+        _series(f"{uav_status_topic(u)}.energy", f"uav/{u}", _PALETTE[u % len(_PALETTE)])
+        for u in group
+    ]
+    return _plot(f"Energy left, {_span(group)} (fraction of a full battery)", paths, energy=True)
+
+
+def state_panel(group: range) -> dict[str, Any]:
+    """State Transitions rows of the UAVs of ``group`` and the carrier's phase."""
+    paths = [
+        {
+            "value": f"{uav_status_topic(u)}.state",
+            "timestampMethod": "receiveTime",
+            "label": f"uav/{u}",
+        }
+        for u in group
+    ]
+    paths.append(
+        {
+            "value": f"{TOPIC_CARRIER_STATUS}.phase",
+            "timestampMethod": "receiveTime",
+            "label": "carrier",
+        }
+    )
+    return _titled(f"States, {_span(group)} and the carrier", {"paths": paths, "isSynced": True})
+
+
+def _tabbed(
+    config: dict[str, Any], key: str, title: str, panels: Sequence[tuple[str, dict[str, Any]]]
+) -> str:
+    """Put ``panels`` (id, settings) into ``config``: one panel alone, or a Tab panel of them."""
+    for panel_id, settings in panels:
+        config[panel_id] = settings
+    if len(panels) == 1:
+        return panels[0][0]
+    tabs = [
+        {"title": settings["foxglovePanelTitle"].split(", ")[1].split(" (")[0], "layout": panel_id}
+        for panel_id, settings in panels
+    ]
+    tab_id = f"Tab!{key}"
+    config[tab_id] = _titled(title, {"activeTabIdx": 0, "tabs": tabs})
+    return tab_id
+
+
+def playback_speed(duration: float) -> int:
+    """The smallest of 1, 2, 3, 5 × that plays ``duration`` s in about two minutes."""
+    for speed in _SPEEDS:
+        if duration / speed <= _PLAYBACK_SECONDS:
+            return speed
+    return _SPEEDS[-1]
+
+
+def mission_layout(
+    scenario: Scenario, plan: Plan, *, trace_bytes: int = 0, duration: float = 0.0
+) -> dict[str, Any]:
+    """The layout of a trace of ``plan`` on ``scenario`` (``trace_bytes`` long, ``duration`` s)."""
+    uavs = len(plan.task_order)
+    config: dict[str, Any] = {
+        "3D!mission": three_d_panel(
+            scenario, plan, preload=trace_bytes <= PRELOAD_MAX_BYTES, uavs=uavs
+        )
+    }
+    batteries = _tabbed(
+        config,
+        "batteries",
+        "Energy left (fraction of a full battery)",
+        [
+            (f"Plot!batteries{i}", battery_plot(g))
+            for i, g in enumerate(_groups(uavs, SERIES_PER_PLOT))
+        ],
+    )
+    config["Plot!carrier"] = _plot(
+        "Carrier speed (m/s) and UAVs arrived / ran dry",
+        [
+            _series(f"{TOPIC_CARRIER_STATUS}.speed", "carrier speed (m/s)", "#1f4fbf"),
+            _series(f"{TOPIC_PROGRESS}.arrived", "UAVs arrived", "#2ca02c"),
+            _series(f"{TOPIC_PROGRESS}.depleted", "UAVs ran dry", "#d62728"),
+            _series(f"{TOPIC_PROGRESS}.flying", "UAVs flying", "#61cbff"),
+        ],
+        energy=False,
+    )
+    state_groups = _groups(uavs, UAV_ROWS) or [range(0)]
+    states = _tabbed(
+        config,
+        "states",
+        "UAV states and the carrier's phase",
+        [(f"StateTransitions!states{i}", state_panel(g)) for i, g in enumerate(state_groups)],
+    )
+    config["RosOut!log"] = _titled(
+        "Event log", {"searchTerms": [], "minLogLevel": 2, "topicToRender": TOPIC_LOG}
+    )
+    # the state panel tall enough for its rows (in a 1600 × 1000 px window); the rest of
+    # the right column to the battery plot (60 %) and the carrier plot (40 %)
+    rows = max(len(g) for g in state_groups) + 1
+    needed = rows * _ROW_PX + _AXIS_PX + _PANEL_PX + (_TAB_PX if len(state_groups) > 1 else 0)
+    bottom = min(0.8, needed / _LAYOUT_HEIGHT)
+    top, middle = 0.6 * (1.0 - bottom), 0.4 * (1.0 - bottom)
+    return {
+        "configById": config,
+        "globalVariables": {},
+        "userNodes": {},
+        "playbackConfig": {"speed": playback_speed(duration)},
+        "layout": {
+            "direction": "row",
+            "first": {
+                "direction": "column",
+                "first": "3D!mission",
+                "second": "RosOut!log",
+                "splitPercentage": 75,
+            },
+            "second": {
+                "direction": "column",
+                "first": batteries,
+                "second": {
+                    "direction": "column",
+                    "first": "Plot!carrier",
+                    "second": states,
+                    "splitPercentage": round(100.0 * middle / (middle + bottom), 1),
+                },
+                "splitPercentage": round(100.0 * top, 1),
+            },
+            "splitPercentage": 55,
+        },
+    }
+
+
+def layout_text(layout: dict[str, Any]) -> str:
+    """The layout file's text: indented JSON, keys in the order built, a final newline."""
+    return json.dumps(layout, indent=2, ensure_ascii=False) + "\n"
+
+
+def trace_layout(path: str | Path) -> dict[str, Any]:
+    """The layout fitted to the trace at ``path`` (read back with the mcap reader)."""
+    from dessim.errors import InputError
+    from dessim.trace.reader import read_info, trace_scenario_plan
+
+    info = read_info(path)
+    scenario, plan = trace_scenario_plan(path, info.metadata)
+    topics = {c.topic for c in info.channels}
+    missing = [u for u in range(len(plan.task_order)) if uav_status_topic(u) not in topics]
+    if missing:
+        raise InputError(
+            str(path), f"not a dessim trace of its plan: no topic {uav_status_topic(missing[0])}"
+        )
+    if TOPIC_TF not in topics:
+        raise InputError(str(path), f"not a dessim trace: no topic {TOPIC_TF}")
+    size = Path(path).stat().st_size
+    return mission_layout(scenario, plan, trace_bytes=size, duration=info.duration)
+
+
+def layout_path_for(trace: str | Path) -> Path:
+    """Where ``simulate --trace RUN.mcap`` writes the layout: ``RUN.layout.json`` beside it."""
+    trace = Path(trace)
+    stem = trace.name[: -len(".mcap")] if trace.name.endswith(".mcap") else trace.name
+    return trace.with_name(f"{stem}.layout.json")
+
+
+def write_layout(trace: str | Path, output: str | Path | None = None) -> Path:
+    """Write the layout of ``trace`` to ``output`` (default :func:`layout_path_for`)."""
+    from dessim.files import atomic_write
+
+    target = Path(output) if output is not None else layout_path_for(trace)
+    text = layout_text(trace_layout(trace))
+    with atomic_write(target, "w", what="the layout") as stream:
+        stream.write(text)
+    return target
