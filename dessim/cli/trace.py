@@ -116,7 +116,7 @@ def run_extract(args: argparse.Namespace) -> int:
         if out
     ]
     if not wanted:
-        raise InputError("extract", "name at least one of --scenario, --plan, --noise")
+        raise InputError("trace extract", "name at least one of --scenario, --plan, --noise")
     attachments = read_attachments(args.trace)
     for name, out in wanted:
         attachment = attachments.get(name)

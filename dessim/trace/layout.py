@@ -381,7 +381,7 @@ def trace_layout(path: str | Path) -> dict[str, Any]:
 
 
 def layout_path_for(trace: str | Path) -> Path:
-    """Where ``simulate --trace RUN.mcap`` writes the layout: ``RUN.layout.json`` beside it."""
+    """Where the layout of a trace ``RUN.mcap`` goes by default: ``RUN.layout.json`` beside it."""
     trace = Path(trace)
     stem = trace.name[: -len(".mcap")] if trace.name.endswith(".mcap") else trace.name
     return trace.with_name(f"{stem}.layout.json")

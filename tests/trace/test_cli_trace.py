@@ -1,4 +1,6 @@
-"""``dessim trace info | events | render`` and ``simulate --trace``, through ``dessim.cli.main``.
+"""``dessim trace info | events | render | layout | extract`` and ``simulate --trace``.
+
+All through ``dessim.cli.main``, on real trace files.
 
 Bad input exits 2 with one line naming the file or the flag, never a traceback.
 """
@@ -14,6 +16,7 @@ from PIL import Image
 
 from dessim.cli import main
 from dessim.simulation import Outcome
+from tests.golden.regenerate import NOISE
 from tests.helpers import FIG7
 from tests.trace.traces import Read
 
@@ -69,11 +72,15 @@ def _one_line_error(capsys: pytest.CaptureFixture[str]) -> str:
     return lines[0]
 
 
-@pytest.mark.parametrize("command", ["info", "events", "render"])
+@pytest.mark.parametrize("command", ["info", "events", "render", "layout", "extract"])
 def test_bad_trace_files_exit_2(
     command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    extra = ["-o", str(tmp_path / "x.png")] if command == "render" else []
+    extra = {
+        "render": ["-o", str(tmp_path / "x.png")],
+        "layout": ["-o", str(tmp_path / "x.json")],
+        "extract": ["--plan", str(tmp_path / "p.json")],
+    }.get(command, [])
     missing = tmp_path / "missing.mcap"
     assert main(["trace", command, str(missing), *extra]) == 2
     assert "no such file" in _one_line_error(capsys)
@@ -144,3 +151,34 @@ def test_damaged_chunk_exit_2(
         line = _one_line_error(capsys)
         assert line.startswith(f"error: {bad}: damaged MCAP file"), line
         assert "()" not in line
+
+
+def test_attachments_replay_the_trace(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Extract the scenario, plan and noise, simulate again with the seed: the same bytes."""
+    trace = tmp_path / "run.mcap"
+    run = ["--noise", str(NOISE), "--seed", "7"]
+    assert main(["simulate", str(FIG7), "--planner", "tsp", *run, "--trace", str(trace)]) == 0
+    layout = tmp_path / "run.layout.json"
+    assert json.loads(layout.read_text())["configById"]["3D!mission"]
+    assert main(["trace", "info", str(trace)]) == 0
+    out = capsys.readouterr().out
+    assert "attachment scenario.yaml (application/yaml" in out
+    assert "attachment plan.json (application/json" in out
+    assert "attachment noise.yaml (application/yaml" in out
+    assert "2000-01-01 00:00:00 UTC" in out
+    files = {name: tmp_path / name for name in ("s.yaml", "p.json", "n.yaml")}
+    extract = ["--scenario", str(files["s.yaml"]), "--plan", str(files["p.json"])]
+    assert main(["trace", "extract", str(trace), *extract, "--noise", str(files["n.yaml"])]) == 0
+    again = tmp_path / "again.mcap"
+    resimulate = ["simulate", str(files["s.yaml"]), "--plan", str(files["p.json"])]
+    assert (
+        main([*resimulate, "--noise", str(files["n.yaml"]), "--seed", "7", "--trace", str(again)])
+        == 0
+    )
+    assert again.read_bytes() == trace.read_bytes()
+    assert (tmp_path / "again.layout.json").read_text() == layout.read_text()
+    capsys.readouterr()
+    assert main(["trace", "extract", str(trace)]) == 2
+    assert "--scenario" in _one_line_error(capsys)
+    assert main(["trace", "layout", str(trace), "-o", str(tmp_path / "no" / "l.json")]) == 2
+    assert "cannot write the layout" in _one_line_error(capsys)

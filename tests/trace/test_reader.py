@@ -23,6 +23,7 @@ from dessim.trace.reader import (
     read_info,
     read_metadata,
 )
+from dessim.trace.schema import EPOCH_NS
 from tests.trace.traces import Read
 
 
@@ -45,7 +46,7 @@ def test_messages_and_metadata(fig7_trace: tuple[Path, Outcome, Read]) -> None:
     path, _, read = fig7_trace
     tf = list(iter_messages(path, [TOPIC_TF]))
     assert {m.topic for m in tf} == {TOPIC_TF}
-    assert [m.log_time_ns for m in tf] == read.times(TOPIC_TF)
+    assert [m.log_time_ns - EPOCH_NS for m in tf] == read.times(TOPIC_TF)
     assert all(m.schema == "foxglove.FrameTransforms" for m in tf)
     # each read decodes with classes of its own: compare the bytes
     assert [m.message.SerializeToString() for m in tf] == [

@@ -6,10 +6,10 @@ Every trace here is a real file, read back whole with the mcap reader
 
 from __future__ import annotations
 
+import itertools
 import json
 import tempfile
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
@@ -36,9 +36,9 @@ from dessim.trace import (
     uav_status_topic,
 )
 from dessim.trace.reader import read_events, read_info
+from dessim.trace.schema import EPOCH_NS
 from dessim.trace.writer import plan_metadata
 from planners import make_plan
-from tests.helpers import SCENARIOS
 from tests.trace.traces import Read, endurance_failure, read_all, stamp_ns, write
 
 
@@ -73,7 +73,8 @@ def test_times_are_simulation_nanoseconds_and_span_the_mission(
     assert min(every) == 0
     assert max(every) == to_nanoseconds(outcome.makespan)
     info = read_info(fig7_trace[0])
-    assert (info.start_ns, info.end_ns) == (0, to_nanoseconds(outcome.makespan))
+    assert (info.start_ns, info.epoch_ns) == (EPOCH_NS, EPOCH_NS)
+    assert (info.start, info.end) == (0.0, to_nanoseconds(outcome.makespan) / 1e9)
 
 
 def test_every_event_and_every_uav_appears(fig7_trace: tuple[Path, Outcome, Read]) -> None:
@@ -95,10 +96,15 @@ def test_every_event_and_every_uav_appears(fig7_trace: tuple[Path, Outcome, Read
     assert frames == {"carrier"} | {f"uav/{u.uav}" for u in outcome.uavs}
     for uav in outcome.uavs:
         states = [m.state for _, _, m in read.messages[uav_status_topic(uav.uav)]]
-        assert states == ["carried", "unloading", "flying", "arrived"]
+        assert [s for s, _ in itertools.groupby(states)] == [
+            "carried",
+            "unloading",
+            "flying",
+            "arrived",
+        ]
         final = read.messages[uav_status_topic(uav.uav)][-1]
         assert final[0] == to_nanoseconds(uav.arrival or 0.0)
-        assert final[2].energy == pytest.approx(uav.energy_left, abs=1e-12)
+        assert final[2].energy == pytest.approx(uav.energy_left, abs=1e-9)
     events = read_events(path)
     assert len(events) == len(outcome.events)
     assert list(events["kind"]) == [e.kind for e in outcome.events]
@@ -244,41 +250,6 @@ def test_finished_flights_survive_a_seek(tmp_path: Path) -> None:
     assert states == set(UAV_STATES) - {"depleted"}
 
 
-def _panel_ids(node: Any) -> list[str]:
-    if isinstance(node, str):
-        return [node]
-    return _panel_ids(node["first"]) + _panel_ids(node["second"])
-
-
-def test_layout_names_the_topics_a_trace_has(fig7_trace: tuple[Path, Outcome, Read]) -> None:
-    """configs/foxglove-layout.json: every panel configured, every path on a written topic."""
-    layout = json.loads((SCENARIOS.parents[1] / "configs" / "foxglove-layout.json").read_text())
-    assert set(layout) >= {"configById", "layout", "globalVariables", "userNodes"}
-    panels = _panel_ids(layout["layout"])
-    assert sorted(panels) == sorted(layout["configById"])
-    kinds = sorted(panel.split("!")[0] for panel in panels)
-    assert kinds == ["3D", "Plot", "Plot", "RosOut", "StateTransitions"]
-    path, _, read = fig7_trace
-    config = layout["configById"]
-    three_d = config["3D!mission"]
-    assert three_d["followTf"] == "carrier"
-    scenes = {c.topic for c in read_info(path).channels if c.schema == "foxglove.SceneUpdate"}
-    assert set(three_d["topics"]) == scenes
-    assert config["RosOut!log"]["topicToRender"] == TOPIC_LOG
-    paths = [
-        path["value"]
-        for panel, settings in config.items()
-        if panel.startswith(("Plot", "StateTransitions"))
-        for path in settings["paths"]
-    ]
-    assert any(path.endswith(".energy") for path in paths)
-    assert "/carrier/status.speed" in paths and "/uav/0/status.state" in paths
-    for value in paths:
-        topic, field = value.split(".")
-        assert topic in read.messages, value
-        assert field in read.messages[topic][0][2].DESCRIPTOR.fields_by_name, value
-
-
 @settings(max_examples=12, deadline=None)
 @given(
     tasks=st.integers(min_value=1, max_value=7),
@@ -310,7 +281,7 @@ def test_any_mission_is_traced_whole(
     for uav in outcome.uavs:
         final = read.messages[uav_status_topic(uav.uav)][-1][2]
         assert final.state == ("arrived" if uav.arrival is not None else "depleted")
-        assert final.energy == pytest.approx(uav.energy_left, abs=1e-12)
+        assert final.energy == pytest.approx(uav.energy_left, abs=1e-9)
 
 
 def test_plan_metadata_is_the_plan_file_without_stats(fig7_nearest: tuple[Scenario, Plan]) -> None:

@@ -21,13 +21,18 @@ from dessim.scenario import Scenario
 from dessim.scenario_file import load_scenario
 from dessim.simulation import Outcome, simulate
 from dessim.trace import TraceWriter
+from dessim.trace.schema import EPOCH_NS
 from planners import make_plan
 from tests.helpers import FIG7
 
 
 @dataclasses.dataclass
 class Read:
-    """Every message of a trace, decoded, grouped by topic: (log ns, publish ns, message)."""
+    """Every message of a trace, decoded, grouped by topic: (log ns, publish ns, message).
+
+    Times are ns from the mission start: the trace's log times less its epoch
+    (``EPOCH_NS``, checked to be the ``run`` metadata's ``epoch_ns``).
+    """
 
     schemas: dict[str, str]
     messages: dict[str, list[tuple[int, int, Any]]]
@@ -48,8 +53,11 @@ def read_all(path: Path) -> Read:
             assert schema is not None and schema.encoding == "protobuf"
             assert decoded.DESCRIPTOR.full_name == schema.name
             schemas[channel.topic] = schema.name
-            messages[channel.topic].append((message.log_time, message.publish_time, decoded))
+            messages[channel.topic].append(
+                (message.log_time - EPOCH_NS, message.publish_time - EPOCH_NS, decoded)
+            )
         metadata = {record.name: dict(record.metadata) for record in reader.iter_metadata()}
+        assert metadata["run"]["epoch_ns"] == str(EPOCH_NS)
         library = reader.get_header().library
     return Read(schemas, dict(messages), metadata, library)
 
@@ -84,5 +92,5 @@ def endurance_failure() -> tuple[Scenario, Plan, NoiseSpec]:
 
 
 def stamp_ns(message: Any) -> int:
-    """A message's header timestamp in ns."""
-    return int(message.timestamp.seconds) * 1_000_000_000 + int(message.timestamp.nanos)
+    """A message's header timestamp in ns from the mission start (the epoch taken off)."""
+    return int(message.timestamp.seconds) * 1_000_000_000 + int(message.timestamp.nanos) - EPOCH_NS

@@ -1,0 +1,225 @@
+"""Layouts fitted to a trace, and what the viewer showed: status curves, clamped energy, epoch.
+
+Every layout is generated from a real trace written through the SimPy model and
+read back with the mcap reader; every series it names is checked against the
+topics and fields that trace holds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import json
+import math
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from dessim.generate import random_scenario
+from dessim.simulation import Outcome
+from dessim.trace import TOPIC_EVENTS, uav_status_topic
+from dessim.trace.layout import (
+    SERIES_PER_PLOT,
+    UAV_ROWS,
+    grid_spacing,
+    layout_text,
+    mission_extent,
+    trace_layout,
+)
+from dessim.trace.schema import EPOCH_NS, clean_energy
+from planners import make_plan
+from tests.helpers import FIG7
+from tests.trace.traces import Read, read_all, write
+
+CONFIG = FIG7.parents[2] / "configs" / "foxglove-layout.json"
+
+
+def _panels(node: Any, config: dict[str, Any]) -> list[str]:
+    """Every panel id the mosaic shows, tabs opened."""
+    if isinstance(node, str):
+        if node.startswith("Tab!"):
+            return [node] + [
+                p for tab in config[node]["tabs"] for p in _panels(tab["layout"], config)
+            ]
+        return [node]
+    return _panels(node["first"], config) + _panels(node["second"], config)
+
+
+def _series(layout: dict[str, Any]) -> list[str]:
+    return [
+        path["value"]
+        for panel, settings in layout["configById"].items()
+        if panel.startswith(("Plot", "StateTransitions"))
+        for path in settings["paths"]
+    ]
+
+
+def _check_layout(layout: dict[str, Any], read: Read) -> None:
+    """Every panel placed and configured and titled for both viewers; every series traced."""
+    config = layout["configById"]
+    assert sorted(_panels(layout["layout"], config)) == sorted(config)
+    for settings in config.values():
+        assert settings["foxglovePanelTitle"] == settings["lichtblickPanelTitle"] != ""
+        assert "title" not in settings
+    for value in _series(layout):
+        topic, field = value.split(".")
+        assert topic in read.messages, value
+        assert field in read.messages[topic][0][2].DESCRIPTOR.fields_by_name, value
+    three_d = config["3D!mission"]
+    assert (three_d["followMode"], three_d["followTf"]) == ("follow-none", "world")
+    scenes = {t for t in read.messages if t.startswith("/scene/")}  # those with messages
+    assert scenes <= set(three_d["topics"]) and all(
+        t.startswith("/scene/") for t in three_d["topics"]
+    )
+
+
+@pytest.fixture(scope="module")
+def trace25(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Read]:
+    scenario = random_scenario(25, 5)
+    plan = make_plan(scenario, "nearest", {}).plan
+    path = tmp_path_factory.mktemp("trace25") / "run.mcap"
+    write(path, scenario, plan, seed=1, rate=2.0)
+    return path, read_all(path)
+
+
+def test_a_25_uav_layout_names_every_uav(trace25: tuple[Path, Read]) -> None:
+    path, read = trace25
+    layout = trace_layout(path)
+    _check_layout(layout, read)
+    series = _series(layout)
+    for uav in range(25):
+        assert series.count(f"{uav_status_topic(uav)}.energy") == 1
+        # the state rows: once each, with the carrier's phase in every group
+        assert series.count(f"{uav_status_topic(uav)}.state") == 1
+    config = layout["configById"]
+    # more than SERIES_PER_PLOT UAVs: battery plots in groups, one tab each
+    plots = [p for p in config if p.startswith("Plot!batteries")]
+    assert len(plots) == math.ceil(25 / SERIES_PER_PLOT)
+    assert [t["layout"] for t in config["Tab!batteries"]["tabs"]] == plots
+    assert [t["title"] for t in config["Tab!batteries"]["tabs"]] == ["UAVs 0–19", "UAVs 20–24"]
+    states = [p for p in config if p.startswith("StateTransitions!")]
+    assert len(states) == math.ceil(25 / UAV_ROWS)
+    assert all(len(config[p]["paths"]) <= UAV_ROWS + 1 for p in states)
+    assert series.count("/carrier/status.phase") == len(states)
+
+
+def test_the_figure_7_example_is_the_generators(
+    fig7_trace: tuple[Path, Outcome, Read],
+) -> None:
+    """configs/foxglove-layout.json is the generated layout of the Figure 7 trace (nearest)."""
+    path, _, read = fig7_trace
+    layout = trace_layout(path)
+    assert CONFIG.read_text() == layout_text(layout)
+    _check_layout(layout, read)
+    config = layout["configById"]
+    # six UAVs: one plot and one state panel, tall enough for its 7 rows at 1000 px
+    assert [p for p in config if p.startswith(("Plot!b", "StateTransitions"))] == [
+        "Plot!batteries0",
+        "StateTransitions!states0",
+    ]
+    assert len(config["StateTransitions!states0"]["paths"]) == 7
+    right = layout["layout"]["second"]
+    states_share = (1 - right["splitPercentage"] / 100) * (
+        1 - right["second"]["splitPercentage"] / 100
+    )
+    assert states_share * 880 >= 7 * 64 + 30
+    assert config["3D!mission"]["scene"]["transforms"]["enablePreloading"] is True
+
+
+def test_layout_is_fitted_to_the_extent(tmp_path: Path) -> None:
+    """A field far from the origin: the camera aims at its centre, the grid covers it."""
+    base = random_scenario(8, 2, size=400.0)
+    tasks = tuple((x + 5000.0, y - 3000.0, z) for x, y, z in base.tasks)
+    carrier = dataclasses.replace(
+        base.carrier, start=(base.carrier.start[0] + 5000.0, base.carrier.start[1] - 3000.0)
+    )
+    scenario = dataclasses.replace(base, tasks=tasks, carrier=carrier)
+    plan = make_plan(scenario, "nearest", {}).plan
+    path = tmp_path / "far.mcap"
+    write(path, scenario, plan, rate=1.0)
+    layout = trace_layout(path)
+    three_d = layout["configById"]["3D!mission"]
+    x0, y0, x1, y1 = mission_extent(scenario, plan)
+    assert all(x0 <= t[0] <= x1 and y0 <= t[1] <= y1 for t in scenario.tasks)
+    camera = three_d["cameraState"]
+    cx, cy, _ = camera["targetOffset"]
+    assert (cx, cy) == pytest.approx((0.5 * (x0 + x1), 0.5 * (y0 + y1)), abs=1e-5)
+    # the whole extent is in the vertical field of view at the camera's distance
+    seen = 2 * camera["distance"] * math.tan(math.radians(camera["fovy"]) / 2)
+    assert seen >= max(x1 - x0, y1 - y0)
+    assert camera["far"] > camera["distance"] > camera["near"] > 0
+    grid = three_d["layers"]["grid-world"]
+    gx, gy, _ = grid["position"]
+    half = grid["size"] / 2
+    assert gx - half <= x0 and x1 <= gx + half and gy - half <= y0 and y1 <= gy + half
+    spacing = grid["size"] / grid["divisions"]
+    assert spacing == grid_spacing(max(x1 - x0, y1 - y0))
+    assert 5 <= grid["divisions"] <= 30
+
+
+@given(st.floats(min_value=1e-3, max_value=1e7))
+def test_grid_spacing_is_round(span: float) -> None:
+    spacing = grid_spacing(span)
+    mantissa = spacing / 10 ** math.floor(math.log10(spacing) + 1e-9)
+    assert round(mantissa, 6) in (1.0, 2.0, 5.0)
+    assert span / 10 <= spacing * (1 + 1e-9) and spacing < span / 2
+
+
+# --- what the viewer showed ----------------------------------------------------------------
+
+
+def test_flying_status_at_the_sampling_rate(fig7_trace: tuple[Path, Outcome, Read]) -> None:
+    """Energy is a curve: every 0.1 s in flight, falling at the launch's drain rate."""
+    _, outcome, read = fig7_trace
+    launches = {e.entity: e for _, _, e in read.messages[TOPIC_EVENTS] if e.kind == "launch"}
+    for uav in outcome.uavs:
+        rows = read.messages[uav_status_topic(uav.uav)]
+        flying = [(log, m.energy) for log, _, m in rows if m.state == "flying"]
+        launch = json.loads(launches[f"uav/{uav.uav}"].data_json)
+        flight = (uav.arrival or 0.0) - uav.launch
+        assert len(flying) >= math.floor(flight * 10)
+        gaps = [b - a for (a, _), (b, _) in itertools.pairwise(flying)]
+        assert max(gaps) <= 100_000_000
+        energies = [energy for _, energy in flying]
+        assert energies == sorted(energies, reverse=True) and energies[0] == 1.0
+        for log, energy in flying:
+            drained = 1.0 - launch["drain_rate"] * (log / 1e9 - uav.launch)
+            assert energy == pytest.approx(drained, abs=1e-9)
+
+
+def test_energies_are_clamped_and_clean(fig7_trace: tuple[Path, Outcome, Read]) -> None:
+    """Figure 7's flights use the whole range: the model's 2.2e-16 left is traced as 0."""
+    _, outcome, read = fig7_trace
+    assert any(0 < uav.energy_left < 1e-12 for uav in outcome.uavs)  # float noise in the model
+    for uav in outcome.uavs:
+        energies = [m.energy for _, _, m in read.messages[uav_status_topic(uav.uav)]]
+        assert all(0.0 <= e <= 1.0 and e == round(e, 9) for e in energies)
+        assert energies[-1] == clean_energy(uav.energy_left)
+        if uav.energy_left < 1e-9:
+            assert energies[-1] == 0.0
+
+
+@given(st.floats(allow_nan=False))
+def test_clean_energy(energy: float) -> None:
+    cleaned = clean_energy(energy)
+    assert 0.0 <= cleaned <= 1.0 and math.copysign(1.0, cleaned) == 1.0
+    assert abs(cleaned - min(1.0, max(0.0, energy))) <= 5e-10
+
+
+def test_fixed_epoch(fig7_trace: tuple[Path, Outcome, Read]) -> None:
+    """The mission starts at 2000-01-01 00:00:00 UTC: a viewer's UTC clock reads t."""
+    _, outcome, read = fig7_trace
+    assert datetime.fromtimestamp(EPOCH_NS / 1e9, tz=UTC) == datetime(2000, 1, 1, tzinfo=UTC)
+    assert read.metadata["run"]["epoch_ns"] == str(EPOCH_NS)
+    # read_all takes the epoch off: the first message is at t = 0, the last at the makespan
+    first = min(min(read.times(t)) for t in read.messages)
+    last = max(max(read.times(t)) for t in read.messages)
+    assert (first, last) == (0, round(outcome.makespan * 1e9))
+    events = [m for _, _, m in read.messages[TOPIC_EVENTS]]
+    assert [log for log, _, _ in read.messages[TOPIC_EVENTS]] == [
+        round(e.time * 1e9) for e in events
+    ]
