@@ -2,10 +2,11 @@
 
 Runs, in this order and side by side on this machine: plan quality, planning
 time against m, SimPy simulation cost and profile, the batch engine against
-SimPy, study throughput, and the start-up time of ``dessim --help``. Every
-table of the document is generated from this run's measurements. Other scripts
-in ``benchmarks/`` (paper_fig7.py, trace_speed.py, …) belong to other issues and
-are not run here.
+SimPy, study throughput, traces at scale, and the start-up time of ``dessim
+--help``. Every table of the document is generated from this run's
+measurements. Other scripts in ``benchmarks/`` (paper_fig7.py, …) belong to
+other issues and are not run here (``trace_speed.py`` also writes its own
+1,000-task table into docs/traces.md when run alone).
 
 Usage: ``python -m benchmarks [--quick] [--only NAME ...] [--out PATH]``.
 """
@@ -33,6 +34,7 @@ BENCHMARKS: tuple[str, ...] = (
     "benchmarks.batch_speed",
     "benchmarks.collect_cost",
     "benchmarks.study_throughput",
+    "benchmarks.trace_speed",
     "benchmarks.startup",
 )
 DEFAULT_OUT = ROOT / "docs" / "benchmarks.md"

@@ -1,13 +1,21 @@
-"""How long writing an MCAP trace of a 1,000-task mission takes (the goal: a few seconds).
+"""How long writing an MCAP trace takes, and how its size grows with the mission.
 
-The mission is ``dessim.generate.random_scenario(1000, seed)`` planned with the
-``tsp`` planner (when registered) and with ``nearest``; the trace is written at
-the default 10 Hz. Each figure is the best of ``--repeats`` runs of
-simulate-with-trace, next to the bare simulation, so the trace's own cost is
-the difference. The table goes into docs/traces.md between the
-``trace-speed`` markers.
+Two measurements:
 
-Usage: ``python -m benchmarks.trace_speed [--repeats N] [--seed S] [--no-doc] [--profile]``.
+- **Traces at scale** (issue 13, goal 7; a section of ``make bench``, :func:`run`):
+  ``random_scenario(m, 0, size=10·√m)`` (constant density) planned by ``tsp``,
+  traced at the default 10 Hz for m = 1,000, 3,000 and 10,000 (100, 200, 400
+  with ``--quick``). Per m: the CPU time of simulate-with-trace (process time,
+  robust to the machine's other load) and its wall time, messages, file size, and
+  the exponents k of size ∝ m^k and time ∝ m^k fitted over the sizes. Goals: the
+  10,000-task trace writes in under 30 s of CPU, and k(size) ≤ 1.3.
+- **The 1,000-task table of docs/traces.md** (``python -m benchmarks.trace_speed``):
+  ``random_scenario(1000, seed)`` planned with ``tsp`` and ``nearest``, the best of
+  ``--repeats`` runs of simulate-with-trace next to the bare simulation, so the
+  trace's own cost is the difference; written between the ``trace-speed`` markers.
+
+Usage: ``python -m benchmarks.trace_speed [--repeats N] [--seed S] [--no-doc] [--profile]``,
+``python -m benchmarks --only trace_speed [--quick]``.
 """
 
 from __future__ import annotations
@@ -15,6 +23,7 @@ from __future__ import annotations
 import argparse
 import cProfile
 import io
+import math
 import os
 import pstats
 import tempfile
@@ -22,7 +31,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from benchmarks.common import rewrite_region
+from benchmarks.common import Config, Goal, Section, growth_exponent, rewrite_region, table
 from dessim.generate import random_scenario
 from dessim.noise import NO_NOISE
 from dessim.simulation import simulate
@@ -102,6 +111,104 @@ def render_table(rows: list[list[str]], seed: int, repeats: int) -> str:
     ]
     lines += ["| " + " | ".join(row) + " |" for row in rows]
     return "\n".join(lines)
+
+
+#: Mission sizes of the scale section, and the goal (issue 13, goal 7).
+SCALE_SIZES = (1000, 3000, 10_000)
+QUICK_SCALE_SIZES = (100, 200, 400)
+GOAL_TASKS = 10_000
+GOAL_SECONDS = 30.0
+GOAL_SIZE_EXPONENT = 1.3
+
+
+def traced_mission(m: int, directory: Path) -> dict[str, float]:
+    """Simulate-with-trace of the m-task constant-density mission: times, messages, bytes."""
+    scenario = random_scenario(m, 0, size=10.0 * math.sqrt(m))
+    result = make_plan(scenario, "tsp" if "tsp" in registry() else "nearest", {})
+    plan = result.plan
+    path = directory / f"scale-{m}.mcap"
+    started, cpu = time.perf_counter(), time.process_time()
+    writer = TraceWriter(path, scenario, plan, seed=0, noise=NO_NOISE, prediction=result.prediction)
+    outcome = simulate(scenario, plan, None, [writer.observe])
+    writer.close(outcome)
+    cpu, wall = time.process_time() - cpu, time.perf_counter() - started
+    started = time.process_time()
+    simulate(scenario, plan)
+    bare = time.process_time() - started
+    info = read_info(path)
+    size = path.stat().st_size
+    status = sum(c.messages for c in info.channels if c.topic.startswith("/uav/"))
+    path.unlink()
+    return {
+        "m": m,
+        "stops": len(plan.stops),
+        "makespan": outcome.makespan,
+        "cpu": cpu,
+        "wall": wall,
+        "bare": bare,
+        "messages": info.message_count,
+        "status": status,
+        "bytes": size,
+    }
+
+
+def run(config: Config) -> Section:
+    """The "Traces at scale" section of ``make bench`` (issue 13, goal 7)."""
+    sizes = QUICK_SCALE_SIZES if config.quick else SCALE_SIZES
+    with tempfile.TemporaryDirectory() as directory:
+        rows = [traced_mission(m, Path(directory)) for m in sizes]
+    ms = [r["m"] for r in rows]
+    size_k = growth_exponent(ms, [r["bytes"] for r in rows])
+    time_k = growth_exponent(ms, [r["cpu"] for r in rows])
+    body = table(
+        [
+            "m",
+            "stops",
+            "makespan (s)",
+            "trace CPU (s)",
+            "wall (s)",
+            "bare simulate CPU (s)",
+            "messages",
+            "of them UAV status",
+            "file (MiB)",
+        ],
+        [
+            [
+                int(r["m"]),
+                int(r["stops"]),
+                r["makespan"],
+                r["cpu"],
+                r["wall"],
+                r["bare"],
+                int(r["messages"]),
+                int(r["status"]),
+                r["bytes"] / 2**20,
+            ]
+            for r in rows
+        ],
+    )
+    body = (
+        "`random_scenario(m, 0, size=10·√m)` planned by `tsp`, traced at 10 Hz "
+        "(`benchmarks/trace_speed.py`); CPU is the process time of simulate-with-trace. "
+        f"Fitted growth: size ∝ m^{size_k:.2f}, CPU time ∝ m^{time_k:.2f}.\n\n" + body
+    )
+    last = rows[-1]
+    goals = [
+        Goal(
+            f"a {GOAL_TASKS:,}-task trace writes fast",
+            f"< {GOAL_SECONDS:g} s",
+            f"{last['cpu']:.1f} s CPU at m = {int(last['m']):,}",
+            int(last["m"]) == GOAL_TASKS and last["cpu"] < GOAL_SECONDS,
+            "" if int(last["m"]) == GOAL_TASKS else "quick run: not measured at the goal's m",
+        ),
+        Goal(
+            "trace size grows slowly",
+            f"≤ m^{GOAL_SIZE_EXPONENT:g}",
+            f"m^{size_k:.2f}",
+            size_k <= GOAL_SIZE_EXPONENT,
+        ),
+    ]
+    return Section("Traces at scale", body, goals=goals)
 
 
 def main() -> None:

@@ -264,8 +264,13 @@ class TraceWriter:
             (TOPIC_EVENTS, self._event_message),
         ):
             self._channel(topic, message_class)
-        for track in self._replay.uavs:
+        self._status_channels = [
             self._channel(uav_status_topic(track.uav), self._uav_status)
+            for track in self._replay.uavs
+        ]
+        self._status = [
+            self._uav_status(uav=track.uav, task=track.task) for track in self._replay.uavs
+        ]
 
     def _write(self, topic: str, message: Any, ns: int) -> None:
         channel = self._channels[topic]
@@ -326,22 +331,24 @@ class TraceWriter:
         self._write(TOPIC_CARRIER_SCENE, scene.carrier_scene(aboard, self._scale, ns), ns)
 
     def _write_uav_status(self, ns: int, track: UAVTrack) -> None:
-        x, y, z = track.position
-        self._write(
-            uav_status_topic(track.uav),
-            self._uav_status(
-                timestamp=scene.stamp(ns),
-                uav=track.uav,
-                task=track.task,
-                state=track.state,
-                state_code=UAV_STATES.index(track.state),
-                energy=track.energy,
-                x=x,
-                y=y,
-                z=z,
-            ),
-            ns,
-        )
+        """The UAV's status now: one message object per UAV, updated and serialised.
+
+        The most frequent message of a trace (every flying UAV at every sample), so it
+        skips the generic path: the same bytes as a message built afresh.
+        """
+        message = self._status[track.uav]
+        if message.state != track.state:
+            message.state = track.state
+            message.state_code = UAV_STATES.index(track.state)
+        time = log_time_ns(ns)
+        stamp = message.timestamp
+        stamp.seconds, stamp.nanos = divmod(time, 1_000_000_000)
+        message.energy = track.energy
+        message.x, message.y, message.z = track.position
+        channel = self._status_channels[track.uav]
+        sequence = self._sequence[channel]
+        self._sequence[channel] = sequence + 1
+        self._mcap.add_message(channel, time, message.SerializeToString(), time, sequence)
 
     def _body(self, track: UAVTrack) -> SceneEntity:
         """The UAV's marker in its own frame, for its current state (built once per state)."""
