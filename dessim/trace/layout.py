@@ -20,7 +20,9 @@ plan metadata, the number of UAV topics, the file's size and duration):
   the panel's height set so that its rows fit a 1600 × 1000 px window (the
   panel draws each row 64 px high, plus 30 px for the time axis, and scrolls
   what does not fit);
-- a plot of the carrier's speed and the progress counts, and the Log panel.
+- a plot of the carrier's speed and the progress counts (a collect mission:
+  UAVs stowed, lost, flying out and waiting to land, the landing queue), and the
+  Log panel.
 
 Titles are written under both keys the viewers read: ``foxglovePanelTitle``
 (Foxglove) and ``lichtblickPanelTitle`` (Lichtblick). Transform preloading
@@ -301,16 +303,23 @@ def mission_layout(
             for i, g in enumerate(_groups(uavs, SERIES_PER_PLOT))
         ],
     )
-    config["Plot!carrier"] = _plot(
-        "Carrier speed (m/s) and UAVs arrived / ran dry",
-        [
-            _series(f"{TOPIC_CARRIER_STATUS}.speed", "carrier speed (m/s)", "#1f4fbf"),
+    progress = [_series(f"{TOPIC_CARRIER_STATUS}.speed", "carrier speed (m/s)", "#1f4fbf")]
+    if scenario.mission == "collect":
+        title = "Carrier speed (m/s), UAVs stowed / lost / waiting to land"
+        progress += [
+            _series(f"{TOPIC_PROGRESS}.stowed", "UAVs stowed", "#2ca02c"),
+            _series(f"{TOPIC_PROGRESS}.lost", "UAVs lost", "#d62728"),
+            _series(f"{TOPIC_PROGRESS}.waiting", "landing queue", "#9467bd"),
+            _series(f"{TOPIC_PROGRESS}.flying", "UAVs flying out", "#61cbff"),
+        ]
+    else:
+        title = "Carrier speed (m/s) and UAVs arrived / ran dry"
+        progress += [
             _series(f"{TOPIC_PROGRESS}.arrived", "UAVs arrived", "#2ca02c"),
             _series(f"{TOPIC_PROGRESS}.depleted", "UAVs ran dry", "#d62728"),
             _series(f"{TOPIC_PROGRESS}.flying", "UAVs flying", "#61cbff"),
-        ],
-        energy=False,
-    )
+        ]
+    config["Plot!carrier"] = _plot(title, progress, energy=False)
     state_groups = _groups(uavs, UAV_ROWS) or [range(0)]
     states = _tabbed(
         config,

@@ -45,6 +45,7 @@ RENDER_SUFFIXES = (".png", ".gif")
 _ARRIVED = "#2ca02c"
 _DEPLETED = "#d62728"
 _FLYING = "#17becf"
+_RETURN = "#9467bd"  # a collect UAV's flight back to its recovery stop
 _CARRIER = "#1f4fbf"
 _PLAN = "#b8a000"
 _STOP = "#ff7f0e"
@@ -172,8 +173,17 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
         finished = flight.end_time is not None and flight.end_time <= now
         final = flight.end if finished else None
         end = final if final is not None else flight.position_at(now)
-        segments.append(((flight.start[0], flight.start[1]), (end[0], end[1])))
-        segment_colours.append((_ARRIVED if flight.arrived else _DEPLETED) if finished else _FLYING)
+        start = flight.start
+        back = flight.return_start is not None and flight.return_start <= now
+        if back and flight.served is not None:
+            # a collect flight on its way back: the flight out (done) and the return leg
+            served = flight.served
+            segments.append(((start[0], start[1]), (served[0], served[1])))
+            segment_colours.append(_ARRIVED)
+            start = served
+        colour = (_ARRIVED if flight.arrived else _DEPLETED) if finished else _FLYING
+        segments.append(((start[0], start[1]), (end[0], end[1])))
+        segment_colours.append(_RETURN if back and colour != _DEPLETED else colour)
         if finished and not flight.arrived:
             ax.scatter([end[0]], [end[1]], marker="x", s=70, color=_DEPLETED, lw=2, zorder=8)
             ax.annotate(

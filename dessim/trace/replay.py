@@ -31,10 +31,17 @@ from typing import Any
 
 from dessim.errors import InputError
 from dessim.events import Event
-from dessim.kinematics import LegProfile, flight_position
+from dessim.kinematics import LegProfile, flight_back_position, flight_position
 from dessim.scenario import Point3 as Point3D
 from dessim.scenario import Scenario
-from dessim.trace.schema import UAV_STATES, clean_energy, to_nanoseconds
+from dessim.trace.schema import (
+    AIRBORNE_STATES,
+    FINAL_STATES,
+    MOVING_STATES,
+    UAV_STATES,
+    clean_energy,
+    to_nanoseconds,
+)
 
 #: The carrier's phases while it turns or drives (the phase-start event kinds).
 MOVING_PHASES = frozenset({"turn", "accelerate", "cruise", "decelerate"})
@@ -83,6 +90,17 @@ def flown_position(
     return flight_position(start[:2], target, travelled)
 
 
+def flown_back_position(
+    task: Point3D, stop: Point3D, speed: float, start: float, t: float
+) -> Point3D:
+    """Where a collect UAV that left ``task`` at ``start`` s for ``stop`` is at ``t`` s.
+
+    Straight flight down to the stop's ground point at ``speed`` (m/s): the kinematics'
+    ``flight_back_position``.
+    """
+    return flight_back_position(task, stop[:2], speed * (t - start))
+
+
 @dataclass(slots=True)
 class UAVTrack:
     """What the replay knows of one UAV so far (mutable; owned by the :class:`Replay`).
@@ -90,11 +108,16 @@ class UAVTrack:
     ``position`` is the last one computed: at the last sample while the UAV flies,
     the carrier's deck while it is carried or unloaded, the end of its flight after.
     ``heading`` is its frame's +x: the carrier's heading from the unload on, then its
-    flight's ground track (0 for a vertical climb). ``energy`` is the fraction of a full
-    battery left, like ``position`` the last one computed: in flight it falls from 1 at
-    the launch at the launch event's ``drain_rate`` (per second, the battery model of
-    :func:`dessim.kinematics.battery_drain_rate`), clamped to [0, 1] and rounded
-    (:func:`dessim.trace.schema.clean_energy`); at the end it is the event's.
+    flight's ground track (0 for a vertical climb). A straight flight goes from
+    ``start`` at ``move_time`` towards ``target`` at ``speed``: the outbound flight
+    from the launch, and in a collect mission the return leg from the task (served
+    at ``served``, left at ``return_time``) to the recovery stop (``returned``).
+    ``energy`` is the fraction of a full battery left, like ``position`` the last one
+    computed: in the air (flying out, and in a collect mission also serving, flying
+    back, waiting and landing) it falls from 1 at the launch at the launch event's
+    ``drain_rate`` (per second: :func:`dessim.kinematics.battery_drain_rate`), clamped
+    to [0, 1] and rounded (:func:`dessim.trace.schema.clean_energy`); at the end it is
+    the event's.
     """
 
     uav: int
@@ -102,6 +125,7 @@ class UAVTrack:
     state: str = "carried"
     stop: int = -1
     launch_time: float = 0.0
+    move_time: float = 0.0
     start: Point3D = (0.0, 0.0, 0.0)
     target: Point3D = (0.0, 0.0, 0.0)
     speed: float = 0.0
@@ -110,10 +134,14 @@ class UAVTrack:
     energy: float = 1.0
     drain_rate: float = 0.0
     end_time: float | None = None
+    served: Point3D | None = None
+    returned: Point3D | None = None
+    return_time: float | None = None
+    return_speed: float = 0.0
 
     @property
     def launched(self) -> bool:
-        return self.state in ("flying", "arrived", "depleted")
+        return self.state not in ("carried", "unloading")
 
 
 @dataclass(frozen=True)
@@ -130,9 +158,21 @@ class Flight:
     end_time: float | None
     end: Point3D | None
     arrived: bool
+    #: Collect missions: when the UAV left its task for the recovery stop (s), from
+    #: where, towards where; None for a deploy flight or before it turns back.
+    return_start: float | None = None
+    served: Point3D | None = None
+    home: Point3D | None = None
 
     def position_at(self, t: float) -> Point3D:
-        """Where the UAV is at ``t`` s while in flight (the replay's straight flight)."""
+        """Where the UAV is at ``t`` s while in flight (the replay's straight flights).
+
+        A collect flight: outbound to the task, there while it serves, then the return
+        leg from ``return_start`` on.
+        """
+        start, served, home = self.return_start, self.served, self.home
+        if start is not None and served is not None and home is not None and t >= start:
+            return flown_back_position(served, home, self.speed, start, t)
         return flown_position(self.start, self.target, self.speed, self.launch, t)
 
 
@@ -142,7 +182,8 @@ class Sample:
 
     ``carrier`` is (x, y, heading, speed); ``live`` the UAVs with a frame to place:
     those whose flight ended at this sample, then every UAV being unloaded or flying;
-    ``flying`` those in flight (positions just computed). At an event sample
+    ``flying`` those moving in flight (positions just computed), ``airborne`` every UAV
+    in the air, whose battery drains (energies just computed). At an event sample
     (``at_event``), ``changed`` lists the UAVs whose state changed since the last
     event sample and ``finished`` those whose flight ended, in order. The tracks are
     the replay's own, updated at the next sample: read them before asking for it.
@@ -158,6 +199,7 @@ class Sample:
     flying: tuple[UAVTrack, ...]
     changed: tuple[int, ...] = ()
     finished: tuple[int, ...] = ()
+    airborne: tuple[UAVTrack, ...] = ()
 
     @property
     def time(self) -> float:
@@ -229,7 +271,10 @@ class Replay:
                 target=track.target,
                 end_time=track.end_time,
                 end=track.position if track.end_time is not None else None,
-                arrived=track.state == "arrived",
+                arrived=track.state in ("arrived", "stowed"),
+                return_start=track.return_time,
+                served=track.served,
+                home=track.target if track.return_time is not None else None,
             )
             for track in self.uavs
             if track.launched
@@ -243,13 +288,16 @@ class Replay:
         carrier = self.carrier_state(t)
         live = [self.uavs[uav] for uav in self._finished_now]
         flying: list[UAVTrack] = []
+        airborne: list[UAVTrack] = []
         for track in self.active.values():
-            if track.state == "flying":
-                track.position = flown_position(
-                    track.start, track.target, track.speed, track.launch_time, t
-                )
+            state = track.state
+            if state in AIRBORNE_STATES:
+                if state in MOVING_STATES:
+                    fly = flown_back_position if state == "returning" else flown_position
+                    track.position = fly(track.start, track.target, track.speed, track.move_time, t)
+                    flying.append(track)
                 track.energy = clean_energy(1.0 - track.drain_rate * (t - track.launch_time))
-                flying.append(track)
+                airborne.append(track)
             live.append(track)
         changed: tuple[int, ...] = ()
         finished: tuple[int, ...] = ()
@@ -269,6 +317,7 @@ class Replay:
             tuple(flying),
             changed,
             finished,
+            tuple(airborne),
         )
 
     def advance(self, ns: int) -> Iterator[Sample]:
@@ -278,7 +327,7 @@ class Replay:
             self._pending_ns = None
         if self._next_sample_ns >= ns:
             return
-        if not (self.carrier_moving or self.counts["flying"]):
+        if not (self.carrier_moving or any(self.counts[s] for s in AIRBORNE_STATES)):
             # nothing moves between these two events: no samples needed
             steps = (ns - self._next_sample_ns + self.period_ns - 1) // self.period_ns
             self._next_sample_ns += steps * self.period_ns
@@ -303,6 +352,14 @@ class Replay:
         yield from self.finish()
 
     # --- events ----------------------------------------------------------------------------
+
+    def _end(self, track: UAVTrack, time: float, state: str) -> None:
+        """The UAV's flight is over at ``time`` s, in final ``state``."""
+        assert state in FINAL_STATES
+        track.end_time = time
+        self._set_state(track, state)
+        self.active.pop(track.uav, None)
+        self._finished_now.append(track.uav)
 
     def _set_state(self, track: UAVTrack, state: str) -> None:
         self.counts[track.state] -= 1
@@ -340,6 +397,7 @@ class Replay:
             track.stop = int(d["stop"])
             track.launch_time = event.time
             track.speed = float(d["speed"])
+            track.move_time = event.time
             track.drain_rate = float(d.get("drain_rate", 0.0))
             track.energy = 1.0
             track.position = track.start
@@ -347,14 +405,34 @@ class Replay:
             track.heading = math.atan2(dy, dx) if (dx or dy) else 0.0
             self.active[track.uav] = track
             self._set_state(track, "flying")
-        elif kind in ("arrival", "depleted"):
+        elif kind in ("arrival", "depleted", "lost"):
             track = self.uavs[uav_index(event.entity)]
             track.position = _xyz(d["position"])
             track.energy = clean_energy(float(d["energy_left"])) if kind == "arrival" else 0.0
-            track.end_time = event.time
-            self._set_state(track, "arrived" if kind == "arrival" else "depleted")
-            self.active.pop(track.uav, None)
-            self._finished_now.append(track.uav)
+            self._end(track, event.time, "arrived" if kind == "arrival" else kind)
+        elif kind == "serving":  # collect: at the task, serving it
+            track = self.uavs[uav_index(event.entity)]
+            track.position = track.served = _xyz(d["position"])
+            self._set_state(track, "serving")
+        elif kind == "returning":  # collect: the return leg to the recovery stop
+            track = self.uavs[uav_index(event.entity)]
+            track.start = track.position = _xyz(d["position"])
+            track.target = _xyz(d["target"])
+            track.speed = float(d["speed"])
+            track.move_time = track.return_time = event.time
+            dx, dy = track.target[0] - track.start[0], track.target[1] - track.start[1]
+            track.heading = math.atan2(dy, dx) if (dx or dy) else track.heading
+            self._set_state(track, "returning")
+        elif kind == "waiting":  # collect: hovering at the recovery stop, in the queue
+            track = self.uavs[uav_index(event.entity)]
+            track.position = track.returned = _xyz(d["position"])
+            self._set_state(track, "waiting")
+        elif kind == "landing":
+            self._set_state(self.uavs[uav_index(event.entity)], "landing")
+        elif kind == "stowed":  # collect: back aboard, with what is left of the battery
+            track = self.uavs[uav_index(event.entity)]
+            track.energy = clean_energy(float(d["energy_left"]))
+            self._end(track, event.time, "stowed")
         elif kind == "end":
             self.phase = "done"
         self._pending_ns = ns

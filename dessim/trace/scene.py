@@ -37,7 +37,7 @@ from google.protobuf.timestamp_pb2 import Timestamp
 from dessim.plan import Stop
 from dessim.scenario import Point3 as Point3D
 from dessim.scenario import Scenario
-from dessim.trace.schema import CARRIER_FRAME, WORLD, log_time_ns, uav_frame
+from dessim.trace.schema import AIRBORNE_STATES, CARRIER_FRAME, WORLD, log_time_ns, uav_frame
 
 # --- colours (RGBA in [0, 1]) ----------------------------------------------------------------
 
@@ -51,6 +51,7 @@ FLYING = Color(r=0.2, g=0.8, b=1.0, a=1.0)
 UNLOADING = Color(r=1.0, g=0.6, b=0.1, a=1.0)
 ARRIVED = Color(r=0.2, g=0.85, b=0.3, a=1.0)
 DEPLETED = Color(r=0.95, g=0.1, b=0.1, a=1.0)
+RETURN = Color(r=0.6, g=0.4, b=1.0, a=1.0)  # a collect UAV's flight back to its recovery stop
 
 
 def stamp(ns: int) -> Timestamp:
@@ -210,13 +211,13 @@ def uav_body(uav: int, task: int, state: str, scale: float) -> SceneEntity:
     No timestamp (the writer stamps a copy).
     """
     s = scale
-    colour = FLYING if state == "flying" else UNLOADING
+    colour = FLYING if state in AIRBORNE_STATES else UNLOADING
     frame = uav_frame(uav)
     body = SceneEntity(frame_id=frame, id=frame, frame_locked=True)
     body.cubes.append(
         CubePrimitive(pose=IDENTITY, size=Vector3(x=0.6 * s, y=0.6 * s, z=0.2 * s), color=colour)
     )
-    if state != "flying":
+    if state not in AIRBORNE_STATES:
         # on the deck: the carrier's label says how many are aboard (no overlapping labels)
         return body
     body.texts.append(
@@ -297,6 +298,11 @@ def finished_flight(
         text=f"uav/{uav} ran dry (task {task})",
     )
     return Finished(uav, (start, point(end)), DEPLETED, (), (cube,), (text,))
+
+
+def return_leg(uav: int, start: Point3, end: Point3D) -> Finished:
+    """A collect UAV's flight back from its task to its recovery stop (violet, no marker)."""
+    return Finished(uav, (start, point(end)), RETURN)
 
 
 def finished_entity(

@@ -57,8 +57,30 @@ ATTACHMENT_MEDIA_TYPES: dict[str, str] = {
     ATTACHMENT_NOISE: "application/yaml",
 }
 
-#: UAV states, in the order they occur (the state-transitions panel shows them).
-UAV_STATES: tuple[str, ...] = ("carried", "unloading", "flying", "arrived", "depleted")
+#: UAV states (the state-transitions panel shows them; ``state_code`` is the index).
+#: A deploy mission: carried → unloading → flying → arrived | depleted. A collect
+#: mission: carried → unloading → flying → serving → returning → waiting (hovering at
+#: its recovery stop, in the landing queue) → landing → stowed, or lost when the
+#: battery runs dry on the way. The collect states come last, so that a deploy
+#: mission's codes are 0–4 whatever missions exist.
+UAV_STATES: tuple[str, ...] = (
+    "carried",
+    "unloading",
+    "flying",
+    "arrived",
+    "depleted",
+    "serving",
+    "returning",
+    "waiting",
+    "landing",
+    "stowed",
+    "lost",
+)
+#: States of a UAV in the air (its battery drains), and those in which it moves.
+AIRBORNE_STATES = frozenset({"flying", "serving", "returning", "waiting", "landing"})
+MOVING_STATES = frozenset({"flying", "returning"})
+#: States in which a UAV's flight is over.
+FINAL_STATES = frozenset({"arrived", "depleted", "stowed", "lost"})
 
 
 def uav_frame(uav: int) -> str:
@@ -130,6 +152,12 @@ SCHEMA_FIELDS: dict[str, tuple[tuple[str, str], ...]] = {
         ("flying", "uint32"),
         ("arrived", "uint32"),
         ("depleted", "uint32"),
+        ("serving", "uint32"),
+        ("returning", "uint32"),
+        ("waiting", "uint32"),
+        ("landing", "uint32"),
+        ("stowed", "uint32"),
+        ("lost", "uint32"),
     ),
 }
 

@@ -84,7 +84,7 @@ from dessim.trace.schema import (
     uav_status_topic,
 )
 
-_LEVELS = {"depleted": Log.WARNING, "end": Log.INFO}
+_LEVELS = {"depleted": Log.WARNING, "lost": Log.WARNING, "end": Log.INFO}
 _DEBUG_KINDS = frozenset({"leg", "turn", "accelerate", "cruise", "decelerate", "depart"})
 
 
@@ -131,6 +131,19 @@ def describe_event(event: Event) -> str:
     if kind == "depleted":
         x, y, z = d["position"]
         return f"{event.entity} ran dry at ({x:.2f}, {y:.2f}, {z:.2f}) before task {d['task']}"
+    if kind == "serving":
+        return f"{event.entity} serves task {d['task']}"
+    if kind == "returning":
+        return f"{event.entity} flies back from task {d['task']}"
+    if kind == "waiting":
+        return f"{event.entity} waits over stop {d['stop']} to land"
+    if kind == "landing":
+        return f"{event.entity} lands on the carrier at stop {d['stop']}"
+    if kind == "stowed":
+        return f"{event.entity} stowed at stop {d['stop']} with {d['energy_left']:.1%} energy left"
+    if kind == "lost":
+        x, y, z = d["position"]
+        return f"{event.entity} lost: ran dry at ({x:.2f}, {y:.2f}, {z:.2f}) (task {d['task']})"
     if kind == "end":
         verdict = "success" if d.get("success") else f"FAILED, UAVs {d.get('failed')} ran dry"
         return f"mission end: makespan {d.get('makespan', event.time):.3f} s, {verdict}"
@@ -388,6 +401,12 @@ class TraceWriter:
                 flying=c["flying"],
                 arrived=c["arrived"],
                 depleted=c["depleted"],
+                serving=c["serving"],
+                returning=c["returning"],
+                waiting=c["waiting"],
+                landing=c["landing"],
+                stowed=c["stowed"],
+                lost=c["lost"],
             ),
             ns,
         )
@@ -429,13 +448,13 @@ class TraceWriter:
             paths = scene.flying_paths(stamp, flights, self._scale)
             self._write(TOPIC_PATH_SCENE, SceneUpdate(entities=[paths]), ns)
         if not sample.at_event:
-            # every flying UAV's status at the sampling rate: the battery plots are curves
-            for track in sample.flying:
+            # every UAV in the air at the sampling rate: the battery plots are curves
+            for track in sample.airborne:
                 self._write_uav_status(ns, track)
         else:
             uavs = self._replay.uavs
-            flying = {track.uav for track in sample.flying}
-            for uav in sorted(flying.union(sample.changed)):
+            airborne = {track.uav for track in sample.airborne}
+            for uav in sorted(airborne.union(sample.changed)):
                 self._write_uav_status(ns, uavs[uav])
             if sample.changed:
                 active = self._replay.active
@@ -468,7 +487,7 @@ class TraceWriter:
             track = uavs[uav_index(event.entity)]
             self._start_points[track.uav] = scene.point(track.start)
             self._set_frame(track)
-        elif kind in ("arrival", "depleted"):
+        elif kind in ("arrival", "depleted", "lost"):
             track = uavs[uav_index(event.entity)]
             self._recent.append(
                 scene.finished_flight(
@@ -479,6 +498,25 @@ class TraceWriter:
                     kind == "arrival",
                     self._scale,
                 )
+            )
+        elif kind == "returning":  # collect: the flight out is over, the way back starts
+            track = uavs[uav_index(event.entity)]
+            self._recent.append(
+                scene.finished_flight(
+                    track.uav,
+                    track.task,
+                    self._start_points[track.uav],
+                    track.start,
+                    True,
+                    self._scale,
+                )
+            )
+            self._start_points[track.uav] = scene.point(track.start)
+            self._set_frame(track)
+        elif kind == "waiting":  # collect: back over the recovery stop
+            track = uavs[uav_index(event.entity)]
+            self._recent.append(
+                scene.return_leg(track.uav, self._start_points[track.uav], track.position)
             )
         stamp = scene.stamp(ns)
         level = _LEVELS.get(kind, Log.DEBUG if kind in _DEBUG_KINDS else Log.INFO)
