@@ -254,6 +254,8 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
         Line2D([], [], color=_ARRIVED, marker="o", label="flight, task reached"),
         Line2D([], [], color=_DEPLETED, marker="x", label="flight, ran dry"),
     ]
+    if scenario.mission == "collect":
+        handles.append(Line2D([], [], color=_RETURN, label="flight back to the recovery stop"))
     ax.legend(handles=handles, fontsize=7, loc="best", framealpha=0.8)
     return ax
 

@@ -247,7 +247,7 @@ def test_finished_flights_survive_a_seek(tmp_path: Path) -> None:
     reached = sorted((p.x, p.y, p.z) for p in spheres)
     assert np.allclose(reached, sorted(scenario.tasks[u.task] for u in outcome.uavs))
     states = {m.state for u in outcome.uavs for _, _, m in read.messages[uav_status_topic(u.uav)]}
-    assert states == set(UAV_STATES) - {"depleted"}
+    assert states == set(UAV_STATES[:5]) - {"depleted"}  # the deploy states
 
 
 @settings(max_examples=12, deadline=None)
