@@ -11,7 +11,7 @@ Two measurements:
   10,000-task trace writes in under 30 s of CPU, and k(size) ≤ 1.3.
 - **The 1,000-task table of docs/traces.md** (``python -m benchmarks.trace_speed``):
   ``random_scenario(1000, seed)`` planned with ``tsp`` and ``nearest``, the best of
-  ``--repeats`` runs of simulate-with-trace next to the bare simulation, so the
+  ``--repeats`` runs (CPU time) of simulate-with-trace next to the bare simulation, so the
   trace's own cost is the difference; written between the ``trace-speed`` markers.
 
 Usage: ``python -m benchmarks.trace_speed [--repeats N] [--seed S] [--no-doc] [--profile]``,
@@ -45,11 +45,12 @@ TASKS = 1000
 
 
 def _best(repeats: int, run: Callable[[], object]) -> float:
+    """The least CPU time (s) of ``repeats`` runs: robust to the shared machine's load."""
     best = float("inf")
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = time.process_time()
         run()
-        best = min(best, time.perf_counter() - start)
+        best = min(best, time.process_time() - start)
     return best
 
 
@@ -67,9 +68,9 @@ def measure(planner: str, seed: int, repeats: int, directory: Path, profile: boo
     with_trace = _best(repeats, traced)
     outcome = simulate(scenario, plan)
     info = read_info(path)
-    start = time.perf_counter()
+    start = time.process_time()
     events = read_events(path)
-    read_seconds = time.perf_counter() - start
+    read_seconds = time.process_time() - start
     if profile:
         profiler = cProfile.Profile()
         profiler.runcall(traced)
@@ -94,15 +95,15 @@ def render_table(rows: list[list[str]], seed: int, repeats: int) -> str:
         "planner",
         "stops",
         "makespan (s)",
-        "simulate (s)",
-        "simulate + trace (s)",
+        "simulate CPU (s)",
+        "simulate + trace CPU (s)",
         "trace alone (s)",
         "messages",
         "file (MiB)",
-        "events read back (s)",
+        "events read back (CPU s)",
     ]
     lines = [
-        f"`random_scenario({TASKS}, seed={seed})`, 10 Hz, best of {repeats} runs, "
+        f"`random_scenario({TASKS}, seed={seed})`, 10 Hz, least CPU time of {repeats} runs, "
         f"load average {os.getloadavg()[0]:.2f} at the end "
         "(written by `python -m benchmarks.trace_speed`):",
         "",
