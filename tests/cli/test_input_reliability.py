@@ -63,6 +63,7 @@ def test_interrupted_trace_leaves_the_old_trace(
         run(["simulate", str(FIG7), "--planner", "nearest", "--trace", str(trace)], capsys)[0] == 0
     )
     before = trace.read_bytes()
+    layout = (tmp_path / "run.layout.json").read_bytes()  # written beside the trace
 
     from dessim.trace.writer import TraceWriter
 
@@ -79,7 +80,8 @@ def test_interrupted_trace_leaves_the_old_trace(
     argv = ["simulate", str(FIG7), "--planner", "nearest", "--seed", "3", "--trace", str(trace)]
     assert run(argv, capsys)[0] == 130
     assert trace.read_bytes() == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.mcap"]
+    assert (tmp_path / "run.layout.json").read_bytes() == layout
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.layout.json", "run.mcap"]
 
 
 def test_plan_events_render_and_import_write_whole_files(
