@@ -31,10 +31,9 @@ from matplotlib.patches import Circle
 from dessim.errors import InputError, short_repr
 from dessim.events import Event
 from dessim.files import atomic_write
-from dessim.plan import Plan, plan_from_dict
+from dessim.plan import Plan
 from dessim.scenario import Scenario
-from dessim.scenario_file import parse_scenario_text
-from dessim.trace.reader import iter_messages, read_metadata
+from dessim.trace.reader import iter_messages, read_metadata, trace_scenario_plan
 from dessim.trace.replay import Flight, Replay, sampling_period_ns
 from dessim.trace.schema import TOPIC_EVENTS
 
@@ -46,6 +45,7 @@ RENDER_SUFFIXES = (".png", ".gif")
 _ARRIVED = "#2ca02c"
 _DEPLETED = "#d62728"
 _FLYING = "#17becf"
+_RETURN = "#9467bd"  # a collect UAV's flight back to its recovery stop
 _CARRIER = "#1f4fbf"
 _PLAN = "#b8a000"
 _STOP = "#ff7f0e"
@@ -96,14 +96,7 @@ def _sampling_period(path: str | Path, run: dict[str, str]) -> int:
 def load_trace(path: str | Path) -> TraceData:
     """Read the scenario, plan and events of a dessim trace; replay them as the writer did."""
     metadata = read_metadata(path)
-    if "scenario" not in metadata or "plan" not in metadata:
-        raise InputError(str(path), "not a dessim trace: no scenario/plan metadata records")
-    scenario = parse_scenario_text(metadata["scenario"]["yaml"], f"{path}: scenario metadata")
-    try:
-        plan_data = json.loads(metadata["plan"]["json"])
-    except (KeyError, ValueError) as error:
-        raise InputError(str(path), f"plan metadata: no plan JSON ({error})") from None
-    plan = plan_from_dict(plan_data, f"{path}: plan metadata")
+    scenario, plan = trace_scenario_plan(path, metadata)
     run = metadata.get("run", {})
     period_ns = _sampling_period(path, run)
     events = read_trace_events(path)
@@ -180,8 +173,17 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
         finished = flight.end_time is not None and flight.end_time <= now
         final = flight.end if finished else None
         end = final if final is not None else flight.position_at(now)
-        segments.append(((flight.start[0], flight.start[1]), (end[0], end[1])))
-        segment_colours.append((_ARRIVED if flight.arrived else _DEPLETED) if finished else _FLYING)
+        start = flight.start
+        back = flight.return_start is not None and flight.return_start <= now
+        if back and flight.served is not None:
+            # a collect flight on its way back: the flight out (done) and the return leg
+            served = flight.served
+            segments.append(((start[0], start[1]), (served[0], served[1])))
+            segment_colours.append(_ARRIVED)
+            start = served
+        colour = (_ARRIVED if flight.arrived else _DEPLETED) if finished else _FLYING
+        segments.append(((start[0], start[1]), (end[0], end[1])))
+        segment_colours.append(_RETURN if back and colour != _DEPLETED else colour)
         if finished and not flight.arrived:
             ax.scatter([end[0]], [end[1]], marker="x", s=70, color=_DEPLETED, lw=2, zorder=8)
             ax.annotate(
@@ -252,6 +254,8 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
         Line2D([], [], color=_ARRIVED, marker="o", label="flight, task reached"),
         Line2D([], [], color=_DEPLETED, marker="x", label="flight, ran dry"),
     ]
+    if scenario.mission == "collect":
+        handles.append(Line2D([], [], color=_RETURN, label="flight back to the recovery stop"))
     ax.legend(handles=handles, fontsize=7, loc="best", framealpha=0.8)
     return ax
 

@@ -57,8 +57,13 @@ from dessim.trace.replay import (
     uav_index,
 )
 from dessim.trace.schema import (
+    ATTACHMENT_MEDIA_TYPES,
+    ATTACHMENT_NOISE,
+    ATTACHMENT_PLAN,
+    ATTACHMENT_SCENARIO,
     CARRIER_FRAME,
     EPOCH,
+    EPOCH_NS,
     TOPIC_CARRIER_SCENE,
     TOPIC_CARRIER_STATUS,
     TOPIC_DONE_SCENE,
@@ -72,13 +77,14 @@ from dessim.trace.schema import (
     TOPIC_UAV_SCENE,
     UAV_STATES,
     WORLD,
+    log_time_ns,
     message_classes,
     to_nanoseconds,
     uav_frame,
     uav_status_topic,
 )
 
-_LEVELS = {"depleted": Log.WARNING, "end": Log.INFO}
+_LEVELS = {"depleted": Log.WARNING, "lost": Log.WARNING, "end": Log.INFO}
 _DEBUG_KINDS = frozenset({"leg", "turn", "accelerate", "cruise", "decelerate", "depart"})
 
 
@@ -125,6 +131,19 @@ def describe_event(event: Event) -> str:
     if kind == "depleted":
         x, y, z = d["position"]
         return f"{event.entity} ran dry at ({x:.2f}, {y:.2f}, {z:.2f}) before task {d['task']}"
+    if kind == "serving":
+        return f"{event.entity} serves task {d['task']}"
+    if kind == "returning":
+        return f"{event.entity} flies back from task {d['task']}"
+    if kind == "waiting":
+        return f"{event.entity} waits over stop {d['stop']} to land"
+    if kind == "landing":
+        return f"{event.entity} lands on the carrier at stop {d['stop']}"
+    if kind == "stowed":
+        return f"{event.entity} stowed at stop {d['stop']} with {d['energy_left']:.1%} energy left"
+    if kind == "lost":
+        x, y, z = d["position"]
+        return f"{event.entity} lost: ran dry at ({x:.2f}, {y:.2f}, {z:.2f}) (task {d['task']})"
     if kind == "end":
         verdict = "success" if d.get("success") else f"FAILED, UAVs {d.get('failed')} ran dry"
         return f"mission end: makespan {d.get('makespan', event.time):.3f} s, {verdict}"
@@ -258,18 +277,24 @@ class TraceWriter:
             (TOPIC_EVENTS, self._event_message),
         ):
             self._channel(topic, message_class)
-        for track in self._replay.uavs:
+        self._status_channels = [
             self._channel(uav_status_topic(track.uav), self._uav_status)
+            for track in self._replay.uavs
+        ]
+        self._status = [
+            self._uav_status(uav=track.uav, task=track.task) for track in self._replay.uavs
+        ]
 
     def _write(self, topic: str, message: Any, ns: int) -> None:
         channel = self._channels[topic]
         sequence = self._sequence[channel]
         self._sequence[channel] = sequence + 1
+        time = log_time_ns(ns)
         self._mcap.add_message(
             channel_id=channel,
-            log_time=ns,
+            log_time=time,
             data=message.SerializeToString(),
-            publish_time=ns,
+            publish_time=time,
             sequence=sequence,
         )
 
@@ -279,8 +304,24 @@ class TraceWriter:
         scenario_yaml = yaml.safe_dump(
             scenario_to_mapping(self.scenario), sort_keys=False, default_flow_style=None
         )
+        plan = plan_metadata(self.plan, self.prediction)
+        noise_yaml = yaml.safe_dump(noise.to_dict(), sort_keys=True, default_flow_style=None)
         self._mcap.add_metadata("scenario", {"name": self.scenario.name, "yaml": scenario_yaml})
-        self._mcap.add_metadata("plan", plan_metadata(self.plan, self.prediction))
+        self._mcap.add_metadata("plan", plan)
+        # the same files as attachments, so that viewers list them and `dessim trace
+        # extract` gets them back: a trace is a complete, replayable record
+        for name, text in (
+            (ATTACHMENT_SCENARIO, scenario_yaml),
+            (ATTACHMENT_PLAN, plan["json"]),
+            (ATTACHMENT_NOISE, noise_yaml),
+        ):
+            self._mcap.add_attachment(
+                create_time=0,
+                log_time=EPOCH_NS,
+                name=name,
+                media_type=ATTACHMENT_MEDIA_TYPES[name],
+                data=text.encode("utf-8"),
+            )
         self._mcap.add_metadata(
             "run",
             {
@@ -290,6 +331,7 @@ class TraceWriter:
                 "rate_hz": repr(float(rate)),
                 "dessim_version": version,
                 "epoch": EPOCH,
+                "epoch_ns": str(EPOCH_NS),
                 "frame": f"{WORLD}: x, y metres on the ground, z up",
                 **{str(key): str(value) for key, value in run.items()},
             },
@@ -302,22 +344,24 @@ class TraceWriter:
         self._write(TOPIC_CARRIER_SCENE, scene.carrier_scene(aboard, self._scale, ns), ns)
 
     def _write_uav_status(self, ns: int, track: UAVTrack) -> None:
-        x, y, z = track.position
-        self._write(
-            uav_status_topic(track.uav),
-            self._uav_status(
-                timestamp=scene.stamp(ns),
-                uav=track.uav,
-                task=track.task,
-                state=track.state,
-                state_code=UAV_STATES.index(track.state),
-                energy=track.energy,
-                x=x,
-                y=y,
-                z=z,
-            ),
-            ns,
-        )
+        """The UAV's status now: one message object per UAV, updated and serialised.
+
+        The most frequent message of a trace (every flying UAV at every sample), so it
+        skips the generic path: the same bytes as a message built afresh.
+        """
+        message = self._status[track.uav]
+        if message.state != track.state:
+            message.state = track.state
+            message.state_code = UAV_STATES.index(track.state)
+        time = log_time_ns(ns)
+        stamp = message.timestamp
+        stamp.seconds, stamp.nanos = divmod(time, 1_000_000_000)
+        message.energy = track.energy
+        message.x, message.y, message.z = track.position
+        channel = self._status_channels[track.uav]
+        sequence = self._sequence[channel]
+        self._sequence[channel] = sequence + 1
+        self._mcap.add_message(channel, time, message.SerializeToString(), time, sequence)
 
     def _body(self, track: UAVTrack) -> SceneEntity:
         """The UAV's marker in its own frame, for its current state (built once per state)."""
@@ -357,6 +401,12 @@ class TraceWriter:
                 flying=c["flying"],
                 arrived=c["arrived"],
                 depleted=c["depleted"],
+                serving=c["serving"],
+                returning=c["returning"],
+                waiting=c["waiting"],
+                landing=c["landing"],
+                stowed=c["stowed"],
+                lost=c["lost"],
             ),
             ns,
         )
@@ -397,9 +447,14 @@ class TraceWriter:
             flights = [(self._start_points[t.uav], t.position) for t in sample.flying]
             paths = scene.flying_paths(stamp, flights, self._scale)
             self._write(TOPIC_PATH_SCENE, SceneUpdate(entities=[paths]), ns)
-        if sample.at_event:
+        if not sample.at_event:
+            # every UAV in the air at the sampling rate: the battery plots are curves
+            for track in sample.airborne:
+                self._write_uav_status(ns, track)
+        else:
             uavs = self._replay.uavs
-            for uav in sample.changed:
+            airborne = {track.uav for track in sample.airborne}
+            for uav in sorted(airborne.union(sample.changed)):
                 self._write_uav_status(ns, uavs[uav])
             if sample.changed:
                 active = self._replay.active
@@ -432,7 +487,7 @@ class TraceWriter:
             track = uavs[uav_index(event.entity)]
             self._start_points[track.uav] = scene.point(track.start)
             self._set_frame(track)
-        elif kind in ("arrival", "depleted"):
+        elif kind in ("arrival", "depleted", "lost"):
             track = uavs[uav_index(event.entity)]
             self._recent.append(
                 scene.finished_flight(
@@ -443,6 +498,25 @@ class TraceWriter:
                     kind == "arrival",
                     self._scale,
                 )
+            )
+        elif kind == "returning":  # collect: the flight out is over, the way back starts
+            track = uavs[uav_index(event.entity)]
+            self._recent.append(
+                scene.finished_flight(
+                    track.uav,
+                    track.task,
+                    self._start_points[track.uav],
+                    track.start,
+                    True,
+                    self._scale,
+                )
+            )
+            self._start_points[track.uav] = scene.point(track.start)
+            self._set_frame(track)
+        elif kind == "waiting":  # collect: back over the recovery stop
+            track = uavs[uav_index(event.entity)]
+            self._recent.append(
+                scene.return_leg(track.uav, self._start_points[track.uav], track.position)
             )
         stamp = scene.stamp(ns)
         level = _LEVELS.get(kind, Log.DEBUG if kind in _DEBUG_KINDS else Log.INFO)
