@@ -1,0 +1,388 @@
+"""``refine`` on collect missions: local search over launches, recoveries and stop positions.
+
+The decision variables are the carrier's stops (order and ground points, metres),
+which stop launches each UAV and which stop j ≥ i recovers it. The score is the
+noiseless collect makespan of :class:`planners.collect.CollectModel` (seconds), with
+the sum of the stops' departures as a tie-break that keeps the search moving on
+plateaus; a plan in which some UAV's flight time (hovering and queueing included)
+exceeds the endurance of the margin-reduced scenario scores infinite and is never
+kept.
+
+The start is the best launch-and-wait plan of ``tsp`` and ``nearest``
+(:func:`planners.collect.launch_and_wait`): the result is never worse than it. Then,
+after a greedy pass that gives every UAV its best recovery stop among the next few,
+random moves are tried and kept when they improve the score:
+
+- **leapfrog**: move a UAV's recovery to another stop at or after its launch (the
+  carrier launches, drives on, and collects it further along), or to the best one;
+- **relaunch**: launch a UAV at another stop no later than its recovery;
+- **nudge**: move one stop (a random step whose size adapts per stop, or a step
+  towards the ground points of the tasks it launches and recovers), which
+  re-optimises positions for the round trip, out and back;
+- **merge** two consecutive stops, **swap** two consecutive stops, **isolate** a UAV
+  at a stop of its own, and **rendezvous**: insert a stop that launches nothing and
+  recovers UAVs of the stops around it.
+
+After a run of failed moves the search restarts from a random kick of the best route.
+All random choices come from one ``numpy`` generator seeded with ``seed``; the run
+stops after ``max_iterations`` move attempts, or ``time_limit`` seconds when that is
+not set (as ``refine`` on deployment).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from dessim.scenario import Scenario
+from planners.collect import CollectModel, CollectRoute, launch_and_wait
+
+#: How many stops after a UAV's launch the greedy pass and ``best_recovery`` look at.
+LOOKAHEAD = 4
+#: Failed moves in a row (per stop, plus a base) before a restart from a kicked best route.
+STALE_PER_STOP = 3
+STALE_BASE = 20
+#: First nudge step, as a fraction of the one-way range.
+STEP = 0.25
+#: Smallest nudge step (m).
+MIN_STEP = 1e-3
+
+Score = tuple[float, float]
+
+
+def baseline_route(scenario: Scenario) -> tuple[str, CollectRoute]:
+    """The best launch-and-wait route of ``tsp`` and ``nearest`` (first of equal wins)."""
+    from planners.nearest import NearestPlanner
+    from planners.tsp import TSPPlanner
+
+    model = CollectModel(scenario)
+    best: tuple[Score, str, CollectRoute] | None = None
+    for planner in (TSPPlanner, NearestPlanner):
+        route = launch_and_wait(scenario, planner(), planner.Params())
+        score = model.score(route.positions, route.launches, route.recover_at)
+        if best is None or score < best[0]:
+            best = (score, planner.name, route)
+    assert best is not None
+    return best[1], best[2]
+
+
+class CollectSearch:
+    """The local search state: the model, the current route, its score and step sizes."""
+
+    def __init__(self, scenario: Scenario, route: CollectRoute, rng: np.random.Generator) -> None:
+        self.model = CollectModel(scenario)
+        self.rng = rng
+        self.m = scenario.task_count
+        self.xy = [(float(t[0]), float(t[1])) for t in self.model.tasks]
+        self.base_step = max(STEP * scenario.uav.range, 10 * MIN_STEP)
+        self.current = route.ordered(self.model)
+        self.score = self.measure(self.current)
+        self.steps = [self.base_step] * len(route.positions)
+
+    # -- scoring ------------------------------------------------------------------
+
+    def measure(self, route: CollectRoute) -> Score:
+        return self.model.score(route.positions, route.launches, route.recover_at)
+
+    def consider(self, candidate: CollectRoute) -> bool:
+        """Keep ``candidate`` (re-ordered, empty stops dropped) if it scores better."""
+        candidate = compact(candidate).ordered(self.model)
+        score = self.measure(candidate)
+        if score < self.score:
+            if len(candidate.positions) != len(self.current.positions):
+                self.steps = [self.base_step] * len(candidate.positions)
+            self.current, self.score = candidate, score
+            return True
+        return False
+
+    # -- moves ----------------------------------------------------------------------
+
+    def pick_task(self) -> int:
+        return int(self.rng.integers(self.m))
+
+    def pick_stop(self) -> int:
+        return int(self.rng.integers(len(self.current.positions)))
+
+    def leapfrog(self) -> bool:
+        """Move one UAV's recovery to another stop at or after its launch."""
+        route = self.current
+        q = self.pick_task()
+        first = route.launch_stop(self.m)[q]
+        choices = [
+            j
+            for j in range(first, min(len(route.positions), route.recover_at[q] + LOOKAHEAD))
+            if j != route.recover_at[q]
+        ]
+        if not choices:
+            return False
+        candidate = route.copy()
+        candidate.recover_at[q] = int(self.rng.choice(choices))
+        return self.consider(candidate)
+
+    def best_recovery(self, q: int | None = None) -> bool:
+        """Give one UAV the best recovery stop among its launch stop and the next few."""
+        route = self.current
+        q = self.pick_task() if q is None else q
+        first = route.launch_stop(self.m)[q]
+        n = len(route.positions)
+        improved = False
+        for j in range(first, min(n, first + LOOKAHEAD + 1)):
+            if len(self.current.positions) != n:
+                break  # a stop emptied and was dropped: the indices moved
+            if j == self.current.recover_at[q]:
+                continue
+            candidate = self.current.copy()
+            candidate.recover_at[q] = j
+            improved |= self.consider(candidate)
+        return improved
+
+    def relaunch(self) -> bool:
+        """Launch one UAV at a neighbouring stop (no later than its recovery)."""
+        route = self.current
+        q = self.pick_task()
+        here = route.launch_stop(self.m)[q]
+        n = len(route.positions)
+        choices = [j for j in range(max(0, here - 2), min(n, here + 3)) if j != here]
+        if not choices:
+            return False
+        j = int(self.rng.choice(choices))
+        candidate = route.copy()
+        candidate.launches[here] = tuple(t for t in route.launches[here] if t != q)
+        candidate.launches[j] = (*route.launches[j], q)
+        candidate.recover_at[q] = max(candidate.recover_at[q], j)
+        if not candidate.launches[here] and here not in candidate.recover_at:
+            pass  # compact() drops the emptied stop
+        return self.consider(candidate)
+
+    def nudge(self) -> bool:
+        """Move one stop: a random step, or a step towards the tasks it serves."""
+        route = self.current
+        i = self.pick_stop()
+        step = self.steps[i]
+        x, y = route.positions[i]
+        served = set(route.launches[i]) | {q for q, j in enumerate(route.recover_at) if j == i}
+        if served and self.rng.random() < 0.3:
+            cx = sum(self.xy[q][0] for q in served) / len(served)
+            cy = sum(self.xy[q][1] for q in served) / len(served)
+            gap = math.hypot(cx - x, cy - y)
+            if gap > 0.0:
+                s = min(1.0, step / gap) * float(self.rng.random())
+                target = (x + s * (cx - x), y + s * (cy - y))
+            else:
+                return False
+        else:
+            angle = float(self.rng.uniform(0.0, 2.0 * math.pi))
+            length = step * float(self.rng.random())
+            target = (x + length * math.cos(angle), y + length * math.sin(angle))
+        candidate = route.copy()
+        candidate.positions[i] = target
+        if self.consider(candidate):
+            if i < len(self.steps):
+                self.steps[i] = min(step * 1.5, 4.0 * self.base_step)
+            return True
+        self.steps[i] = max(step * 0.8, MIN_STEP)
+        return False
+
+    def merge(self) -> bool:
+        """Merge two consecutive stops into one at either position or their midpoint."""
+        route = self.current
+        n = len(route.positions)
+        if n < 2:
+            return False
+        i = int(self.rng.integers(n - 1))
+        a, b = route.positions[i], route.positions[i + 1]
+        improved = False
+        for point in (a, b, ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)):
+            candidate = route.copy()
+            candidate.positions[i] = point
+            candidate.launches[i] = (*route.launches[i], *route.launches[i + 1])
+            candidate.launches[i + 1] = ()
+            candidate.recover_at = [i if j == i + 1 else j for j in route.recover_at]
+            if self.consider(candidate):
+                improved = True
+                break
+        return improved
+
+    def swap(self) -> bool:
+        """Swap two consecutive stops (a recovery before its launch moves to the launch)."""
+        route = self.current
+        n = len(route.positions)
+        if n < 2:
+            return False
+        i = int(self.rng.integers(n - 1))
+        candidate = route.copy()
+        candidate.positions[i], candidate.positions[i + 1] = route.positions[i + 1], route.positions[i]
+        candidate.launches[i], candidate.launches[i + 1] = route.launches[i + 1], route.launches[i]
+        renumber = {i: i + 1, i + 1: i}
+        candidate.recover_at = [renumber.get(j, j) for j in route.recover_at]
+        where = candidate.launch_stop(self.m)
+        candidate.recover_at = [max(j, where[q]) for q, j in enumerate(candidate.recover_at)]
+        return self.consider(candidate)
+
+    def isolate(self) -> bool:
+        """Give one UAV a stop of its own, just after its launch stop, nearer its task."""
+        route = self.current
+        q = self.pick_task()
+        here = route.launch_stop(self.m)[q]
+        if len(route.launches[here]) < 2:
+            return False
+        x, y = route.positions[here]
+        s = float(self.rng.uniform(0.2, 0.8))
+        point = (x + s * (self.xy[q][0] - x), y + s * (self.xy[q][1] - y))
+        candidate = insert_stop(route, here + 1, point)
+        candidate.launches[here] = tuple(t for t in route.launches[here] if t != q)
+        candidate.launches[here + 1] = (q,)
+        candidate.recover_at[q] = max(candidate.recover_at[q], here + 1)
+        return self.consider(candidate)
+
+    def rendezvous(self) -> bool:
+        """Insert a stop that only recovers, between two stops (or after the last)."""
+        route = self.current
+        n = len(route.positions)
+        i = int(self.rng.integers(n))
+        a = route.positions[i]
+        if i + 1 < n:
+            b = route.positions[i + 1]
+            s = float(self.rng.uniform(0.25, 0.75))
+            point = (a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]))
+        else:
+            angle = float(self.rng.uniform(0.0, 2.0 * math.pi))
+            point = (a[0] + self.base_step * math.cos(angle), a[1] + self.base_step * math.sin(angle))
+        candidate = insert_stop(route, i + 1, point)
+        where = candidate.launch_stop(self.m)
+        movable = [q for q in range(self.m) if where[q] <= i and candidate.recover_at[q] in (i, i + 2)]
+        if not movable:
+            return False
+        chosen = [q for q in movable if self.rng.random() < 0.5] or movable[:1]
+        for q in chosen:
+            candidate.recover_at[q] = i + 1
+        return self.consider(candidate)
+
+    def kick(self, route: CollectRoute, moves: int) -> CollectRoute:
+        """A random feasible perturbation of ``route``: leapfrogs and nudges taken blindly."""
+        kicked = route.copy()
+        for _ in range(moves):
+            trial = kicked.copy()
+            q = self.pick_task()
+            first = trial.launch_stop(self.m)[q]
+            n = len(trial.positions)
+            if self.rng.random() < 0.5:
+                trial.recover_at[q] = int(self.rng.integers(first, min(n, first + LOOKAHEAD)))
+            else:
+                i = int(self.rng.integers(n))
+                x, y = trial.positions[i]
+                angle = float(self.rng.uniform(0.0, 2.0 * math.pi))
+                trial.positions[i] = (
+                    x + self.base_step * math.cos(angle),
+                    y + self.base_step * math.sin(angle),
+                )
+            trial = trial.ordered(self.model)
+            if math.isfinite(self.measure(trial)[0]):
+                kicked = trial
+        return kicked
+
+
+def insert_stop(route: CollectRoute, index: int, point: tuple[float, float]) -> CollectRoute:
+    """``route`` with an empty stop at ``index`` (later stops renumbered)."""
+    candidate = route.copy()
+    candidate.positions.insert(index, point)
+    candidate.launches.insert(index, ())
+    candidate.recover_at = [j + 1 if j >= index else j for j in route.recover_at]
+    return candidate
+
+
+def compact(route: CollectRoute) -> CollectRoute:
+    """``route`` without the stops that neither launch nor recover anything."""
+    used = set(route.recover_at)
+    keep = [i for i, g in enumerate(route.launches) if g or i in used]
+    if len(keep) == len(route.launches):
+        return route
+    renumber = {old: new for new, old in enumerate(keep)}
+    return CollectRoute(
+        [route.positions[i] for i in keep],
+        [route.launches[i] for i in keep],
+        [renumber[j] for j in route.recover_at],
+    )
+
+
+#: The moves and their weights.
+MOVES: tuple[tuple[str, float], ...] = (
+    ("leapfrog", 3.0),
+    ("best_recovery", 2.0),
+    ("relaunch", 2.0),
+    ("nudge", 6.0),
+    ("merge", 1.0),
+    ("swap", 1.0),
+    ("isolate", 1.0),
+    ("rendezvous", 1.0),
+)
+
+
+def search_route(
+    scenario: Scenario,
+    start: CollectRoute,
+    *,
+    seed: int = 0,
+    max_iterations: int | None = None,
+    time_limit: float = 1.0,
+    started: float | None = None,
+) -> tuple[CollectRoute, dict[str, float]]:
+    """The best route found from ``start`` (never worse than it) and search figures."""
+    started = time.perf_counter() if started is None else started
+    rng = np.random.default_rng(seed)
+    search = CollectSearch(scenario, start, rng)
+    for q in range(search.m):  # greedy pass: every UAV its best recovery stop
+        search.best_recovery(q)
+    best, best_score = search.current.copy(), search.score
+    names = [name for name, _ in MOVES]
+    weights = np.array([w for _, w in MOVES])
+    weights /= weights.sum()
+    moves: dict[str, Callable[[], Any]] = {name: getattr(search, name) for name in names}
+    stale = iterations = accepted = restarts = 0
+    while True:
+        if max_iterations is not None:
+            if iterations >= max_iterations:
+                break
+        elif time.perf_counter() - started >= time_limit:
+            break
+        iterations += 1
+        if moves[names[int(rng.choice(len(names), p=weights))]]():
+            accepted += 1
+            stale = 0
+            if search.score < best_score:
+                best, best_score = search.current.copy(), search.score
+        else:
+            stale += 1
+        if stale >= STALE_PER_STOP * len(search.current.positions) + STALE_BASE:
+            restarts += 1
+            stale = 0
+            kicked = search.kick(best, 1 + int(rng.integers(3)))
+            search.current, search.score = kicked, search.measure(kicked)
+            search.steps = [search.base_step] * len(kicked.positions)
+    figures = {"iterations": float(iterations), "accepted": float(accepted), "restarts": float(restarts)}
+    return best, figures
+
+
+def plan_collect(scenario: Scenario, params: Any) -> CollectRoute:
+    """refine's collect plan: the best launch-and-wait route, improved by :func:`search_route`
+    (``params`` is a :class:`planners.refine.RefineParams`)."""
+    started = time.perf_counter()
+    _, start = baseline_route(scenario)
+    found, _ = search_route(
+        scenario,
+        start,
+        seed=params.seed,
+        max_iterations=params.max_iterations,
+        time_limit=params.time_limit,
+        started=started,
+    )
+    model = CollectModel(scenario)
+    if model.score(found.positions, found.launches, found.recover_at) < model.score(
+        start.positions, start.launches, start.recover_at
+    ):
+        return found.ordered(model)
+    return start
