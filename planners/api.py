@@ -9,6 +9,17 @@ returns the plan in a :class:`dessim.plan.PlanningResult` with its prediction
 (the closed-form makespan of eq. 1–2 in seconds, the carrier distance in metres and
 the lower bound of :mod:`planners.bounds`) and statistics. Bad input is an
 :class:`~dessim.errors.InputError` naming the argument (``planner``, ``params``).
+
+A collect mission (``mission: collect``) goes to the planners that declare it
+(:func:`planners.base.collect_support`; any other is refused, naming those that do):
+``launch_and_wait`` planners' stops each recover their own UAVs
+(:func:`planners.collect.launch_and_wait`), ``native`` ones return collect stops. The
+mission must be flyable at all (every task's shortest round trip within the
+endurance, :func:`planners.collect.check_feasible`); each stop's UAVs are put in the
+collect unloading order (longest round trip first under per_uav,
+:meth:`planners.collect.CollectModel.launch_order`), and the noiseless flight time of
+every UAV, hovering and queueing included, must be within the endurance of the
+margin-reduced scenario, endurance·(1 − margin).
 """
 
 from __future__ import annotations
@@ -32,9 +43,16 @@ from dessim.plan import (
 )
 from dessim.scenario import Scenario
 from dessim.schedule import evaluate
-from planners.base import PlannerParams, build_params, params_to_dict
+from planners.base import PlannerParams, build_params, collect_support, params_to_dict
 from planners.bounds import lower_bound
-from planners.registry import get_planner
+from planners.collect import (
+    CollectModel,
+    check_feasible,
+    is_collect,
+    launch_and_wait,
+    route_from_stops,
+)
+from planners.registry import collect_planners, get_planner
 
 
 class PlannerError(RuntimeError):
@@ -57,13 +75,18 @@ def finish_plan(
         check_plan(draft, scenario, f"planner {planner}")
     except InputError as error:
         raise PlannerError(str(error)) from None
-    draft = dataclasses.replace(draft, stops=unloading_order(scenario, draft.stops))
+    if is_collect(scenario):
+        draft = dataclasses.replace(draft, stops=tuple(collect_order(scenario, draft.stops)))
+    else:
+        draft = dataclasses.replace(draft, stops=unloading_order(scenario, draft.stops))
     too_long = flights_out_of_range(draft, scenario)
     if too_long:
         task, distance = too_long[0]
         raise PlannerError(
             f"planner {planner}: flight to task {task} is {distance} m, beyond {scenario.uav.range}"
         )
+    if is_collect(scenario):
+        check_flight_times(scenario, params, draft, planner)
     stats = {"planning_seconds": seconds, "stops": float(len(stops))}
     return PlanningResult(draft, predict(scenario, draft), stats)
 
@@ -82,6 +105,26 @@ def unloading_order(scenario: Scenario, stops: tuple[Stop, ...]) -> tuple[Stop, 
     return tuple(ordered)
 
 
+def collect_order(scenario: Scenario, stops: tuple[Stop, ...]) -> list[Stop]:
+    """Collect stops with each stop's UAVs in the collect unloading order."""
+    return route_from_stops(scenario, stops).ordered(CollectModel(scenario)).stops()
+
+
+def check_flight_times(scenario: Scenario, params: PlannerParams, plan: Plan, planner: str) -> None:
+    """A planner bug if a noiseless flight time exceeds endurance·(1 − margin)."""
+    effective = scenario.with_range(scenario.uav.range * (1.0 - params.margin))
+    model = CollectModel(effective)
+    route = route_from_stops(scenario, plan.stops)
+    timeline = model.timeline(route.positions, route.launches, route.recover_at)
+    flights = timeline.flight_times
+    worst = int(np.argmax(flights))
+    if flights[worst] > model.endurance:
+        raise PlannerError(
+            f"planner {planner}: task {worst}'s UAV flies {flights[worst]} s, beyond the "
+            f"endurance {model.endurance} s (margin {params.margin})"
+        )
+
+
 def make_plan(
     scenario: Scenario,
     planner: str,
@@ -95,6 +138,14 @@ def make_plan(
     that puts a task out of reach.
     """
     implementation = get_planner(planner)
+    collect = is_collect(scenario)
+    support = collect_support(implementation) if collect else None
+    if collect and support is None:
+        raise InputError(
+            "planner",
+            f"{planner} does not plan collect missions (mission: collect); "
+            f"planners that do: {', '.join(collect_planners())}",
+        )
     typed = build_params(implementation, params if params is not None else {}, "params")
     effective = scenario.with_range(scenario.uav.range * (1.0 - typed.margin))
     for index, task in enumerate(effective.tasks):
@@ -104,7 +155,12 @@ def make_plan(
                 f"task {index} ({task[2]} m high) is out of reach with margin {typed.margin}",
                 ["margin"],
             )
+    if collect:
+        check_feasible(effective, typed.margin)
     started = time.perf_counter()
-    stops = implementation.stops(effective, typed)
+    if support == "launch_and_wait":
+        stops = launch_and_wait(effective, implementation, typed).stops()
+    else:
+        stops = implementation.stops(effective, typed)
     seconds = time.perf_counter() - started
     return finish_plan(scenario, planner, typed, stops, seconds)

@@ -10,6 +10,15 @@ on the closed-form kinematics only; they never import SimPy. The common work —
 validating parameters, the planning margin, timing, closed-form prediction,
 lower bound and the checks that every task is served once within range — is
 done once for all of them in :func:`planners.api.make_plan`.
+
+**Collect missions** (``mission: collect``). A planner says whether it plans them in an
+optional class attribute ``collect`` (:data:`CollectSupport`, read by
+:func:`collect_support`): absent or ``None``, it refuses them (``make_plan`` raises an
+``InputError`` naming the planners that do); ``"launch_and_wait"``, its deployment
+stops are used with every stop recovering its own UAVs
+(:func:`planners.collect.launch_and_wait` plans them with a one-way range that leaves
+battery for the way back); ``"native"``, its ``stops`` returns collect stops itself,
+each with its ``recover`` tuple.
 """
 
 from __future__ import annotations
@@ -18,7 +27,7 @@ import dataclasses
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar, Protocol
+from typing import Any, ClassVar, Literal, Protocol
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 
@@ -54,6 +63,18 @@ class Planner(Protocol):
         margin applied to its range. Under per_uav unloading ``make_plan`` puts each
         stop's tasks longest flight first; under per_stop it keeps the planner's order."""
         ...
+
+
+#: How a planner handles a collect mission (see the module docstring); None refuses it.
+CollectSupport = Literal["launch_and_wait", "native"] | None
+
+
+def collect_support(planner: type[Planner] | Planner) -> CollectSupport:
+    """The planner's ``collect`` attribute (None when it has none: it plans deployments only)."""
+    value = getattr(planner, "collect", None)
+    if value not in (None, "launch_and_wait", "native"):
+        raise TypeError(f"planner {planner.name}: collect must be 'launch_and_wait', 'native' or None")
+    return value  # type: ignore[no-any-return]
 
 
 def _expected(annotation: Any) -> str:

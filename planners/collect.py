@@ -37,7 +37,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dessim.errors import InputError
-from dessim.kinematics import drive_time, nominal_unload_offsets, turn_angles
+from dessim.kinematics import drive_time, nominal_unload_offsets, turn_time
 from dessim.plan import Stop
 from dessim.scenario import Scenario
 
@@ -173,7 +173,7 @@ class CollectModel:
         if distance == 0.0:
             return 0.0, heading
         bearing = math.atan2(dy, dx)
-        turn = abs(float(turn_angles(np.asarray(heading), np.asarray(bearing)))) / self.turn_rate
+        turn = turn_time(heading, bearing, self.turn_rate)
         return turn + drive_time(distance, self.v_max, self.accel), bearing
 
     def launch_order(
@@ -193,29 +193,26 @@ class CollectModel:
         ranked = sorted(zip(group, trips, strict=True), key=lambda item: (-item[1], item[0]))
         return tuple(q for q, _ in ranked)
 
-    def timeline(
+    def _run(
         self,
         positions: Sequence[Sequence[float]],
         launches: Sequence[Sequence[int]],
         recover_at: Sequence[int],
-    ) -> Timeline:
-        """The noiseless timeline: ``launches[i]`` in unloading order, ``recover_at[q]`` the
-        stop where task q's UAV lands (≥ its launch stop)."""
+    ) -> tuple[list[float], list[float], list[float], list[float], list[float], float, float]:
+        """The timeline as plain lists: arrive, depart (per stop), launch, ready, stowed
+        (per task), the carrier's last departure and its return (nan without one)."""
         n = len(positions)
         m = self.m
         landing: list[list[int]] = [[] for _ in range(n)]
         for q in range(m):
             landing[recover_at[q]].append(q)
-        launch = np.zeros(m)
-        ready = np.zeros(m)
-        stowed = np.zeros(m)
-        arrive = np.zeros(n)
-        depart = np.zeros(n)
-        launch_l = [0.0] * m
-        ready_l = [0.0] * m
-        stowed_l = [0.0] * m
+        arrive = [0.0] * n
+        depart = [0.0] * n
+        launch = [0.0] * m
+        ready = [0.0] * m
+        stowed = [0.0] * m
         clock, where, heading = 0.0, self.start, self.heading
-        speed, rho = self.speed, self.recover
+        speed, rho, service, flight = self.speed, self.recover, self.service, self.flight
         for i in range(n):
             here = positions[i]
             duration, heading = self.leg(where, here, heading)
@@ -227,30 +224,51 @@ class CollectModel:
                 offsets = self.offsets(len(group))
                 for offset, q in zip(offsets, group, strict=True):
                     t = now + offset
-                    launch_l[q] = t
-                    back = positions[recover_at[q]]
-                    ready_l[q] = (
+                    launch[q] = t
+                    ready[q] = (
                         t
-                        + self.flight(here, q) / speed
-                        + self.service[q]
-                        + self.flight(back, q) / speed
+                        + flight(here, q) / speed
+                        + service[q]
+                        + flight(positions[recover_at[q]], q) / speed
                     )
                 pad = now + offsets[-1]
-            for q in sorted(landing[i], key=lambda u: (ready_l[u], u)):
-                pad = max(pad, ready_l[q]) + rho
-                stowed_l[q] = pad
+            landers = landing[i]
+            if len(landers) > 1:
+                landers.sort(key=lambda u: (ready[u], u))
+            for q in landers:
+                pad = max(pad, ready[q]) + rho
+                stowed[q] = pad
             depart[i] = pad
             clock, where = pad, here
-        makespan = max(stowed_l) if m else clock
         back_home = math.nan
         if self.returns:
             duration, _ = self.leg(where, self.start, heading)
             back_home = clock + duration
+        return arrive, depart, launch, ready, stowed, clock, back_home
+
+    def timeline(
+        self,
+        positions: Sequence[Sequence[float]],
+        launches: Sequence[Sequence[int]],
+        recover_at: Sequence[int],
+    ) -> Timeline:
+        """The noiseless timeline: ``launches[i]`` in unloading order, ``recover_at[q]`` the
+        stop where task q's UAV lands (≥ its launch stop)."""
+        arrive, depart, launch, ready, stowed, clock, back_home = self._run(
+            positions, launches, recover_at
+        )
+        makespan = max(stowed) if stowed else clock
+        if self.returns:
             makespan = max(makespan, back_home)
-        launch[:] = launch_l
-        ready[:] = ready_l
-        stowed[:] = stowed_l
-        return Timeline(makespan, arrive, depart, launch, ready, stowed, back_home)
+        return Timeline(
+            makespan,
+            np.array(arrive),
+            np.array(depart),
+            np.array(launch),
+            np.array(ready),
+            np.array(stowed),
+            back_home,
+        )
 
     def score(
         self,
@@ -260,10 +278,15 @@ class CollectModel:
     ) -> tuple[float, float]:
         """(makespan, sum of departures), lexicographic, or (inf, inf) when some flight time
         exceeds the endurance (the noiseless plan would lose a UAV)."""
-        timeline = self.timeline(positions, launches, recover_at)
-        if not self.fits(timeline):
-            return math.inf, math.inf
-        return timeline.makespan, float(np.sum(timeline.depart))
+        _, depart, launch, _, stowed, clock, back_home = self._run(positions, launches, recover_at)
+        limit = self.limit
+        for q in range(self.m):
+            if stowed[q] - launch[q] > limit:
+                return math.inf, math.inf
+        makespan = max(stowed) if stowed else clock
+        if self.returns:
+            makespan = max(makespan, back_home)
+        return makespan, math.fsum(depart)
 
     def fits(self, timeline: Timeline) -> bool:
         """Whether every flight time is within the endurance (less :data:`ENDURANCE_SLACK`)."""

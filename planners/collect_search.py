@@ -39,13 +39,15 @@ from typing import Any
 import numpy as np
 
 from dessim.scenario import Scenario
-from planners.collect import CollectModel, CollectRoute, launch_and_wait
+from planners.collect import CollectModel, CollectRoute, below_every_task, launch_and_wait
 
 #: How many stops after a UAV's launch the greedy pass and ``best_recovery`` look at.
 LOOKAHEAD = 4
 #: Failed moves in a row (per stop, plus a base) before a restart from a kicked best route.
 STALE_PER_STOP = 3
 STALE_BASE = 20
+#: Late-acceptance history length: a move is kept if it beats the score of LATE moves ago.
+LATE = 30
 #: First nudge step, as a fraction of the one-way range.
 STEP = 0.25
 #: Smallest nudge step (m).
@@ -56,18 +58,90 @@ Score = tuple[float, float]
 
 def baseline_route(scenario: Scenario) -> tuple[str, CollectRoute]:
     """The best launch-and-wait route of ``tsp`` and ``nearest`` (first of equal wins)."""
+    routes = baseline_routes(scenario)
+    model = CollectModel(scenario)
+    return min(routes, key=lambda item: model.score(*route_parts(item[1])))
+
+
+def baseline_routes(scenario: Scenario) -> list[tuple[str, CollectRoute]]:
+    """The launch-and-wait routes of ``tsp`` and ``nearest``."""
     from planners.nearest import NearestPlanner
     from planners.tsp import TSPPlanner
 
-    model = CollectModel(scenario)
-    best: tuple[Score, str, CollectRoute] | None = None
-    for planner in (TSPPlanner, NearestPlanner):
-        route = launch_and_wait(scenario, planner(), planner.Params())
-        score = model.score(route.positions, route.launches, route.recover_at)
-        if best is None or score < best[0]:
-            best = (score, planner.name, route)
-    assert best is not None
-    return best[1], best[2]
+    return [
+        (planner.name, launch_and_wait(scenario, planner(), planner.Params()))
+        for planner in (TSPPlanner, NearestPlanner)
+    ]
+
+
+def route_parts(route: CollectRoute) -> tuple[Any, Any, Any]:
+    return route.positions, route.launches, route.recover_at
+
+
+def two_pass(route: CollectRoute, reverse: bool) -> CollectRoute:
+    """The launch stops of ``route`` without waiting, then the same points again (in the
+    same or the reverse order) as stops that only recover: each UAV lands at its own point."""
+    return blocked(route, len(route.positions), reverse)
+
+
+def blocked(route: CollectRoute, block: int, reverse: bool) -> CollectRoute:
+    """``route``'s launch stops in blocks of ``block``: each block's stops launch without
+    waiting, then its points are visited again (same or reverse order) to recover them."""
+    m = len(route.recover_at)
+    launch = route.launch_stop(m)
+    positions: list[tuple[float, float]] = []
+    launches: list[tuple[int, ...]] = []
+    twin: dict[int, int] = {}
+    n = len(route.positions)
+    for begin in range(0, n, max(block, 1)):
+        members = list(range(begin, min(n, begin + block)))
+        for i in members:
+            positions.append(route.positions[i])
+            launches.append(route.launches[i])
+        for i in members[::-1] if reverse else members:
+            twin[i] = len(positions)
+            positions.append(route.positions[i])
+            launches.append(())
+    return CollectRoute(positions, launches, [twin[launch[q]] for q in range(m)])
+
+
+def below_in_order(scenario: Scenario, route: CollectRoute) -> CollectRoute:
+    """One stop directly below each task, in ``route``'s launch order, launch and wait."""
+    order = [q for group in route.launches for q in group]
+    return below_every_task(scenario, order)
+
+
+def reversed_route(route: CollectRoute) -> CollectRoute:
+    """``route``'s stops in reverse order, launch and wait (far stops first)."""
+    n = len(route.positions)
+    return CollectRoute(
+        route.positions[::-1], route.launches[::-1], [0] * len(route.recover_at)
+    ).with_own()
+
+
+#: Block sizes of the blocked starts (0: the whole route in one block).
+BLOCKS = (2, 3, 4, 6, 8, 0)
+#: How many of the best starts get a coordinate descent on their recoveries.
+START_DESCENTS = 3
+#: Missions up to this many tasks descend from every start.
+SMALL_TASKS = 12
+
+
+def starts(scenario: Scenario) -> list[CollectRoute]:
+    """Start routes for the search: the launch-and-wait routes of ``tsp`` and ``nearest``,
+    one stop below every task in their orders, and all of these in blocks (:func:`blocked`)."""
+    bases: list[CollectRoute] = []
+    for _, route in baseline_routes(scenario):
+        backwards = reversed_route(route)
+        bases += [route, below_in_order(scenario, route), backwards]
+        bases.append(below_in_order(scenario, backwards))
+    result = list(bases)
+    for route in bases:
+        for block in BLOCKS:
+            size = block or len(route.positions)
+            if size < len(route.positions) or block == 0:
+                result += [blocked(route, size, False), blocked(route, size, True)]
+    return result
 
 
 class CollectSearch:
@@ -82,6 +156,8 @@ class CollectSearch:
         self.current = route.ordered(self.model)
         self.score = self.measure(self.current)
         self.steps = [self.base_step] * len(route.positions)
+        #: Late acceptance: a move is also kept when it beats this score (set by the loop).
+        self.threshold: Score | None = None
 
     # -- scoring ------------------------------------------------------------------
 
@@ -92,7 +168,7 @@ class CollectSearch:
         """Keep ``candidate`` (re-ordered, empty stops dropped) if it scores better."""
         candidate = compact(candidate).ordered(self.model)
         score = self.measure(candidate)
-        if score < self.score:
+        if score < self.score or (self.threshold is not None and score < self.threshold):
             if len(candidate.positions) != len(self.current.positions):
                 self.steps = [self.base_step] * len(candidate.positions)
             self.current, self.score = candidate, score
@@ -140,13 +216,33 @@ class CollectSearch:
             improved |= self.consider(candidate)
         return improved
 
+    def descend(self) -> None:
+        """Coordinate descent on the recovery stops: every UAV in turn moved to its best
+        stop at or after its launch, until none moves."""
+        moved = True
+        while moved:
+            moved = False
+            for q in range(self.m):
+                route = self.current
+                first = route.launch_stop(self.m)[q]
+                n = len(route.positions)
+                for j in range(first, n):
+                    if len(self.current.positions) != n:
+                        break
+                    if j == self.current.recover_at[q]:
+                        continue
+                    candidate = self.current.copy()
+                    candidate.recover_at[q] = j
+                    moved |= self.consider(candidate)
+
     def relaunch(self) -> bool:
         """Launch one UAV at a neighbouring stop (no later than its recovery)."""
         route = self.current
         q = self.pick_task()
         here = route.launch_stop(self.m)[q]
         n = len(route.positions)
-        choices = [j for j in range(max(0, here - 2), min(n, here + 3)) if j != here]
+        near = range(max(0, here - 2), min(n, here + 3)) if self.rng.random() < 0.7 else range(n)
+        choices = [j for j in near if j != here]
         if not choices:
             return False
         j = int(self.rng.choice(choices))
@@ -207,6 +303,28 @@ class CollectSearch:
                 break
         return improved
 
+    def gather(self) -> bool:
+        """Land the UAVs of one stop at another (each no earlier than its launch), the
+        receiving stop moved to either point or their midpoint."""
+        route = self.current
+        n = len(route.positions)
+        if n < 2:
+            return False
+        i, j = (int(x) for x in self.rng.choice(n, size=2, replace=False))
+        where = route.launch_stop(self.m)
+        moving = [q for q, k in enumerate(route.recover_at) if k == i]
+        if not moving or any(where[q] > j for q in moving):
+            return False
+        a, b = route.positions[i], route.positions[j]
+        for point in (b, ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2), a):
+            candidate = route.copy()
+            candidate.positions[j] = point
+            for q in moving:
+                candidate.recover_at[q] = j
+            if self.consider(candidate):
+                return True
+        return False
+
     def swap(self) -> bool:
         """Swap two consecutive stops (a recovery before its launch moves to the launch)."""
         route = self.current
@@ -215,12 +333,52 @@ class CollectSearch:
             return False
         i = int(self.rng.integers(n - 1))
         candidate = route.copy()
-        candidate.positions[i], candidate.positions[i + 1] = route.positions[i + 1], route.positions[i]
+        candidate.positions[i], candidate.positions[i + 1] = (
+            route.positions[i + 1],
+            route.positions[i],
+        )
         candidate.launches[i], candidate.launches[i + 1] = route.launches[i + 1], route.launches[i]
         renumber = {i: i + 1, i + 1: i}
         candidate.recover_at = [renumber.get(j, j) for j in route.recover_at]
         where = candidate.launch_stop(self.m)
         candidate.recover_at = [max(j, where[q]) for q, j in enumerate(candidate.recover_at)]
+        return self.consider(candidate)
+
+    def reverse_run(self) -> bool:
+        """Reverse a run of stops (2-opt); a recovery before its launch moves to the launch."""
+        route = self.current
+        n = len(route.positions)
+        if n < 3:
+            return False
+        i, j = sorted(int(x) for x in self.rng.choice(n, size=2, replace=False))
+        order = [*range(i), *range(j, i - 1, -1), *range(j + 1, n)]
+        new_index = {old: new for new, old in enumerate(order)}
+        candidate = CollectRoute(
+            [route.positions[k] for k in order],
+            [route.launches[k] for k in order],
+            [new_index[k] for k in route.recover_at],
+        )
+        where = candidate.launch_stop(self.m)
+        candidate.recover_at = [max(k, where[q]) for q, k in enumerate(candidate.recover_at)]
+        return self.consider(candidate)
+
+    def relocate_stop(self) -> bool:
+        """Move one stop elsewhere in the order (recoveries follow; none before a launch)."""
+        route = self.current
+        n = len(route.positions)
+        if n < 3:
+            return False
+        i, j = (int(x) for x in self.rng.choice(n, size=2, replace=False))
+        order = [k for k in range(n) if k != i]
+        order.insert(j, i)
+        new_index = {old: new for new, old in enumerate(order)}
+        candidate = CollectRoute(
+            [route.positions[k] for k in order],
+            [route.launches[k] for k in order],
+            [new_index[k] for k in route.recover_at],
+        )
+        where = candidate.launch_stop(self.m)
+        candidate.recover_at = [max(k, where[q]) for q, k in enumerate(candidate.recover_at)]
         return self.consider(candidate)
 
     def isolate(self) -> bool:
@@ -251,10 +409,15 @@ class CollectSearch:
             point = (a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]))
         else:
             angle = float(self.rng.uniform(0.0, 2.0 * math.pi))
-            point = (a[0] + self.base_step * math.cos(angle), a[1] + self.base_step * math.sin(angle))
+            point = (
+                a[0] + self.base_step * math.cos(angle),
+                a[1] + self.base_step * math.sin(angle),
+            )
         candidate = insert_stop(route, i + 1, point)
         where = candidate.launch_stop(self.m)
-        movable = [q for q in range(self.m) if where[q] <= i and candidate.recover_at[q] in (i, i + 2)]
+        movable = [
+            q for q in range(self.m) if where[q] <= i and candidate.recover_at[q] in (i, i + 2)
+        ]
         if not movable:
             return False
         chosen = [q for q in movable if self.rng.random() < 0.5] or movable[:1]
@@ -316,7 +479,10 @@ MOVES: tuple[tuple[str, float], ...] = (
     ("relaunch", 2.0),
     ("nudge", 6.0),
     ("merge", 1.0),
+    ("gather", 1.0),
     ("swap", 1.0),
+    ("reverse_run", 1.0),
+    ("relocate_stop", 1.0),
     ("isolate", 1.0),
     ("rendezvous", 1.0),
 )
@@ -335,22 +501,28 @@ def search_route(
     started = time.perf_counter() if started is None else started
     rng = np.random.default_rng(seed)
     search = CollectSearch(scenario, start, rng)
-    for q in range(search.m):  # greedy pass: every UAV its best recovery stop
-        search.best_recovery(q)
+    search.descend()
     best, best_score = search.current.copy(), search.score
     names = [name for name, _ in MOVES]
     weights = np.array([w for _, w in MOVES])
     weights /= weights.sum()
     moves: dict[str, Callable[[], Any]] = {name: getattr(search, name) for name in names}
     stale = iterations = accepted = restarts = 0
+    history: list[Score] = [search.score] * LATE
     while True:
         if max_iterations is not None:
             if iterations >= max_iterations:
                 break
         elif time.perf_counter() - started >= time_limit:
             break
+        slot = iterations % LATE
         iterations += 1
-        if moves[names[int(rng.choice(len(names), p=weights))]]():
+        search.threshold = history[slot]
+        kept = moves[names[int(rng.choice(len(names), p=weights))]]()
+        search.threshold = None
+        if search.score < history[slot]:
+            history[slot] = search.score
+        if kept:
             accepted += 1
             stale = 0
             if search.score < best_score:
@@ -363,7 +535,11 @@ def search_route(
             kicked = search.kick(best, 1 + int(rng.integers(3)))
             search.current, search.score = kicked, search.measure(kicked)
             search.steps = [search.base_step] * len(kicked.positions)
-    figures = {"iterations": float(iterations), "accepted": float(accepted), "restarts": float(restarts)}
+    figures = {
+        "iterations": float(iterations),
+        "accepted": float(accepted),
+        "restarts": float(restarts),
+    }
     return best, figures
 
 
@@ -371,16 +547,27 @@ def plan_collect(scenario: Scenario, params: Any) -> CollectRoute:
     """refine's collect plan: the best launch-and-wait route, improved by :func:`search_route`
     (``params`` is a :class:`planners.refine.RefineParams`)."""
     started = time.perf_counter()
+    model = CollectModel(scenario)
     _, start = baseline_route(scenario)
+    candidates = starts(scenario)
+    ranked = sorted(
+        (model.score(*route_parts(route.ordered(model))), k) for k, route in enumerate(candidates)
+    )
+    begin, best_start = start, model.score(*route_parts(start))
+    descents = len(ranked) if scenario.task_count <= SMALL_TASKS else START_DESCENTS
+    for _, k in ranked[:descents]:
+        trial = CollectSearch(scenario, candidates[k], np.random.default_rng(params.seed))
+        trial.descend()
+        if trial.score < best_start:
+            begin, best_start = trial.current, trial.score
     found, _ = search_route(
         scenario,
-        start,
+        begin,
         seed=params.seed,
         max_iterations=params.max_iterations,
         time_limit=params.time_limit,
         started=started,
     )
-    model = CollectModel(scenario)
     if model.score(found.positions, found.launches, found.recover_at) < model.score(
         start.positions, start.launches, start.recover_at
     ):

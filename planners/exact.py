@@ -249,9 +249,14 @@ class ExactPlanner:
         "reference for small missions (m ≤ max_tasks): branch and bound over all stop structures"
     )
     Params: ClassVar[type[PlannerParams]] = ExactParams
+    collect: ClassVar[str] = "native"  # collect missions: planners.exact_collect
 
     def stops(self, scenario: Scenario, params: PlannerParams) -> list[Stop]:
         assert isinstance(params, ExactParams)
+        if getattr(scenario, "mission", "deploy") == "collect":
+            from planners.exact_collect import plan_exact_collect
+
+            return plan_exact_collect(scenario, params).stops()
         if scenario.task_count > params.max_tasks:
             raise InputError(
                 "params",

@@ -32,6 +32,7 @@ class NearestPlanner:
         "naive baseline: one stop per task, nearest reach disc first, stop at its nearest point"
     )
     Params: ClassVar[type[PlannerParams]] = NearestParams
+    collect: ClassVar[str] = "launch_and_wait"  # collect missions: planners.collect
 
     def stops(self, scenario: Scenario, params: PlannerParams) -> list[Stop]:
         tasks = scenario.task_array

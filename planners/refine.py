@@ -775,9 +775,14 @@ class RefinePlanner:
         "best of lee2016/tsp/nearest, improved by local search on the true makespan"
     )
     Params: ClassVar[type[PlannerParams]] = RefineParams
+    collect: ClassVar[str] = "native"  # collect missions: planners.collect_search
 
     def stops(self, scenario: Scenario, params: PlannerParams) -> list[Stop]:
         assert isinstance(params, RefineParams)
+        if getattr(scenario, "mission", "deploy") == "collect":
+            from planners.collect_search import plan_collect
+
+            return plan_collect(scenario, params).stops()
         started = time.perf_counter()
         with single_threaded():
             _, start = best_baseline(scenario)

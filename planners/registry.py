@@ -19,7 +19,7 @@ from importlib.metadata import EntryPoint, entry_points
 from typing import Any, cast
 
 from dessim.errors import InputError
-from planners.base import Planner
+from planners.base import Planner, collect_support
 
 ENTRY_POINT_GROUP = "dessim.planners"
 
@@ -114,3 +114,17 @@ def registry() -> dict[str, type[Planner]]:
     """Every planner by name, each imported: built-ins first, then registered ones, then
     entry points."""
     return {name: _load(name, spec) for name, spec in _specs().items()}
+
+
+def collect_planners() -> list[str]:
+    """The planners that plan collect missions (each is imported to read its ``collect``);
+    a planner that fails to import is left out."""
+    names = []
+    for name, spec in _specs().items():
+        try:
+            planner = _load(name, spec)
+        except Exception:  # noqa: BLE001 - a broken plug-in must not hide the others
+            continue
+        if collect_support(planner) is not None:
+            names.append(name)
+    return names

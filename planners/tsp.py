@@ -50,6 +50,7 @@ class TSPPlanner:
         "while one point reaches them all"
     )
     Params: ClassVar[type[PlannerParams]] = TSPParams
+    collect: ClassVar[str] = "launch_and_wait"  # collect missions: planners.collect
 
     def stops(self, scenario: Scenario, params: PlannerParams) -> list[Stop]:
         assert isinstance(params, TSPParams)
