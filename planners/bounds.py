@@ -47,6 +47,22 @@ of these bounds is kept; any choice of I gives a valid bound.
 
 Every "within range" above uses d_max·(1 + RANGE_TOLERANCE), the range the plan
 checker accepts, so the bounds hold for every plan it lets through.
+
+**Collect missions** (:func:`collect_lower_bound`). A collect plan's carrier still
+drives, turns and unloads before each launch exactly as above (a stop that launches
+unloads; stops that only recover add driving and waiting, never less), so each
+deployment bound still bounds the moment a UAV reaches its task. After that it
+serves σ_q, flies back to a ground point (at least z_q / v_R) and lands (ρ), and the
+makespan is at least the end of that landing:
+
+- per task: task bound + σ_q + z_q/v_R + ρ;
+- separated tasks: the UAV launched at the last of the k stops is one of I, so add
+  min_{i∈I} (σ_i + z_i/v_R) + ρ (per_uav: min over every task);
+- the landing pad: all m landings take turns on one pad, none starts before the
+  earliest return min_q (task bound + σ_q + z_q/v_R), so the last ends m·ρ later.
+
+The carrier's return to its start (``return_to_start``) only makes a makespan
+longer, so every bound holds with it too.
 """
 
 from __future__ import annotations
@@ -135,8 +151,10 @@ def separated_tasks(scenario: Scenario, separation: float) -> npt.NDArray[np.int
     return np.asarray(chosen, dtype=np.intp)
 
 
-def separated_tasks_bound(scenario: Scenario) -> float:
-    """The best separated-tasks bound over :data:`SEPARATIONS` (see the module docstring)."""
+def separated_tasks_bound(scenario: Scenario, after: FloatArray | None = None) -> float:
+    """The best separated-tasks bound over :data:`SEPARATIONS` (see the module docstring);
+    ``after`` (collect missions): each task's least time from reaching it to being back
+    on the ground, added for the last-launched UAV (its least over the tasks it may be)."""
     carrier, uav = scenario.carrier, scenario.uav
     tasks = np.asarray(scenario.task_array, dtype=float)
     checked = _checked_range(scenario)
@@ -153,13 +171,33 @@ def separated_tasks_bound(scenario: Scenario) -> float:
         )
         if carrier.unload == "per_stop":
             bound = k * carrier.unload_time + driving + float(tasks[chosen, 2].min()) / uav.speed
+            if after is not None:
+                bound += float(after[chosen].min())
         else:
             unloads = scenario.task_count * carrier.unload_time
             bound = unloads + driving + float(tasks[:, 2].min()) / uav.speed
+            if after is not None:
+                bound += float(after.min())
         best = max(best, bound)
     return best
 
 
 def lower_bound(scenario: Scenario) -> float:
     """A makespan no plan of this scenario can beat (noiseless), in seconds."""
+    if scenario.mission == "collect":
+        return collect_lower_bound(scenario)
     return max(float(task_lower_bounds(scenario).max()), separated_tasks_bound(scenario))
+
+
+def collect_lower_bound(scenario: Scenario) -> float:
+    """The collect mission's bound (module docstring): a UAV's earliest arrival at its
+    task, then service, the way down and the landing; and the landing pad's m turns."""
+    tasks = np.asarray(scenario.task_array, dtype=float)
+    service = np.asarray(scenario.service_times, dtype=float).reshape(len(tasks))
+    rho = scenario.carrier.recover_time
+    after = service + tasks[:, 2] / scenario.uav.speed  # serve, then at least straight down
+    returns = task_lower_bounds(scenario) + after
+    per_task = float(returns.max()) + rho
+    pad = float(returns.min()) + len(tasks) * rho
+    separated = separated_tasks_bound(scenario, after) + rho
+    return max(per_task, pad, separated)

@@ -53,44 +53,24 @@ SHRINK = (1.0, 0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2)
 # -- the scenario's collect fields (read in one place) ---------------------------------
 
 
-def mission(scenario: Scenario) -> str:
-    """``deploy`` or ``collect``."""
-    return str(getattr(scenario, "mission", "deploy"))
-
-
 def is_collect(scenario: Scenario) -> bool:
-    return mission(scenario) == "collect"
+    return scenario.mission == "collect"
 
 
 def service_times(scenario: Scenario) -> FloatArray:
-    """σ_q per task (s): ``uav.service_time``, a number or a per-task list (default 0)."""
-    value: Any = getattr(scenario.uav, "service_time", 0.0)
-    if value is None:
-        value = 0.0
-    array = np.asarray(value, dtype=float)
-    if array.ndim == 0:
-        return np.full(scenario.task_count, float(array))
-    return np.array(array, dtype=float).reshape(scenario.task_count)
-
-
-def recover_time(scenario: Scenario) -> float:
-    """ρ (s): landing and stowing one UAV (``carrier.recover_time``, default 0)."""
-    return float(getattr(scenario.carrier, "recover_time", 0.0) or 0.0)
-
-
-def returns_to_start(scenario: Scenario) -> bool:
-    return bool(getattr(scenario.carrier, "return_to_start", False))
+    """σ_q per task (s): ``uav.service_time``, one number or a per-task list."""
+    return np.asarray(scenario.service_times, dtype=float).reshape(scenario.task_count)
 
 
 def recovery_of(stop: Stop) -> tuple[int, ...]:
     """The tasks whose UAVs land at ``stop`` (empty for a deploy stop)."""
-    return tuple(getattr(stop, "recover", ()) or ())
+    return stop.recover
 
 
 def make_stop(position: Sequence[float], tasks: Sequence[int], recover: Sequence[int]) -> Stop:
     """A collect stop: launches ``tasks`` (unloading order), lands ``recover``."""
     point = (float(position[0]), float(position[1]))
-    return Stop(point, tuple(int(t) for t in tasks), tuple(int(t) for t in recover))  # type: ignore[call-arg]
+    return Stop(point, tuple(int(t) for t in tasks), tuple(int(t) for t in recover))
 
 
 # -- the noiseless timeline --------------------------------------------------------------
@@ -134,8 +114,8 @@ class CollectModel:
         self.endurance = uav.range / uav.speed
         self.limit = self.endurance * (1.0 - ENDURANCE_SLACK)
         self.service = [float(s) for s in service_times(scenario)]
-        self.recover = recover_time(scenario)
-        self.returns = returns_to_start(scenario)
+        self.recover = carrier.recover_time
+        self.returns = carrier.return_to_start
         self.start = (float(carrier.start[0]), float(carrier.start[1]))
         self.heading = float(carrier.heading)
         self.v_max, self.accel, self.turn_rate = (

@@ -123,6 +123,8 @@ def reversed_route(route: CollectRoute) -> CollectRoute:
 BLOCKS = (2, 3, 4, 6, 8, 0)
 #: How many of the best starts get a coordinate descent on their recoveries.
 START_DESCENTS = 3
+#: Beyond START_DESCENTS, starts are descended only within this share of the time limit.
+START_SHARE = 0.3
 #: Missions up to this many tasks descend from every start.
 SMALL_TASKS = 12
 
@@ -555,7 +557,10 @@ def plan_collect(scenario: Scenario, params: Any) -> CollectRoute:
     )
     begin, best_start = start, model.score(*route_parts(start))
     descents = len(ranked) if scenario.task_count <= SMALL_TASKS else START_DESCENTS
-    for _, k in ranked[:descents]:
+    for count, (_, k) in enumerate(ranked[:descents]):
+        timed_out = time.perf_counter() - started >= START_SHARE * params.time_limit
+        if count >= START_DESCENTS and params.max_iterations is None and timed_out:
+            break
         trial = CollectSearch(scenario, candidates[k], np.random.default_rng(params.seed))
         trial.descend()
         if trial.score < best_start:

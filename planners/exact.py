@@ -253,7 +253,7 @@ class ExactPlanner:
 
     def stops(self, scenario: Scenario, params: PlannerParams) -> list[Stop]:
         assert isinstance(params, ExactParams)
-        if getattr(scenario, "mission", "deploy") == "collect":
+        if scenario.is_collect:
             from planners.exact_collect import plan_exact_collect
 
             return plan_exact_collect(scenario, params).stops()

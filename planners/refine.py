@@ -779,7 +779,7 @@ class RefinePlanner:
 
     def stops(self, scenario: Scenario, params: PlannerParams) -> list[Stop]:
         assert isinstance(params, RefineParams)
-        if getattr(scenario, "mission", "deploy") == "collect":
+        if scenario.is_collect:
             from planners.collect_search import plan_collect
 
             return plan_collect(scenario, params).stops()
