@@ -81,6 +81,7 @@ class Timeline:
     """The noiseless collect timeline of a route (seconds; arrays indexed by task or stop)."""
 
     makespan: float
+    carrier_wait: float  # at stops after their launches, landing UAVs or waiting for them
     arrive: FloatArray  # per stop
     depart: FloatArray  # per stop
     launch: FloatArray  # per task
@@ -91,11 +92,6 @@ class Timeline:
     @property
     def flight_times(self) -> FloatArray:
         return np.asarray(self.stowed - self.launch)
-
-    @property
-    def carrier_wait(self) -> float:
-        """Time the carrier spends at stops after its launches, landing UAVs or waiting."""
-        return float(np.sum(self.depart - self.arrive))
 
 
 class CollectModel:
@@ -180,7 +176,9 @@ class CollectModel:
         recover_at: Sequence[int],
     ) -> tuple[list[float], list[float], list[float], list[float], list[float], float, float]:
         """The timeline as plain lists: arrive, depart (per stop), launch, ready, stowed
-        (per task), the carrier's last departure and its return (nan without one)."""
+        (per task), the carrier's last departure and its return (nan without one). The
+        carrier's wait at stop i is depart − (arrive + its launches), kept in
+        ``self.waited`` by :meth:`timeline`."""
         n = len(positions)
         m = self.m
         landing: list[list[int]] = [[] for _ in range(n)]
@@ -188,6 +186,7 @@ class CollectModel:
             landing[recover_at[q]].append(q)
         arrive = [0.0] * n
         depart = [0.0] * n
+        launched = self._launched = [0.0] * n
         launch = [0.0] * m
         ready = [0.0] * m
         stowed = [0.0] * m
@@ -198,6 +197,7 @@ class CollectModel:
             duration, heading = self.leg(where, here, heading)
             now = clock + duration
             arrive[i] = now
+            launched[i] = now
             group = launches[i]
             pad = now
             if group:
@@ -212,6 +212,7 @@ class CollectModel:
                         + flight(positions[recover_at[q]], q) / speed
                     )
                 pad = now + offsets[-1]
+            launched[i] = pad
             landers = landing[i]
             if len(landers) > 1:
                 landers.sort(key=lambda u: (ready[u], u))
@@ -242,6 +243,7 @@ class CollectModel:
             makespan = max(makespan, back_home)
         return Timeline(
             makespan,
+            float(np.sum(np.array(depart) - np.array(self._launched))),
             np.array(arrive),
             np.array(depart),
             np.array(launch),
