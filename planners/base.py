@@ -27,7 +27,7 @@ import dataclasses
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar, Literal, Protocol
+from typing import Any, ClassVar, Literal, Protocol, cast
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 
@@ -73,8 +73,10 @@ def collect_support(planner: type[Planner] | Planner) -> CollectSupport:
     """The planner's ``collect`` attribute (None when it has none: it plans deployments only)."""
     value = getattr(planner, "collect", None)
     if value not in (None, "launch_and_wait", "native"):
-        raise TypeError(f"planner {planner.name}: collect must be 'launch_and_wait', 'native' or None")
-    return value  # type: ignore[no-any-return]
+        raise TypeError(
+            f"planner {planner.name}: collect must be 'launch_and_wait', 'native' or None"
+        )
+    return cast(CollectSupport, value)
 
 
 def _expected(annotation: Any) -> str:

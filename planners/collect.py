@@ -142,7 +142,9 @@ class CollectModel:
         back = self.flight(recover_at, task)
         return out / self.speed + self.service[task] + back / self.speed
 
-    def leg(self, start: Sequence[float], end: Sequence[float], heading: float) -> tuple[float, float]:
+    def leg(
+        self, start: Sequence[float], end: Sequence[float], heading: float
+    ) -> tuple[float, float]:
         """(duration, heading on arrival) of one carrier leg: turn, then drive."""
         dx, dy = end[0] - start[0], end[1] - start[1]
         distance = math.hypot(dx, dy)
@@ -190,7 +192,8 @@ class CollectModel:
         launch = [0.0] * m
         ready = [0.0] * m
         stowed = [0.0] * m
-        clock, where, heading = 0.0, self.start, self.heading
+        clock, heading = 0.0, self.heading
+        where: Sequence[float] = self.start
         speed, rho, service, flight = self.speed, self.recover, self.service, self.flight
         for i in range(n):
             here = positions[i]

@@ -113,7 +113,6 @@ def below_in_order(scenario: Scenario, route: CollectRoute) -> CollectRoute:
 
 def reversed_route(route: CollectRoute) -> CollectRoute:
     """``route``'s stops in reverse order, launch and wait (far stops first)."""
-    n = len(route.positions)
     return CollectRoute(
         route.positions[::-1], route.launches[::-1], [0] * len(route.recover_at)
     ).with_own()

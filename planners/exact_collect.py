@@ -7,10 +7,13 @@ of the tasks into groups whose tasks one ground point reaches (4,683 for m = 6) 
 for each, the recovery assignments with the stops at their groups' minimax points
 (:func:`planners.stop_positions.minimax_point`): all of them when there are at most
 :data:`EXHAUSTIVE` assignments, otherwise by coordinate descent (each UAV in turn moved
-to its best recovery stop until none moves). The :data:`SHORTLIST` best structures,
-with ``refine``'s plan as the incumbent (``refine``'s collect search with ``incumbent_iterations``·25 moves), are then improved by the collect local search
+to its best recovery stop until none moves), once with recoveries at the launch stops
+and once with the launch points visited a second time to recover (the launch tour,
+then the recovery tour). The :data:`SHORTLIST` best structures are then improved by
+the collect local search
 (:func:`planners.collect_search.search_route`, which also moves stops, merges, splits
-and adds rendezvous stops) and the best result is kept.
+and adds rendezvous stops); the incumbent is ``refine``'s collect plan with
+``incumbent_iterations``·:data:`INCUMBENT_SCALE` move attempts, and the best is kept.
 
 What it guarantees: it is never worse than ``refine`` run with ``incumbent_iterations``
 move attempts, and so never worse than launch and wait. What it does NOT guarantee:
@@ -71,7 +74,6 @@ class ExactCollect:
         self.scenario = scenario
         self.model = CollectModel(scenario)
         self.m = scenario.task_count
-        range_ = scenario.uav.range
         self.anchor: dict[int, tuple[float, float]] = {}
         for mask in sorted(range(1, 1 << self.m), key=lambda s: s.bit_count()):
             group = members(mask)

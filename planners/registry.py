@@ -123,7 +123,7 @@ def collect_planners() -> list[str]:
     for name, spec in _specs().items():
         try:
             planner = _load(name, spec)
-        except Exception:  # noqa: BLE001 - a broken plug-in must not hide the others
+        except Exception:  # a broken plug-in must not hide the others
             continue
         if collect_support(planner) is not None:
             names.append(name)
