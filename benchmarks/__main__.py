@@ -29,6 +29,7 @@ from benchmarks.common import ROOT, Config, Goal, Section, table
 #: This suite's benchmark modules, in the order they run and appear.
 BENCHMARKS: tuple[str, ...] = (
     "benchmarks.plan_quality",
+    "benchmarks.collect_quality",
     "benchmarks.planning_time",
     "benchmarks.simulation_cost",
     "benchmarks.batch_speed",

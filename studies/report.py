@@ -265,6 +265,10 @@ def render_report(
         _summary_table(summary, sweep),
         "",
     ]
+    if study_cells and study_cells[0].scenario.mission == "collect":
+        from studies.findings import collect_findings
+
+        lines += [collect_findings(summary, spec.labels, spec.reference), ""]
     if len(spec.planners) > 1:
         lines += [
             f"## Paired comparisons with `{spec.reference}`",
