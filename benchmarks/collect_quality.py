@@ -1,4 +1,4 @@
-"""Collect missions: how much ``refine`` gains over launch and wait, and how close it is to ``exact``.
+"""Collect missions: how much ``refine`` gains over launch and wait, how close it is to exact.
 
 Random collect missions (:func:`collect_mission`: :func:`dessim.generate.random_scenario`
 with the paper's Fig. 7 rates in a 100 m field, heights up to 10 m, an endurance
