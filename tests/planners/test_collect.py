@@ -72,6 +72,7 @@ def test_planner_timeline_agrees_with_the_closed_form(mission: tuple[Scenario, P
 PLANNERS = ("nearest", "tsp", "refine", "exact")
 
 
+@pytest.mark.slow
 @settings(max_examples=8, deadline=None)
 @given(
     m=st.integers(2, 5),
