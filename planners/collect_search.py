@@ -345,6 +345,33 @@ class CollectSearch:
         candidate.recover_at = [max(j, where[q]) for q, j in enumerate(candidate.recover_at)]
         return self.consider(candidate)
 
+    def swap_pairs(self) -> bool:
+        """Swap two stops and, with them, the stops that recover their UAVs: the launch
+        tour and the recovery tour change order together."""
+        route = self.current
+        n = len(route.positions)
+        if n < 2:
+            return False
+        a, b = sorted(int(x) for x in self.rng.choice(n, size=2, replace=False))
+        where = route.launch_stop(self.m)
+        back_a = {route.recover_at[q] for q in route.launches[a]}
+        back_b = {route.recover_at[q] for q in route.launches[b]}
+        order = list(range(n))
+        order[a], order[b] = b, a
+        if len(back_a) == 1 and len(back_b) == 1 and back_a != back_b:
+            c, d = back_a.pop(), back_b.pop()
+            if {c, d}.isdisjoint({a, b}):
+                order[c], order[d] = d, c
+        new_index = {old: new for new, old in enumerate(order)}
+        candidate = CollectRoute(
+            [route.positions[k] for k in order],
+            [route.launches[k] for k in order],
+            [new_index[k] for k in route.recover_at],
+        )
+        where = candidate.launch_stop(self.m)
+        candidate.recover_at = [max(k, where[q]) for q, k in enumerate(candidate.recover_at)]
+        return self.consider(candidate)
+
     def reverse_run(self) -> bool:
         """Reverse a run of stops (2-opt); a recovery before its launch moves to the launch."""
         route = self.current
@@ -483,6 +510,7 @@ MOVES: tuple[tuple[str, float], ...] = (
     ("gather", 1.0),
     ("swap", 1.0),
     ("reverse_run", 1.0),
+    ("swap_pairs", 1.0),
     ("relocate_stop", 1.0),
     ("isolate", 1.0),
     ("rendezvous", 1.0),
