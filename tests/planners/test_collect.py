@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import pytest
 import yaml
@@ -22,7 +22,9 @@ from dessim.schedule import evaluate
 from planners import make_plan
 from planners.collect import CollectModel, route_from_stops
 from planners.collect_search import baseline_route
+from planners.registry import register
 from tests.helpers import fig7_with
+from tests.planners.test_registry import TinyPlanner, forget
 from tests.strategies import collect_missions
 
 
@@ -226,3 +228,25 @@ def test_a_collect_plan_round_trips_through_the_command_line(
     assert main([*argv, "-o", str(out)]) == 0
     assert main(["simulate", str(path), "--plan", str(out)]) == 0
     assert "Traceback" not in capsys.readouterr().err
+
+
+class WaitingTiny(TinyPlanner):
+    """The registry test's planner, declared a launch-and-wait collect planner."""
+
+    collect: ClassVar[str] = "launch_and_wait"
+
+
+def test_a_plug_in_declares_collect_support_with_one_attribute() -> None:
+    scenario = collect_scenario(4, 2, 10.0)
+    register("tiny-deploy", TinyPlanner)
+    register("tiny-collect", WaitingTiny)
+    try:
+        with pytest.raises(InputError) as caught:
+            make_plan(scenario, "tiny-deploy")
+        assert "tiny-collect" in str(caught.value) and "tiny-deploy," not in str(caught.value)
+        plan = make_plan(scenario, "tiny-collect").plan
+        check_plan(plan, scenario)
+        assert all(stop.recover == stop.tasks for stop in plan.stops)
+    finally:
+        forget("tiny-deploy")
+        forget("tiny-collect")
