@@ -8,10 +8,13 @@ plateaus; a plan in which some UAV's flight time (hovering and queueing included
 exceeds the endurance of the margin-reduced scenario scores infinite and is never
 kept.
 
-The start is the best launch-and-wait plan of ``tsp`` and ``nearest``
-(:func:`planners.collect.launch_and_wait`): the result is never worse than it. Then,
-after a greedy pass that gives every UAV its best recovery stop among the next few,
-random moves are tried and kept when they improve the score:
+The starts (:func:`starts`) are the launch-and-wait plans of ``tsp`` and ``nearest``
+(:func:`planners.collect.launch_and_wait`), one stop below every task in their orders,
+each reversed, and all of these *blocked* (:func:`blocked`: blocks of stops launch
+without waiting, then the block's points are visited again to recover). The best few
+get a coordinate descent on their recovery stops, and the best of all, never worse than
+the best launch-and-wait plan, starts the search; the result is never worse than that
+plan either. The moves:
 
 - **leapfrog**: move a UAV's recovery to another stop at or after its launch (the
   carrier launches, drives on, and collects it further along), or to the best one;
@@ -19,11 +22,15 @@ random moves are tried and kept when they improve the score:
 - **nudge**: move one stop (a random step whose size adapts per stop, or a step
   towards the ground points of the tasks it launches and recovers), which
   re-optimises positions for the round trip, out and back;
-- **merge** two consecutive stops, **swap** two consecutive stops, **isolate** a UAV
+- **merge** two consecutive stops, **gather** one stop's landings at another, **swap**
+  two consecutive stops, **swap pairs** (two stops and the stops recovering their UAVs),
+  **reverse** a run or **relocate** a stop in the order, **isolate** a UAV
   at a stop of its own, and **rendezvous**: insert a stop that launches nothing and
   recovers UAVs of the stops around it.
 
-After a run of failed moves the search restarts from a random kick of the best route.
+A move is kept when it improves the score or beats the score of :data:`LATE` moves ago
+(late acceptance). After a run of failed moves the search restarts from a random kick of
+the best route.
 All random choices come from one ``numpy`` generator seeded with ``seed``; the run
 stops after ``max_iterations`` move attempts, or ``time_limit`` seconds when that is
 not set (as ``refine`` on deployment).
