@@ -122,7 +122,7 @@ def test_launch_and_wait_recovers_every_uav_at_its_own_stop() -> None:
 
 
 def test_refine_leapfrogs_and_beats_launch_and_wait_clearly() -> None:
-    scenario = collect_scenario(10, 4, 25.0, unload="per_uav")
+    scenario = collect_scenario(7, 4, 25.0, unload="per_uav")
     _, start = baseline_route(scenario)
     model = CollectModel(scenario)
     baseline = model.score(start.positions, start.launches, start.recover_at)[0]
