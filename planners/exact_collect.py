@@ -42,8 +42,9 @@ from planners.stop_positions import minimax_point
 COLLECT_MAX_TASKS = 6
 #: Recovery assignments of one structure up to this many are all tried.
 EXHAUSTIVE = 64
-#: refine's collect moves per ``incumbent_iterations`` (its moves are cheaper than deploy's).
-INCUMBENT_SCALE = 25
+#: refine's collect moves per ``incumbent_iterations`` (its moves are cheaper than deploy's):
+#: 40 → 4,000, the iterations of benchmarks/collect_quality.py.
+INCUMBENT_SCALE = 100
 #: How many screened structures the local search improves.
 SHORTLIST = 8
 #: Move attempts of the local search from each shortlisted structure.
