@@ -129,8 +129,8 @@ def exact_table(config: Config) -> tuple[str, float]:
     )
     text += (
         f"\n\nMean gap of refine to exact: **{100 * mean:+.2f} %** (max {100 * max(gaps):+.2f} %; "
-        "negative: refine found the better plan, exact's figure is the best known, not a "
-        "certified optimum)."
+        "exact starts from refine's plan, so the gap is never negative; exact's figure is "
+        "the best known, not a certified optimum)."
     )
     return text, mean
 

@@ -1,6 +1,6 @@
 # Collect missions: the carrier takes its UAVs back. Launch and wait (tsp: every stop
 # waits for its own UAVs) against refine (leapfrogging: the carrier launches, drives on
-# and collects further along) on the Figure 7 tasks, with endurance batteries (range /
+# and collects further along) on the Figure 7 collect mission, with endurance batteries (range /
 # speed seconds of flight, hovering and queueing included), service times and UAV speed
 # noise. Swept: the service time, the cv of the UAV speed factor and the planning margin
 # (plan every flight time within endurance·(1 − margin)).
@@ -10,12 +10,7 @@
 # battery allows), so under noise it needs a margin of 0.2 to succeed most of the time;
 # refine's leapfrogging plans are about 3x shorter and mostly succeed without a margin.
 name: collect-sweep
-scenario: ../data/scenarios/paper_fig7.yaml
-set:                                   # fixed changes to the scenario, like --set
-  mission: collect
-  uav.battery: endurance
-  uav.range: 60                        # 60 s of flight at 1 m/s
-  carrier.recover_time: 2
+scenario: ../data/scenarios/paper_fig7_collect.yaml   # 60 s endurance, 2 s landings, return to start
 planners:                              # tsp (launch and wait) is the reference of comparisons.csv
   - tsp
   - {name: refine, params: {max_iterations: 300}}   # an iteration limit keeps plans reproducible
