@@ -250,3 +250,18 @@ def test_a_plug_in_declares_collect_support_with_one_attribute() -> None:
     finally:
         forget("tiny-deploy")
         forget("tiny-collect")
+
+
+def test_the_collect_sweep_compares_launch_and_wait_with_refine() -> None:
+    from studies.grid import cells
+    from studies.spec import load_study
+    from tests.helpers import ROOT
+
+    spec = load_study(ROOT / "configs" / "collect_sweep.yaml")
+    grid = cells(spec)
+    assert spec.labels == ("tsp", "refine") and spec.engine == "batch"
+    assert all(cell.scenario.mission == "collect" for cell in grid)
+    assert all(cell.scenario.uav.battery == "endurance" for cell in grid)
+    assert {cell.scenario.uav.service_time for cell in grid} == {0.0, 20.0}
+    assert {cell.noise.uav_speed.cv for cell in grid} == {0.0, 0.1, 0.2}
+    assert {params["margin"] for cell in grid for params in cell.params} == {0.0, 0.1, 0.2}
