@@ -40,6 +40,7 @@ from dessim.noise import FactorBlock, Factors, NoiseSpec
 from dessim.plan import Plan, PlanningResult
 from dessim.scenario import Scenario
 from dessim.simulation import Outcome, paused_gc, simulate
+from studies import collect_columns
 from studies.grid import BLOCK_SIZE, block_factors, block_rows
 
 if TYPE_CHECKING:
@@ -223,7 +224,8 @@ class ChunkResult:
         arrays: dict[str, Any] = {"cell": pa.array(np.full(count, self.cell, dtype=np.int64))}
         for path, value in self.values:
             arrays[path] = sweep_column(value, count)
-        for name in RESULT_COLUMNS:
+        collect = "landed_uavs" in self.columns  # a collect study (studies.collect_columns)
+        for name in collect_columns.result_columns(RESULT_COLUMNS, collect):
             if name == "planner":
                 codes = pa.array(self.columns["planner"].astype(np.int32))
                 labels = pa.array(list(self.labels), type=pa.string())
@@ -256,6 +258,8 @@ class BlockRuns:
     carrier_distance: FloatArray
     success: BoolArray
     failed_uavs: IntArray
+    #: A collect mission's columns (:mod:`studies.collect_columns`); None for deploy.
+    collect: Mapping[str, np.ndarray[Any, Any]] | None = None
 
 
 @dataclass(frozen=True)
@@ -313,6 +317,7 @@ def _outcomes(outcomes: list[Outcome]) -> BlockRuns:
         carrier_distance=np.array([o.carrier_distance for o in outcomes], dtype=float),
         success=np.array([o.success for o in outcomes], dtype=bool),
         failed_uavs=np.array([o.failed_uavs for o in outcomes], dtype=np.int64),
+        collect=collect_columns.from_outcomes(outcomes),
     )
 
 
@@ -333,6 +338,7 @@ def _batch_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockRun
         carrier_distance=np.full(count, float(outcome.carrier_distance)),
         success=np.asarray(outcome.success, dtype=bool),
         failed_uavs=np.asarray(outcome.failed_uavs, dtype=np.int64),
+        collect=collect_columns.from_block(outcome),
     )
 
 
@@ -491,6 +497,7 @@ def _run_chunk(task: ChunkTask) -> ChunkResult:
     distance = np.empty((planners, size))
     success = np.empty((planners, size), dtype=bool)
     failed = np.empty((planners, size), dtype=np.int64)
+    extra = collect_columns.empty(planners, size) if job.scenario.is_collect else None
     engine = ENGINE_FUNCTIONS[job.engine]
     # Under auto, the first `shadow` replications of the cell and the traced ones run on
     # SimPy too (the traces themselves are TraceTasks, from the same factors).
@@ -517,6 +524,9 @@ def _run_chunk(task: ChunkTask) -> ChunkResult:
             distance[index, start:stop] = runs.carrier_distance
             success[index, start:stop] = runs.success
             failed[index, start:stop] = runs.failed_uavs
+            if extra is not None and runs.collect is not None:
+                for name, values in extra.items():
+                    values[index, start:stop] = runs.collect[name]
             for replication in sorted(r for r in checked if here[0] <= r <= here[-1]):
                 row = start + int(np.searchsorted(here, replication))
                 outcome = simulate(job.scenario, result.plan, factors.row(row - start))
@@ -528,6 +538,9 @@ def _run_chunk(task: ChunkTask) -> ChunkResult:
                 distance[index, row] = outcome.carrier_distance
                 success[index, row] = outcome.success
                 failed[index, row] = outcome.failed_uavs
+                if extra is not None and outcome.collect is not None:
+                    for name, values in extra.items():
+                        values[index, row] = getattr(outcome.collect, name)
         start = stop
     columns: dict[str, np.ndarray[Any, Any]] = {
         "planner": np.repeat(np.arange(planners, dtype=np.int32), size),
@@ -541,4 +554,6 @@ def _run_chunk(task: ChunkTask) -> ChunkResult:
             np.array([r.prediction.makespan for r in job.plans], dtype=float), size
         ),
     }
+    if extra is not None:
+        columns.update(collect_columns.flatten(extra))
     return ChunkResult(job.cell, task.blocks, columns, job.labels, job.values, check)

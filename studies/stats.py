@@ -29,6 +29,8 @@ import numpy.typing as npt
 import pandas as pd
 from scipy.special import ndtri, stdtrit
 
+from studies import collect_columns
+
 CONFIDENCE = 0.95
 _Z = float(ndtri(0.5 + CONFIDENCE / 2.0))
 
@@ -203,18 +205,38 @@ def _summary_rows(cell_runs: pd.DataFrame, sweep: Sequence[str]) -> list[dict[st
                 **{path: first[path] for path in sweep},
                 "planner": planner,
                 **_summarise(group),
+                **(collect_columns.summarise(group) if "landed_uavs" in group else {}),
             }
         )
     return rows
 
 
+def _has_collect_columns(runs: Runs) -> bool:
+    """Whether the runs are a collect study's (:mod:`studies.collect_columns`)."""
+    if isinstance(runs, RunsFile):
+        import pyarrow.parquet as pq
+
+        return "landed_uavs" in pq.ParquetFile(runs.path).schema_arrow.names
+    return "landed_uavs" in runs.columns
+
+
 def summarise(runs: Runs, sweep: Sequence[str], planners: Sequence[str]) -> pd.DataFrame:
     """summary.csv: one row per cell × planner (cells in order, planners as listed)."""
     rows = []
-    columns = ("makespan", "success", "failed_uavs", "carrier_distance", "planned_makespan")
+    columns: tuple[str, ...] = (
+        "makespan",
+        "success",
+        "failed_uavs",
+        "carrier_distance",
+        "planned_makespan",
+    )
+    collect = _has_collect_columns(runs)
+    if collect:
+        columns += collect_columns.NUMERIC
     for cell_runs in _cells(runs, columns):
         rows += _summary_rows(cell_runs, sweep)
-    summary = pd.DataFrame(rows, columns=["cell", *sweep, "planner", *SUMMARY_COLUMNS])
+    extra = collect_columns.COLLECT_SUMMARY if collect else ()
+    summary = pd.DataFrame(rows, columns=["cell", *sweep, "planner", *SUMMARY_COLUMNS, *extra])
     return _ordered(summary, planners)
 
 

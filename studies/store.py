@@ -35,6 +35,7 @@ import yaml
 from dessim.boundary import load_yaml_mapping
 from dessim.errors import InputError, short_repr
 from dessim.plan import PlanFile, PlanningResult, load_plan_file
+from studies import collect_columns
 from studies.engines import RESULT_COLUMNS, ChunkResult
 from studies.grid import block_count
 from studies.manifest import (
@@ -296,7 +297,12 @@ class ResultsStore:
         The join streams: one cell × planner slice of one part at a time, so memory does
         not grow with the study (a 10-million-run study is joined in a few hundred MB)."""
         parts = self._parts_by_cell(cell_count)
-        columns = ["cell", *spec.sweep_paths, *RESULT_COLUMNS]
+        collect = collect_columns.is_collect_study(spec)
+        columns = [
+            "cell",
+            *spec.sweep_paths,
+            *collect_columns.result_columns(RESULT_COLUMNS, collect),
+        ]
 
         def slices() -> Iterator[Any]:
             for cell in range(cell_count):
