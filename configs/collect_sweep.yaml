@@ -23,6 +23,5 @@ noise:
   uav_speed: {dist: truncnorm, cv: 0.1}   # its cv is swept above
   unload_time: {dist: lognormal, cv: 0.2}
   service_time: {dist: lognormal, cv: 0.1}
-replications: 100
+replications: 200
 seed: 2026
-engine: batch                          # the numpy engine: the same numbers as SimPy, much faster

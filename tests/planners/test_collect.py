@@ -259,7 +259,7 @@ def test_the_collect_sweep_compares_launch_and_wait_with_refine() -> None:
 
     spec = load_study(ROOT / "configs" / "collect_sweep.yaml")
     grid = cells(spec)
-    assert spec.labels == ("tsp", "refine") and spec.engine == "batch"
+    assert spec.labels == ("tsp", "refine")
     assert all(cell.scenario.mission == "collect" for cell in grid)
     assert all(cell.scenario.uav.battery == "endurance" for cell in grid)
     assert {cell.scenario.uav.service_time for cell in grid} == {0.0, 20.0}
