@@ -265,3 +265,20 @@ def test_the_collect_sweep_compares_launch_and_wait_with_refine() -> None:
     assert {cell.scenario.uav.service_time for cell in grid} == {0.0, 20.0}
     assert {cell.noise.uav_speed.cv for cell in grid} == {0.0, 0.1, 0.2}
     assert {params["margin"] for cell in grid for params in cell.params} == {0.0, 0.1, 0.2}
+
+
+@pytest.mark.parametrize("name", ["tsp", "refine"])
+def test_a_margin_keeps_every_noiseless_flight_time_inside_the_reduced_endurance(
+    name: str,
+) -> None:
+    scenario = collect_scenario(8, 5, 20.0, unload="per_uav")
+    margin = 0.15
+    params: dict[str, Any] = {"margin": margin}
+    if name == "refine":
+        params["max_iterations"] = 200
+    plan = make_plan(scenario, name, params).plan
+    flights = planner_timeline(scenario, plan).flight_times
+    assert float(flights.max()) <= scenario.uav.endurance * (1.0 - margin) * (1.0 + 1e-12)
+    schedule = evaluate(scenario, plan)
+    assert schedule.collect is not None
+    assert schedule.collect.max_airtime_fraction <= (1.0 - margin) * (1.0 + 1e-12)
