@@ -117,7 +117,11 @@ def exact_table(config: Config) -> tuple[str, float]:
         for seed in seeds:
             scenario = collect_mission(m, seed)
             refine, _ = makespan(scenario, "refine", {"max_iterations": iterations})
-            exact, seconds = makespan(scenario, "exact", {})
+            # exact's incumbent is refine with 100 moves per incumbent iteration: the same
+            # refine as in this table (4,000 moves by default).
+            exact, seconds = makespan(
+                scenario, "exact", {"incumbent_iterations": iterations // 100}
+            )
             gap = refine / exact - 1.0
             gaps.append(gap)
             rows.append(
