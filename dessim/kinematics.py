@@ -9,7 +9,9 @@ keeps the heading. UAVs fly straight at constant speed from a ground stop
 (x, y, 0) to their task (x, y, z); a task is reachable from the ground disc of
 radius ρ = sqrt(d_max² − z²) around its projection. At a stop the carrier
 unloads for τ once (``per_stop``, the paper's eq. 1) or τ per UAV (``per_uav``,
-longest flight first). These are the terms of the paper's closed form, eq. (1)–(2):
+longest flight first). ``acceleration`` and ``turn_rate`` may be ``inf``: the limit of
+instantaneous motion, legs at constant v_max (no ramps: d/v + v/a = d/v) and turns in no
+time; every formula here then gives finite numbers (no inf·0). These are the terms of the paper's closed form, eq. (1)–(2):
 the closed form (:mod:`dessim.schedule`), the batch engine (:mod:`dessim.batch`),
 the SimPy model (:mod:`dessim.simulation`), the planners and the traces all call
 these functions, so they cannot disagree, and the named tolerances below are the
@@ -156,6 +158,8 @@ class LegProfile:
         """Distance covered ``t`` seconds after the drive (not the turn) began."""
         a, v = self.acceleration, self.peak_speed
         t = min(max(t, 0.0), self.drive_time)
+        if self.accelerate_time == 0.0:  # instantaneous (a = inf): cruise only, no inf·0
+            return min(v * t, self.distance)
         if t <= self.accelerate_time:
             return 0.5 * a * t * t
         ramp = 0.5 * a * self.accelerate_time**2

@@ -11,6 +11,8 @@ radians.
 
 from __future__ import annotations
 
+import math
+
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -41,6 +43,10 @@ MAX_HEIGHT = 1e5  # task z (m)
 MAX_RANGE = 1e7  # uav.range (m)
 MIN_RATE = 1e-6  # speeds (m/s), acceleration (m/s²), turn rate (rad/s): the least
 MAX_RATE = 1e5  # ... and the most
+#: acceleration (m/s²) and turn rate (rad/s) may also be up to this, or infinite
+#: (instantaneous motion: dessim.kinematics); v²/a and angle/ω stay finite and tiny.
+MAX_INSTANT_RATE = 1e12
+INF_SPELLINGS = frozenset({"inf", "+inf", ".inf", "+.inf", "infinity", "+infinity"})
 MAX_UNLOAD_TIME = 1e6  # τ (s)
 MAX_SERVICE_TIME = 1e6  # uav.service_time (s), each
 MAX_RECOVER_TIME = 1e6  # carrier.recover_time (s)
@@ -62,8 +68,24 @@ class CarrierModel(BaseModel):
     )
     heading: float = Field(default=0.0, ge=-MAX_HEADING, le=MAX_HEADING)
     max_speed: float = _rate()
-    acceleration: float = _rate()
-    turn_rate: float = _rate()
+    # ``.inf``: instantaneous (docs/formats.md); finite values within the rate bounds
+    acceleration: float = Field(ge=MIN_RATE, allow_inf_nan=True)
+    turn_rate: float = Field(ge=MIN_RATE, allow_inf_nan=True)
+
+    @field_validator("acceleration", "turn_rate", mode="before")
+    @classmethod
+    def _inf_spelled(cls, value: Any) -> Any:
+        # YAML 1.2 reads `.inf` as a float; `inf` (as --set users write it) is a string
+        if isinstance(value, str) and value.strip().lower() in INF_SPELLINGS:
+            return math.inf
+        return value
+
+    @field_validator("acceleration", "turn_rate")
+    @classmethod
+    def _rate_or_inf(cls, value: float) -> float:
+        if math.isnan(value) or (math.isfinite(value) and value > MAX_INSTANT_RATE):
+            raise ValueError(f"must be at most {MAX_INSTANT_RATE:g}, or .inf (instantaneous)")
+        return value
     unload_time: float = Field(ge=0, le=MAX_UNLOAD_TIME)
     unload: Literal["per_stop", "per_uav"] = "per_stop"
     uavs: int | None = Field(default=None, ge=1, le=MAX_UAVS)

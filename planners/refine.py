@@ -46,6 +46,7 @@ from planners.stop_positions import (
     stop_lateness,
     unloading_order,
 )
+from planners.touring import disc_tour
 
 #: Routes up to this many stops get a whole-route position optimisation first.
 WHOLE_ROUTE_STOPS = 12
@@ -70,6 +71,12 @@ FRESH_TASKS = 30
 RUIN_TASKS = 3
 #: How many nearby stops a move considers as partners.
 NEIGHBOURS = 5
+#: The search budget is ``time_limit`` up to this many tasks, then grows with m.
+BUDGET_TASKS = 25
+#: Share of the budget the disc tour (:mod:`planners.touring`) gets when stops are free.
+TOURING_SHARE = 0.8
+#: Relative inset of the disc tour's reach radii (its points are inside the discs).
+TOURING_SLACK = 1e-9
 
 
 @dataclass(frozen=True)
@@ -769,6 +776,54 @@ def refine_route(
     return stops, figures
 
 
+def search_budget(time_limit: float, task_count: int) -> float:
+    """Seconds of search: ``time_limit`` up to :data:`BUDGET_TASKS` tasks, then in
+    proportion to m (10 s at 250 tasks with the default 1 s), so that large missions get
+    the search a small one gets per task."""
+    return time_limit * max(1.0, task_count / BUDGET_TASKS)
+
+
+def free_stops(scenario: Scenario) -> bool:
+    """Whether a stop costs no time (τ = 0): the makespan is then driven by the carrier's
+    path, and the shortest tour through the reach discs (:mod:`planners.touring`) is the
+    natural start."""
+    return scenario.carrier.unload_time == 0.0
+
+
+def returns_to_start(scenario: Scenario) -> bool:
+    """``carrier.return_to_start`` (False on a model without it)."""
+    return bool(getattr(scenario.carrier, "return_to_start", False))
+
+
+def touring_stops(scenario: Scenario, params: RefineParams, started: float) -> list[Stop] | None:
+    """Stops at the touching points of the shortest tour through every task's reach disc
+    (closed when the carrier returns to its start, else open), one stop per point; tasks
+    whose points coincide share the stop. ``None`` if a task is out of reach."""
+    tasks = scenario.task_array
+    range_ = scenario.uav.range
+    radii = reach_radii(tasks[:, 2], range_, TOURING_SLACK, squared_range=range_**2)
+    if np.any(radii <= 0.0) and np.any(tasks[:, 2] > 0.0):
+        return None
+    left = max(params.time_limit - (time.perf_counter() - started), 0.0)
+    tour = disc_tour(
+        tasks[:, :2],
+        radii,
+        np.asarray(scenario.carrier.start, dtype=float),
+        returns_to_start(scenario),
+        seed=params.seed,
+        kicks=params.max_iterations,
+        time_limit=left,
+    )
+    stops: list[Stop] = []
+    for task, point in zip(tour.order, tour.points, strict=True):
+        position = (float(point[0]), float(point[1]))
+        if stops and stops[-1].position == position:
+            stops[-1] = Stop(position, (*stops[-1].tasks, task))
+        else:
+            stops.append(Stop(position, (task,)))
+    return stops if stops_in_range(scenario, stops) else None
+
+
 class RefinePlanner:
     name: ClassVar[str] = "refine"
     description: ClassVar[str] = (
@@ -784,8 +839,19 @@ class RefinePlanner:
 
             return plan_collect(scenario, params).stops()
         started = time.perf_counter()
+        budget = search_budget(params.time_limit, scenario.task_count)
         with single_threaded():
             _, start = best_baseline(scenario)
+            if free_stops(scenario):
+                share = RefineParams(
+                    params.margin, TOURING_SHARE * budget, params.max_iterations, params.seed
+                )
+                toured = touring_stops(scenario, share, started)
+                if toured is not None and plan_makespan(scenario, toured) < plan_makespan(
+                    scenario, start
+                ):
+                    start = toured
+            params = RefineParams(params.margin, budget, params.max_iterations, params.seed)
             found, _ = refine_route(scenario, start, params, started)
             if stops_in_range(scenario, found) and plan_makespan(scenario, found) < plan_makespan(
                 scenario, start

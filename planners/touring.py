@@ -1,0 +1,746 @@
+"""The shortest carrier tour touching every task's reach disc (the Close-Enough TSP).
+
+In the limit of the model where a stop costs nothing — τ = 0, a UAV so fast that
+its flight time is negligible, instantaneous acceleration and turning — the
+makespan (eq. 2) is the carrier's distance over v_max, and planning is the
+Close-Enough TSP: the shortest path from the start, closed back to it when
+``carrier.return_to_start`` is set, that enters the ground reach disc (radius
+ρ = sqrt(d_max² − z²), :func:`dessim.kinematics.reach_radii`) of every task.
+
+We follow what the CETSP literature found works (Mennell 2009; Coutinho et al. 2016;
+the GTSP-free heuristics of Dong, Yuan et al.):
+
+* an **order** of the discs, searched by 2-opt and Or-opt moves (segments of 1–3
+  discs, both orientations) restricted to neighbour lists of the discs' centres,
+  with don't-look bits (a queue of nodes whose edges changed);
+* for a fixed order, the **touching points**: minimise Σ‖p_k − p_{k+1}‖ with p_k in
+  disc k, a convex problem. We solve it by exact block coordinate descent: the best
+  point of one disc between two fixed neighbours a, b is on the segment ab when the
+  segment crosses the disc (it then costs nothing: the disc is visited "for free"),
+  else the point of the circle where the reflection law holds (the outward normal
+  bisects the angle a-x-b), found by a damped fixed-point iteration and kept only
+  when it shortens the tour (monotone). Sweeps alternate odd and even positions
+  (red-black), vectorised, until the length changes by less than 1e-12 relative;
+* Or-opt of a single disc re-chooses its point at the insertion place, so a disc
+  that the tour already crosses moves there at no cost;
+* **iterated local search**: a random local double-bridge (three cuts within a
+  window of positions), the local search from the touched nodes, the touching
+  points re-optimised around them, kept when the tour is shorter.
+
+Everything is in metres. Deterministic for a given seed and number of kicks; a
+time limit only cuts the number of kicks.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy.linalg.lapack import dgbsv
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Neighbour-list length of the order search (nearest discs by centre gap).
+NEIGHBOURS = 10
+#: Longest Or-opt segment.
+OR_SEGMENT = 3
+#: Fixed-point steps for one disc's touching point.
+POINT_STEPS = 12
+#: Positions spanned by one local double-bridge kick.
+KICK_WINDOW = 30
+#: Positions either side of a changed one whose touching points are re-optimised.
+LOCAL_MARGIN = 6
+#: Most discs one ruin-and-recreate kick takes out.
+RUIN = 8
+#: Share of ruin-and-recreate kicks (the others: local double bridges).
+RUIN_SHARE = 0.7
+#: Newton steps at most per barrier weight.
+NEWTON_STEPS = 50
+#: A move must gain at least this (m) to count.
+EPS = 1e-10
+
+
+@dataclass
+class DiscTour:
+    """A tour: ``order`` of disc indices, each disc's touching ``points`` (n, 2), ``length`` m."""
+
+    order: list[int]
+    points: FloatArray
+    length: float
+
+
+def _chain_length(a: FloatArray, b: FloatArray | None, points: FloatArray) -> float:
+    parts = [a[None, :], points] + ([b[None, :]] if b is not None else [])
+    return float(np.sum(np.hypot(*np.diff(np.vstack(parts), axis=0).T)))
+
+
+def touching_points(
+    a: FloatArray,
+    b: FloatArray | None,
+    centres: FloatArray,
+    radii: FloatArray,
+    start: FloatArray,
+) -> FloatArray:
+    """The shortest chain a → p_1 → … → p_m (→ b) with p_k in disc (centres_k, radii_k).
+
+    A convex problem. Solved by a primal barrier method: minimise
+    Σ sqrt(‖p_{k+1} − p_k‖² + ε²) − μ Σ log(r_k² − ‖p_k − c_k‖²) by damped Newton steps,
+    ε = μ decreasing from 0.1·L/m to 1e-10·L/m (L the chain's length), so the result is
+    within about 1e-9·L of the optimum and strictly inside every disc. The Hessian is
+    block tridiagonal (each point touches two edges), so each Newton step is one banded
+    solve, O(m). ``start`` (m, 2) is any layout; points outside their disc are moved in.
+    """
+    m = len(centres)
+    if m == 0:
+        return np.zeros((0, 2))
+    c = np.asarray(centres, dtype=float)
+    r = np.asarray(radii, dtype=float)
+    off = np.asarray(start, dtype=float) - c
+    dist = np.hypot(off[:, 0], off[:, 1])
+    shrink = np.where(dist > 0.9 * r, 0.9 * r / np.maximum(dist, 1e-300), 1.0)
+    p = c + off * shrink[:, None]
+    ends = [a[None, :], None, b[None, :]] if b is not None else [a[None, :], None]
+    closed_end = b is not None
+
+    def chain(q: FloatArray) -> FloatArray:
+        ends[1] = q
+        return np.vstack(ends)  # type: ignore[arg-type]
+
+    scale = max(_chain_length(a, b, p), 1e-9)
+    mu = 0.1 * scale / m
+    mu_end = 1e-10 * scale / m
+    stop = 1e-9 * scale / m
+    xi = np.arange(0, 2 * m, 2)
+    yi = xi + 1
+    ab = np.zeros((7, 2 * m))
+    work = np.zeros((10, 2 * m))  # LAPACK's band layout: 3 extra rows for the LU fill
+    r2 = r * r
+    while True:
+        eps2 = mu * mu
+
+        def barrier(q: FloatArray) -> float:
+            o = q - c
+            s = r2 - (o[:, 0] ** 2 + o[:, 1] ** 2)
+            if np.any(s <= 0.0):
+                return math.inf
+            dq = np.diff(chain(q), axis=0)
+            return float(
+                np.sum(np.sqrt(dq[:, 0] ** 2 + dq[:, 1] ** 2 + eps2)) - mu * np.sum(np.log(s))
+            )
+
+        for _ in range(NEWTON_STEPS):
+            d = np.diff(chain(p), axis=0)
+            phi2 = d[:, 0] ** 2 + d[:, 1] ** 2 + eps2
+            phi = np.sqrt(phi2)
+            u = d / phi[:, None]
+            phi3 = phi2 * phi
+            h11 = (phi2 - d[:, 0] ** 2) / phi3
+            h22 = (phi2 - d[:, 1] ** 2) / phi3
+            h12 = -d[:, 0] * d[:, 1] / phi3
+            o = p - c
+            s = r2 - (o[:, 0] ** 2 + o[:, 1] ** 2)
+            g = u[:m].copy()
+            d11, d22, d12 = h11[:m].copy(), h22[:m].copy(), h12[:m].copy()
+            if closed_end:
+                g -= u[1:]
+                d11 += h11[1:]
+                d22 += h22[1:]
+                d12 += h12[1:]
+            else:
+                g[:-1] -= u[1:]
+                d11[:-1] += h11[1:]
+                d22[:-1] += h22[1:]
+                d12[:-1] += h12[1:]
+            g += (2.0 * mu / s)[:, None] * o
+            inv = mu / s
+            inv2 = 4.0 * mu / (s * s)
+            d11 += 2.0 * inv + inv2 * o[:, 0] ** 2
+            d22 += 2.0 * inv + inv2 * o[:, 1] ** 2
+            d12 += inv2 * o[:, 0] * o[:, 1]
+            o11, o22, o12 = -h11[1:m], -h22[1:m], -h12[1:m]
+            # banded storage: ab[3 + i - j, j] = H[i, j]
+            ab[3, xi], ab[3, yi] = d11, d22
+            ab[2, yi], ab[4, xi] = d12, d12
+            ab[1, xi[1:]], ab[1, yi[1:]] = o11, o22
+            ab[0, yi[1:]], ab[2, xi[1:]] = o12, o12
+            ab[5, xi[:-1]], ab[5, yi[:-1]] = o11, o22
+            ab[4, yi[:-1]], ab[6, xi[:-1]] = o12, o12
+            work[3:] = ab
+            _, _, solution, info = dgbsv(3, 3, work, -g.ravel(), overwrite_ab=1, overwrite_b=1)
+            if info != 0:
+                break
+            step = solution.reshape(m, 2)
+            decrement = -float(np.sum(step * g))
+            if not decrement > 2.0 * (stop if mu <= mu_end else max(stop, 0.1 * mu)):
+                break
+            value = barrier(p)
+            t = 1.0
+            while t > 1e-12:
+                trial = p + t * step
+                if barrier(trial) <= value - 0.25 * t * decrement:
+                    break
+                t *= 0.5
+            else:
+                break
+            p = trial
+        if mu <= mu_end:
+            break
+        mu = max(mu / 16.0, mu_end)
+    return np.asarray(p)
+
+
+def best_point(
+    ax: float, ay: float, bx: float, by: float, cx: float, cy: float, r: float
+) -> tuple[float, float, float]:
+    """Scalar best point of disc (c, r) between a and b: (x, y, |a−x| + |x−b|)."""
+    dx, dy = bx - ax, by - ay
+    seg2 = dx * dx + dy * dy
+    t = ((cx - ax) * dx + (cy - ay) * dy) / seg2 if seg2 > 0.0 else 0.0
+    t = 0.0 if t < 0.0 else 1.0 if t > 1.0 else t
+    qx, qy = ax + t * dx, ay + t * dy
+    if (qx - cx) ** 2 + (qy - cy) ** 2 <= r * r:
+        return qx, qy, math.sqrt(seg2)
+    uax, uay = ax - cx, ay - cy
+    n = math.hypot(uax, uay) or 1.0
+    uax, uay = uax / n, uay / n
+    ubx, uby = bx - cx, by - cy
+    n = math.hypot(ubx, uby) or 1.0
+    ux, uy = uax + ubx / n, uay + uby / n
+    n = math.hypot(ux, uy)
+    if n < 1e-12:
+        ux, uy = uax, uay
+    else:
+        ux, uy = ux / n, uy / n
+    for _ in range(POINT_STEPS // 2):
+        x, y = cx + r * ux, cy + r * uy
+        gax, gay = ax - x, ay - y
+        n = math.hypot(gax, gay) or 1.0
+        gbx, gby = bx - x, by - y
+        m = math.hypot(gbx, gby) or 1.0
+        wx, wy = gax / n + gbx / m, gay / n + gby / m
+        n = math.hypot(wx, wy)
+        if n < 1e-15:
+            break
+        ux, uy = ux + wx / n, uy + wy / n
+        n = math.hypot(ux, uy)
+        if n < 1e-15:
+            break
+        ux, uy = ux / n, uy / n
+    x, y = cx + r * ux, cy + r * uy
+    return x, y, math.hypot(x - ax, y - ay) + math.hypot(bx - x, by - y)
+
+
+class _Search:
+    """Order and touching points of one tour; node 0 is the start, nodes 1..n the discs."""
+
+    def __init__(
+        self,
+        centres: FloatArray,
+        radii: FloatArray,
+        start: FloatArray,
+        closed: bool,
+        rng: np.random.Generator,
+    ) -> None:
+        n = len(centres)
+        self.n = n
+        self.closed = closed
+        self.rng = rng
+        self.cx = [float(start[0]), *map(float, centres[:, 0])]
+        self.cy = [float(start[1]), *map(float, centres[:, 1])]
+        self.r = [0.0, *map(float, radii)]
+        self.c = np.vstack([start, centres]).astype(float)
+        self.rad = np.concatenate([[0.0], radii]).astype(float)
+        self.px = list(self.cx)
+        self.py = list(self.cy)
+        count = min(NEIGHBOURS, n)
+        gaps = np.hypot(*(self.c[1:, None, :] - self.c[None, 1:, :]).transpose(2, 0, 1))
+        gaps -= self.rad[1:, None] + self.rad[None, 1:]
+        np.fill_diagonal(gaps, np.inf)
+        near = np.argsort(gaps, axis=1, kind="stable")[:, :count] + 1
+        self.neighbours: list[list[int]] = [[]] + [[int(v) for v in row] for row in near]
+        self.seq: list[int] = [0]
+        self.pos: list[int] = [0] * (n + 1)
+
+    # -- tour bookkeeping ------------------------------------------------------
+
+    def set_order(self, order: list[int]) -> None:
+        self.seq = [0, *order]
+        for i, node in enumerate(self.seq):
+            self.pos[node] = i
+
+    def d(self, u: int, v: int) -> float:
+        return math.hypot(self.px[u] - self.px[v], self.py[u] - self.py[v])
+
+    def succ(self, i: int) -> int:
+        """Position after ``i``: 0 (the start) after the last in a closed tour, −1 if open."""
+        if i + 1 < len(self.seq):
+            return i + 1
+        return 0 if self.closed else -1
+
+    def edge(self, i: int) -> float:
+        """Length of the edge leaving position ``i`` (0 at an open end)."""
+        j = self.succ(i)
+        return 0.0 if j < 0 else self.d(self.seq[i], self.seq[j])
+
+    def length(self) -> float:
+        seq = self.seq
+        x = np.array([self.px[v] for v in seq])
+        y = np.array([self.py[v] for v in seq])
+        if self.closed:
+            x = np.append(x, x[0])
+            y = np.append(y, y[0])
+        return float(np.sum(np.hypot(np.diff(x), np.diff(y))))
+
+    def reverse(self, lo: int, hi: int) -> None:
+        seq = self.seq
+        seq[lo : hi + 1] = seq[lo : hi + 1][::-1]
+        for i in range(lo, hi + 1):
+            self.pos[seq[i]] = i
+
+    # -- moves -----------------------------------------------------------------
+
+    def two_opt(self, a: int) -> list[int] | None:
+        """Best-improving 2-opt from node ``a``'s outgoing edge over its neighbours."""
+        i = self.pos[a]
+        ib = self.succ(i)
+        d_ab = self.edge(i)
+        for c in self.neighbours[a]:
+            j = self.pos[c]
+            if j == i or j == ib:
+                continue
+            jd = self.succ(j)
+            d_cd = self.edge(j)
+            d_ac = self.d(a, c)
+            if ib < 0:
+                continue
+            b = self.seq[ib]
+            d_bd = 0.0 if jd < 0 else self.d(b, self.seq[jd])
+            if d_ac + d_bd < d_ab + d_cd - EPS:
+                if i < j:
+                    self.reverse(i + 1, j)
+                else:
+                    self.reverse(j + 1, i)
+                changed = [a, b, c]
+                if jd >= 0:
+                    changed.append(self.seq[jd] if jd < len(self.seq) else 0)
+                return changed
+        # a's incoming edge: reverse a run so that a follows a neighbour c
+        if i == 0:
+            return None
+        ip = i - 1
+        p = self.seq[ip]
+        d_pa = self.d(p, a)
+        for c in self.neighbours[a]:
+            j = self.pos[c]
+            if j == i or j == ip or j == 0:
+                continue
+            jp = j - 1
+            q = self.seq[jp]
+            # remove (p,a),(q,c); add (q,a)...: 2-opt between edges (p,a) and (q,c)
+            if j > i:
+                # p a ... q c -> p q ... a c
+                gain = d_pa + self.d(q, c) - self.d(p, q) - self.d(a, c)
+                if gain > EPS:
+                    self.reverse(i, jp)
+                    return [p, a, q, c]
+            else:
+                # q c ... p a -> q p ... c a
+                gain = d_pa + self.d(q, c) - self.d(q, p) - self.d(c, a)
+                if gain > EPS:
+                    self.reverse(j, ip)
+                    return [p, a, q, c]
+        # open tail: reverse the tail after a neighbour so that the tour ends differently
+        if not self.closed:
+            last = len(self.seq) - 1
+            for c in self.neighbours[a]:
+                j = self.pos[c]
+                if j <= i:
+                    continue
+                # p a ... c  -> p c ... a (reverse a..c) only when c is the last
+                if j == last:
+                    gain = d_pa - self.d(p, c)
+                    if gain > EPS:
+                        self.reverse(i, last)
+                        return [p, a, c]
+        return None
+
+    def or_opt(self, a: int) -> list[int] | None:
+        """Move a run of 1..OR_SEGMENT nodes starting or ending at ``a`` next to a neighbour."""
+        seq = self.seq
+        i = self.pos[a]
+        if i == 0:
+            return None
+        size = len(seq)
+        for length in range(1, OR_SEGMENT + 1):
+            for first in (i, i - length + 1):
+                last = first + length - 1
+                if first < 1 or last >= size:
+                    continue
+                if length == 1 and first != i:
+                    continue
+                u = seq[first - 1]
+                nxt = self.succ(last)
+                v = seq[nxt] if nxt >= 0 else -1
+                s, e = seq[first], seq[last]
+                removed = self.d(u, s) + (self.d(e, v) if v >= 0 else 0.0)
+                removed -= self.d(u, v) if v >= 0 else 0.0
+                if removed <= EPS:
+                    continue
+                for c in self.neighbours[a]:
+                    j = self.pos[c]
+                    if first <= j <= last:
+                        continue
+                    for k in (j - 1, j):  # insert between positions k and k+1
+                        if k < 0 or first - 1 <= k <= last:
+                            continue
+                        x = seq[k]
+                        yk = self.succ(k)
+                        y = seq[yk] if yk >= 0 else -1
+                        if y == s:
+                            continue
+                        base = self.d(x, y) if y >= 0 else 0.0
+                        if length == 1:
+                            if y >= 0:
+                                px, py, cost = best_point(
+                                    self.px[x],
+                                    self.py[x],
+                                    self.px[y],
+                                    self.py[y],
+                                    self.cx[s],
+                                    self.cy[s],
+                                    self.r[s],
+                                )
+                            else:
+                                px, py, cost = self._end_point(x, s)
+                            if cost - base < removed - EPS:
+                                self.px[s], self.py[s] = px, py
+                                self._move(first, last, k, False)
+                                return [u, s, x] + ([v] if v >= 0 else []) + ([y] if y >= 0 else [])
+                            continue
+                        for flip in (False, True):
+                            head, tail = (e, s) if flip else (s, e)
+                            added = self.d(x, head) + (self.d(tail, y) if y >= 0 else 0.0) - base
+                            if added < removed - EPS:
+                                self._move(first, last, k, flip)
+                                return (
+                                    [u, s, e, x] + ([v] if v >= 0 else []) + ([y] if y >= 0 else [])
+                                )
+        return None
+
+    def _end_point(self, x: int, s: int) -> tuple[float, float, float]:
+        ax, ay = self.px[x], self.py[x]
+        cx, cy, r = self.cx[s], self.cy[s], self.r[s]
+        dist = math.hypot(ax - cx, ay - cy)
+        if dist <= r:
+            return ax, ay, 0.0
+        f = r / dist
+        px, py = cx + (ax - cx) * f, cy + (ay - cy) * f
+        return px, py, dist - r
+
+    def _move(self, first: int, last: int, k: int, flip: bool) -> None:
+        """Move positions first..last to after position k (k outside the run)."""
+        seq = self.seq
+        run = seq[first : last + 1]
+        if flip:
+            run = run[::-1]
+        if k < first:
+            lo, hi = k + 1, last
+            seq[lo : hi + 1] = run + seq[k + 1 : first]
+        else:
+            lo, hi = first, k
+            seq[lo : hi + 1] = seq[last + 1 : k + 1] + run
+        for idx in range(lo, hi + 1):
+            self.pos[seq[idx]] = idx
+
+    def local_search(self, active: list[int] | None = None) -> set[int]:
+        """2-opt and Or-opt from a queue of active nodes until none improves; the
+        nodes whose neighbours changed are returned (their points need re-optimising)."""
+        queue = deque(range(1, self.n + 1) if active is None else [a for a in active if a > 0])
+        queued = set(queue)
+        touched: set[int] = set()
+        while queue:
+            a = queue.popleft()
+            queued.discard(a)
+            changed = self.two_opt(a) or self.or_opt(a)
+            if changed:
+                for node in changed:
+                    if node > 0:
+                        touched.add(node)
+                        if node not in queued:
+                            queue.append(node)
+                            queued.add(node)
+        return touched
+
+    # -- touching points -------------------------------------------------------
+
+    def _point_array(self, lo: int, hi: int) -> FloatArray:
+        nodes = self.seq[lo : hi + 1]
+        return np.array([[self.px[v], self.py[v]] for v in nodes], dtype=float).reshape(-1, 2)
+
+    def optimise_window(self, lo: int, hi: int) -> None:
+        """Touching points of positions lo..hi exactly optimal, the others fixed."""
+        size = len(self.seq)
+        lo, hi = max(lo, 1), min(hi, size - 1)
+        if hi < lo:
+            return
+        nodes = self.seq[lo : hi + 1]
+        before = self.seq[lo - 1]
+        a = np.array([self.px[before], self.py[before]])
+        b: FloatArray | None
+        if hi + 1 < size:
+            after = self.seq[hi + 1]
+            b = np.array([self.px[after], self.py[after]])
+        else:
+            b = np.array([self.px[0], self.py[0]]) if self.closed else None
+        old = self._point_array(lo, hi)
+        new = touching_points(a, b, self.c[nodes], self.rad[nodes], old)
+        if _chain_length(a, b, new) <= _chain_length(a, b, old):
+            for k, node in enumerate(nodes):
+                self.px[node], self.py[node] = float(new[k, 0]), float(new[k, 1])
+
+    def optimise_points(self) -> None:
+        """Every touching point exactly optimal for the current order."""
+        self.optimise_window(1, len(self.seq) - 1)
+
+    def optimise_local(self, nodes: set[int], margin: int = LOCAL_MARGIN) -> None:
+        """Touching points re-optimised in windows of positions around ``nodes``."""
+        spots = sorted(self.pos[v] for v in nodes if v > 0)
+        if not spots:
+            return
+        lo = hi = spots[0]
+        for p in spots[1:]:
+            if p - hi > 2 * margin:
+                self.optimise_window(lo - margin, hi + margin)
+                lo = p
+            hi = p
+        self.optimise_window(lo - margin, hi + margin)
+
+    # -- insertion -------------------------------------------------------------
+
+    def _edge_arrays(self) -> tuple[FloatArray, FloatArray, bool]:
+        """Start and end points of every edge of the current tour (closed: back to 0)."""
+        seq = self.seq
+        x = np.array([self.px[v] for v in seq])
+        y = np.array([self.py[v] for v in seq])
+        a = np.column_stack([x, y])
+        if self.closed:
+            b = np.vstack([a[1:], a[:1]])
+            return a, b, True
+        return a[:-1], a[1:], False
+
+    def insertion_costs(self, node: int) -> tuple[FloatArray, float]:
+        """Extra length (upper bounds) of putting ``node`` into each edge, and of ending
+        the open tour with it (inf when closed): 0 where an edge crosses its disc."""
+        a, b, _ = self._edge_arrays()
+        c = self.c[node]
+        r = self.rad[node]
+        seg = b - a
+        seg2 = np.einsum("ij,ij->i", seg, seg)
+        t = np.einsum("ij,ij->i", c - a, seg) / np.where(seg2 > 0, seg2, 1.0)
+        t = np.clip(np.where(seg2 > 0, t, 0.0), 0.0, 1.0)
+        q = a + seg * t[:, None]
+        off = q - c
+        h = np.hypot(off[:, 0], off[:, 1])
+        x = c + off * (r / np.maximum(h, 1e-300))[:, None]
+        detour = np.hypot(*(x - a).T) + np.hypot(*(b - x).T) - np.sqrt(seg2)
+        cost = np.where(h <= r, 0.0, detour)
+        end = math.inf
+        if not self.closed:
+            last = self.seq[-1]
+            end = max(math.hypot(self.px[last] - c[0], self.py[last] - c[1]) - r, 0.0)
+        return cost, end
+
+    def insert(self, node: int) -> int:
+        """Cheapest insertion of ``node``; returns its position."""
+        cost, end = self.insertion_costs(node)
+        k = int(np.argmin(cost)) if len(cost) else -1
+        if k < 0 or end < cost[k]:
+            x, y, _ = self._end_point(self.seq[-1], node)
+            self.seq.append(node)
+            self.px[node], self.py[node] = x, y
+            self.pos[node] = len(self.seq) - 1
+            return len(self.seq) - 1
+        u = self.seq[k]
+        j = self.succ(k)
+        v = self.seq[j]
+        x, y, _ = best_point(
+            self.px[u],
+            self.py[u],
+            self.px[v],
+            self.py[v],
+            self.cx[node],
+            self.cy[node],
+            self.r[node],
+        )
+        self.px[node], self.py[node] = x, y
+        self.seq.insert(k + 1, node)
+        for i in range(k + 1, len(self.seq)):
+            self.pos[self.seq[i]] = i
+        return k + 1
+
+    def remove(self, nodes: list[int]) -> None:
+        gone = set(nodes)
+        self.seq = [v for v in self.seq if v not in gone]
+        for i, v in enumerate(self.seq):
+            self.pos[v] = i
+
+    def farthest_insertion(self) -> None:
+        """Build the order by inserting the disc farthest from the tour, cheapest place."""
+        self.seq = [0]
+        self.pos[0] = 0
+        left = np.ones(self.n + 1, dtype=bool)
+        left[0] = False
+        gap = np.hypot(*(self.c - self.c[0]).T) - self.rad
+        while left.any():
+            candidates = np.flatnonzero(left)
+            node = int(candidates[np.argmax(gap[candidates])])
+            self.insert(node)
+            left[node] = False
+            here = np.array([self.px[node], self.py[node]])
+            gap = np.minimum(gap, np.hypot(*(self.c - here).T) - self.rad)
+
+    def ruin(self) -> list[int]:
+        """Take out a disc and its nearest neighbours, put them back by cheapest insertion
+        (farthest from the tour first); returns the re-inserted nodes."""
+        seed = 1 + int(self.rng.integers(self.n))
+        size = 1 + int(self.rng.integers(min(RUIN, len(self.neighbours[seed]) + 1)))
+        nodes = [seed, *self.neighbours[seed][: size - 1]]
+        self.remove(nodes)
+        self.rng.shuffle(nodes)
+        for node in nodes:
+            self.insert(node)
+        return nodes
+
+    # -- iterated local search -------------------------------------------------
+
+    def kick(self) -> list[int]:
+        """A local double-bridge: three cuts within KICK_WINDOW positions; returns the
+        nodes at the cuts."""
+        size = len(self.seq)
+        if size < 5:
+            return []
+        window = min(KICK_WINDOW, size - 1)
+        start = 1 + int(self.rng.integers(size - window)) if size - 1 > window else 1
+        cuts = sorted(int(v) for v in self.rng.choice(window, size=3, replace=False) + start)
+        p1, p2, p3 = cuts
+        if p3 >= size:
+            return []
+        seq = self.seq
+        # seq[p1:p2] and seq[p2:p3+1] swap places
+        a, b = seq[p1:p2], seq[p2 : p3 + 1]
+        if not a or not b:
+            return []
+        seq[p1 : p3 + 1] = b + a
+        for idx in range(p1, p3 + 1):
+            self.pos[seq[idx]] = idx
+        ends = {p1 - 1, p1, p1 + len(b) - 1, p1 + len(b), p3, p3 + 1}
+        return [seq[k] for k in ends if 0 < k < size]
+
+    def state(self) -> tuple[list[int], list[float], list[float]]:
+        return list(self.seq), list(self.px), list(self.py)
+
+    def restore(self, saved: tuple[list[int], list[float], list[float]]) -> None:
+        self.seq, self.px, self.py = list(saved[0]), list(saved[1]), list(saved[2])
+        for i, node in enumerate(self.seq):
+            self.pos[node] = i
+
+    def descend(self, active: list[int] | None = None) -> None:
+        """Order search and touching points, alternated until neither improves."""
+        value = self.length()
+        for _ in range(50):
+            touched = self.local_search(active)
+            if active is None:
+                self.optimise_points()
+            else:
+                self.optimise_local(touched | set(active))
+            new = self.length()
+            if new >= value - 1e-9 * max(value, 1.0):
+                break
+            value = new
+            active = sorted(touched) if active is not None else None
+
+
+def nearest_neighbour_order(centres: FloatArray, start: FloatArray) -> list[int]:
+    """Disc indices (1-based) in nearest-neighbour order of their centres from ``start``."""
+    n = len(centres)
+    left = np.ones(n, dtype=bool)
+    here = np.asarray(start, dtype=float)
+    order: list[int] = []
+    for _ in range(n):
+        gaps = np.hypot(*(centres - here).T)
+        gaps[~left] = np.inf
+        k = int(np.argmin(gaps))
+        order.append(k + 1)
+        left[k] = False
+        here = centres[k]
+    return order
+
+
+def disc_tour(
+    centres: FloatArray,
+    radii: FloatArray,
+    start: FloatArray,
+    closed: bool,
+    *,
+    seed: int = 0,
+    kicks: int | None = None,
+    time_limit: float = 1.0,
+    initial: list[int] | None = None,
+) -> DiscTour:
+    """A short tour from ``start`` entering every disc (centres (n, 2), radii (n,), m).
+
+    ``closed``: back to the start. ``kicks`` ILS kicks (then deterministic), else as
+    many as ``time_limit`` s allow. ``initial``: an order of disc indices to start from
+    (0-based; default: farthest insertion, :meth:`_Search.farthest_insertion`).
+    """
+    started = time.perf_counter()
+    centres = np.asarray(centres, dtype=float).reshape(-1, 2)
+    radii = np.asarray(radii, dtype=float)
+    n = len(centres)
+    if n == 0:
+        return DiscTour([], np.zeros((0, 2)), 0.0)
+    rng = np.random.default_rng(seed)
+    search = _Search(centres, radii, np.asarray(start, dtype=float), closed, rng)
+    if initial is not None:
+        search.set_order([k + 1 for k in initial])
+    else:
+        search.farthest_insertion()
+    search.optimise_points()
+    search.descend()
+    best = search.state()
+    best_length = search.length()
+    done = 0
+    while n >= 4:
+        if kicks is not None:
+            if done >= kicks:
+                break
+        elif time.perf_counter() - started >= time_limit:
+            break
+        done += 1
+        saved = search.state()
+        current = search.length()
+        moved = search.ruin() if search.rng.random() < RUIN_SHARE else search.kick()
+        search.optimise_local(set(moved))
+        search.descend(moved)
+        value = search.length()
+        if done % 50 == 0:
+            search.optimise_points()
+            value = search.length()
+        if value < current - 1e-12:
+            if value < best_length:
+                best, best_length = search.state(), value
+        else:
+            search.restore(saved)
+    search.restore(best)
+    search.optimise_points()
+    final = search.length()
+    if final > best_length:
+        search.restore(best)
+        final = search.length()
+    order_out = [v - 1 for v in search.seq[1:]]
+    points = np.array([[search.px[v], search.py[v]] for v in search.seq[1:]])
+    return DiscTour(order_out, points, final)
