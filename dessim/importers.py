@@ -43,6 +43,30 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     "uav": {"speed": 1.0, "battery": "distance"},
 }
 
+#: ``--preset cetsp``: the limit of the model in which makespan × v_max is the carrier's
+#: tour length, so that the published Close-Enough TSP values apply: instantaneous
+#: acceleration and turning, τ = 0, the carrier back at its start, a distance battery,
+#: and a UAV at the largest allowed speed, 1e5 m/s, against a carrier at 1 m/s: a flight
+#: of ρ metres takes ρ·1e-5 s, so the makespan exceeds the tour length / v_max by at most
+#: max ρ · 1e-5 s (3e-4 s for the largest radius, 30 m, of the shipped instances). The
+#: disc tour that refine searches (planners.touring) does not depend on the UAV speed at
+#: all, so this choice changes no tour.
+PRESETS: dict[str, dict[str, dict[str, Any]]] = {
+    "cetsp": {
+        "carrier": {
+            "heading": 0.0,
+            "max_speed": 1.0,
+            "acceleration": math.inf,
+            "turn_rate": math.inf,
+            "unload_time": 0.0,
+            "unload": "per_stop",
+            "return_to_start": True,
+        },
+        "uav": {"speed": 1e5, "battery": "distance"},
+    },
+}
+PRESET_NAMES: tuple[str, ...] = tuple(PRESETS)
+
 #: A number in an instance file: plain ASCII decimal notation only (no ``_`` digit
 #: separators, no non-ASCII digits, no ``inf``/``nan``), as ``float`` alone would allow.
 _NUMBER = r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
@@ -341,21 +365,59 @@ def _missing_range(instance: Instance) -> InputError:
     )
 
 
-def instance_mapping(instance: Instance, range_: float | None = None) -> dict[str, Any]:
+def adjusted(instance: Instance, overlap: float | None = None, flat: bool = False) -> Instance:
+    """The instance as the published CETSP benchmarks define their variants: every
+    radius × ``overlap`` (BnB_CETSP's overlap factor) and, with ``flat``, every z = 0
+    (the published 2D results)."""
+    if overlap is not None and not (math.isfinite(overlap) and overlap > 0.0):
+        raise InputError("overlap", f"must be a positive factor, got {overlap}")
+    targets = tuple((x, y, 0.0) for x, y, _ in instance.targets) if flat else instance.targets
+    notes = list(instance.notes)
+    reach = instance.range
+    origin = instance.range_origin
+    if overlap is not None and overlap != 1.0:
+        if reach is None:
+            raise InputError("overlap", f"{instance.source} has no radius to scale")
+        reach = reach * overlap
+        origin = f"{origin} × overlap {overlap:g}"
+        notes.append(f"overlap factor {overlap:g}: range = file radius × {overlap:g}")
+    if flat:
+        notes.append("flat: every target's z set to 0 (the published 2D setting)")
+    return Instance(
+        instance.name,
+        instance.format,
+        instance.source,
+        instance.depot,
+        targets,
+        instance.target_lines,
+        reach,
+        origin,
+        instance.uav_speed,
+        tuple(notes),
+    )
+
+
+def instance_mapping(
+    instance: Instance, range_: float | None = None, preset: str | None = None
+) -> dict[str, Any]:
     """The scenario mapping (file format) of an instance; ``range_`` overrides the file's.
 
     Without a range from either, ``uav.range`` is left out (to be set by an override).
+    ``preset`` (one of :data:`PRESETS`) replaces the default rates.
     """
+    if preset is not None and preset not in PRESETS:
+        raise InputError("preset", f"unknown preset {preset!r} (one of {', '.join(PRESETS)})")
+    defaults = PRESETS[preset] if preset is not None else DEFAULTS
     reach = range_ if range_ is not None else instance.range
-    uav = dict(DEFAULTS["uav"])
+    uav = dict(defaults["uav"])
     if reach is not None:
         uav["range"] = float(reach)
-    if instance.uav_speed is not None:
+    if instance.uav_speed is not None and preset is None:
         uav["speed"] = instance.uav_speed
     return {
         "name": instance.name,
         "carrier": dict(
-            DEFAULTS["carrier"],
+            defaults["carrier"],
             start=[instance.depot[0], instance.depot[1]],
             uavs=len(instance.targets),
         ),
@@ -388,18 +450,23 @@ def import_scenario(
     path: str | Path,
     range_: float | None = None,
     overrides: Sequence[str] = (),
+    *,
+    overlap: float | None = None,
+    flat: bool = False,
+    preset: str | None = None,
 ) -> tuple[Scenario, str]:
     """Read an instance file and build a validated scenario plus its provenance comment.
 
     ``overrides`` are ``KEY=VALUE`` dotted assignments of scenario values, applied
     after the file's values and ``range_`` (metres). The comment says where every
     value came from; errors name the argument to change (``range``, ``overrides``)
-    or the instance file.
+    or the instance file. ``overlap`` and ``flat``: :func:`adjusted`; ``preset``: the
+    rates of :data:`PRESETS` instead of :data:`DEFAULTS`.
     """
     if range_ is not None and not (math.isfinite(range_) and range_ > 0.0):
         raise InputError("range", f"must be a positive number of metres, got {range_}")
-    instance = read_instance(format_, path)
-    data = instance_mapping(instance, range_)
+    instance = adjusted(read_instance(format_, path), overlap, flat)
+    data = instance_mapping(instance, range_, preset)
     assignments = [parse_assignment(text) for text in overrides]
     data = apply_assignments(data, assignments, ScenarioModel, "overrides")
     argument = "range"
@@ -417,7 +484,13 @@ def import_scenario(
         f"Imported as {format_} from {Path(instance.source).name}",
         f"({len(instance.targets)} targets; range {scenario.uav.range:g} m from {origin}).",
         *instance.notes,
-        "carrier and UAV rates: the paper's Fig. 7 defaults unless noted above or overridden",
+        (
+            f"carrier and UAV rates: the {preset} preset (dessim.importers.PRESETS) unless "
+            "overridden"
+            if preset is not None
+            else "carrier and UAV rates: the paper's Fig. 7 defaults unless noted above or "
+            "overridden"
+        ),
     ]
     lines += [f"override {text}" for text in overrides]
     return scenario, "\n".join(lines)

@@ -16,12 +16,20 @@ from dessim.cli import add_set_option
 #: The instance formats (``dessim.importers.FORMATS``, repeated so that ``--help``
 #: needs no import of the library; tests/cli checks that they agree).
 FORMATS: tuple[str, ...] = ("cetsp", "behdani", "tspd")
+#: The rate presets (``dessim.importers.PRESET_NAMES``, repeated for the same reason).
+PRESETS: tuple[str, ...] = ("cetsp",)
 
 
 def _command(args: argparse.Namespace) -> str:
     words = ["dessim", "import", args.format, args.file, "-o", args.output]
     if args.range is not None:
         words += ["--range", f"{args.range:g}"]
+    if args.overlap is not None:
+        words += ["--overlap", f"{args.overlap:g}"]
+    if args.flat:
+        words.append("--flat")
+    if args.preset is not None:
+        words += ["--preset", args.preset]
     for text in args.overrides:
         words += ["--set", text]
     return shlex.join(words)
@@ -31,7 +39,15 @@ def run_import(args: argparse.Namespace) -> int:
     from dessim.importers import import_scenario
     from dessim.scenario_file import dump_scenario
 
-    scenario, comment = import_scenario(args.format, args.file, args.range, args.overrides)
+    scenario, comment = import_scenario(
+        args.format,
+        args.file,
+        args.range,
+        args.overrides,
+        overlap=args.overlap,
+        flat=args.flat,
+        preset=args.preset,
+    )
     comment = f"Command: `{_command(args)}`\n{comment}"
     dump_scenario(scenario, args.output, comment)  # atomic; an OSError is an InputError
     print(
@@ -63,6 +79,23 @@ def register(subparsers: Any) -> None:
         default=None,
         metavar="R",
         help="UAV range d_max in metres (overrides the file's; required if it has none)",
+    )
+    parser.add_argument(
+        "--overlap",
+        type=float,
+        default=None,
+        metavar="F",
+        help="range = the file's radius × F (the CETSP overlap factor of the published results)",
+    )
+    parser.add_argument(
+        "--flat", action="store_true", help="set every target's z to 0 (the published 2D setting)"
+    )
+    parser.add_argument(
+        "--preset",
+        choices=PRESETS,
+        default=None,
+        help="cetsp: instantaneous carrier at 1 m/s, τ = 0, UAV at 1e5 m/s, return to start, "
+        "distance battery (makespan × v_max = the closed tour length)",
     )
     add_set_option(parser)
     parser.set_defaults(handler=run_import)
