@@ -30,6 +30,7 @@ from benchmarks.common import ROOT, Config, Goal, Section, table
 BENCHMARKS: tuple[str, ...] = (
     "benchmarks.plan_quality",
     "benchmarks.collect_quality",
+    "benchmarks.cetsp",
     "benchmarks.planning_time",
     "benchmarks.simulation_cost",
     "benchmarks.batch_speed",

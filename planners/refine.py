@@ -791,8 +791,8 @@ def free_stops(scenario: Scenario) -> bool:
 
 
 def returns_to_start(scenario: Scenario) -> bool:
-    """``carrier.return_to_start`` (False on a model without it)."""
-    return bool(getattr(scenario.carrier, "return_to_start", False))
+    """``carrier.return_to_start``: the disc tour is then closed."""
+    return scenario.carrier.return_to_start
 
 
 def touring_stops(scenario: Scenario, params: RefineParams, started: float) -> list[Stop] | None:

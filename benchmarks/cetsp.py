@@ -1,0 +1,207 @@
+"""Plan quality against published values: the 2D Close-Enough TSP (Mennell's instances).
+
+Every instance of ``../shared/instances/cetsp_2d/`` and ``cetsp_rnd/`` is imported with
+``dessim import cetsp FILE --overlap 1 --flat --preset cetsp`` (instantaneous carrier
+at 1 m/s, τ = 0, UAV at 1e5 m/s, ``return_to_start``), planned by every registered
+planner (``exact`` only where m ≤ 7: none here) with its default parameters, each in a
+forked child with a time cap. Each plan is checked (every task served once, every flight
+within range: the plan checker), and its closed tour length — start → every stop →
+start — is recomputed here from the stop positions with ``math.hypot``, independently of
+the planner and of the model. The gap is that length over the best known closed tour of
+``cetsp_2d/best_known_2D10.txt`` (BnB_CETSP's Upper_Bounds/2D10.txt), minus one, in %.
+
+Run as ``python -m benchmarks.cetsp`` (prints the section) or through ``make bench``.
+A tour shorter than the published value is written to ``docs/cetsp/`` with its plan.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import sys
+from pathlib import Path
+from typing import Any
+
+from benchmarks.common import INSTANCES, ROOT, Config, Goal, Section, fmt, guarded, table
+from dessim.importers import import_scenario
+from dessim.plan import check_plan, flights_out_of_range, save_plan
+from dessim.scenario import Scenario
+from planners import make_plan, registry
+
+SETS = ("cetsp_2d", "cetsp_rnd")
+BEST_KNOWN = INSTANCES / "cetsp_2d" / "best_known_2D10.txt"
+PLANS = ROOT / "docs" / "cetsp"
+#: Time cap of one planning (s); refine's own budget is at most 40 s at m = 1000.
+TIMEOUT = 120.0
+QUICK_TIMEOUT = 30.0
+#: ``--quick``: only instances up to this many targets.
+QUICK_TASKS = 40
+EXACT_TASKS = 7
+GOAL_MEAN = 0.5
+GOAL_WORST = 2.0
+
+
+def best_known() -> dict[str, float]:
+    values: dict[str, float] = {}
+    for line in BEST_KNOWN.read_text(encoding="utf-8").splitlines():
+        parts = line.split()
+        if len(parts) == 2:
+            values[parts[0]] = float(parts[1])
+    return values
+
+
+def instance_files() -> list[Path]:
+    files: list[Path] = []
+    for name in SETS:
+        folder = INSTANCES / name
+        if folder.is_dir():
+            files += sorted(p for p in folder.glob("*.txt") if not p.name.startswith("best_"))
+    return files
+
+
+def cetsp_scenario(path: Path) -> Scenario:
+    scenario, _ = import_scenario("cetsp", path, overlap=1.0, flat=True, preset="cetsp")
+    return scenario
+
+
+def closed_tour(scenario: Scenario, positions: list[tuple[float, float]]) -> float:
+    """start → every stop → start, summed edge by edge (m)."""
+    start = scenario.carrier.start
+    points = [start, *positions, start]
+    return math.fsum(
+        math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(points, points[1:], strict=False)
+    )
+
+
+def _plan(path: Path, planner: str) -> dict[str, Any]:
+    scenario = cetsp_scenario(path)
+    result = make_plan(scenario, planner)
+    plan = result.plan
+    check_plan(plan, scenario, str(path))
+    bad = flights_out_of_range(plan, scenario)
+    return {
+        "positions": [tuple(stop.position) for stop in plan.stops],
+        "stops": len(plan.stops),
+        "seconds": float(result.stats["planning_seconds"]),
+        "out_of_range": len(bad),
+        "makespan": float(result.prediction.makespan),
+        "plan": result,
+    }
+
+
+def run(config: Config) -> Section:
+    files = instance_files()
+    if not files or not BEST_KNOWN.is_file():
+        return Section("CETSP best-known gaps", f"skipped: no instances under {INSTANCES}")
+    known = best_known()
+    planners = [name for name in registry() if name != "exact"]
+    timeout = QUICK_TIMEOUT if config.quick else TIMEOUT
+    rows: list[list[object]] = []
+    gaps: dict[str, list[float]] = {name: [] for name in planners}
+    worst_time: dict[str, tuple[float, float]] = {}  # refine: (≤100 targets, all)
+    shorter: list[list[object]] = []
+    notes: list[str] = []
+    for path in files:
+        name = path.stem
+        if name not in known:
+            continue
+        scenario = cetsp_scenario(path)
+        m = scenario.task_count
+        if config.quick and m > QUICK_TASKS:
+            continue
+        row: list[object] = [name, m, known[name]]
+        for planner in planners:
+            outcome = guarded(_plan, (path, planner), timeout)
+            if outcome.value is None:
+                row += [None, None]
+                notes.append(f"- `{planner}` on {name}: {outcome.error}")
+                continue
+            value = outcome.value
+            if value["out_of_range"]:
+                notes.append(f"- `{planner}` on {name}: {value['out_of_range']} flights out of range")
+            length = closed_tour(scenario, value["positions"])
+            gap = 100.0 * (length / known[name] - 1.0)
+            gaps[planner].append(gap)
+            row += [gap, value["seconds"]]
+            if planner == "refine":
+                small, every = worst_time.get(planner, (0.0, 0.0))
+                worst_time[planner] = (
+                    max(small, value["seconds"]) if m <= 100 else small,
+                    max(every, value["seconds"]),
+                )
+                if length < known[name] - 1e-9 * known[name] and not config.quick:
+                    PLANS.mkdir(parents=True, exist_ok=True)
+                    target = PLANS / f"{name}.refine.json"
+                    save_plan(value["plan"], target)
+                    shorter.append(
+                        [name, known[name], length, value["makespan"], target.relative_to(ROOT)]
+                    )
+        rows.append(row)
+    headers = ["instance", "m", "best known (m)"]
+    for planner in planners:
+        headers += [f"{planner} gap %", f"{planner} s"]
+    summary = [
+        [
+            planner,
+            statistics.fmean(values) if values else None,
+            max(values) if values else None,
+            len(values),
+        ]
+        for planner, values in gaps.items()
+    ]
+    parts = [
+        "Closed carrier tour of each planner's plan (recomputed from the stop positions) "
+        "against the best known CETSP tour (BnB_CETSP Upper_Bounds/2D10: radius × 1.0, z "
+        "dropped), on the instances imported with `--overlap 1 --flat --preset cetsp`. "
+        "Gap in %, planning time in s (the planner's `planning_seconds`; one core). "
+        f"`exact` is skipped (it plans m ≤ {EXACT_TASKS} only).",
+        "",
+        table(headers, rows),
+        "",
+        table(["planner", "mean gap %", "worst gap %", "instances"], summary),
+    ]
+    if shorter:
+        parts += [
+            "",
+            "Tours shorter than the published value (plan files; the length recomputed here "
+            "edge by edge with `math.fsum`, next to the model's makespan × v_max):",
+            "",
+            table(["instance", "published", "ours (recomputed)", "makespan × v_max", "plan"], shorter),
+        ]
+    if notes:
+        parts += ["", *notes]
+    goals: list[Goal] = []
+    refine = gaps.get("refine", [])
+    if refine and not config.quick:
+        mean, worst = statistics.fmean(refine), max(refine)
+        small, every = worst_time.get("refine", (math.nan, math.nan))
+        goals.append(
+            Goal(
+                "`refine` close to the published CETSP tours",
+                f"mean gap ≤ {GOAL_MEAN} %, none above {GOAL_WORST} %",
+                f"mean {fmt(mean)} %, worst {fmt(worst)} % over {len(refine)} instances",
+                mean <= GOAL_MEAN and worst <= GOAL_WORST,
+            )
+        )
+        goals.append(
+            Goal(
+                "`refine` CETSP planning time",
+                "≤ 10 s up to 100 targets, ≤ 60 s each",
+                f"worst {fmt(small)} s (≤ 100 targets), {fmt(every)} s (all)",
+                small <= 10.0 and every <= 60.0,
+            )
+        )
+    return Section("CETSP best-known gaps", "\n".join(parts), goals)
+
+
+def main(argv: list[str] | None = None) -> int:
+    quick = "--quick" in (sys.argv[1:] if argv is None else argv)
+    section = run(Config(quick=quick))
+    print(f"## {section.title}\n\n{section.body}")
+    for goal in section.goals:
+        print(f"- {goal.name}: {goal.measured} ({'met' if goal.met else 'missed'})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
