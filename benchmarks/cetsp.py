@@ -16,6 +16,7 @@ A tour shorter than the published value is written to ``docs/cetsp/`` with its p
 
 from __future__ import annotations
 
+import itertools
 import math
 import statistics
 import sys
@@ -68,9 +69,7 @@ def closed_tour(scenario: Scenario, positions: list[tuple[float, float]]) -> flo
     """start → every stop → start, summed edge by edge (m)."""
     start = scenario.carrier.start
     points = [start, *positions, start]
-    return math.fsum(
-        math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(points, points[1:], strict=False)
-    )
+    return math.fsum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in itertools.pairwise(points))
 
 
 def _plan(path: Path, planner: str) -> dict[str, Any]:
@@ -118,7 +117,9 @@ def run(config: Config) -> Section:
                 continue
             value = outcome.value
             if value["out_of_range"]:
-                notes.append(f"- `{planner}` on {name}: {value['out_of_range']} flights out of range")
+                notes.append(
+                    f"- `{planner}` on {name}: {value['out_of_range']} flights out of range"
+                )
             length = closed_tour(scenario, value["positions"])
             gap = 100.0 * (length / known[name] - 1.0)
             gaps[planner].append(gap)
@@ -166,7 +167,9 @@ def run(config: Config) -> Section:
             "Tours shorter than the published value (plan files; the length recomputed here "
             "edge by edge with `math.fsum`, next to the model's makespan × v_max):",
             "",
-            table(["instance", "published", "ours (recomputed)", "makespan × v_max", "plan"], shorter),
+            table(
+                ["instance", "published", "ours (recomputed)", "makespan × v_max", "plan"], shorter
+            ),
         ]
     if notes:
         parts += ["", *notes]

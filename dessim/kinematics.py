@@ -11,8 +11,9 @@ radius ρ = sqrt(d_max² − z²) around its projection. At a stop the carrier
 unloads for τ once (``per_stop``, the paper's eq. 1) or τ per UAV (``per_uav``,
 longest flight first). ``acceleration`` and ``turn_rate`` may be ``inf``: the limit of
 instantaneous motion, legs at constant v_max (no ramps: d/v + v/a = d/v) and turns in no
-time; every formula here then gives finite numbers (no inf·0). These are the terms of the paper's closed form, eq. (1)–(2):
-the closed form (:mod:`dessim.schedule`), the batch engine (:mod:`dessim.batch`),
+time; every formula here then gives finite numbers (no inf·0). These are the terms of
+the paper's closed form, eq. (1)–(2): the closed form (:mod:`dessim.schedule`), the batch
+engine (:mod:`dessim.batch`),
 the SimPy model (:mod:`dessim.simulation`), the planners and the traces all call
 these functions, so they cannot disagree, and the named tolerances below are the
 only ones used to decide whether a flight fits the battery.

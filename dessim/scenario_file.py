@@ -12,7 +12,6 @@ radians.
 from __future__ import annotations
 
 import math
-
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -86,6 +85,7 @@ class CarrierModel(BaseModel):
         if math.isnan(value) or (math.isfinite(value) and value > MAX_INSTANT_RATE):
             raise ValueError(f"must be at most {MAX_INSTANT_RATE:g}, or .inf (instantaneous)")
         return value
+
     unload_time: float = Field(ge=0, le=MAX_UNLOAD_TIME)
     unload: Literal["per_stop", "per_uav"] = "per_stop"
     uavs: int | None = Field(default=None, ge=1, le=MAX_UAVS)

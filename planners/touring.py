@@ -122,7 +122,7 @@ def touching_points(
     while True:
         eps2 = mu * mu
 
-        def barrier(q: FloatArray) -> float:
+        def barrier(q: FloatArray, mu: float = mu, eps2: float = eps2) -> float:
             o = q - c
             s = r2 - (o[:, 0] ** 2 + o[:, 1] ** 2)
             if np.any(s <= 0.0):
@@ -256,7 +256,7 @@ class _Search:
         self.rad = np.concatenate([[0.0], radii]).astype(float)
         self.px = list(self.cx)
         self.py = list(self.cy)
-        count = min(NEIGHBOURS, n)
+        count = min(NEIGHBOURS, n - 1)
         gaps = np.hypot(*(self.c[1:, None, :] - self.c[None, 1:, :]).transpose(2, 0, 1))
         gaps -= self.rad[1:, None] + self.rad[None, 1:]
         np.fill_diagonal(gaps, np.inf)
@@ -310,7 +310,7 @@ class _Search:
         d_ab = self.edge(i)
         for c in self.neighbours[a]:
             j = self.pos[c]
-            if j == i or j == ib:
+            if j in (i, ib):
                 continue
             jd = self.succ(j)
             d_cd = self.edge(j)
@@ -336,7 +336,7 @@ class _Search:
         d_pa = self.d(p, a)
         for c in self.neighbours[a]:
             j = self.pos[c]
-            if j == i or j == ip or j == 0:
+            if j in (i, ip, 0):
                 continue
             jp = j - 1
             q = self.seq[jp]

@@ -1,0 +1,56 @@
+"""The disc tour (planners.touring) and refine in the CETSP limit."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planners.touring import disc_tour, touching_points
+
+
+def _length(start: np.ndarray, points: np.ndarray, closed: bool) -> float:
+    chain = np.vstack([start, points, start] if closed else [start, points])
+    return float(np.sum(np.hypot(*np.diff(chain, axis=0).T)))
+
+
+def test_touching_points_of_a_row_of_discs_is_the_straight_line() -> None:
+    # discs of radius 1 centred 1.5 off the x axis: the optimal chain runs at y = 0.5
+    centres = np.array([[k, 1.5] for k in range(1, 6)], dtype=float)
+    a, b = np.array([0.0, 0.5]), np.array([6.0, 0.5])
+    points = touching_points(a, b, centres, np.ones(5), centres)
+    assert _length(a, points, False) + math.hypot(*(b - points[-1])) == pytest.approx(6.0, abs=1e-6)
+    assert np.all(np.hypot(*(points - centres).T) <= 1.0)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    seed=st.integers(0, 2**16),
+    n=st.integers(1, 12),
+    closed=st.booleans(),
+)
+def test_tour_visits_every_disc_and_is_no_longer_than_the_centre_tour(
+    seed: int, n: int, closed: bool
+) -> None:
+    rng = np.random.default_rng(seed)
+    centres = rng.uniform(0.0, 50.0, (n, 2))
+    radii = rng.uniform(0.5, 6.0, n)
+    start = np.array([25.0, 25.0])
+    tour = disc_tour(centres, radii, start, closed, seed=1, kicks=20)
+    assert sorted(tour.order) == list(range(n))
+    gaps = np.hypot(*(tour.points - centres[tour.order]).T)
+    assert np.all(gaps <= radii[tour.order] * (1 + 1e-12))
+    assert tour.length == pytest.approx(_length(start, tour.points, closed), rel=1e-12)
+    assert tour.length <= _length(start, centres[tour.order], closed) + 1e-9
+
+
+def test_fixed_kicks_are_deterministic() -> None:
+    rng = np.random.default_rng(3)
+    centres = rng.uniform(0.0, 100.0, (40, 2))
+    radii = np.full(40, 7.0)
+    one = disc_tour(centres, radii, np.zeros(2), True, seed=5, kicks=30)
+    two = disc_tour(centres, radii, np.zeros(2), True, seed=5, kicks=30)
+    assert one.order == two.order and np.array_equal(one.points, two.points)
