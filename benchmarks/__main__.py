@@ -67,6 +67,14 @@ CHOICES = """\
 - **Planners** run with their default parameters (`refine`: its default time limit);
   `exact` only where m ≤ 7. Each planning runs in a forked child and is stopped after
   its time limit, so one slow planner cannot sink the suite.
+- **CETSP best-known gaps.** The 27 instances of `cetsp_2d/` and `cetsp_rnd/` are imported
+  with `--overlap 1 --flat --preset cetsp`: carrier at 1 m/s with infinite acceleration and
+  turn rate, τ = 0, `return_to_start`, UAVs at 1e5 m/s (the largest allowed speed: a flight
+  adds at most radius × 1e-5 s, and the disc tour refine searches does not depend on it).
+  The compared number is the closed tour through the plan's stop positions, recomputed in
+  the benchmark with `math.fsum`, not the planner's or the model's figure; the published
+  values are BnB_CETSP's `Upper_Bounds/2D10.txt`. Each planning runs in a forked child
+  capped at 120 s. A tour shorter than the published one is saved under `docs/cetsp/`.
 - **Load-robust measures.** The planning goal is judged on the smaller of the planner's
   wall time and the CPU time of `make_plan`; the profile uses a CPU-time clock with the
   garbage collector paused (GC is measured apart), so a descheduled process does not charge

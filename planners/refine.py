@@ -15,6 +15,11 @@ where one early, long flight sets the makespan). After a run of failed moves the
 search restarts from a fresh greedy construction, the best route reversed, or
 a random kick of the best route (iterated local search). All random choices come from one
 ``numpy`` generator seeded with ``seed``. Times in seconds, positions in metres.
+
+When stops are free (τ = 0) the search starts instead, if it is better, from the shortest
+tour through every task's reach disc (:mod:`planners.touring`, the Close-Enough TSP;
+closed when ``carrier.return_to_start`` is set), which gets most of the budget. The
+budget is ``time_limit`` × clip(m / 12, 1, 50) (:func:`search_budget`).
 """
 
 from __future__ import annotations
@@ -72,7 +77,8 @@ RUIN_TASKS = 3
 #: How many nearby stops a move considers as partners.
 NEIGHBOURS = 5
 #: The search budget is ``time_limit`` up to this many tasks, then grows with m.
-BUDGET_TASKS = 25
+BUDGET_TASKS = 12
+BUDGET_CAP = 50.0
 #: Share of the budget the disc tour (:mod:`planners.touring`) gets when stops are free.
 TOURING_SHARE = 0.8
 #: Relative inset of the disc tour's reach radii (its points are inside the discs).
@@ -778,9 +784,9 @@ def refine_route(
 
 def search_budget(time_limit: float, task_count: int) -> float:
     """Seconds of search: ``time_limit`` up to :data:`BUDGET_TASKS` tasks, then in
-    proportion to m (10 s at 250 tasks with the default 1 s), so that large missions get
-    the search a small one gets per task."""
-    return time_limit * max(1.0, task_count / BUDGET_TASKS)
+    proportion to m (about 8.3 s at 100 tasks with the default 1 s), at most
+    :data:`BUDGET_CAP` × ``time_limit`` (50 s from 600 tasks on)."""
+    return time_limit * min(max(1.0, task_count / BUDGET_TASKS), BUDGET_CAP)
 
 
 def free_stops(scenario: Scenario) -> bool:

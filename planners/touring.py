@@ -38,9 +38,11 @@ import time
 from collections import deque
 from dataclasses import dataclass
 
+import fast_tsp
 import numpy as np
 import numpy.typing as npt
 from scipy.linalg.lapack import dgbsv
+from scipy.spatial.distance import cdist
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -56,8 +58,24 @@ KICK_WINDOW = 30
 LOCAL_MARGIN = 6
 #: Most discs one ruin-and-recreate kick takes out.
 RUIN = 8
+#: Starting tours tried, the shortest kept: farthest insertion of the discs, and TSP tours
+#: of the centres on plain distances and on gaps (distance − both radii, at least 0).
+CONSTRUCTIONS = ("farthest", "centres", "gaps")
+#: Share of the time limit, and most seconds, of each TSP construction (fast_tsp's local
+#: search); with a fixed number of kicks, fast_tsp's greedy tour and our own 2-opt/Or-opt.
+TSP_SHARE = 0.05
+TSP_SECONDS = 2.0
+#: Integer scale of fast_tsp's distance matrix.
+TSP_SCALE = 65_000
+#: A kick whose screened length (:meth:`_Search.relax_local`) is above the current one by
+#: more than this fraction is dropped without solving its touching points exactly.
+SCREEN = 2e-3
 #: Share of ruin-and-recreate kicks (the others: local double bridges).
 RUIN_SHARE = 0.7
+#: A warm start (a window of a nearly optimal tour): points moved this far into their
+#: discs, and the first barrier weight (× chain length / m).
+WARM_INSET = 0.9
+WARM_MU = 0.1
 #: Newton steps at most per barrier weight.
 NEWTON_STEPS = 50
 #: A move must gain at least this (m) to count.
@@ -84,6 +102,7 @@ def touching_points(
     centres: FloatArray,
     radii: FloatArray,
     start: FloatArray,
+    warm: bool = False,
 ) -> FloatArray:
     """The shortest chain a → p_1 → … → p_m (→ b) with p_k in disc (centres_k, radii_k).
 
@@ -101,7 +120,8 @@ def touching_points(
     r = np.asarray(radii, dtype=float)
     off = np.asarray(start, dtype=float) - c
     dist = np.hypot(off[:, 0], off[:, 1])
-    shrink = np.where(dist > 0.9 * r, 0.9 * r / np.maximum(dist, 1e-300), 1.0)
+    inner = WARM_INSET if warm else 0.9
+    shrink = np.where(dist > inner * r, inner * r / np.maximum(dist, 1e-300), 1.0)
     p = c + off * shrink[:, None]
     ends = [a[None, :], None, b[None, :]] if b is not None else [a[None, :], None]
     closed_end = b is not None
@@ -111,7 +131,7 @@ def touching_points(
         return np.vstack(ends)  # type: ignore[arg-type]
 
     scale = max(_chain_length(a, b, p), 1e-9)
-    mu = 0.1 * scale / m
+    mu = (WARM_MU if warm else 0.1) * scale / m
     mu_end = 1e-10 * scale / m
     stop = 1e-9 * scale / m
     xi = np.arange(0, 2 * m, 2)
@@ -178,7 +198,15 @@ def touching_points(
             if not decrement > 2.0 * (stop if mu <= mu_end else max(stop, 0.1 * mu)):
                 break
             value = barrier(p)
-            t = 1.0
+            # the longest step that keeps every point strictly inside its disc:
+            # |o + t·step|² < r² ⇔ A t² + 2 B t − s < 0, positive root t = (−B + √(B² + A s))/A
+            sq = step[:, 0] ** 2 + step[:, 1] ** 2
+            half = o[:, 0] * step[:, 0] + o[:, 1] * step[:, 1]
+            moving = sq > 0.0
+            roots = (-half[moving] + np.sqrt(half[moving] ** 2 + sq[moving] * s[moving])) / sq[
+                moving
+            ]
+            t = min(1.0, 0.99 * float(np.min(roots))) if roots.size else 1.0
             while t > 1e-12:
                 trial = p + t * step
                 if barrier(trial) <= value - 0.25 * t * decrement:
@@ -481,7 +509,7 @@ class _Search:
         nodes = self.seq[lo : hi + 1]
         return np.array([[self.px[v], self.py[v]] for v in nodes], dtype=float).reshape(-1, 2)
 
-    def optimise_window(self, lo: int, hi: int) -> None:
+    def optimise_window(self, lo: int, hi: int, warm: bool = False) -> None:
         """Touching points of positions lo..hi exactly optimal, the others fixed."""
         size = len(self.seq)
         lo, hi = max(lo, 1), min(hi, size - 1)
@@ -497,7 +525,7 @@ class _Search:
         else:
             b = np.array([self.px[0], self.py[0]]) if self.closed else None
         old = self._point_array(lo, hi)
-        new = touching_points(a, b, self.c[nodes], self.rad[nodes], old)
+        new = touching_points(a, b, self.c[nodes], self.rad[nodes], old, warm)
         if _chain_length(a, b, new) <= _chain_length(a, b, old):
             for k, node in enumerate(nodes):
                 self.px[node], self.py[node] = float(new[k, 0]), float(new[k, 1])
@@ -514,10 +542,44 @@ class _Search:
         lo = hi = spots[0]
         for p in spots[1:]:
             if p - hi > 2 * margin:
-                self.optimise_window(lo - margin, hi + margin)
+                self.optimise_window(lo - margin, hi + margin, True)
                 lo = p
             hi = p
-        self.optimise_window(lo - margin, hi + margin)
+        self.optimise_window(lo - margin, hi + margin, True)
+
+    def relax_local(self, nodes: set[int], rounds: int = 20) -> None:
+        """Gauss-Seidel on the touching points of ``nodes`` and, while they move, their tour
+        neighbours: each the exact best point between its two neighbours (:func:`best_point`),
+        kept only when shorter. Cheap, but it can stall where points coincide, so it only
+        screens kicks; :meth:`optimise_local` then solves the windows exactly."""
+        queue = deque(sorted(v for v in nodes if v > 0))
+        queued = set(queue)
+        budget = rounds * max(len(queue), 1)
+        while queue and budget > 0:
+            budget -= 1
+            node = queue.popleft()
+            queued.discard(node)
+            i = self.pos[node]
+            u = self.seq[i - 1]
+            j = self.succ(i)
+            ox, oy = self.px[node], self.py[node]
+            ax, ay = self.px[u], self.py[u]
+            if j < 0:
+                x, y, cost = self._end_point(u, node)
+                before = math.hypot(ox - ax, oy - ay)
+            else:
+                v = self.seq[j]
+                bx, by = self.px[v], self.py[v]
+                x, y, cost = best_point(ax, ay, bx, by, self.cx[node], self.cy[node], self.r[node])
+                before = math.hypot(ox - ax, oy - ay) + math.hypot(bx - ox, by - oy)
+            if cost < before - 1e-12:
+                self.px[node], self.py[node] = x, y
+                for k in (i - 1, j):
+                    if k > 0:
+                        w = self.seq[k]
+                        if w not in queued:
+                            queue.append(w)
+                            queued.add(w)
 
     # -- insertion -------------------------------------------------------------
 
@@ -680,6 +742,34 @@ def nearest_neighbour_order(centres: FloatArray, start: FloatArray) -> list[int]
     return order
 
 
+def centre_tour(
+    centres: FloatArray,
+    radii: FloatArray,
+    start: FloatArray,
+    gaps: bool,
+    seconds: float | None,
+) -> list[int]:
+    """A closed TSP tour from ``start`` through the centres (1-based disc indices), by
+    fast_tsp; ``gaps``: on max(distance − r_i − r_j, 0) instead of the distance (the
+    discs' own TSP lower-bounding metric). ``seconds`` None: the greedy tour only, so the
+    result does not depend on the machine."""
+    points = np.vstack([start, centres])
+    distances = cdist(points, points)
+    if gaps:
+        rad = np.concatenate([[0.0], radii])
+        distances = np.maximum(distances - rad[:, None] - rad[None, :], 0.0)
+    largest = float(distances.max())
+    if len(points) <= 3 or largest == 0.0:
+        return list(range(1, len(points)))
+    matrix = np.ceil(distances * (TSP_SCALE / largest)).astype(np.int64).tolist()
+    if seconds is None:
+        tour = [int(i) for i in fast_tsp.greedy_nearest_neighbor(matrix)]
+    else:
+        tour = [int(i) for i in fast_tsp.find_tour(matrix, duration_seconds=max(seconds, 0.01))]
+    at = tour.index(0)
+    return tour[at + 1 :] + tour[:at]
+
+
 def disc_tour(
     centres: FloatArray,
     radii: FloatArray,
@@ -705,14 +795,28 @@ def disc_tour(
         return DiscTour([], np.zeros((0, 2)), 0.0)
     rng = np.random.default_rng(seed)
     search = _Search(centres, radii, np.asarray(start, dtype=float), closed, rng)
-    if initial is not None:
-        search.set_order([k + 1 for k in initial])
-    else:
-        search.farthest_insertion()
-    search.optimise_points()
-    search.descend()
-    best = search.state()
-    best_length = search.length()
+    best: tuple[list[int], list[float], list[float]] | None = None
+    best_length = math.inf
+    for construction in ("given",) if initial is not None else CONSTRUCTIONS:
+        search.px, search.py = list(search.cx), list(search.cy)
+        if construction == "given":
+            search.set_order([k + 1 for k in initial or []])
+        elif construction == "farthest":
+            search.farthest_insertion()
+        else:  # a TSP tour of the centres, on plain or radius-reduced distances
+            seconds = min(TSP_SHARE * time_limit, TSP_SECONDS) if kicks is None else None
+            search.set_order(
+                centre_tour(
+                    centres, radii, np.asarray(start, dtype=float), construction == "gaps", seconds
+                )
+            )
+            search.local_search()
+        search.optimise_points()
+        search.descend()
+        if search.length() < best_length:
+            best, best_length = search.state(), search.length()
+    assert best is not None
+    search.restore(best)
     done = 0
     while n >= 4:
         if kicks is not None:
@@ -724,9 +828,13 @@ def disc_tour(
         saved = search.state()
         current = search.length()
         moved = search.ruin() if search.rng.random() < RUIN_SHARE else search.kick()
-        search.optimise_local(set(moved))
-        search.descend(moved)
+        touched = search.local_search(moved) | set(moved)
+        search.relax_local(touched)
         value = search.length()
+        if value < current + SCREEN * current:  # promising: solve its points exactly
+            search.optimise_local(touched)
+            search.descend(sorted(touched))
+            value = search.length()
         if done % 50 == 0:
             search.optimise_points()
             value = search.length()
