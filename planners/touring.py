@@ -56,8 +56,9 @@ POINT_STEPS = 12
 KICK_WINDOW = 30
 #: Positions either side of a changed one whose touching points are re-optimised.
 LOCAL_MARGIN = 6
-#: Most discs one ruin-and-recreate kick takes out.
-RUIN = 8
+#: Most discs one ruin-and-recreate kick takes out (a disc and its nearest by centre gap;
+#: rings of discs, as in concentricCircles, need about 20 to be re-threaded at once).
+RUIN = 20
 #: Starting tours tried, the shortest kept: farthest insertion of the discs, and TSP tours
 #: of the centres on plain distances and on gaps (distance − both radii, at least 0).
 CONSTRUCTIONS = ("farthest", "centres", "gaps")
@@ -288,8 +289,11 @@ class _Search:
         gaps = np.hypot(*(self.c[1:, None, :] - self.c[None, 1:, :]).transpose(2, 0, 1))
         gaps -= self.rad[1:, None] + self.rad[None, 1:]
         np.fill_diagonal(gaps, np.inf)
-        near = np.argsort(gaps, axis=1, kind="stable")[:, :count] + 1
+        ranked = np.argsort(gaps, axis=1, kind="stable")
+        near = ranked[:, :count] + 1
         self.neighbours: list[list[int]] = [[]] + [[int(v) for v in row] for row in near]
+        wide = ranked[:, : min(RUIN, n - 1)] + 1
+        self.ruin_near: list[list[int]] = [[]] + [[int(v) for v in row] for row in wide]
         self.seq: list[int] = [0]
         self.pos: list[int] = [0] * (n + 1)
 
@@ -669,8 +673,8 @@ class _Search:
         """Take out a disc and its nearest neighbours, put them back by cheapest insertion
         (farthest from the tour first); returns the re-inserted nodes."""
         seed = 1 + int(self.rng.integers(self.n))
-        size = 1 + int(self.rng.integers(min(RUIN, len(self.neighbours[seed]) + 1)))
-        nodes = [seed, *self.neighbours[seed][: size - 1]]
+        size = 1 + int(self.rng.integers(min(RUIN, len(self.ruin_near[seed]) + 1)))
+        nodes = [seed, *self.ruin_near[seed][: size - 1]]
         self.remove(nodes)
         self.rng.shuffle(nodes)
         for node in nodes:
