@@ -808,7 +808,7 @@ def touring_stops(scenario: Scenario, params: RefineParams, started: float) -> l
     tasks = scenario.task_array
     range_ = scenario.uav.range
     radii = reach_radii(tasks[:, 2], range_, TOURING_SLACK, squared_range=range_**2)
-    if np.any(radii <= 0.0) and np.any(tasks[:, 2] > 0.0):
+    if np.any(radii <= 0.0):  # a task at the height of the range: only right below it
         return None
     left = max(params.time_limit - (time.perf_counter() - started), 0.0)
     tour = disc_tour(

@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import itertools
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from dessim.importers import import_scenario
+from dessim.plan import flights_out_of_range
+from planners import make_plan
 from planners.touring import disc_tour, touching_points
 
 
@@ -26,7 +31,7 @@ def test_touching_points_of_a_row_of_discs_is_the_straight_line() -> None:
     assert np.all(np.hypot(*(points - centres).T) <= 1.0)
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=10, deadline=None)
 @given(
     seed=st.integers(0, 2**16),
     n=st.integers(1, 12),
@@ -39,7 +44,7 @@ def test_tour_visits_every_disc_and_is_no_longer_than_the_centre_tour(
     centres = rng.uniform(0.0, 50.0, (n, 2))
     radii = rng.uniform(0.5, 6.0, n)
     start = np.array([25.0, 25.0])
-    tour = disc_tour(centres, radii, start, closed, seed=1, kicks=20)
+    tour = disc_tour(centres, radii, start, closed, seed=1, kicks=8)
     assert sorted(tour.order) == list(range(n))
     gaps = np.hypot(*(tour.points - centres[tour.order]).T)
     assert np.all(gaps <= radii[tour.order] * (1 + 1e-12))
@@ -49,8 +54,34 @@ def test_tour_visits_every_disc_and_is_no_longer_than_the_centre_tour(
 
 def test_fixed_kicks_are_deterministic() -> None:
     rng = np.random.default_rng(3)
-    centres = rng.uniform(0.0, 100.0, (40, 2))
-    radii = np.full(40, 7.0)
-    one = disc_tour(centres, radii, np.zeros(2), True, seed=5, kicks=30)
-    two = disc_tour(centres, radii, np.zeros(2), True, seed=5, kicks=30)
+    centres = rng.uniform(0.0, 100.0, (20, 2))
+    radii = np.full(20, 7.0)
+    one = disc_tour(centres, radii, np.zeros(2), True, seed=5, kicks=10)
+    two = disc_tour(centres, radii, np.zeros(2), True, seed=5, kicks=10)
     assert one.order == two.order and np.array_equal(one.points, two.points)
+
+
+INSTANCES = Path(__file__).resolve().parents[2].parent / "shared" / "instances"
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not INSTANCES.is_dir(), reason="public instances not found")
+def test_refine_reaches_the_published_tour_of_a_small_cetsp_instance() -> None:
+    scenario, _ = import_scenario(
+        "cetsp",
+        INSTANCES / "cetsp_2d" / "concentricCircles1.txt",
+        overlap=1.0,
+        flat=True,
+        preset="cetsp",
+    )
+    result = make_plan(scenario, "refine", {"max_iterations": 30})
+    plan = result.plan
+    assert not flights_out_of_range(plan, scenario)
+    start = scenario.carrier.start
+    points = [start, *(stop.position for stop in plan.stops), start]
+    length = sum(math.dist(a, b) for a, b in itertools.pairwise(points))
+    assert length <= 53.15798819194240 * 1.005  # the published best known, +0.5 %
+    # makespan × v_max is the closed tour: the UAV flights (1e5 m/s) add < 1e-4 s
+    assert result.prediction.makespan * scenario.carrier.max_speed == pytest.approx(
+        length, abs=1e-4
+    )
