@@ -77,6 +77,9 @@ RUIN_SHARE = 0.7
 #: discs, and the first barrier weight (× chain length / m).
 WARM_INSET = 0.9
 WARM_MU = 0.1
+#: ... and the last barrier weight of a window (× its length / m): a gap of about 1e-7 of
+#: the window's length, plenty to compare kicks; whole tours go on to 1e-10.
+WARM_PRECISION = 1e-7
 #: Newton steps at most per barrier weight.
 NEWTON_STEPS = 50
 #: A move must gain at least this (m) to count.
@@ -133,7 +136,7 @@ def touching_points(
 
     scale = max(_chain_length(a, b, p), 1e-9)
     mu = (WARM_MU if warm else 0.1) * scale / m
-    mu_end = 1e-10 * scale / m
+    mu_end = (WARM_PRECISION if warm else 1e-10) * scale / m
     stop = 1e-9 * scale / m
     xi = np.arange(0, 2 * m, 2)
     yi = xi + 1
