@@ -17,6 +17,7 @@ A tour shorter than the published value is written to ``docs/cetsp/`` with its p
 from __future__ import annotations
 
 import itertools
+import json
 import math
 import statistics
 import sys
@@ -70,6 +71,35 @@ def closed_tour(scenario: Scenario, positions: list[tuple[float, float]]) -> flo
     start = scenario.carrier.start
     points = [start, *positions, start]
     return math.fsum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in itertools.pairwise(points))
+
+
+def independent_length(plan_file: Path, instance_file: Path) -> tuple[float, float]:
+    """(closed tour length, largest flight over its target's radius) of a plan file,
+    from the raw JSON and the raw instance text only: no dessim code is involved."""
+    depot: tuple[float, float] | None = None
+    targets: list[tuple[float, float, float]] = []
+    for line in instance_file.read_text(encoding="utf-8").splitlines():
+        text = line.strip()
+        if text.lower().startswith("//depot"):
+            numbers = text.split(":", 1)[1] if ":" in text else text.split("is", 1)[1]
+            x, y = (float(v) for v in numbers.replace(",", " ").split()[:2])
+            depot = (x, y)
+        elif text and not text.startswith("//"):
+            x, y, _z, radius, _demand = (float(v) for v in text.split())
+            targets.append((x, y, radius))
+    assert depot is not None
+    stops = json.loads(plan_file.read_text(encoding="utf-8"))["stops"]
+    worst = 0.0
+    served: list[int] = []
+    for stop in stops:
+        px, py = stop["position"]
+        for task in stop["tasks"]:
+            x, y, radius = targets[task]
+            worst = max(worst, math.hypot(px - x, py - y) / radius)
+            served.append(task)
+    assert sorted(served) == list(range(len(targets))), "every target exactly once"
+    points = [depot, *(tuple(stop["position"]) for stop in stops), depot]
+    return math.fsum(math.dist(a, b) for a, b in itertools.pairwise(points)), worst
 
 
 def _plan(path: Path, planner: str) -> dict[str, Any]:
@@ -134,8 +164,17 @@ def run(config: Config) -> Section:
                     PLANS.mkdir(parents=True, exist_ok=True)
                     target = PLANS / f"{name}.refine.json"
                     save_plan(value["plan"], target)
+                    again, worst = independent_length(target, path)
                     shorter.append(
-                        [name, known[name], length, value["makespan"], target.relative_to(ROOT)]
+                        [
+                            name,
+                            known[name],
+                            length,
+                            again,
+                            worst,
+                            value["makespan"],
+                            f"`{target.relative_to(ROOT)}`",
+                        ]
                     )
         rows.append(row)
     headers = ["instance", "m", "best known (m)"]
@@ -164,11 +203,23 @@ def run(config: Config) -> Section:
     if shorter:
         parts += [
             "",
-            "Tours shorter than the published value (plan files; the length recomputed here "
-            "edge by edge with `math.fsum`, next to the model's makespan × v_max):",
+            "Tours shorter than the published value: the plan file, the closed tour recomputed "
+            "edge by edge with `math.fsum` from the scenario, again from the raw JSON and the "
+            "raw instance file with no dessim code (`benchmarks.cetsp.independent_length`, "
+            "which also checks that every target is served once and gives the longest flight "
+            "over its radius), and the model's makespan × v_max:",
             "",
             table(
-                ["instance", "published", "ours (recomputed)", "makespan × v_max", "plan"], shorter
+                [
+                    "instance",
+                    "published",
+                    "ours (recomputed)",
+                    "ours (raw files only)",
+                    "max flight / radius",
+                    "makespan × v_max",
+                    "plan",
+                ],
+                shorter,
             ),
         ]
     if notes:

@@ -197,7 +197,8 @@ def section() -> str:
         f"{', '.join(map(str, SEEDS))}: tasks uniform in 100 × 100 × [0, 30] m, Fig. 7 rates, "
         "d_max = max(15 m, 1.2 × highest task), per_stop unloading, distance battery. "
         "Mean makespans (noiseless closed form); gain = 1 − refine / other, per scenario, "
-        "then averaged. refine ran with its defaults (time_limit 1 s, seed 0).",
+        "then averaged. refine ran with its defaults (time_limit 1 s, so a budget of "
+        "clip(m / 12, 1, 50) s: 1 s up to m = 12, 4.2 s at 50, 8.3 s at 100; seed 0).",
         "",
         table(headers, rows),
         "",
