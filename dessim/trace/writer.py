@@ -147,7 +147,19 @@ def describe_event(event: Event) -> str:
     if kind == "end":
         verdict = "success" if d.get("success") else f"FAILED, UAVs {d.get('failed')} ran dry"
         return f"mission end: makespan {d.get('makespan', event.time):.3f} s, {verdict}"
-    return f"{kind} {event.entity} {json.dumps(dict(d), sort_keys=True)}"
+    return f"{kind} {event.entity} {json.dumps(_json_safe(dict(d)), sort_keys=True)}"
+
+
+def _json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float as a string (``"inf"``): strict JSON, which
+    Foxglove parses (an instantaneous carrier's legs carry ``acceleration: inf``)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return repr(value)
+    if isinstance(value, dict):
+        return {key: _json_safe(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(item) for item in value]
+    return value
 
 
 def _add_transform(
@@ -534,7 +546,7 @@ class TraceWriter:
                 time=event.time,
                 kind=kind,
                 entity=event.entity,
-                data_json=json.dumps(dict(d), sort_keys=True),
+                data_json=json.dumps(_json_safe(dict(d)), sort_keys=True, allow_nan=False),
             ),
             ns,
         )

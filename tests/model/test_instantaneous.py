@@ -126,3 +126,14 @@ def test_bad_rates_are_refused(
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "carrier.acceleration" in err[0]
+
+
+def test_trace_of_an_instantaneous_carrier_is_strict_json(tmp_path: Path) -> None:
+    from mcap.reader import make_reader
+
+    trace = tmp_path / "run.mcap"
+    path = _write(tmp_path, ".inf")
+    assert main(["simulate", str(path), "--planner", "tsp", "--trace", str(trace)]) == 0
+    with trace.open("rb") as handle:
+        for _, channel, message in make_reader(handle).iter_messages():
+            assert b"Infinity" not in message.data, channel.topic
