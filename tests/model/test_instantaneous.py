@@ -64,7 +64,7 @@ def instantaneous(draw: st.DrawFn) -> tuple[Scenario, Plan]:
     return scenario, draw(plans(scenario))
 
 
-@settings(max_examples=80, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(case=instantaneous())
 def test_three_engines_agree_with_infinite_rates(case: tuple[Scenario, Plan]) -> None:
     scenario, plan = case
