@@ -38,6 +38,7 @@ BENCHMARKS: tuple[str, ...] = (
     "benchmarks.study_throughput",
     "benchmarks.big_study",
     "benchmarks.trace_speed",
+    "benchmarks.study_designs",
     "benchmarks.startup",
 )
 DEFAULT_OUT = ROOT / "docs" / "benchmarks.md"

@@ -1,7 +1,9 @@
 """The study grid: cells of the sweep, blocks of replications and their random streams.
 
 Cells are the cartesian product of the sweep axes (the last axis varies
-fastest), numbered from 0. Each cell's replications are cut into blocks of
+fastest), or the points of a sampled design (:mod:`studies.design`), numbered
+from 0; an instance set (:mod:`studies.instances`) is the first axis,
+``instance``, whose value picks the cell's scenario. Each cell's replications are cut into blocks of
 :data:`BLOCK_SIZE`, a constant independent of how the work is chunked; block b of
 cell c draws its factors (dimensionless multipliers on speeds and τ) from a
 generator seeded with ``SeedSequence([seed, c, b])`` as arrays of shape
@@ -53,7 +55,10 @@ class Cell:
 
 
 def assignments(spec: StudySpec) -> list[tuple[tuple[str, Scalar], ...]]:
-    """Every cell's sweep values, in cell order (the last axis varies fastest)."""
+    """Every cell's sweep values, in cell order (the last axis varies fastest; a sampled
+    design's points in sample order)."""
+    if spec.points is not None:
+        return list(spec.points)
     axes = [[(axis.path, value) for value in axis.values] for axis in spec.sweep]
     return [tuple(combination) for combination in itertools.product(*axes)]
 
@@ -95,12 +100,14 @@ def resolve_cell(spec: StudySpec, index: int, values: tuple[tuple[str, Scalar], 
     scenario_values = [
         (path, value)
         for path, value in values
-        if not path.startswith("params.") and not path.startswith("noise.")
+        if not path.startswith("params.") and not path.startswith("noise.") and path != "instance"
     ]
+    data, origin = spec.scenario_data, spec.scenario_source
+    for path, value in values:
+        if path == "instance":
+            data, origin = spec.instance_data(str(value))
     try:
-        scenario = scenario_from_mapping(
-            dict(spec.scenario_data), spec.scenario_source, [*spec.overrides, *scenario_values]
-        )
+        scenario = scenario_from_mapping(dict(data), origin, [*spec.overrides, *scenario_values])
         noise = _cell_noise(spec, values)
         params = _cell_params(spec, values)
     except InputError as error:

@@ -122,7 +122,9 @@ class Manifest:
             "directories": sorted(self.directories),
             "files": {name: self.files[name].to_dict() for name in sorted(self.files)},
         }
-        text = json.dumps(data, indent=1) + "\n"
+        # One line, by the C encoder: the manifest is rewritten whenever a file lands, and
+        # json's indenting encoder is pure Python (minutes over a 1,000-cell study).
+        text = json.dumps(data) + "\n"
         temporary = self.root / temporary_name(MANIFEST_FILE)
         try:
             temporary.write_text(text, encoding="utf-8")
@@ -143,6 +145,9 @@ class Manifest:
 
     def record_written(self, names: Iterable[str]) -> None:
         """Complete the entries of files that have landed (written by a worker) and save."""
+        names = list(names)
+        if not names:  # nothing landed: the manifest is unchanged (no rewrite)
+            return
         for name in names:
             path = self.root / name
             if path.is_file():

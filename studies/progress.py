@@ -85,6 +85,16 @@ class Progress:
             f"{rate:.0f} runs/s, {eta} left"
         )
 
+    def expect(self, total: int) -> None:
+        """Raise the total to ``total`` runs when more work is known (a study run until a
+        precision target learns its size round by round)."""
+        if total <= self.total:
+            return
+        self.total = total
+        if self._bar is not None:
+            self._bar.total = total
+            self._bar.refresh()
+
     def note(self, message: str) -> None:
         """One line for the user (above the bar on a terminal)."""
         if not self.enabled:

@@ -24,10 +24,14 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
+
 from dessim.errors import InputError, short_repr
 from dessim.plan import PlanningResult
 from studies.engines import (
     CellJob,
+    ChunkResult,
     ChunkTask,
     PlanTask,
     ShadowCheck,
@@ -41,9 +45,17 @@ from studies.executors import Executor, TaskInputError, make_executor
 from studies.grid import BLOCK_SIZE, Cell, block_count, block_rows, cells, iter_chunks
 from studies.manifest import ResultsLock, describe_kept
 from studies.progress import Progress
+from studies.sequential import Moments, blocks_wanted, check_points, stopping_point
 from studies.spec import StudySpec, check_name, load_study
 from studies.stats import RunsFile
-from studies.store import TRACES_DIR, ResultsStore, check_target, missing_blocks, missing_count
+from studies.store import (
+    PARTS_DIR,
+    TRACES_DIR,
+    ResultsStore,
+    check_target,
+    missing_blocks,
+    missing_count,
+)
 
 DEFAULT_RESULTS = Path("results")
 REPORT_FILE = "report.md"
@@ -115,6 +127,99 @@ def plan_cells(
     return [
         [plans[cell.index, index] for index in range(len(spec.planners))] for cell in study_cells
     ]
+
+
+def _block_moments(
+    spec: StudySpec, rows: pd.DataFrame, metric: str
+) -> dict[tuple[int, int], list[Moments]]:
+    """Per (cell, block) of ``rows``, each planner's moments of ``metric`` (study order)."""
+    result: dict[tuple[int, int], list[Moments]] = {}
+    blocks = rows["replication"].to_numpy() // BLOCK_SIZE
+    for (cell, block), group in rows.groupby([rows["cell"], blocks], sort=True):
+        by_planner = dict(tuple(group.groupby("planner", sort=False)))
+        result[int(cell), int(block)] = [  # type: ignore[call-overload]
+            Moments.of(by_planner[label].sort_values("replication")[metric].to_numpy(dtype=float))
+            for label in spec.labels
+        ]
+    return result
+
+
+def _chunk_rows(result: ChunkResult, metric: str) -> pd.DataFrame:
+    """The columns of a finished chunk the stopping rule reads (planner as its label)."""
+    labels = np.asarray(result.labels, dtype=object)
+    return pd.DataFrame(
+        {
+            "cell": np.int64(result.cell),
+            "planner": labels[result.columns["planner"].astype(np.int64)],
+            "replication": result.columns["replication"],
+            metric: result.columns[metric],
+        }
+    )
+
+
+def _run_until(
+    spec: StudySpec,
+    jobs: list[CellJob],
+    traces: list[TraceTask],
+    store: ResultsStore,
+    executor: Executor,
+    meter: Progress,
+    done: set[tuple[int, int]],
+    blocks_per_chunk: int,
+) -> tuple[int, dict[int, int], ShadowCheck]:
+    """Run every cell in rounds of blocks until :func:`studies.sequential.stopping_point`
+    decides it (docs/studies.md, "Replications until a precision target"); returns the
+    runs computed, each cell's replication count and the shadow check. The decisions
+    depend on the data of the cell's first blocks only, so workers, chunking and resumes
+    do not change them. The traces (replications below ``min``) run in the first round."""
+    precision = spec.precision
+    assert precision is not None
+    known: dict[tuple[int, int], list[Moments]] = {}
+    for name in store.manifest.listed(f"{PARTS_DIR}/"):  # blocks kept by a resumed run
+        if (store.root / name).is_file():
+            stored = _block_moments(spec, pd.read_parquet(store.root / name), precision.metric)
+            known.update({key: value for key, value in stored.items() if key in done})
+    counts: dict[int, int] = {}
+    computed = 0
+    shadow = ShadowCheck()
+    pending_traces: list[TraceTask] = list(traces)
+    while True:
+        wanted: list[tuple[int, int]] = []
+        for job in jobs:
+            if job.cell in counts:
+                continue
+            prefix: list[list[Moments]] = []
+            while (job.cell, len(prefix)) in known:
+                prefix.append(known[job.cell, len(prefix)])
+            stop = stopping_point(prefix, precision)
+            if stop is not None:
+                counts[job.cell] = stop
+                continue
+            wanted += [
+                (job.cell, block)
+                for block in range(len(prefix), blocks_wanted(prefix, precision))
+                if (job.cell, block) not in known
+            ]
+        if not wanted and not pending_traces:
+            return computed, counts, shadow
+        rows = sum(block_rows(spec.replications, block) for _, block in wanted)
+        meter.expect(meter.count + rows * len(spec.planners))
+        chunks = (
+            ChunkTask(jobs[cell], blocks) for cell, blocks in iter_chunks(wanted, blocks_per_chunk)
+        )
+        work: Iterator[ChunkTask | TraceTask] = itertools.chain(pending_traces, chunks)
+        pending_traces = []
+        for result in executor.run(run_task, work):
+            if isinstance(result, TraceResult):
+                store.manifest.record_written([f"{TRACES_DIR}/{result.name}"])
+                continue
+            store.write_part(result)
+            known.update(
+                _block_moments(spec, _chunk_rows(result, precision.metric), precision.metric)
+            )
+            computed += len(result)
+            shadow += result.shadow
+            meter.update(len(result))
 
 
 def results_root(spec: StudySpec, out: str | Path | None) -> Path:
@@ -319,6 +424,8 @@ def _run_locked(
     missing = missing_count(spec, len(study_cells), done)
     plan_jobs = len(study_cells) * len(spec.planners)
     total = len(study_cells) * len(spec.planners) * spec.replications
+    if spec.precision is not None:  # unknown until the cells stop: count the first look
+        total = len(study_cells) * len(spec.planners) * check_points(spec.precision)[0]
     already = sum(block_rows(spec.replications, b) for c, b in done if c < len(study_cells))
     executor = make_executor(workers, address, max(missing, plan_jobs))
     meter = Progress(spec.name, total, already * len(spec.planners), enabled=progress)
@@ -346,7 +453,13 @@ def _run_locked(
         )
         computed = 0
         shadow = ShadowCheck()
+        counts: dict[int, int] | None = None
         try:
+            if spec.precision is not None:  # rounds of blocks until each cell stops
+                computed, counts, shadow = _run_until(
+                    spec, jobs, traces, store, executor, meter, done, blocks_per_chunk
+                )
+                traces, chunks = [], (task for task in list[ChunkTask]())
             # Traces first: the longest tasks, so the chunks fill the gaps they leave.
             work: Iterator[ChunkTask | TraceTask] = itertools.chain(traces, chunks)
             for result in executor.run(run_task, work):
@@ -366,7 +479,7 @@ def _run_locked(
             )
             raise
     meter.finish_bar()
-    runs = store.collect_runs(spec, len(study_cells))
+    runs = store.collect_runs(spec, len(study_cells), counts)
     runs_seconds = meter.elapsed  # the runs are computed and stored; statistics follow
     where = str(root / REPORT_FILE) if report else str(root)
     summary = meter.summary(where)

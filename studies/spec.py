@@ -19,7 +19,7 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -28,6 +28,9 @@ from dessim.errors import InputError, short_repr
 from dessim.noise import SOURCES, noise_from_mapping
 from dessim.scenario_file import ScenarioModel, scenario_from_mapping
 from studies import grid
+from studies.design import GRID, Design, Range
+from studies.instances import INSTANCE_AXIS, Instance, load_instances
+from studies.sequential import METRICS, Precision
 
 #: A value a sweep axis can take (one column of the results).
 Scalar = bool | int | float | str
@@ -81,17 +84,44 @@ class _TracesModel(BaseModel):
     replications: list[int] = Field(default_factory=list)
 
 
+class _UntilModel(BaseModel):
+    model_config = _STRICT
+    metric: Literal["makespan", "carrier_distance"] = "makespan"
+    halfwidth: float = Field(gt=0)
+    relative: bool = False
+
+
+class _ReplicationsModel(BaseModel):
+    """``{until: {...}, min: N, max: N}``: replications until a precision target."""
+
+    model_config = _STRICT
+    until: _UntilModel
+    min: int = Field(default=grid.BLOCK_SIZE, ge=2)
+    max: int = Field(gt=0)
+
+
+class _DesignModel(BaseModel):
+    model_config = _STRICT
+    kind: Literal["grid", "sobol", "lhs"] = "grid"
+    samples: int | None = Field(default=None, gt=0)
+    seed: int = Field(default=0, ge=0, le=2**63 - 1)
+
+
 class StudyModel(BaseModel):
     """The study file layout (docs/studies.md)."""
 
     model_config = _STRICT
     name: str | None = Field(default=None, pattern=_NAME_PATTERN)
-    scenario: str | dict[str, Any]
+    scenario: str | dict[str, Any] | None = None
+    scenarios: Any = None
     set: dict[str, Any] = Field(default_factory=dict)
     planners: list[str | _PlannerEntryModel] = Field(min_length=1)
     sweep: dict[str, Any] = Field(default_factory=dict)
+    design: _DesignModel | None = None
     noise: dict[str, Any] | None = None
-    replications: int = Field(gt=0)
+    replications: Annotated[int, Field(gt=0)] | _ReplicationsModel = Field(
+        union_mode="left_to_right"
+    )
     seed: int = Field(default=0, ge=0)
     traces: _TracesModel | None = None
     engine: Engine = "auto"
@@ -115,9 +145,13 @@ class SweepAxis:
 
     path: str
     values: tuple[Scalar, ...]
+    #: A continuous axis (sampled designs; a grid takes ``range.count`` values from it).
+    range: Range | None = None
 
     @property
-    def kind(self) -> Literal["scenario", "params", "noise"]:
+    def kind(self) -> Literal["scenario", "params", "noise", "instance"]:
+        if self.path == INSTANCE_AXIS:
+            return "instance"
         if self.path.startswith(PARAMS_PREFIX):
             return "params"
         if self.path.startswith(NOISE_PREFIX):
@@ -145,6 +179,27 @@ class StudySpec:
     #: Replications per cell run on both engines by an ``auto`` study (0: no check).
     shadow: int = DEFAULT_SHADOW
     executor: str | None = None
+    #: How the axes combine into cells (grid: cartesian product).
+    design: Design = GRID
+    #: The cells' sweep values of a sampled design (None: the grid of the axes).
+    points: tuple[tuple[tuple[str, Scalar], ...], ...] | None = None
+    #: Replications until a precision target (``replications`` is then its maximum).
+    precision: Precision | None = None
+    #: The instances of an instance set (``scenarios:``); the first axis is then ``instance``.
+    instances: tuple[Instance, ...] = ()
+
+    @property
+    def cell_count(self) -> int:
+        if self.points is not None:
+            return len(self.points)
+        return math.prod(len(axis.values) for axis in self.sweep)
+
+    def instance_data(self, name: str) -> tuple[Mapping[str, Any], str]:
+        """The scenario mapping and source of the instance ``name``."""
+        for instance in self.instances:
+            if instance.name == name:
+                return instance.data, instance.source
+        raise KeyError(name)
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -162,18 +217,37 @@ class StudySpec:
     def to_mapping(self, provenance: Mapping[str, str] | None = None) -> dict[str, Any]:
         """The resolved study as a study-file mapping, with the scenario inline, so the
         results directory is self-contained and its ``study.yaml`` can be run again."""
-        data: dict[str, Any] = {
-            "name": self.name,
-            "scenario": _plain(self.scenario_data),
-        }
+        data: dict[str, Any] = {"name": self.name}
+        if self.instances:
+            data["scenarios"] = [
+                {"name": i.name, "scenario": _plain(i.data)} for i in self.instances
+            ]
+        else:
+            data["scenario"] = _plain(self.scenario_data)
         if self.overrides:
             data["set"] = {path: _plain(value) for path, value in self.overrides}
         data["planners"] = [
             {"name": p.name, "params": _plain(p.params), "label": p.label} for p in self.planners
         ]
-        data["sweep"] = {axis.path: list(axis.values) for axis in self.sweep}
+        data["sweep"] = {
+            axis.path: _axis_mapping(axis) for axis in self.sweep if axis.kind != "instance"
+        }
+        if self.design != GRID:
+            data["design"] = {
+                "kind": self.design.kind,
+                "samples": self.design.samples,
+                "seed": self.design.seed,
+            }
         data["noise"] = _plain(self.noise_data) if self.noise_data is not None else None
-        data["replications"] = self.replications
+        if self.precision is not None:
+            p = self.precision
+            data["replications"] = {
+                "until": {"metric": p.metric, "halfwidth": p.halfwidth, "relative": p.relative},
+                "min": p.minimum,
+                "max": p.maximum,
+            }
+        else:
+            data["replications"] = self.replications
         data["seed"] = self.seed
         data["traces"] = {"replications": list(self.trace_replications)}
         data["engine"] = self.engine
@@ -182,6 +256,17 @@ class StudySpec:
         if provenance:
             data["provenance"] = dict(provenance)
         return data
+
+
+def _axis_mapping(axis: SweepAxis) -> Any:
+    if axis.range is None:
+        return list(axis.values)
+    entry: dict[str, Any] = {"low": axis.range.low, "high": axis.range.high}
+    if axis.range.log:
+        entry["log"] = True
+    if axis.range.count is not None:
+        entry["count"] = axis.range.count
+    return entry
 
 
 def _plain(value: Any) -> Any:
@@ -207,7 +292,7 @@ def _load_scenario_data(
 ) -> tuple[dict[str, Any], str]:
     if isinstance(model.scenario, dict):
         return dict(model.scenario), f"{source}: scenario"
-    path = Path(model.scenario)
+    path = Path(str(model.scenario))
     if not path.is_absolute():
         path = study_path.parent / path
     if not path.is_file():
@@ -262,8 +347,69 @@ def _planner_entries(model: StudyModel, source: str) -> tuple[PlannerEntry, ...]
     return tuple(entries)
 
 
-def _axis_values(path: str, raw: Any, source: str) -> tuple[Scalar, ...]:
+def _number(value: Any, source: str, where: list[str | int]) -> float:
+    if not isinstance(value, int | float) or isinstance(value, bool):
+        raise InputError(source, f"must be a number (got {short_repr(value)})", where)
+    if not math.isfinite(value) or abs(value) > MAX_SWEEP_VALUE:
+        raise InputError(
+            source, f"must be a finite number of at most {MAX_SWEEP_VALUE:g} in size", where
+        )
+    return float(value)
+
+
+def _range(raw: Mapping[str, Any], design: Design, source: str, where: list[str | int]) -> Range:
+    unknown = set(raw) - {"low", "high", "log", "count"}
+    if unknown or "low" not in raw or "high" not in raw:
+        raise InputError(
+            source,
+            "a range is {low: A, high: B} with optional log: true (and count: N in a grid "
+            f"design); got keys {short_repr(sorted(raw))}",
+            where,
+        )
+    low = _number(raw["low"], source, [*where, "low"])
+    high = _number(raw["high"], source, [*where, "high"])
+    if not low < high:
+        raise InputError(source, f"low must be below high (got {low:g} and {high:g})", where)
+    log = raw.get("log", False)
+    if not isinstance(log, bool):
+        raise InputError(source, "must be true or false", [*where, "log"])
+    if log and low <= 0.0:
+        raise InputError(source, "a log range needs low > 0", [*where, "low"])
+    count = raw.get("count")
+    if design.sampled and count is not None:
+        raise InputError(
+            source, f"count is for grid designs; a {design.kind} design samples", [*where, "count"]
+        )
+    whole = isinstance(count, int) and not isinstance(count, bool)
+    if not design.sampled and not (whole and 1 <= int(count or 0) <= MAX_PLANS):
+        raise InputError(
+            source,
+            f"a range in a grid design needs count: N (1 … {MAX_PLANS}), the number of "
+            "evenly spaced values; or use design: {kind: sobol, samples: N}",
+            [*where, "count"],
+        )
+    return Range(low, high, log, count)
+
+
+def _axis_entry(
+    path: str, raw: Any, source: str, design: Design
+) -> tuple[tuple[Scalar, ...], Range | None]:
     where: list[str | int] = ["sweep", path]
+    if isinstance(raw, Mapping) and "choices" in raw:
+        if set(raw) != {"choices"} or not isinstance(raw["choices"], list):
+            raise InputError(source, "choices are {choices: [A, B, …]}", where)
+        return _axis_values(path, raw["choices"], source, [*where, "choices"]), None
+    if isinstance(raw, Mapping):
+        axis_range = _range(raw, design, source, where)
+        values = () if design.sampled else axis_range.grid_values()
+        return values, axis_range
+    return _axis_values(path, raw, source, where), None
+
+
+def _axis_values(
+    path: str, raw: Any, source: str, where: list[str | int] | None = None
+) -> tuple[Scalar, ...]:
+    where = where if where is not None else ["sweep", path]
     values = list(raw) if isinstance(raw, list) else [raw]
     if not values:
         raise InputError(source, "a sweep axis must list at least one value", where)
@@ -298,14 +444,39 @@ def _axis_values(path: str, raw: Any, source: str) -> tuple[Scalar, ...]:
     return tuple(values)
 
 
+def _design(model: StudyModel, source: str) -> Design:
+    if model.design is None:
+        return Design()
+    raw = model.design
+    if raw.kind == "grid":
+        if raw.samples is not None:
+            raise InputError(source, "a grid design takes no samples", ["design", "samples"])
+        return Design("grid", None, raw.seed)
+    if raw.samples is None:
+        raise InputError(
+            source, f"a {raw.kind} design needs samples: N (the number of cells)", ["design"]
+        )
+    return Design(raw.kind, raw.samples, raw.seed)
+
+
 def _sweep_axes(
-    model: StudyModel, planners: tuple[PlannerEntry, ...], source: str
+    model: StudyModel,
+    planners: tuple[PlannerEntry, ...],
+    source: str,
+    design: Design = GRID,
+    instances: tuple[Instance, ...] = (),
 ) -> tuple[SweepAxis, ...]:
     from planners.registry import get_planner
 
     axes: list[SweepAxis] = []
+    if instances:
+        axes.append(SweepAxis(INSTANCE_AXIS, tuple(i.name for i in instances)))
+    if design.sampled and not model.sweep:
+        raise InputError(source, f"a {design.kind} design needs swept parameters", ["sweep"])
     for path, raw in model.sweep.items():
         where: list[str | int] = ["sweep", path]
+        if path == INSTANCE_AXIS:
+            raise InputError(source, "the instance axis comes from scenarios:, not sweep", where)
         if path.startswith(PARAMS_PREFIX):
             name = path.removeprefix(PARAMS_PREFIX)
             having = [
@@ -336,8 +507,13 @@ def _sweep_axes(
                 )
         else:
             _check_scenario_path(path, source, where)
-        axes.append(SweepAxis(path, _axis_values(path, raw, source)))
-    plans = math.prod(len(axis.values) for axis in axes) * len(planners)
+        values, axis_range = _axis_entry(path, raw, source, design)
+        axes.append(SweepAxis(path, values, axis_range))
+    if design.sampled:
+        instance_count = len(instances) if instances else 1
+        plans = (design.samples or 0) * instance_count * len(planners)
+    else:
+        plans = math.prod(len(axis.values) for axis in axes) * len(planners)
     if plans > MAX_PLANS:
         raise InputError(
             source,
@@ -428,17 +604,31 @@ def _bounded(model: StudyModel, source: str) -> None:
             f"got {short_repr(model.seed)})",
             ["seed"],
         )
-    if model.replications > MAX_REPLICATIONS:
+    replications = model.replications
+    if isinstance(replications, _ReplicationsModel):
+        if replications.max > MAX_REPLICATIONS:
+            raise InputError(
+                source,
+                f"at most {MAX_REPLICATIONS} per cell and planner "
+                f"(got {short_repr(replications.max)})",
+                ["replications", "max"],
+            )
+        if replications.min > replications.max:
+            raise InputError(
+                source,
+                f"min ({replications.min}) is more than max ({replications.max})",
+                ["replications", "min"],
+            )
+    elif replications > MAX_REPLICATIONS:
         raise InputError(
             source,
-            f"at most {MAX_REPLICATIONS} per cell and planner "
-            f"(got {short_repr(model.replications)})",
+            f"at most {MAX_REPLICATIONS} per cell and planner (got {short_repr(replications)})",
             ["replications"],
         )
 
 
 def _check_runs(spec: StudySpec) -> None:
-    cell_count = math.prod(len(axis.values) for axis in spec.sweep)
+    cell_count = spec.cell_count
     runs = cell_count * len(spec.planners) * spec.replications
     if runs > MAX_RUNS:
         raise InputError(
@@ -456,30 +646,75 @@ def study_from_mapping(data: Mapping[str, Any], source: str, path: Path | None =
     model = validate_model(StudyModel, dict(data), source)
     _bounded(model, source)
     study_path = path if path is not None else Path(source)
-    scenario_data, scenario_source = _load_scenario_data(model, study_path, source)
+    if (model.scenario is None) == (model.scenarios is None):
+        raise InputError(
+            source,
+            "give either scenario (one scenario) or scenarios (an instance set), not both",
+            ["scenarios" if model.scenarios is not None else "scenario"],
+        )
+    instances: tuple[Instance, ...] = ()
+    if model.scenarios is not None:
+        instances = load_instances(model.scenarios, study_path.parent, source)
+        for instance in instances:
+            _count_values(instance.data, instance.source)
+        scenario_data, scenario_source = dict(instances[0].data), instances[0].source
+    else:
+        scenario_data, scenario_source = _load_scenario_data(model, study_path, source)
     overrides: list[tuple[str, Any]] = []
     for dotted, value in model.set.items():
         _check_scenario_path(dotted, source, ["set", dotted])
         overrides.append((dotted, value))
-    try:
-        scenario_from_mapping(scenario_data, scenario_source, overrides)
-    except InputError as error:
-        if error.field in model.set:  # the value came from this study's set:
-            raise InputError(source, error.problem, ["set", error.field]) from None
-        if scenario_source.startswith(source):
-            raise _relocated(error, source, ["scenario"]) from None
-        raise
+    for data_, origin in [(i.data, i.source) for i in instances] or [
+        (scenario_data, scenario_source)
+    ]:
+        try:
+            scenario_from_mapping(dict(data_), origin, overrides)
+        except InputError as error:
+            if error.field in model.set:  # the value came from this study's set:
+                raise InputError(source, error.problem, ["set", error.field]) from None
+            if origin.startswith(source):
+                where = "scenarios" if instances else "scenario"
+                raise _relocated(error, source, [where]) from None
+            raise
     noise_from_mapping(model.noise, source, prefix=["noise"])
     planners = _planner_entries(model, source)
-    sweep = _sweep_axes(model, planners, source)
+    design = _design(model, source)
+    sweep = _sweep_axes(model, planners, source, design, instances)
+    precision: Precision | None = None
+    if isinstance(model.replications, _ReplicationsModel):
+        until = model.replications.until
+        assert until.metric in METRICS
+        precision = Precision(
+            until.metric,
+            until.halfwidth,
+            until.relative,
+            model.replications.min,
+            model.replications.max,
+        )
+        replications = model.replications.max
+        first = model.replications.min  # every cell runs at least this many
+    else:
+        replications = first = model.replications
     traces = tuple(model.traces.replications) if model.traces else ()
     for index, replication in enumerate(traces):
-        if not 0 <= replication < model.replications:
+        if not 0 <= replication < first:
             raise InputError(
                 source,
-                f"replication {replication} does not exist (0 to {model.replications - 1})",
+                f"replication {replication} does not exist in every cell (0 to {first - 1})",
                 ["traces", "replications", index],
             )
+    points = None
+    if design.sampled:
+        from studies.design import sample_points
+
+        sampled = [(a.path, a.range or a.values) for a in sweep if a.kind != "instance"]
+        base_points = sample_points(design, sampled)
+        names = [(INSTANCE_AXIS, i.name) for i in instances]
+        points = (
+            tuple((name, *point) for name in names for point in base_points)
+            if names
+            else tuple(base_points)
+        )
     spec = StudySpec(
         name=model.name if model.name is not None else _name_from_file(study_path, source),
         source=source,
@@ -489,12 +724,16 @@ def study_from_mapping(data: Mapping[str, Any], source: str, path: Path | None =
         planners=planners,
         sweep=sweep,
         noise_data=dict(model.noise) if model.noise is not None else None,
-        replications=model.replications,
+        replications=replications,
         seed=model.seed,
         trace_replications=tuple(sorted(set(traces))),
         engine=model.engine,
         shadow=model.shadow,
         executor=_executor(model.executor, source),
+        design=design,
+        points=points,
+        precision=precision,
+        instances=instances,
     )
     _check_runs(spec)
     grid.cells(spec)  # every cell must give a valid scenario, noise and planner parameters

@@ -290,9 +290,13 @@ class ResultsStore:
             )
         return load_plan_file(path)
 
-    def collect_runs(self, spec: StudySpec, cell_count: int) -> RunsFile:
+    def collect_runs(
+        self, spec: StudySpec, cell_count: int, counts: Mapping[int, int] | None = None
+    ) -> RunsFile:
         """Join the parts into runs.parquet and runs.csv (ordered by cell, planner as
         listed, replication) after checking that every run is there exactly once.
+        ``counts`` (replications until a precision target): each cell's replication
+        count; rows past it (blocks computed ahead) are left out.
 
         The join streams: one cell × planner slice of one part at a time, so memory does
         not grow with the study (a 10-million-run study is joined in a few hundred MB)."""
@@ -305,13 +309,20 @@ class ResultsStore:
         ]
 
         def slices() -> Iterator[Any]:
+            import pyarrow.compute as pc
+
             for cell in range(cell_count):
                 for label in spec.labels:
-                    yield from _planner_slices(parts.get(cell, []), label, columns)
+                    for piece in _planner_slices(parts.get(cell, []), label, columns):
+                        if counts is not None:
+                            piece = piece.filter(pc.less(piece.column("replication"), counts[cell]))
+                        yield piece
 
         def write(parquet: Path, csv: Path) -> None:
             expected = cell_count * len(spec.planners) * spec.replications
-            count = _write_runs(slices(), columns, spec, parquet, csv)
+            if counts is not None:
+                expected = len(spec.planners) * sum(counts[c] for c in range(cell_count))
+            count = _write_runs(slices(), columns, spec, parquet, csv, counts)
             if count != expected:
                 raise RuntimeError(f"{self.parts}: {count} rows, expected {expected}")
 
@@ -389,7 +400,12 @@ def _planner_slices(parts: list[Path], label: str, columns: list[str]) -> Iterat
 
 
 def _write_runs(
-    slices: Iterable[Any], columns: list[str], spec: StudySpec, parquet: Path, csv: Path
+    slices: Iterable[Any],
+    columns: list[str],
+    spec: StudySpec,
+    parquet: Path,
+    csv: Path,
+    counts: Mapping[int, int] | None = None,
 ) -> int:
     """Stream ``slices`` (Arrow tables, in order) into runs.parquet and runs.csv, checking
     that each cell × planner holds replications 0 … R − 1 once each, in order."""
@@ -432,10 +448,9 @@ def _write_runs(
     if writer is None:  # no runs at all: an empty file with the columns
         pd.DataFrame(columns=columns).to_parquet(parquet, index=False)
     for (cell, label), last in expected_next.items():
-        if last != spec.replications:
-            raise RuntimeError(
-                f"cell {cell}, planner {label}: {last} runs, expected {spec.replications}"
-            )
+        wanted = counts[cell] if counts is not None else spec.replications
+        if last != wanted:
+            raise RuntimeError(f"cell {cell}, planner {label}: {last} runs, expected {wanted}")
     return count
 
 
