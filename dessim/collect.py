@@ -40,8 +40,6 @@ import numpy as np
 import numpy.typing as npt
 
 from dessim.kinematics import (
-    LegProfile,
-    carrier_leg,
     drive_phases_array,
     flight_back_position,
     flight_distance,
@@ -54,6 +52,7 @@ from dessim.schedule import (
     Schedule,
     StopTiming,
     UAVResult,
+    leg_profiles,
     return_leg_profile,
     stop_unload_factors,
 )
@@ -179,29 +178,6 @@ class CollectSummary:
         }
 
 
-def collect_legs(
-    scenario: Scenario, plan: Plan, factors: Factors | None = None
-) -> list[LegProfile]:
-    """The carrier's legs, one per stop; a collect plan may have more stops than tasks, so
-    leg i takes its factor from :meth:`Factors.leg_factor`."""
-    carrier = scenario.carrier
-    position, heading = carrier.start, carrier.heading
-    legs = []
-    for index, stop in enumerate(plan.stops):
-        factor = 1.0 if factors is None else factors.leg_factor(index)
-        leg = carrier_leg(
-            position,
-            stop.position,
-            heading,
-            carrier.max_speed * factor,
-            carrier.acceleration,
-            carrier.turn_rate,
-        )
-        legs.append(leg)
-        position, heading = stop.position, leg.heading
-    return legs
-
-
 def recovery_stops(plan: Plan) -> dict[int, int]:
     """Task → the stop its UAV lands at."""
     return {task: index for index, stop in enumerate(plan.stops) for task in stop.recover}
@@ -287,7 +263,7 @@ def evaluate_collect(scenario: Scenario, plan: Plan, factors: Factors | None = N
     """
     carrier = scenario.carrier
     recover_time = carrier.recover_time
-    legs = collect_legs(scenario, plan, factors)
+    legs = leg_profiles(scenario, plan, factors)
     unloads = stop_unload_factors(scenario, plan, factors)
     where = recovery_stops(plan)
     flights: dict[int, Flight] = {}
@@ -404,7 +380,7 @@ def evaluate_collect_block(scenario: Scenario, plan: Plan, block: FactorBlock) -
     per_stop = carrier.unload == "per_stop"
     tau, recover_time = carrier.unload_time, carrier.recover_time
     endurance = uav.endurance
-    legs = collect_legs(scenario, plan)  # turns and lengths do not depend on the noise
+    legs = leg_profiles(scenario, plan)  # turns and lengths do not depend on the noise
     where = recovery_stops(plan)
     speed = uav.speed * block.flight[:, :m]
     service = block.service_array(m)

@@ -41,7 +41,6 @@ from dessim.collect import (
     CollectSummary,
     CollectUAV,
     Flight,
-    collect_legs,
     lost_position,
     recovery_stops,
     round_trip,
@@ -51,7 +50,7 @@ from dessim.kinematics import LegProfile
 from dessim.noise import Factors
 from dessim.plan import Plan
 from dessim.scenario import Point2, Scenario
-from dessim.schedule import return_leg_profile, stop_unload_factors
+from dessim.schedule import leg_profiles, return_leg_profile, stop_unload_factors
 from dessim.simulation import Outcome, _Mission, drive, drive_home
 
 #: Event priorities after SimPy's URGENT (0) and NORMAL (1): arrivals at a ground point
@@ -373,7 +372,7 @@ def simulate_collect(
             ]
         )
         count += len(stop.tasks)
-    legs = collect_legs(scenario, plan, factors)
+    legs = leg_profiles(scenario, plan, factors)
     home = return_leg_profile(
         scenario, legs[-1] if legs else None, 1.0 if factors is None else factors.return_leg
     )

@@ -105,12 +105,13 @@ class Schedule:
 def leg_profiles(
     scenario: Scenario, plan: Plan, factors: Factors | None = None
 ) -> list[LegProfile]:
-    """The carrier's legs, one per stop, with each leg's speed factor applied."""
+    """The carrier's legs, one per stop, with each leg's speed factor applied (a collect
+    plan may have more stops than tasks: :meth:`Factors.leg_factor` covers those legs)."""
     carrier = scenario.carrier
     position, heading = carrier.start, carrier.heading
     legs = []
     for index, stop in enumerate(plan.stops):
-        factor = 1.0 if factors is None else float(factors.leg[index])
+        factor = 1.0 if factors is None else factors.leg_factor(index)
         leg = carrier_leg(
             position,
             stop.position,
