@@ -21,6 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dessim.kinematics import (
+    LegProfile,
     drive_phases_array,
     flight_distance,
     flight_endurance_array,
@@ -126,14 +127,7 @@ def evaluate_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockO
     arrival = np.where(arrived, launch + distance[None, :] / speed, np.nan)
     failed_at = np.where(arrived, np.nan, launch + max_time)
     makespan = np.where(arrived, arrival, failed_at).max(axis=1)
-    carrier_distance = sum(leg.distance for leg in legs)
-    home = return_leg_profile(scenario, legs[-1] if legs else None)
-    if home is not None:
-        ramp, cruise = drive_phases_array(
-            home.distance, carrier.max_speed * block.return_leg_array(), carrier.acceleration
-        )
-        makespan = np.maximum(makespan, clock + home.turn_time + ramp + cruise + ramp)
-        carrier_distance += home.distance
+    makespan, carrier_distance = drive_home_block(scenario, legs, clock, block, makespan)
     return BlockOutcome(
         makespan=makespan,
         success=np.asarray(arrived.all(axis=1), dtype=bool),
@@ -143,3 +137,25 @@ def evaluate_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockO
         failed_at=failed_at,
         carrier_distance=carrier_distance,
     )
+
+
+def drive_home_block(
+    scenario: Scenario,
+    legs: list[LegProfile],
+    clock: FloatArray | float,
+    block: FactorBlock,
+    makespan: FloatArray,
+) -> tuple[FloatArray, float]:
+    """``makespan`` extended by the return leg to the start (``carrier.return_to_start``)
+    of each replication, leaving the last stop at ``clock``, and the carrier's distance
+    (m): :func:`dessim.schedule.drive_home` over a block."""
+    carrier = scenario.carrier
+    carrier_distance = sum(leg.distance for leg in legs)
+    home = return_leg_profile(scenario, legs[-1] if legs else None)
+    if home is None:
+        return makespan, carrier_distance
+    ramp, cruise = drive_phases_array(
+        home.distance, carrier.max_speed * block.return_leg_array(), carrier.acceleration
+    )
+    makespan = np.maximum(makespan, clock + home.turn_time + ramp + cruise + ramp)
+    return makespan, carrier_distance + home.distance

@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
+from dessim.batch import drive_home_block
 from dessim.kinematics import (
     drive_phases_array,
     flight_back_position,
@@ -52,8 +53,8 @@ from dessim.schedule import (
     Schedule,
     StopTiming,
     UAVResult,
+    drive_home,
     leg_profiles,
-    return_leg_profile,
     stop_unload_factors,
 )
 
@@ -330,17 +331,9 @@ def evaluate_collect(scenario: Scenario, plan: Plan, factors: Factors | None = N
         clock = depart
     uavs = tuple(sorted(done.values(), key=lambda u: u.uav))
     makespan = max(u.end for u in uavs)
-    distance = sum(leg.distance for leg in legs)
-    home = return_leg_profile(
-        scenario, legs[-1] if legs else None, 1.0 if factors is None else factors.return_leg
-    )
-    returned = None
-    if home is not None:
-        returned = (
-            clock + home.turn_time + home.accelerate_time + home.cruise_time + home.decelerate_time
-        )
+    home, returned, distance = drive_home(scenario, legs, clock, factors)
+    if returned is not None:
         makespan = max(makespan, returned)
-        distance += home.distance
     return Schedule(
         legs=tuple(legs),
         stops=tuple(stops),
@@ -441,14 +434,7 @@ def evaluate_collect_block(scenario: Scenario, plan: Plan, block: FactorBlock) -
     lost = np.isnan(stowed)
     ends = np.where(lost, lost_at, stowed)
     makespan = ends.max(axis=1)
-    carrier_distance = sum(leg.distance for leg in legs)
-    home = return_leg_profile(scenario, legs[-1] if legs else None)
-    if home is not None:
-        ramp, cruise = drive_phases_array(
-            home.distance, carrier.max_speed * block.return_leg_array(), carrier.acceleration
-        )
-        makespan = np.maximum(makespan, clock + home.turn_time + ramp + cruise + ramp)
-        carrier_distance += home.distance
+    makespan, carrier_distance = drive_home_block(scenario, legs, clock, block, makespan)
     airtime = np.where(lost, 1.0, (stowed - launch) / endurance)
     lost_count = lost.sum(axis=1).astype(np.int64)
     return BlockOutcome(

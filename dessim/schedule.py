@@ -147,6 +147,24 @@ def return_leg_profile(
     )
 
 
+def drive_home(
+    scenario: Scenario, legs: list[LegProfile], clock: float, factors: Factors | None
+) -> tuple[LegProfile | None, float | None, float]:
+    """The return leg to the start (``carrier.return_to_start``), leaving the last stop at
+    ``clock``: its profile and arrival time (None without a return), and the carrier's
+    whole distance (m), the legs' plus the return's."""
+    home = return_leg_profile(
+        scenario, legs[-1] if legs else None, 1.0 if factors is None else factors.return_leg
+    )
+    distance = sum(leg.distance for leg in legs)
+    if home is None:
+        return None, None, distance
+    returned = (
+        clock + home.turn_time + home.accelerate_time + home.cruise_time + home.decelerate_time
+    )
+    return home, returned, distance + home.distance
+
+
 def stop_unload_factors(
     scenario: Scenario, plan: Plan, factors: Factors | None
 ) -> list[list[float]]:
@@ -218,18 +236,10 @@ def evaluate(scenario: Scenario, plan: Plan, factors: Factors | None = None) -> 
             )
         clock = arrive + offsets[-1]
         stops.append(StopTiming(stop.position, arrive, clock))
+    home, returned, distance = drive_home(scenario, legs, clock, factors)
     makespan = max(u.end for u in uavs)
-    home = return_leg_profile(
-        scenario, legs[-1] if legs else None, 1.0 if factors is None else factors.return_leg
-    )
-    returned = None
-    distance = sum(leg.distance for leg in legs)
-    if home is not None:
-        returned = (
-            clock + home.turn_time + home.accelerate_time + home.cruise_time + home.decelerate_time
-        )
+    if returned is not None:
         makespan = max(makespan, returned)
-        distance += home.distance
     return Schedule(
         legs=tuple(legs),
         stops=tuple(stops),
