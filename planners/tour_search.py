@@ -31,12 +31,13 @@ def improve_tour(
         return list(tour)
     k = min(neighbours, n - 1)
     blocked = matrix + np.diag(np.full(n, np.iinfo(np.int64).max // 4))  # never oneself
-    neigh = np.argsort(blocked, axis=1, kind="stable")[:, :k].tolist()
+    neigh_array = np.argsort(blocked, axis=1, kind="stable")[:, :k]
+    neigh = neigh_array.tolist()
     dist = matrix.tolist()
     tour = list(tour)
     while True:
         changed = _two_opt(dist, neigh, tour)
-        changed |= _or_opt(dist, neigh, tour)
+        changed |= _or_opt(matrix, neigh_array, tour)
         if not changed:
             return tour
 
@@ -98,51 +99,57 @@ def _two_opt(dist: list[list[int]], neigh: list[list[int]], tour: list[int]) -> 
     return changed
 
 
-def _or_opt(dist: list[list[int]], neigh: list[list[int]], tour: list[int]) -> bool:
-    """Move segments of 1–3 nodes next to a neighbour of an end, either way round."""
+def _or_opt(matrix: npt.NDArray[np.int64], neigh: npt.NDArray[np.intp], tour: list[int]) -> bool:
+    """Move segments of 1–3 nodes next to a neighbour of an end, either way round.
+
+    Scans the segment lengths 1, 2, 3 and, for each, the segments in tour order;
+    the first segment with an improving move takes its best move (the first of
+    equal gains, ends and neighbours in list order, kept before reversed) and the
+    scan starts again. Each scan is evaluated for all segments of one length at
+    once with numpy (exact integer gains), so the search is the sequential one
+    of the reference implementation in tests/planners/test_tour_search.py, move
+    for move.
+    """
     n = len(tour)
+    k = neigh.shape[1]
+    starts = np.arange(n)
     changed = False
-    improved = True
-    while improved:
-        improved = False
-        pos = [0] * n
-        for index, node in enumerate(tour):
-            pos[node] = index
+    while True:
+        order = np.asarray(tour, dtype=np.intp)
+        pos = np.empty(n, dtype=np.intp)
+        pos[order] = starts
+        succ = order[(pos + 1) % n]
+        move: tuple[int, int, int, bool] | None = None
         for length in (1, 2, 3):
-            for start in range(n):
-                first = tour[start]
-                last = tour[(start + length - 1) % n]
-                prev = tour[start - 1]
-                nxt = tour[(start + length) % n]
-                if prev == last or nxt == first:
-                    continue
-                removal = dist[prev][first] + dist[last][nxt] - dist[prev][nxt]
-                segment = {tour[(start + t) % n] for t in range(length)}
-                best = 0
-                move = None
-                for end in (first, last):
-                    for c in neigh[end]:
-                        if c in segment:
-                            continue
-                        e = tour[(pos[c] + 1) % n]
-                        if e in segment:
-                            continue
-                        base = dist[c][e]
-                        # c first...last e  or  c last...first e
-                        keep = dist[c][first] + dist[last][e] - base
-                        flip = dist[c][last] + dist[first][e] - base
-                        for cost, reverse in ((keep, False), (flip, True)):
-                            gain = removal - cost
-                            if gain > best:
-                                best, move = gain, (c, reverse)
-                if move is not None:
-                    c, reverse = move
-                    seg = [tour[(start + t) % n] for t in range(length)]
-                    rest = [node for node in tour if node not in segment]
-                    at = rest.index(c) + 1
-                    tour[:] = rest[:at] + (seg[::-1] if reverse else seg) + rest[at:]
-                    improved = changed = True
-                    break
-            if improved:
+            first = order
+            last = order[(starts + length - 1) % n]
+            prev = order[starts - 1]
+            nxt = order[(starts + length) % n]
+            removal = matrix[prev, first] + matrix[last, nxt] - matrix[prev, nxt]
+            cand = neigh[np.stack([first, last], axis=1)]  # (n, 2, k): c for each end
+            after = succ[cand]
+            base = matrix[cand, after]
+            f3, l3 = first[:, None, None], last[:, None, None]
+            keep = matrix[cand, f3] + matrix[l3, after] - base
+            flip = matrix[cand, l3] + matrix[f3, after] - base
+            gains = removal[:, None, None, None] - np.stack([keep, flip], axis=3)
+            s3 = starts[:, None, None]
+            outside = ((pos[cand] - s3) % n >= length) & ((pos[after] - s3) % n >= length)
+            gains = np.where(outside[..., None], gains, 0).reshape(n, -1)
+            best = gains.argmax(axis=1)
+            top = gains[starts, best]
+            ok = (top > 0) & (prev != last) & (nxt != first)
+            if ok.any():
+                start = int(np.argmax(ok))
+                end, column, reverse = np.unravel_index(int(best[start]), (2, k, 2))
+                move = (start, length, int(cand[start, end, column]), bool(reverse))
                 break
-    return changed
+        if move is None:
+            return changed
+        start, length, c, rev = move
+        seg = [tour[(start + t) % n] for t in range(length)]
+        segment = set(seg)
+        rest = [node for node in tour if node not in segment]
+        at = rest.index(c) + 1
+        tour[:] = rest[:at] + (seg[::-1] if rev else seg) + rest[at:]
+        changed = True
