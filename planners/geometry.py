@@ -177,6 +177,18 @@ def welzl_sphere(points: list[Vector]) -> Sphere:
     return ball
 
 
+def unique_rows(points: FloatArray) -> FloatArray:
+    """The distinct rows of an (n, d) array in lexicographic order: ``numpy.unique(axis=0)``
+    for finite floats, by one ``lexsort`` (several times faster on small arrays)."""
+    array = np.asarray(points, dtype=float)
+    if len(array) <= 1:
+        return array.copy()
+    ordered = array[np.lexsort(array.T[::-1])]
+    keep = np.ones(len(ordered), dtype=bool)
+    keep[1:] = (ordered[1:] != ordered[:-1]).any(axis=1)
+    return ordered[keep]
+
+
 def hull_vertices(points: FloatArray) -> FloatArray:
     """The points that can touch a bounding sphere: the convex hull's vertices (Sec. 3.2).
 
@@ -185,7 +197,7 @@ def hull_vertices(points: FloatArray) -> FloatArray:
     still refuses (near-degenerate input) every point is kept, which is always
     correct, only slower.
     """
-    unique = np.unique(points, axis=0)
+    unique = unique_rows(points)
     if len(unique) <= 4:
         return unique
     centred = unique - unique.mean(axis=0)

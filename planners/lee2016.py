@@ -73,6 +73,23 @@ def feasible(sphere: Sphere, range_: float) -> bool:
     return r <= range_ and h <= range_ - r
 
 
+#: Relative margin of :func:`surely_infeasible`, far above the rounding of a sphere.
+_BOUND_MARGIN = 1e-9
+
+
+def surely_infeasible(spread: float, lowest: float, range_: float) -> bool:
+    """Whether a cluster fails :func:`feasible` whatever its exact sphere: a test without it.
+
+    ``spread`` is the cluster's largest coordinate extent and ``lowest`` its lowest
+    task's height. The bounding sphere's radius is at least half the spread (two tasks
+    are that far apart), and its centre lies in the tasks' convex hull, so h_α is at
+    least the lowest height: r_α + h_α ≥ spread/2 + lowest. Beyond d_max (plus a
+    margin for rounding) eq. (13) has no solution, and the exact sphere is not needed.
+    """
+    limit = range_ * (1.0 + _BOUND_MARGIN) + _BOUND_MARGIN
+    return 0.5 * spread > limit or lowest + 0.5 * spread > limit
+
+
 def split_cluster(points: FloatArray, method: str) -> npt.NDArray[np.bool_]:
     """A boolean mask dividing a cluster of ≥ 2 distinct points into two non-empty parts.
 
@@ -111,17 +128,26 @@ def cluster_tasks(tasks: FloatArray, range_: float, method: str = "kmeans") -> l
     Starts from one cluster of all tasks and splits, depth first, every cluster
     whose bounding sphere fails :func:`feasible`. A single task (or a set of
     identical tasks) is always feasible because validation guarantees z ≤ d_max,
-    so the division terminates.
+    so the division terminates. A cluster that :func:`surely_infeasible` rejects
+    is split without computing its sphere (at 10,000 tasks most clusters are), so
+    the clusters are the same as with the exact test everywhere, only found faster.
     """
     done: list[Cluster] = []
     pending: list[IntArray] = [np.arange(len(tasks), dtype=np.intp)]
     while pending:
         members = pending.pop()
-        sphere = minimum_bounding_sphere(tasks[members])
-        if feasible(sphere, range_) or len(np.unique(tasks[members], axis=0)) == 1:
-            done.append(Cluster(members, sphere))
+        points = tasks[members]
+        low, high = points.min(axis=0), points.max(axis=0)
+        spread = float((high - low).max())
+        if spread == 0.0:  # identical tasks: one stop below them, always in range
+            done.append(Cluster(members, minimum_bounding_sphere(points)))
             continue
-        mask = split_cluster(tasks[members], method)
+        if not surely_infeasible(spread, float(low[2]), range_):
+            sphere = minimum_bounding_sphere(points)
+            if feasible(sphere, range_):
+                done.append(Cluster(members, sphere))
+                continue
+        mask = split_cluster(points, method)
         pending.append(members[mask])
         pending.append(members[~mask])
     return done
