@@ -82,92 +82,106 @@ def describe_stops(plan: Plan) -> str:
     return " ".join(parts)
 
 
+#: The lee2016 readings compared: the default open-path order and the closed-tour one.
+ORDERS = ("tsp", "closed")
+
+
 def fig7_section() -> str:
     rows = []
     lee_rows = []
-    previous: tuple[float, float] | None = None
+    for order in ORDERS:
+        previous: tuple[float, float] | None = None
+        for range_ in RANGES:
+            scenario = fig7_scenario(range_)
+            result = make_plan(scenario, "lee2016", {"order": order})
+            plan = result.plan
+            distance = result.prediction.carrier_distance
+            makespan = result.prediction.makespan
+            falls = (
+                ""
+                if previous is None
+                else (
+                    "both fall"
+                    if distance < previous[0] and makespan < previous[1]
+                    else "distance falls"
+                    if distance < previous[0]
+                    else "makespan falls"
+                    if makespan < previous[1]
+                    else "neither falls"
+                )
+            )
+            previous = (distance, makespan)
+            lee_rows.append(
+                [
+                    order + (" (default)" if order == "tsp" else ""),
+                    f"{range_:g}",
+                    len(plan.stops),
+                    f"{distance:.2f}",
+                    f"{makespan:.2f}",
+                    falls,
+                    describe_stops(plan),
+                    PAPER[range_],
+                ]
+            )
+            if order == "tsp":
+                FIGURES.mkdir(parents=True, exist_ok=True)
+                save_plan_figure(scenario, plan, FIGURES / f"fig7_d{int(range_)}.png")
     for range_ in RANGES:
         scenario = fig7_scenario(range_)
         for planner in ("lee2016", "nearest", "tsp"):
             result = make_plan(scenario, planner)
-            plan = result.plan
-            distance = result.prediction.carrier_distance
-            makespan = result.prediction.makespan
             rows.append(
                 [
                     f"{range_:g}",
                     planner,
-                    len(plan.stops),
-                    f"{distance:.2f}",
-                    f"{makespan:.2f}",
+                    len(result.plan.stops),
+                    f"{result.prediction.carrier_distance:.2f}",
+                    f"{result.prediction.makespan:.2f}",
                     f"{result.prediction.lower_bound:.2f}",
                 ]
             )
-            if planner == "lee2016":
-                falls = (
-                    ""
-                    if previous is None
-                    else (
-                        "both fall"
-                        if distance < previous[0] and makespan < previous[1]
-                        else "distance falls"
-                        if distance < previous[0]
-                        else "makespan falls"
-                        if makespan < previous[1]
-                        else "neither falls"
-                    )
-                )
-                previous = (distance, makespan)
-                nearest_order = make_plan(scenario, "lee2016", {"order": "nearest"}).plan
-                same = nearest_order.stops == plan.stops
-                lee_rows.append(
-                    [
-                        f"{range_:g}",
-                        len(plan.stops),
-                        f"{distance:.2f}",
-                        f"{makespan:.2f}",
-                        falls,
-                        describe_stops(plan),
-                        same,
-                        PAPER[range_],
-                    ]
-                )
-                FIGURES.mkdir(parents=True, exist_ok=True)
-                save_plan_figure(scenario, plan, FIGURES / f"fig7_d{int(range_)}.png")
     seven = fig7_scenario(7.0)
-    lee7 = make_plan(seven, "lee2016").prediction.to_dict()
     lines = [
         f"Scenario `data/scenarios/paper_fig7.yaml` (start {list(seven.carrier.start)}, heading "
-        f"{seven.carrier.heading:.4g} rad), `lee2016` with its default parameters. Tasks are "
-        "numbered 1–6 in the paper's order; `w1{2,5}` means the first stop serves tasks 2 and 5.",
+        f"{seven.carrier.heading:.4g} rad), `lee2016` with its default parameters and with "
+        "`--param order=closed`. Tasks are numbered 1–6 in the paper's order; `w1{2,5}` means "
+        "the first stop serves tasks 2 and 5.",
         "",
         table(
             [
+                "lee2016 order",
                 "d_max (m)",
                 "clusters",
                 "distance (m)",
                 "makespan (s)",
                 "vs previous d_max",
                 "stops {tasks}",
-                "same with order=nearest",
                 "paper",
             ],
             lee_rows,
         ),
         "",
-        f"At d_max = 7 m: distance {lee7['carrier_distance']:.2f} m vs the paper's "
-        f"{PAPER_DISTANCE} m ({100 * (lee7['carrier_distance'] / PAPER_DISTANCE - 1):+.1f} %), "
-        f"makespan {lee7['makespan']:.2f} s vs {PAPER_MAKESPAN} s "
-        f"({100 * (lee7['makespan'] / PAPER_MAKESPAN - 1):+.1f} %).",
-        "",
-        "All three planners (lower bound from `planners.bounds`):",
+    ]
+    for order in ORDERS:
+        figures = make_plan(seven, "lee2016", {"order": order}).prediction.to_dict()
+        lines += [
+            f"`order={order}` at d_max = 7 m: distance {figures['carrier_distance']:.2f} m vs "
+            f"the paper's {PAPER_DISTANCE} m "
+            f"({100 * (figures['carrier_distance'] / PAPER_DISTANCE - 1):+.1f} %), makespan "
+            f"{figures['makespan']:.2f} s vs {PAPER_MAKESPAN} s "
+            f"({100 * (figures['makespan'] / PAPER_MAKESPAN - 1):+.1f} %).",
+            "",
+        ]
+    lines += [
+        "All three planners with their defaults (lower bound from `planners.bounds`):",
         "",
         table(
             ["d_max (m)", "planner", "stops", "distance (m)", "makespan (s)", "lower bound (s)"],
             rows,
         ),
         "",
-        "Plan plots (`lee2016`; 3D view and top view, d_max sphere/circle per stop):",
+        "Plan plots (`lee2016`, default order; 3D view and top view, d_max sphere/circle per "
+        "stop):",
         "",
     ]
     lines += [f"![lee2016, d_max = {r:g} m](figures/fig7_d{int(r)}.png)" for r in RANGES]
@@ -181,79 +195,131 @@ class StartPose:
     heading: float
 
 
+#: Spacing (m) of the candidate start points along the field's edges.
+EDGE_STEP = 10.0
+
+
 def candidate_poses() -> list[StartPose]:
-    """Corners, edge midpoints and centre of the 100 m × 100 m field; four axis headings
-    and the heading towards the field centre."""
+    """Points every :data:`EDGE_STEP` m along the edges of the 100 m × 100 m field (corners
+    included) and its centre; four axis headings and the heading towards the centre."""
+    steps = [EDGE_STEP * k for k in range(int(100.0 / EDGE_STEP) + 1)]
+    points = {(x, y) for x in steps for y in (0.0, 100.0)}
+    points |= {(x, y) for x in (0.0, 100.0) for y in steps}
+    points.add((50.0, 50.0))
     poses = []
-    for x in (0.0, 50.0, 100.0):
-        for y in (0.0, 50.0, 100.0):
-            headings = {"0": 0.0, "π/2": math.pi / 2, "π": math.pi, "−π/2": -math.pi / 2}
-            if (x, y) != (50.0, 50.0):
-                headings["to centre"] = math.atan2(50.0 - y, 50.0 - x)
-            for name, heading in headings.items():
-                poses.append(StartPose(f"({x:g}, {y:g}), {name}", (x, y), heading))
+    for x, y in sorted(points):
+        headings = {"0": 0.0, "π/2": math.pi / 2, "π": math.pi, "−π/2": -math.pi / 2}
+        if (x, y) != (50.0, 50.0):
+            headings["to centre"] = math.atan2(50.0 - y, 50.0 - x)
+        for name, heading in headings.items():
+            poses.append(StartPose(f"({x:g}, {y:g}), {name}", (x, y), heading))
     return poses
 
 
+@dataclass(frozen=True)
+class PoseScore:
+    """How one reading (``order``) from one pose matches the paper."""
+
+    pose: StartPose
+    order: str
+    error: float  # |Δdistance|/201.24 + |Δmakespan|/52.95 at d_max = 7
+    distance: float
+    makespan: float
+    counts: tuple[int, ...]
+    merged: bool  # the tasks of w3 and w4 at d_max = 7 share one stop at 15
+    falls: bool  # distance and makespan both fall from 7 to 15 to 25
+
+    @property
+    def narrative(self) -> bool:
+        return self.counts == (6, 5, 4) and self.merged and self.falls
+
+
+def score_pose(pose: StartPose, order: str) -> PoseScore:
+    figures = [
+        make_plan(fig7_scenario(r, pose.start, pose.heading), "lee2016", {"order": order})
+        for r in (7.0, 15.0, 25.0)
+    ]
+    seven = figures[0].prediction
+    error = abs(seven.carrier_distance / PAPER_DISTANCE - 1) + abs(
+        seven.makespan / PAPER_MAKESPAN - 1
+    )
+    w3w4 = {t for stop in figures[0].plan.stops[2:4] for t in stop.tasks}
+    merged = any(set(stop.tasks) == w3w4 for stop in figures[1].plan.stops)
+    falls = all(
+        getattr(b.prediction, key) < getattr(a.prediction, key)
+        for a, b in itertools.pairwise(figures)
+        for key in ("carrier_distance", "makespan")
+    )
+    counts = tuple(len(p.plan.stops) for p in figures)
+    return PoseScore(
+        pose, order, error, seven.carrier_distance, seven.makespan, counts, merged, falls
+    )
+
+
+def chosen_pose(scores: list[PoseScore]) -> PoseScore:
+    """The selection rule: of the poses from which ``order=closed`` tells the whole
+    narrative, the one closest to the paper's two figures at d_max = 7."""
+    full = [s for s in scores if s.order == "closed" and s.narrative]
+    return min(full or scores, key=lambda s: s.error)
+
+
 def start_pose_section() -> str:
-    scored = []
-    for pose in candidate_poses():
-        figures = []
-        for range_ in (7.0, 15.0, 25.0):
-            figures.append(make_plan(fig7_scenario(range_, pose.start, pose.heading), "lee2016"))
-        seven = figures[0].prediction.to_dict()
-        error = abs(seven["carrier_distance"] / PAPER_DISTANCE - 1) + abs(
-            seven["makespan"] / PAPER_MAKESPAN - 1
-        )
-        w3w4 = {t for stop in figures[0].plan.stops[2:4] for t in stop.tasks}
-        merged15 = any(set(stop.tasks) == w3w4 for stop in figures[1].plan.stops)
-        counts = [len(p.plan.stops) for p in figures]
-        falls = all(
-            b.prediction.to_dict()[key] < a.prediction.to_dict()[key]
-            for a, b in itertools.pairwise(figures)
-            for key in ("carrier_distance", "makespan")
-        )
-        scored.append((error, pose, seven, counts == [6, 5, 4], merged15, falls))
-    merged_any = sum(1 for item in scored if item[4])
-    scored.sort(key=lambda item: item[0])
-    shown = scored[:12] + [item for item in scored[12:] if item[1].label == "(0, 0), 0"]
+    poses = candidate_poses()
+    scores = [score_pose(pose, order) for order in ORDERS for pose in poses]
+    best = chosen_pose(scores)
+    shown: list[PoseScore] = []
+    for order in ORDERS:
+        of_order = sorted((s for s in scores if s.order == order), key=lambda s: s.error)
+        telling = [s for s in of_order if s.narrative]
+        shown += of_order[:5] + [s for s in telling[:5] if s not in of_order[:5]]
     rows = [
         [
-            pose.label,
-            f"{s['carrier_distance']:.2f}",
-            f"{s['makespan']:.2f}",
-            f"{100 * e:.2f}",
-            counts,
-            merged,
-            falls,
+            s.order,
+            s.pose.label,
+            f"{s.distance:.2f}",
+            f"{s.makespan:.2f}",
+            f"{100 * s.error:.2f}",
+            "/".join(str(c) for c in s.counts),
+            s.merged,
+            s.falls,
+            s.narrative,
         ]
-        for e, pose, s, counts, merged, falls in shown
+        for s in shown
     ]
-    best = scored[0][1]
+    counts = {order: sum(1 for s in scores if s.order == order and s.narrative) for order in ORDERS}
+    fit_only = min((s for s in scores if not s.narrative), key=lambda s: s.error)
     return "\n".join(
         [
-            f"{len(scored)} candidate start poses, scored by |Δdistance|/201.24 + "
-            "|Δmakespan|/52.95 of `lee2016` at d_max = 7 m (the twelve best, and the origin "
-            "corner with heading 0 for comparison). "
-            '"6/5/4": six, five and four clusters at d_max = 7, 15, 25; "w3+w4 merged": the '
-            'tasks of the third and fourth stops at d_max = 7 share one stop at 15; "falls": '
-            "distance and makespan both fall from 7 to 15 to 25.",
+            f"{len(poses)} candidate start poses (points every {EDGE_STEP:g} m along the field's "
+            "edges and its centre; four axis headings and the heading towards the centre), each "
+            "planned by `lee2016` in both readings at d_max = 7, 15 and 25 m. Error: "
+            "|Δdistance|/201.24 + |Δmakespan|/52.95 at d_max = 7. "
+            '"clusters": at d_max = 7/15/25; "w3+w4 merged": the tasks of the third and fourth '
+            'stops at d_max = 7 share one stop at 15; "falls": distance and makespan both fall '
+            'from 7 to 15 to 25; "narrative": all three, as the paper tells it. Per reading, '
+            "the five best by error and the five best that tell the narrative.",
             "",
             table(
                 [
+                    "order",
                     "start, heading",
                     "distance (m)",
                     "makespan (s)",
                     "error (%)",
-                    "6/5/4",
+                    "clusters",
                     "w3+w4 merged",
                     "falls",
+                    "narrative",
                 ],
                 rows,
             ),
             "",
-            f"Best: {best.label}. Poses where the tasks of w3 and w4 merge at d_max = 15: "
-            f"{merged_any} of {len(scored)}.",
+            "Poses that tell the whole narrative: "
+            + ", ".join(f"{counts[o]} of {len(poses)} with `order={o}`" for o in ORDERS)
+            + f". Chosen (the scenario's pose): {best.pose.label} with `order={best.order}`, "
+            f"error {100 * best.error:.2f} %. The best fit of the two figures alone, "
+            f"without the narrative: {fit_only.pose.label} with `order={fit_only.order}`, "
+            f"error {100 * fit_only.error:.2f} %.",
         ]
     )
 

@@ -33,7 +33,7 @@ from dessim.plan import Stop
 from dessim.scenario import Point2, Scenario
 from planners.base import PlannerParams
 from planners.geometry import FloatArray, Sphere, minimum_bounding_sphere
-from planners.tour import open_path
+from planners.tour import closed_path, open_path
 
 IntArray = npt.NDArray[np.intp]
 
@@ -43,13 +43,15 @@ LLOYD_ITERATIONS = 20
 @dataclass(frozen=True)
 class Lee2016Params(PlannerParams):
     """``order``: how clusters are sequenced — ``tsp`` (default: an open TSP path over the
-    cluster centres' projections from the start) or ``nearest`` (nearest centre next).
+    cluster centres' projections from the start), ``nearest`` (nearest centre next) or
+    ``closed`` (a closed TSP tour through the start, cut at the start and run in the
+    shorter direction: the reading that reproduces the Figure 7 narrative, docs/paper.md).
     ``split``: how an infeasible cluster is divided — ``kmeans`` (default: 2-means
     seeded by the principal-axis cut) or ``axis`` (the principal-axis cut alone).
     ``last_two``: apply the equal-arrival adjustment of eq. (3)–(6) to the last
     two stops (default true)."""
 
-    order: Literal["tsp", "nearest"] = "tsp"
+    order: Literal["tsp", "nearest", "closed"] = "tsp"
     split: Literal["kmeans", "axis"] = "kmeans"
     last_two: bool = True
 
@@ -158,6 +160,8 @@ def order_clusters(clusters: list[Cluster], start: Point2, order: str) -> list[C
     centres = np.array([c.ground_center for c in clusters])
     if order == "tsp":
         sequence = [int(i) for i in open_path(centres, start)]
+    elif order == "closed":
+        sequence = [int(i) for i in closed_path(centres, start)]
     else:
         sequence = []
         left = np.ones(len(clusters), dtype=bool)

@@ -164,6 +164,37 @@ def open_path(
     return np.asarray(order, dtype=np.intp) - 1
 
 
+def closed_path(points: FloatArray, start: Point2) -> IntArray:
+    """Visiting order of ``points`` along a short *closed* tour through ``start``, cut at it.
+
+    The tour over the start and the points (exact up to :data:`EXACT_NODES` nodes, else
+    the deterministic local search; no k-d leaves, meant for cluster centres) is cut at
+    the start and run in the direction whose open path is shorter — it leaves out the
+    longer of the two edges at the start (ties: the solver's direction). The reading of
+    ``lee2016 order=closed`` (docs/paper.md, Figure 7).
+    """
+    array = np.asarray(points, dtype=float).reshape(-1, 2)
+    n = len(array)
+    if n <= 1:
+        return np.zeros(n, dtype=np.intp)
+    coords = np.vstack([np.asarray(start, dtype=float), array])
+    distances = cdist(coords, coords)
+    largest = float(distances.max())
+    if largest == 0.0:
+        return np.arange(n, dtype=np.intp)
+    matrix = np.ceil(distances * (SCALE_MAX / largest)).astype(np.int64)
+    if n + 1 <= EXACT_NODES:
+        tour = [int(i) for i in fast_tsp.solve_tsp_exact(matrix.tolist())]
+    else:
+        greedy = [int(i) for i in fast_tsp.greedy_nearest_neighbor(matrix.tolist())]
+        tour = improve_tour(matrix, greedy)
+    at = tour.index(0)
+    forward = tour[at + 1 :] + tour[:at]
+    backward = forward[::-1]
+    chosen = backward if distances[0, forward[-1]] < distances[0, forward[0]] else forward
+    return np.asarray(chosen, dtype=np.intp) - 1
+
+
 def nearest_neighbour_path(points: FloatArray, start: Point2) -> IntArray:
     """Greedy nearest-neighbour open path (ties to the lower index): a reference heuristic."""
     array = np.asarray(points, dtype=float).reshape(-1, 2)

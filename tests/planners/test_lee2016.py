@@ -25,7 +25,9 @@ from planners.lee2016 import (
     farthest_flight,
     feasible,
     split_cluster,
+    surely_infeasible,
 )
+from planners.tour import closed_path, path_length
 from tests.helpers import FIG7, SCENARIOS, make_scenario
 
 
@@ -147,7 +149,49 @@ def test_figure_7_distance_and_makespan_fall_as_the_range_grows() -> None:
     assert figures[0][1] > figures[1][1] > figures[2][1]
 
 
-@pytest.mark.parametrize("order", ["tsp", "nearest"])
+def test_order_closed_tells_the_figure_7_narrative() -> None:
+    """Issue 12: on paper_fig7.yaml the closed-tour reading gives 6/5/4 clusters at d_max
+    7/15/25, the tasks of w3 and w4 (at 7) merge at 15, and both figures fall."""
+    results = [
+        make_plan(load_scenario(FIG7, [f"uav.range={r}"]), "lee2016", {"order": "closed"})
+        for r in (7.0, 15.0, 25.0)
+    ]
+    stops = [[set(stop.tasks) for stop in r.plan.stops] for r in results]
+    assert [len(s) for s in stops] == [6, 5, 4]
+    w3w4 = stops[0][2] | stops[0][3]
+    assert w3w4 in stops[1]
+    figures = [(r.prediction.carrier_distance, r.prediction.makespan) for r in results]
+    assert figures[0][0] > figures[1][0] > figures[2][0]
+    assert figures[0][1] > figures[1][1] > figures[2][1]
+    assert figures[0] == pytest.approx((202.16, 53.24), abs=0.01)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(2, 30), st.integers(0, 10_000))
+def test_closed_order_runs_a_closed_tour_in_its_shorter_direction(n: int, seed: int) -> None:
+    points = np.random.default_rng(seed).uniform(0.0, 100.0, size=(n, 2))
+    order = closed_path(points, (0.0, 0.0))
+    assert sorted(order.tolist()) == list(range(n))
+    assert (
+        path_length(points, (0.0, 0.0), order)
+        <= path_length(points, (0.0, 0.0), order[::-1]) + 1e-9
+    )
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(2, 12), st.integers(0, 10_000), st.floats(3.0, 30.0))
+def test_the_cheap_infeasibility_test_never_rejects_a_feasible_cluster(
+    m: int, seed: int, range_: float
+) -> None:
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(0.0, rng.uniform(0.1, 3.0) * range_, size=(m, 3))
+    points[:, 2] = rng.uniform(0.0, range_, size=m)
+    spread = float(np.ptp(points, axis=0).max())
+    if surely_infeasible(spread, float(points[:, 2].min()), range_):
+        assert not feasible(minimum_bounding_sphere(points), range_)
+
+
+@pytest.mark.parametrize("order", ["tsp", "nearest", "closed"])
 @pytest.mark.parametrize("split", ["kmeans", "axis"])
 def test_every_variant_plans_validly(order: str, split: str) -> None:
     scenario = random_scenario(60, 9, unload="per_uav")
