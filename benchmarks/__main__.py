@@ -1,12 +1,13 @@
 """``make bench``: run the benchmark suite and write docs/benchmarks.md from scratch.
 
 Runs, in this order and side by side on this machine: plan quality, planning
-time against m, SimPy simulation cost and profile, the batch engine against
-SimPy, study throughput, a study of ten million runs, traces at scale, and the
-start-up time of ``dessim --help``. Every table of the document is generated from
-this run's measurements. Other scripts in ``benchmarks/`` (paper_fig7.py, …)
-belong to other issues and are not run here (``trace_speed.py`` also writes its
-own 1,000-task table into docs/traces.md when run alone).
+time against m (and in six field shapes), exact's time at m = 4–6, SimPy
+simulation cost and profile, the batch engine against SimPy, study throughput, a
+study of ten million runs, traces at scale, and the start-up time of ``dessim
+--help``. Every table of the document is generated from this run's measurements.
+Other scripts in ``benchmarks/`` (paper_fig7.py, …) belong to other issues and are
+not run here (``trace_speed.py`` also writes its own 1,000-task table into
+docs/traces.md when run alone).
 
 Usage: ``python -m benchmarks [--quick] [--only NAME ...] [--out PATH]``.
 """
@@ -31,6 +32,7 @@ BENCHMARKS: tuple[str, ...] = (
     "benchmarks.plan_quality",
     "benchmarks.collect_quality",
     "benchmarks.planning_time",
+    "benchmarks.exact_time",
     "benchmarks.simulation_cost",
     "benchmarks.batch_speed",
     "benchmarks.collect_cost",

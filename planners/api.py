@@ -66,10 +66,16 @@ def predict(scenario: Scenario, plan: Plan) -> Prediction:
 
 
 def finish_plan(
-    scenario: Scenario, planner: str, params: PlannerParams, stops: list[Stop], seconds: float
+    scenario: Scenario,
+    planner: str,
+    params: PlannerParams,
+    stops: list[Stop],
+    seconds: float,
+    extra: Mapping[str, float] | None = None,
 ) -> PlanningResult:
     """Check stops from a planner, put them in unloading order (:func:`unloading_order`)
-    and wrap them in a result with the plan's prediction."""
+    and wrap them in a result with the plan's prediction; ``extra`` statistics (a
+    planner's ``last_stats``, e.g. ``exact``'s ``proven``) join ``planning_seconds``."""
     draft = Plan(scenario.name, planner, tuple(stops), params_to_dict(params))
     try:
         check_plan(draft, scenario, f"planner {planner}")
@@ -88,6 +94,7 @@ def finish_plan(
     if is_collect(scenario):
         check_flight_times(scenario, params, draft, planner)
     stats = {"planning_seconds": seconds, "stops": float(len(stops))}
+    stats.update(extra or {})
     return PlanningResult(draft, predict(scenario, draft), stats)
 
 
@@ -163,4 +170,5 @@ def make_plan(
     else:
         stops = implementation.stops(effective, typed)
     seconds = time.perf_counter() - started
-    return finish_plan(scenario, planner, typed, stops, seconds)
+    extra = getattr(implementation, "last_stats", None)
+    return finish_plan(scenario, planner, typed, stops, seconds, extra)

@@ -20,7 +20,12 @@ What it guarantees:
   (after the enumeration, ``refine`` is run once more from the best plan found,
   with another seed, and kept if it improves it);
 - it refuses missions of more than ``max_tasks`` tasks (default 7: 47,293
-  ordered partitions) with an :class:`~dessim.errors.InputError`.
+  ordered partitions) with an :class:`~dessim.errors.InputError`;
+- it stops enumerating after ``time_limit`` seconds (default 7 s of this
+  process's CPU time, counted from the start of planning, so that other load on a
+  shared machine does not cut the search short; the search runs single-threaded) and returns the best plan found; the
+  plan's ``stats`` say whether the enumeration finished (``proven`` 1) or was cut
+  short (``proven`` 0), and how many structures were optimised and pruned.
 
 What it does NOT guarantee: global optimality. For a fixed structure the
 position problem is non-convex (turn angles, the concave drive time), and SLSQP
@@ -33,6 +38,7 @@ positions and order are alternated a few rounds; that is a local method too.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -69,11 +75,14 @@ ORDER_ROUNDS = 3
 @dataclass(frozen=True)
 class ExactParams(PlannerParams):
     """``max_tasks``: refuse larger missions; ``incumbent_iterations``: refine iterations for
-    the first incumbent; ``position_iterations``: SLSQP iterations per structure and start."""
+    the first incumbent; ``position_iterations``: SLSQP iterations per structure and start;
+    ``time_limit``: seconds after which the enumeration stops (the plan is then not proven
+    to be the best the enumeration can find; ``stats.proven`` is 0)."""
 
     max_tasks: int = 7
     incumbent_iterations: int = 40
     position_iterations: int = 60
+    time_limit: float = 7.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -81,6 +90,8 @@ class ExactParams(PlannerParams):
             raise ValueError(f"max_tasks must be ≥ 1, got {self.max_tasks}")
         if self.incumbent_iterations < 0 or self.position_iterations < 1:
             raise ValueError("incumbent_iterations must be ≥ 0 and position_iterations ≥ 1")
+        if not self.time_limit > 0.0:
+            raise ValueError(f"time_limit must be > 0, got {self.time_limit}")
 
 
 def members(mask: int) -> Group:
@@ -90,9 +101,14 @@ def members(mask: int) -> Group:
 class ExactSearch:
     """Depth-first branch and bound over ordered partitions (tasks as bit masks)."""
 
-    def __init__(self, scenario: Scenario, params: ExactParams) -> None:
+    def __init__(
+        self, scenario: Scenario, params: ExactParams, deadline: float = math.inf
+    ) -> None:
         self.scenario = scenario
         self.params = params
+        #: ``time.process_time()`` value (CPU s) after which no further structure is optimised.
+        self.deadline = deadline
+        self.complete = True
         carrier, uav = scenario.carrier, scenario.uav
         tasks = scenario.task_array
         m = scenario.task_count
@@ -176,6 +192,9 @@ class ExactSearch:
         last_tasks = members(last)
         candidates = [s for s in self.anchor if s & remaining == s]
         for mask in candidates:
+            if time.process_time() > self.deadline:
+                self.complete = False
+                return
             group = members(mask)
             if prefix:
                 gap = float(self.disc_gap[np.ix_(last_tasks, group)].max())
@@ -251,8 +270,15 @@ class ExactPlanner:
     Params: ClassVar[type[PlannerParams]] = ExactParams
     collect: ClassVar[str] = "native"  # collect missions: planners.exact_collect
 
+    def __init__(self) -> None:
+        #: Statistics of the last :meth:`stops` call, added to the plan's ``stats``:
+        #: ``proven`` (1 if the enumeration finished within ``time_limit``, else 0),
+        #: ``structures`` (complete structures reached), ``optimised``, ``pruned``.
+        self.last_stats: dict[str, float] = {}
+
     def stops(self, scenario: Scenario, params: PlannerParams) -> list[Stop]:
         assert isinstance(params, ExactParams)
+        started = time.process_time()
         if scenario.is_collect:
             from planners.exact_collect import plan_exact_collect
 
@@ -266,7 +292,7 @@ class ExactPlanner:
                 ["max_tasks"],
             )
         with single_threaded():
-            search = ExactSearch(scenario, params)
+            search = ExactSearch(scenario, params, started + params.time_limit)
             _, start = best_baseline(scenario)
             search.offer(start)
             found, _ = refine_route(
@@ -280,4 +306,10 @@ class ExactPlanner:
                 scenario, best, RefineParams(max_iterations=params.incumbent_iterations, seed=1)
             )
             search.offer(polished)
+            self.last_stats = {
+                "proven": float(search.complete),
+                "structures": float(search.structures),
+                "optimised": float(search.optimised),
+                "pruned": float(search.pruned),
+            }
             return search.best
