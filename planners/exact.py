@@ -23,9 +23,10 @@ What it guarantees:
   ordered partitions) with an :class:`~dessim.errors.InputError`;
 - it stops enumerating after ``time_limit`` seconds (default 7 s of this
   process's CPU time, counted from the start of planning, so that other load on a
-  shared machine does not cut the search short; the search runs single-threaded) and returns the best plan found; the
-  plan's ``stats`` say whether the enumeration finished (``proven`` 1) or was cut
-  short (``proven`` 0), and how many structures were optimised and pruned.
+  shared machine does not cut the search short; the search runs single-threaded)
+  and returns the best plan found; the plan's ``stats`` say whether the
+  enumeration finished (``proven`` 1) or was cut short (``proven`` 0), and how
+  many structures were optimised and pruned.
 
 What it does NOT guarantee: global optimality. For a fixed structure the
 position problem is non-convex (turn angles, the concave drive time), and SLSQP
@@ -101,9 +102,7 @@ def members(mask: int) -> Group:
 class ExactSearch:
     """Depth-first branch and bound over ordered partitions (tasks as bit masks)."""
 
-    def __init__(
-        self, scenario: Scenario, params: ExactParams, deadline: float = math.inf
-    ) -> None:
+    def __init__(self, scenario: Scenario, params: ExactParams, deadline: float = math.inf) -> None:
         self.scenario = scenario
         self.params = params
         #: ``time.process_time()`` value (CPU s) after which no further structure is optimised.
