@@ -1,6 +1,9 @@
 # A collect mission on the tasks of Figure 7 of Lee et al. (2016): the carrier takes
-# its UAVs back. The tasks, the start pose and the carrier's rates are those of
-# paper_fig7.yaml; the paper covers only deployment, so the rest is chosen here:
+# its UAVs back. The tasks and the carrier's rates are those of paper_fig7.yaml; the
+# start pose (100, 100) facing +y is the one paper_fig7.yaml had before its pose was
+# fitted to the paper's narrative (docs/paper.md), kept so that the worked example of
+# docs/formats.md stays as computed. The paper covers only deployment, so the rest is
+# chosen here:
 # - every UAV serves its task for 10 s, airborne, then flies straight back to the
 #   ground point of its recovery stop (a plan's stops list it in `recover`);
 # - landing and stowing a UAV takes 2 s, one UAV at a time;
