@@ -26,6 +26,7 @@ def _short(value: str, full: bool) -> str:
 
 def run_info(args: argparse.Namespace) -> int:
     from dessim.trace.reader import read_info
+    from dessim.trace.schema import is_uav_status_topic
 
     info = read_info(args.trace)
     print(f"{info.path}: MCAP written by {info.library or 'an unknown library'}")
@@ -39,8 +40,8 @@ def run_info(args: argparse.Namespace) -> int:
         start = datetime.fromtimestamp(info.epoch_ns // 1_000_000_000, tz=UTC)
         print(f"mission start at log time {info.epoch_ns} ns ({start:%Y-%m-%d %H:%M:%S} UTC)")
     channels = sorted(info.channels, key=lambda c: c.topic)
-    uav_topics = [c for c in channels if c.topic.startswith("/uav/")]
-    shown = [c for c in channels if not c.topic.startswith("/uav/")]
+    uav_topics = [c for c in channels if is_uav_status_topic(c.topic)]
+    shown = [c for c in channels if not is_uav_status_topic(c.topic)]
     if args.all_topics:
         shown, uav_topics = channels, []
     width = max((len(c.topic) for c in shown), default=5)

@@ -10,9 +10,12 @@ plan metadata, the number of UAV topics, the file's size and duration):
   at the centre of the mission's extent (tasks, start and stops; metres) from a
   distance that frames all of it, and a grid of round spacing (1, 2 or 5 ×
   10^k m) covering it;
-- **battery plots** of every UAV's ``/uav/N/status.energy`` (fraction of a full
-  battery, 0–1): one Plot panel of all UAVs up to :data:`SERIES_PER_PLOT`, and
-  for more UAVs a Tab panel of Plot panels of :data:`SERIES_PER_PLOT` UAVs each
+- **battery plots** of every UAV's energy (fraction of a full battery, 0–1),
+  read from the fleet topic filtered to the UAV,
+  ``/uav/fleet.uavs[:]{uav==N}.energy`` (a message path filter, which the Plot
+  panels of Foxglove and Lichtblick support): one Plot panel of all UAVs up to
+  :data:`SERIES_PER_PLOT`, and for more UAVs a Tab panel of Plot panels of
+  :data:`SERIES_PER_PLOT` UAVs each
   (*groups*: UAVs 0–19, 20–39, …);
 - **state rows** of every UAV's ``/uav/N/status.state`` with the carrier's
   phase: at most :data:`UAV_ROWS` UAV rows and the carrier row per State
@@ -49,6 +52,7 @@ from dessim.trace.schema import (
     TOPIC_CARRIER_SCENE,
     TOPIC_CARRIER_STATUS,
     TOPIC_DONE_SCENE,
+    TOPIC_FLEET,
     TOPIC_LOG,
     TOPIC_PATH_SCENE,
     TOPIC_PROGRESS,
@@ -57,6 +61,7 @@ from dessim.trace.schema import (
     TOPIC_TF,
     TOPIC_UAV_SCENE,
     WORLD,
+    fleet_energy_path,
     uav_status_topic,
 )
 
@@ -230,10 +235,20 @@ def _span(group: range) -> str:
     return f"UAV {group[0]}" if len(group) == 1 else f"UAVs {group[0]}–{group[-1]}"
 
 
-def battery_plot(group: range) -> dict[str, Any]:
-    """A Plot of the energy left of the UAVs of ``group``."""
+def battery_plot(group: range, *, fleet: bool = True) -> dict[str, Any]:
+    """A Plot of the energy left of the UAVs of ``group``.
+
+    Each UAV's series reads the fleet topic filtered to that UAV
+    (:func:`~dessim.trace.schema.fleet_energy_path`); ``fleet=False`` reads the
+    per-UAV topics instead (traces written before the fleet topic, which had every
+    flying UAV's status there at every sample).
+    """
     paths = [
-        _series(f"{uav_status_topic(u)}.energy", f"uav/{u}", _PALETTE[u % len(_PALETTE)])
+        _series(
+            fleet_energy_path(u) if fleet else f"{uav_status_topic(u)}.energy",
+            f"uav/{u}",
+            _PALETTE[u % len(_PALETTE)],
+        )
         for u in group
     ]
     return _plot(f"Energy left, {_span(group)} (fraction of a full battery)", paths, energy=True)
@@ -285,9 +300,18 @@ def playback_speed(duration: float) -> int:
 
 
 def mission_layout(
-    scenario: Scenario, plan: Plan, *, trace_bytes: int = 0, duration: float = 0.0
+    scenario: Scenario,
+    plan: Plan,
+    *,
+    trace_bytes: int = 0,
+    duration: float = 0.0,
+    fleet: bool = True,
 ) -> dict[str, Any]:
-    """The layout of a trace of ``plan`` on ``scenario`` (``trace_bytes`` long, ``duration`` s)."""
+    """The layout of a trace of ``plan`` on ``scenario`` (``trace_bytes`` long, ``duration`` s).
+
+    ``fleet``: the trace has the ``/uav/fleet`` topic, which the battery plots read
+    (:func:`battery_plot`).
+    """
     uavs = len(plan.task_order)
     config: dict[str, Any] = {
         "3D!mission": three_d_panel(
@@ -299,7 +323,7 @@ def mission_layout(
         "batteries",
         "Energy left (fraction of a full battery)",
         [
-            (f"Plot!batteries{i}", battery_plot(g))
+            (f"Plot!batteries{i}", battery_plot(g, fleet=fleet))
             for i, g in enumerate(_groups(uavs, SERIES_PER_PLOT))
         ],
     )
@@ -386,7 +410,9 @@ def trace_layout(path: str | Path) -> dict[str, Any]:
     if TOPIC_TF not in topics:
         raise InputError(str(path), f"not a dessim trace: no topic {TOPIC_TF}")
     size = Path(path).stat().st_size
-    return mission_layout(scenario, plan, trace_bytes=size, duration=info.duration)
+    return mission_layout(
+        scenario, plan, trace_bytes=size, duration=info.duration, fleet=TOPIC_FLEET in topics
+    )
 
 
 def layout_path_for(trace: str | Path) -> Path:

@@ -36,6 +36,7 @@ from dessim.scenario import Point3 as Point3D
 from dessim.scenario import Scenario
 from dessim.trace.schema import (
     AIRBORNE_STATES,
+    ENERGY_DIGITS,
     FINAL_STATES,
     MOVING_STATES,
     UAV_STATES,
@@ -296,7 +297,9 @@ class Replay:
                     fly = flown_back_position if state == "returning" else flown_position
                     track.position = fly(track.start, track.target, track.speed, track.move_time, t)
                     flying.append(track)
-                track.energy = clean_energy(1.0 - track.drain_rate * (t - track.launch_time))
+                # clean_energy, inline (the replay's most frequent line)
+                energy = round(1.0 - track.drain_rate * (t - track.launch_time), ENERGY_DIGITS)
+                track.energy = 1.0 if energy > 1.0 else (energy if energy > 0.0 else 0.0)
                 airborne.append(track)
             live.append(track)
         changed: tuple[int, ...] = ()

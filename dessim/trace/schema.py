@@ -10,7 +10,7 @@ start; :func:`log_time_ns`), never wall-clock time.
 
 Panels draw Foxglove's well-known protobuf schemas (``foxglove.SceneUpdate``,
 ``foxglove.FrameTransform``, ``foxglove.Log``); plots, state panels and the
-event table read four small ``dessim.*`` protobuf schemas with numeric fields,
+event table read five small ``dessim.*`` protobuf schemas with numeric fields,
 defined here in the file ``dessim/trace.proto``. Their classes are built on
 first use (:func:`message_classes`), in protobuf's default descriptor pool:
 importing this module loads no protobuf at all. docs/traces.md lists the topics.
@@ -36,6 +36,8 @@ TOPIC_CARRIER_STATUS = "/carrier/status"
 TOPIC_PROGRESS = "/mission/progress"
 TOPIC_LOG = "/log"
 TOPIC_EVENTS = "/events"
+#: Every UAV in the air at a sample, in one ``dessim.FleetStatus`` (the battery plots).
+TOPIC_FLEET = "/uav/fleet"
 
 #: The log time of the mission start, t = 0: 2000-01-01T00:00:00Z in ns from the Unix
 #: epoch. A fixed date (never the wall clock), so traces stay byte-identical, and at
@@ -93,6 +95,22 @@ def uav_status_topic(uav: int) -> str:
     return f"/uav/{uav}/status"
 
 
+def is_uav_status_topic(topic: str) -> bool:
+    """Whether ``topic`` is a per-UAV ``/uav/N/status`` topic (not ``/uav/fleet``)."""
+    parts = topic.split("/")
+    return len(parts) == 4 and parts[1] == "uav" and parts[2].isdigit() and parts[3] == "status"
+
+
+def fleet_energy_path(uav: int) -> str:
+    """The message path of UAV ``uav``'s energy in the fleet topic (Foxglove/Lichtblick syntax).
+
+    ``/uav/fleet.uavs[:]{uav==N}.energy``: the filter keeps the element of the array
+    whose ``uav`` is N, so a Plot series is that UAV's battery alone; a sample that
+    does not hold the UAV (it is not in the air) gives the series no point.
+    """
+    return f"{TOPIC_FLEET}.uavs[:]{{uav=={uav}}}.energy"
+
+
 def to_nanoseconds(seconds: float) -> int:
     """Simulation seconds → integer nanoseconds from the mission start."""
     return round(seconds * 1e9)
@@ -117,6 +135,7 @@ def clean_energy(energy: float) -> float:
 PROTO_FILE = "dessim/trace.proto"
 
 #: Field names and types of each ``dessim.*`` message, numbered from 1 in this order.
+#: A type ``repeated NAME`` is a repeated field of the message ``dessim.NAME``.
 SCHEMA_FIELDS: dict[str, tuple[tuple[str, str], ...]] = {
     "Event": (
         ("timestamp", "timestamp"),
@@ -135,6 +154,18 @@ SCHEMA_FIELDS: dict[str, tuple[tuple[str, str], ...]] = {
         ("x", "double"),
         ("y", "double"),
         ("z", "double"),
+    ),
+    # one element of FleetStatus.uavs: a UAV in the air at one sample, what its battery
+    # plot needs (the pose is in /tf; the task, state name and position are on the
+    # per-UAV topic at every state change)
+    "FleetUAV": (
+        ("uav", "uint32"),
+        ("state_code", "uint32"),
+        ("energy", "double"),
+    ),
+    "FleetStatus": (
+        ("timestamp", "timestamp"),
+        ("uavs", "repeated FleetUAV"),
     ),
     "CarrierStatus": (
         ("timestamp", "timestamp"),
@@ -165,6 +196,7 @@ SCHEMA_FIELDS: dict[str, tuple[tuple[str, str], ...]] = {
 _CLASS_NAMES = {
     "EventMessage": "Event",
     "UAVStatus": "UAVStatus",
+    "FleetStatus": "FleetStatus",
     "CarrierStatus": "CarrierStatus",
     "MissionProgress": "MissionProgress",
 }
@@ -206,6 +238,10 @@ def message_classes() -> dict[str, Any]:
                 if kind == "timestamp":
                     entry.type = field_type.TYPE_MESSAGE
                     entry.type_name = ".google.protobuf.Timestamp"
+                elif kind.startswith("repeated "):
+                    entry.label = field_type.LABEL_REPEATED
+                    entry.type = field_type.TYPE_MESSAGE
+                    entry.type_name = f".dessim.{kind.split()[1]}"
                 else:
                     entry.type = kinds[kind]
         pool.Add(proto)
@@ -216,7 +252,10 @@ def message_classes() -> dict[str, Any]:
 
 
 def __getattr__(name: str) -> Any:
-    """``EventMessage``, ``UAVStatus``, ``CarrierStatus``, ``MissionProgress``: built on use."""
+    """``EventMessage``, ``UAVStatus``, ``FleetStatus``, ``CarrierStatus``, ``MissionProgress``.
+
+    Built on first use.
+    """
     message = _CLASS_NAMES.get(name)
     if message is None:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -21,7 +21,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import IO, Any
 
@@ -68,6 +68,7 @@ from dessim.trace.schema import (
     TOPIC_CARRIER_STATUS,
     TOPIC_DONE_SCENE,
     TOPIC_EVENTS,
+    TOPIC_FLEET,
     TOPIC_LOG,
     TOPIC_PATH_SCENE,
     TOPIC_PROGRESS,
@@ -85,6 +86,7 @@ from dessim.trace.schema import (
 )
 
 _LEVELS = {"depleted": Log.WARNING, "lost": Log.WARNING, "end": Log.INFO}
+_STATE_CODES = {state: code for code, state in enumerate(UAV_STATES)}
 _DEBUG_KINDS = frozenset({"leg", "turn", "accelerate", "cruise", "decelerate", "depart"})
 
 
@@ -217,6 +219,7 @@ class TraceWriter:
         classes = message_classes()
         self._event_message = classes["Event"]
         self._uav_status = classes["UAVStatus"]
+        self._fleet_status = classes["FleetStatus"]
         self._carrier_status = classes["CarrierStatus"]
         self._mission_progress = classes["MissionProgress"]
         # written to a temporary file beside ``path`` that replaces it on close():
@@ -253,6 +256,7 @@ class TraceWriter:
             self._write_carrier_scene(0)
             for track in uavs:
                 self._write_uav_status(0, track)
+            self._write_fleet(0, uavs)
         except BaseException as error:
             self.abort(error)
             raise
@@ -285,6 +289,7 @@ class TraceWriter:
             (TOPIC_TF, FrameTransforms),
             (TOPIC_CARRIER_STATUS, self._carrier_status),
             (TOPIC_PROGRESS, self._mission_progress),
+            (TOPIC_FLEET, self._fleet_status),
             (TOPIC_LOG, Log),
             (TOPIC_EVENTS, self._event_message),
         ):
@@ -296,6 +301,8 @@ class TraceWriter:
         self._status = [
             self._uav_status(uav=track.uav, task=track.task) for track in self._replay.uavs
         ]
+        self._fleet = self._fleet_status()
+        self._fleet_channel = self._channels[TOPIC_FLEET]
 
     def _write(self, topic: str, message: Any, ns: int) -> None:
         channel = self._channels[topic]
@@ -371,6 +378,33 @@ class TraceWriter:
         message.energy = track.energy
         message.x, message.y, message.z = track.position
         channel = self._status_channels[track.uav]
+        sequence = self._sequence[channel]
+        self._sequence[channel] = sequence + 1
+        self._mcap.add_message(channel, time, message.SerializeToString(), time, sequence)
+
+    def _write_fleet(self, ns: int, tracks: Iterable[UAVTrack]) -> None:
+        """One ``/uav/fleet`` message: the status of every UAV of ``tracks`` (in that order).
+
+        The battery plots' topic: every UAV in the air at every sample, in one message
+        (one ``add_message`` per sample instead of one per flying UAV; the per-UAV
+        topics are written at state changes only). One message object, cleared and
+        refilled: the same bytes as a message built afresh.
+        """
+        message = self._fleet
+        uavs = message.uavs
+        del uavs[:]
+        codes = _STATE_CODES
+        for track in tracks:
+            entry = uavs.add()
+            entry.uav = track.uav
+            entry.state_code = codes[track.state]
+            entry.energy = track.energy
+        if not uavs:
+            return
+        time = log_time_ns(ns)
+        stamp = message.timestamp
+        stamp.seconds, stamp.nanos = divmod(time, 1_000_000_000)
+        channel = self._fleet_channel
         sequence = self._sequence[channel]
         self._sequence[channel] = sequence + 1
         self._mcap.add_message(channel, time, message.SerializeToString(), time, sequence)
@@ -460,13 +494,15 @@ class TraceWriter:
             paths = scene.flying_paths(stamp, flights, self._scale)
             self._write(TOPIC_PATH_SCENE, SceneUpdate(entities=[paths]), ns)
         if not sample.at_event:
-            # every UAV in the air at the sampling rate: the battery plots are curves
-            for track in sample.airborne:
-                self._write_uav_status(ns, track)
+            # every UAV in the air at the sampling rate, in one fleet message: the
+            # battery plots are curves
+            self._write_fleet(ns, sample.airborne)
         else:
             uavs = self._replay.uavs
             airborne = {track.uav for track in sample.airborne}
-            for uav in sorted(airborne.union(sample.changed)):
+            self._write_fleet(ns, (uavs[uav] for uav in sorted(airborne.union(sample.changed))))
+            # the per-UAV topics (state rows) at state changes only
+            for uav in sorted(sample.changed):
                 self._write_uav_status(ns, uavs[uav])
             if sample.changed:
                 active = self._replay.active

@@ -11,6 +11,7 @@ import dataclasses
 import itertools
 import json
 import math
+import re
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -21,7 +22,7 @@ from hypothesis import strategies as st
 
 from dessim.generate import random_scenario
 from dessim.simulation import Outcome
-from dessim.trace import TOPIC_EVENTS, uav_status_topic
+from dessim.trace import TOPIC_EVENTS, TOPIC_FLEET, fleet_energy_path, uav_status_topic
 from dessim.trace.layout import (
     SERIES_PER_PLOT,
     UAV_ROWS,
@@ -30,7 +31,7 @@ from dessim.trace.layout import (
     mission_extent,
     trace_layout,
 )
-from dessim.trace.schema import EPOCH_NS, clean_energy
+from dessim.trace.schema import EPOCH_NS, UAV_STATES, clean_energy
 from planners import make_plan
 from tests.helpers import FIG7
 from tests.trace.traces import Read, read_all, write
@@ -58,6 +59,10 @@ def _series(layout: dict[str, Any]) -> list[str]:
     ]
 
 
+#: A message path with a filter on an array's elements (Foxglove's and Lichtblick's syntax).
+_FILTERED = re.compile(r"(/[^.]+)\.(\w+)\[:\]\{(\w+)==(\d+)\}\.(\w+)")
+
+
 def _check_layout(layout: dict[str, Any], read: Read) -> None:
     """Every panel placed and configured and titled for both viewers; every series traced."""
     config = layout["configById"]
@@ -66,6 +71,13 @@ def _check_layout(layout: dict[str, Any], read: Read) -> None:
         assert settings["foxglovePanelTitle"] == settings["lichtblickPanelTitle"] != ""
         assert "title" not in settings
     for value in _series(layout):
+        filtered = _FILTERED.fullmatch(value)
+        if filtered:  # topic.array[:]{key==N}.field: some message has the element N
+            topic, array, key, number, field = filtered.groups()
+            elements = [e for _, _, m in read.messages[topic] for e in getattr(m, array)]
+            assert any(getattr(e, key) == int(number) for e in elements), value
+            assert field in elements[0].DESCRIPTOR.fields_by_name, value
+            continue
         topic, field = value.split(".")
         assert topic in read.messages, value
         assert field in read.messages[topic][0][2].DESCRIPTOR.fields_by_name, value
@@ -92,7 +104,8 @@ def test_a_25_uav_layout_names_every_uav(trace25: tuple[Path, Read]) -> None:
     _check_layout(layout, read)
     series = _series(layout)
     for uav in range(25):
-        assert series.count(f"{uav_status_topic(uav)}.energy") == 1
+        # the battery series: the fleet topic filtered to the UAV
+        assert series.count(fleet_energy_path(uav)) == 1
         # the state rows: once each, with the carrier's phase in every group
         assert series.count(f"{uav_status_topic(uav)}.state") == 1
     config = layout["configById"]
@@ -172,13 +185,24 @@ def test_grid_spacing_is_round(span: float) -> None:
 # --- what the viewer showed ----------------------------------------------------------------
 
 
+def _fleet_rows(read: Read, uav: int) -> list[tuple[int, Any]]:
+    """UAV ``uav``'s elements of the fleet topic: (log ns, element), one per message at most."""
+    rows = []
+    for log, _, message in read.messages[TOPIC_FLEET]:
+        mine = [e for e in message.uavs if e.uav == uav]
+        assert len(mine) <= 1
+        rows += [(log, e) for e in mine]
+    return rows
+
+
 def test_flying_status_at_the_sampling_rate(fig7_trace: tuple[Path, Outcome, Read]) -> None:
     """Energy is a curve: every 0.1 s in flight, falling at the launch's drain rate."""
     _, outcome, read = fig7_trace
     launches = {e.entity: e for _, _, e in read.messages[TOPIC_EVENTS] if e.kind == "launch"}
+    flying_code = UAV_STATES.index("flying")
     for uav in outcome.uavs:
-        rows = read.messages[uav_status_topic(uav.uav)]
-        flying = [(log, m.energy) for log, _, m in rows if m.state == "flying"]
+        rows = _fleet_rows(read, uav.uav)
+        flying = [(log, e.energy) for log, e in rows if e.state_code == flying_code]
         launch = json.loads(launches[f"uav/{uav.uav}"].data_json)
         flight = (uav.arrival or 0.0) - uav.launch
         assert len(flying) >= math.floor(flight * 10)
@@ -197,8 +221,9 @@ def test_energies_are_clamped_and_clean(fig7_trace: tuple[Path, Outcome, Read]) 
     assert any(0 < uav.energy_left < 1e-12 for uav in outcome.uavs)  # float noise in the model
     for uav in outcome.uavs:
         energies = [m.energy for _, _, m in read.messages[uav_status_topic(uav.uav)]]
-        assert all(0.0 <= e <= 1.0 and e == round(e, 9) for e in energies)
-        assert energies[-1] == clean_energy(uav.energy_left)
+        fleet = [e.energy for _, e in _fleet_rows(read, uav.uav)]
+        assert all(0.0 <= e <= 1.0 and e == round(e, 9) for e in energies + fleet)
+        assert energies[-1] == fleet[-1] == clean_energy(uav.energy_left)
         if uav.energy_left < 1e-9:
             assert energies[-1] == 0.0
 
