@@ -15,8 +15,10 @@ decides when they are written.
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from foxglove_schemas_protobuf.ArrowPrimitive_pb2 import ArrowPrimitive
 from foxglove_schemas_protobuf.Color_pb2 import Color
@@ -303,6 +305,140 @@ def finished_flight(
 def return_leg(uav: int, start: Point3, end: Point3D) -> Finished:
     """A collect UAV's flight back from its task to its recovery stop (violet, no marker)."""
     return Finished(uav, (start, point(end)), RETURN)
+
+
+# --- finished flights in wire format -------------------------------------------------------
+# /scene/done is a keyframe of every finished flight (O(m) flights, written O(√m) times):
+# copying each flight's primitives into a fresh protobuf object per keyframe was the
+# largest cost of a big trace. Each flight is serialised once when it ends and appended
+# to byte buffers (one per repeated field); a keyframe is the buffers joined. Protobuf's
+# wire format allows it: a message is its fields' bytes in sequence, and a repeated field
+# is its elements' fields one after the other, so the buffers decode to exactly the
+# entity :func:`finished_entity` builds.
+
+
+def varint(value: int) -> bytes:
+    """Protobuf's base-128 varint of a non-negative integer."""
+    if value < 0x80:
+        return bytes((value,))
+    out = bytearray()
+    while value >= 0x80:
+        out.append((value & 0x7F) | 0x80)
+        value >>= 7
+    out.append(value)
+    return bytes(out)
+
+
+def length_tag(message_class: Any, field: str) -> bytes:
+    """The tag of the length-delimited (message or string) field ``field`` of a schema."""
+    return varint(message_class.DESCRIPTOR.fields_by_name[field].number << 3 | 2)
+
+
+def length_field(tag: bytes, payload: bytes) -> bytes:
+    """A length-delimited field: its tag, the payload's length, the payload."""
+    return tag + varint(len(payload)) + payload
+
+
+_POINTS_TAG = length_tag(LinePrimitive, "points")
+_COLORS_TAG = length_tag(LinePrimitive, "colors")
+_CUBES_TAG = length_tag(SceneEntity, "cubes")
+_SPHERES_TAG = length_tag(SceneEntity, "spheres")
+_LINES_TAG = length_tag(SceneEntity, "lines")
+_TEXTS_TAG = length_tag(SceneEntity, "texts")
+ENTITIES_TAG = length_tag(SceneUpdate, "entities")
+
+
+class FinishedDrawing:
+    """Finished flights in wire format, grown as flights end (:func:`finished_update`).
+
+    One byte buffer per repeated field of the entity: the line list's points and
+    colours, and the entity's cubes, spheres and texts.
+    """
+
+    def __init__(self) -> None:
+        self.points = bytearray()
+        self.colors = bytearray()
+        self.cubes = bytearray()
+        self.spheres = bytearray()
+        self.texts = bytearray()
+        self.count = 0
+
+    def add(self, item: Finished) -> None:
+        """Append one finished flight (serialised once)."""
+        for p in item.segment:
+            self.points += length_field(_POINTS_TAG, p.SerializeToString())
+        self.colors += length_field(_COLORS_TAG, item.colour.SerializeToString()) * len(
+            item.segment
+        )
+        for buffer, tag, primitives in (
+            (self.cubes, _CUBES_TAG, item.cubes),
+            (self.spheres, _SPHERES_TAG, item.spheres),
+            (self.texts, _TEXTS_TAG, item.texts),
+        ):
+            for primitive in primitives:
+                buffer += length_field(tag, primitive.SerializeToString())
+        self.count += 1
+
+    def extend(self, other: FinishedDrawing) -> None:
+        """Append every flight of ``other``, in its order."""
+        self.points += other.points
+        self.colors += other.colors
+        self.cubes += other.cubes
+        self.spheres += other.spheres
+        self.texts += other.texts
+        self.count += other.count
+
+
+_COLOR_TAG = length_tag(LinePrimitive, "color")
+#: x, y, z of a foxglove.Point3 or Vector3 (fields 1–3, doubles): tag, value, tag, value, …
+XYZ = struct.Struct("<BdBdBd")
+XYZ_TAGS = tuple(Point3.DESCRIPTOR.fields_by_name[a].number << 3 | 1 for a in "xyz")
+_POINT_HEAD = _POINTS_TAG + varint(XYZ.size)
+
+
+def point_field(p: Point3D) -> bytes:
+    """A point of a line primitive's ``points``, in wire format."""
+    tx, ty, tz = XYZ_TAGS
+    return _POINT_HEAD + XYZ.pack(tx, p[0], ty, p[1], tz, p[2])
+
+
+def flying_paths_update(
+    now: Timestamp, flights: Sequence[tuple[bytes, Point3D]], scale: float
+) -> bytes:
+    """:func:`flying_paths` as a serialised ``SceneUpdate``; each flight's launch point is
+    given as its :func:`point_field` bytes (made once per flight)."""
+    entity = SceneEntity(timestamp=now, frame_id=WORLD, id="flying").SerializeToString()
+    if flights:
+        head = LinePrimitive(
+            type=LinePrimitive.LINE_LIST, pose=IDENTITY, thickness=0.08 * scale
+        ).SerializeToString()
+        tx, ty, tz = XYZ_TAGS
+        pack, point_head = XYZ.pack, _POINT_HEAD
+        points = b"".join(
+            [
+                part
+                for start, (px, py, pz) in flights
+                for part in (start, point_head, pack(tx, px, ty, py, tz, pz))
+            ]
+        )
+        colour = length_field(_COLOR_TAG, FLYING.SerializeToString())
+        entity += length_field(_LINES_TAG, b"".join((head, points, colour)))
+    return length_field(ENTITIES_TAG, entity)
+
+
+def finished_update(ns: int, entity_id: str, drawing: FinishedDrawing, scale: float) -> bytes:
+    """A ``SceneUpdate`` of one entity with every flight of ``drawing``, serialised.
+
+    The same message as ``SceneUpdate(entities=[finished_entity(…)])`` of those flights.
+    """
+    entity = SceneEntity(timestamp=stamp(ns), frame_id=WORLD, id=entity_id).SerializeToString()
+    if drawing.count:
+        line = LinePrimitive(
+            type=LinePrimitive.LINE_LIST, pose=IDENTITY, thickness=0.08 * scale
+        ).SerializeToString()
+        lines = length_field(_LINES_TAG, b"".join((line, drawing.points, drawing.colors)))
+        entity = b"".join((entity, drawing.cubes, drawing.spheres, lines, drawing.texts))
+    return length_field(ENTITIES_TAG, entity)
 
 
 def finished_entity(

@@ -32,6 +32,7 @@ from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.Point3_pb2 import Point3
 from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
 from google.protobuf.timestamp_pb2 import Timestamp
 from mcap.well_known import MessageEncoding
 from mcap.writer import CompressionType
@@ -43,6 +44,7 @@ from dessim.events import Event
 from dessim.files import atomic_write
 from dessim.noise import NoiseSpec
 from dessim.plan import Plan, Prediction, plan_json_text
+from dessim.scenario import Point3 as Point3D
 from dessim.scenario import Scenario
 from dessim.scenario_file import scenario_to_mapping
 from dessim.simulation import Outcome
@@ -177,6 +179,49 @@ def _add_transform(
     rotation.z, rotation.w = math.sin(0.5 * heading), math.cos(0.5 * heading)
 
 
+# --- /tf at the byte level --------------------------------------------------------------
+# The most frequent piece of a trace is one UAV's pose in the sample's FrameTransforms
+# (every UAV in the air or being unloaded, at every sample). Building it as a protobuf
+# object (copy the fixed part, set the stamp and the translation) costs more than the
+# rest of the sample; it is assembled from bytes instead: the parts that do not change
+# (frame names, rotation) serialised once per flight, the stamp once per sample, the
+# translation packed. The result is the protobuf wire format of foxglove.FrameTransforms
+# (fields in their numbered order), decoded like any other (tests/trace/test_replay.py
+# checks every /tf pose against the replay, bit for bit).
+
+
+_TRANSFORMS_TAG = scene.length_tag(FrameTransforms, "transforms")
+_STAMP_TAG = scene.length_tag(FrameTransform, "timestamp")
+_TRANSLATION_TAG = scene.length_tag(FrameTransform, "translation")
+#: x, y, z of a foxglove.Vector3 (fields 1–3, 64-bit doubles): tag, value, tag, value, …
+_VECTOR = scene.XYZ
+_VECTOR_TAGS = tuple(Vector3.DESCRIPTOR.fields_by_name[a].number << 3 | 1 for a in "xyz")
+_TRANSLATION_HEAD = _TRANSLATION_TAG + scene.varint(_VECTOR.size)
+
+
+def _frame_parts(child: str, heading: float) -> tuple[bytes, bytes]:
+    """The fixed parts of ``world → child`` in wire format: (frame names, rotation field)."""
+    names = FrameTransform(parent_frame_id=WORLD, child_frame_id=child).SerializeToString()
+    rotation = FrameTransform(rotation=scene.yaw(heading)).SerializeToString()
+    return names, rotation
+
+
+def _pose_element(stamp: bytes, parts: tuple[bytes, bytes], position: Point3D) -> bytes:
+    """One transform of a FrameTransforms message, as its ``transforms`` field's bytes."""
+    x, y, z = position
+    names, rotation = parts
+    body = b"".join(
+        (
+            stamp,
+            names,
+            _TRANSLATION_HEAD,
+            _VECTOR.pack(_VECTOR_TAGS[0], x, _VECTOR_TAGS[1], y, _VECTOR_TAGS[2], z),
+            rotation,
+        )
+    )
+    return _TRANSFORMS_TAG + scene.varint(len(body)) + body
+
+
 #: Most samples a trace takes (the mission's predicted makespan × the rate).
 MAX_SAMPLES = 1_000_000
 
@@ -240,12 +285,14 @@ class TraceWriter:
             # the state, rebuilt from the events; what is drawn of it, built once and copied
             self._replay = Replay(scenario, plan.task_order, self.period_ns)
             uavs = self._replay.uavs
-            # world → uav/N, but for the pose
-            self._transforms = [FrameTransform() for _ in uavs]
+            # world → uav/N, but for the pose: its fixed parts in wire format (_set_frame)
+            self._frames: list[tuple[bytes, bytes]] = [(b"", b"") for _ in uavs]
             self._start_points = [Point3() for _ in uavs]
+            # the same launch points in wire format, for the flying paths (scene.point_field)
+            self._start_fields = [b"" for _ in uavs]
             self._bodies: dict[int, tuple[str, SceneEntity]] = {}
-            self._done: list[scene.Finished] = []
-            self._recent: list[scene.Finished] = []
+            self._done = scene.FinishedDrawing()
+            self._recent = scene.FinishedDrawing()
             self._keyframe_every = max(8, math.isqrt(max(1, len(uavs))))
             self._last_counts: tuple[int, ...] = ()
             self._scale = scene.marker_scale(scenario)
@@ -305,16 +352,15 @@ class TraceWriter:
         self._fleet_channel = self._channels[TOPIC_FLEET]
 
     def _write(self, topic: str, message: Any, ns: int) -> None:
+        self._write_bytes(topic, message.SerializeToString(), ns)
+
+    def _write_bytes(self, topic: str, data: bytes, ns: int) -> None:
         channel = self._channels[topic]
         sequence = self._sequence[channel]
         self._sequence[channel] = sequence + 1
         time = log_time_ns(ns)
         self._mcap.add_message(
-            channel_id=channel,
-            log_time=time,
-            data=message.SerializeToString(),
-            publish_time=time,
-            sequence=sequence,
+            channel_id=channel, log_time=time, data=data, publish_time=time, sequence=sequence
         )
 
     def _write_metadata(
@@ -424,13 +470,13 @@ class TraceWriter:
         holds every flight finished up to its last keyframe and ``/scene/recent`` every
         one since: a keyframe every ~√m finishes keeps the total O(m^1.5), not O(m²).
         """
-        if len(self._recent) >= self._keyframe_every:
+        if self._recent.count >= self._keyframe_every:
             self._done.extend(self._recent)
-            self._recent = []
-            entity = scene.finished_entity(ns, "done", self._done, self._scale)
-            self._write(TOPIC_DONE_SCENE, SceneUpdate(entities=[entity]), ns)
-        entity = scene.finished_entity(ns, "recent", self._recent, self._scale)
-        self._write(TOPIC_RECENT_SCENE, SceneUpdate(entities=[entity]), ns)
+            self._recent = scene.FinishedDrawing()
+            done = scene.finished_update(ns, "done", self._done, self._scale)
+            self._write_bytes(TOPIC_DONE_SCENE, done, ns)
+        recent = scene.finished_update(ns, "recent", self._recent, self._scale)
+        self._write_bytes(TOPIC_RECENT_SCENE, recent, ns)
 
     def _write_progress(self, ns: int) -> None:
         c = self._replay.counts
@@ -477,22 +523,24 @@ class TraceWriter:
                 ns,
             )
         # one FrameTransforms per sample holding the carrier and every live UAV, so that
-        # the newest /tf message alone places everything that is still moving
+        # the newest /tf message alone places everything that is still moving; the
+        # UAVs' poses assembled in wire format (_pose_element)
         transforms = FrameTransforms()
         _add_transform(transforms, stamp, CARRIER_FRAME, x, y, 0.0, heading)
-        poses = transforms.transforms
-        for track in sample.live:
-            tf = poses.add()
-            tf.CopyFrom(self._transforms[track.uav])
-            tf.timestamp.CopyFrom(stamp)
-            translation = tf.translation
-            translation.x, translation.y, translation.z = track.position
-        self._write(TOPIC_TF, transforms, ns)
+        stamp_bytes = stamp.SerializeToString()
+        stamp_field = _STAMP_TAG + scene.varint(len(stamp_bytes)) + stamp_bytes
+        frames = self._frames
+        data = b"".join(
+            [transforms.SerializeToString()]
+            + [_pose_element(stamp_field, frames[t.uav], t.position) for t in sample.live]
+        )
+        self._write_bytes(TOPIC_TF, data, ns)
         if sample.flying or sample.finished:
             # the flown part of every flight in progress, one line list for all
-            flights = [(self._start_points[t.uav], t.position) for t in sample.flying]
-            paths = scene.flying_paths(stamp, flights, self._scale)
-            self._write(TOPIC_PATH_SCENE, SceneUpdate(entities=[paths]), ns)
+            starts = self._start_fields
+            flights = [(starts[t.uav], t.position) for t in sample.flying]
+            paths = scene.flying_paths_update(stamp, flights, self._scale)
+            self._write_bytes(TOPIC_PATH_SCENE, paths, ns)
         if not sample.at_event:
             # every UAV in the air at the sampling rate, in one fleet message: the
             # battery plots are curves
@@ -514,13 +562,14 @@ class TraceWriter:
 
     # --- events ----------------------------------------------------------------------------
 
+    def _set_start(self, track: UAVTrack) -> None:
+        """The flight now starting (launch, or the way back) starts at ``track.start``."""
+        self._start_points[track.uav] = scene.point(track.start)
+        self._start_fields[track.uav] = scene.point_field(track.start)
+
     def _set_frame(self, track: UAVTrack) -> None:
         """Fix the parts of the UAV's ``world → uav/N`` transform that do not change."""
-        self._transforms[track.uav] = FrameTransform(
-            parent_frame_id=WORLD,
-            child_frame_id=uav_frame(track.uav),
-            rotation=scene.yaw(track.heading),
-        )
+        self._frames[track.uav] = _frame_parts(uav_frame(track.uav), track.heading)
 
     def _draw_event(self, event: Event, ns: int) -> None:
         """What an event (just applied to the replay) changes in the drawing, and its log lines."""
@@ -533,11 +582,11 @@ class TraceWriter:
             self._write_carrier_scene(ns)
         elif kind == "launch":
             track = uavs[uav_index(event.entity)]
-            self._start_points[track.uav] = scene.point(track.start)
+            self._set_start(track)
             self._set_frame(track)
         elif kind in ("arrival", "depleted", "lost"):
             track = uavs[uav_index(event.entity)]
-            self._recent.append(
+            self._recent.add(
                 scene.finished_flight(
                     track.uav,
                     track.task,
@@ -549,7 +598,7 @@ class TraceWriter:
             )
         elif kind == "returning":  # collect: the flight out is over, the way back starts
             track = uavs[uav_index(event.entity)]
-            self._recent.append(
+            self._recent.add(
                 scene.finished_flight(
                     track.uav,
                     track.task,
@@ -559,11 +608,11 @@ class TraceWriter:
                     self._scale,
                 )
             )
-            self._start_points[track.uav] = scene.point(track.start)
+            self._set_start(track)
             self._set_frame(track)
         elif kind == "waiting":  # collect: back over the recovery stop
             track = uavs[uav_index(event.entity)]
-            self._recent.append(
+            self._recent.add(
                 scene.return_leg(track.uav, self._start_points[track.uav], track.position)
             )
         stamp = scene.stamp(ns)

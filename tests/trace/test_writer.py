@@ -307,3 +307,50 @@ def test_writing_after_close_is_refused(
     with pytest.raises(RuntimeError, match="closed"):
         writer.observe(outcome.events[0])
     assert len(read_all(path).messages[TOPIC_EVENTS]) == len(outcome.events)
+
+
+def test_finished_flights_in_wire_format_decode_as_built() -> None:
+    """The keyframes' byte assembly (scene.finished_update) is the message finished_entity builds."""
+    from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+
+    from dessim.trace import scene
+
+    start = scene.point((0.0, 0.0, 0.0))
+    items = [
+        scene.finished_flight(0, 3, start, (1.0, 2.0, 3.0), True, 0.5),
+        scene.finished_flight(1, 4, start, (-1.5, 2.0, 0.25), False, 0.5),
+        scene.return_leg(2, start, (7.0, 8.0, 0.0)),
+        scene.finished_flight(3, 5, start, (1e4, -2e4, 30.0), True, 0.5),
+    ]
+    for count in range(len(items) + 1):
+        first, rest = scene.FinishedDrawing(), scene.FinishedDrawing()
+        for i, item in enumerate(items[:count]):
+            (first if i < 2 else rest).add(item)
+        first.extend(rest)
+        data = scene.finished_update(123_456_789, "done", first, 0.5)
+        built = SceneUpdate(
+            entities=[scene.finished_entity(123_456_789, "done", items[:count], 0.5)]
+        )
+        assert SceneUpdate.FromString(data) == built
+        assert first.count == count
+
+
+def test_flying_paths_in_wire_format_decode_as_built() -> None:
+    """scene.flying_paths_update is the SceneUpdate of scene.flying_paths."""
+    from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+
+    from dessim.trace import scene
+
+    now = scene.stamp(987_654_321)
+    starts = [(0.0, 0.0, 0.0), (1.5, -2.0, 0.0), (3e4, 2e4, 0.0)]
+    ends = [(1.0, 2.0, 3.0), (-1.5, 2.0, 0.25), (3e4 + 1, 2e4 - 1, 30.0)]
+    for count in range(len(starts) + 1):
+        built = scene.flying_paths(
+            now, [(scene.point(s), e) for s, e in zip(starts[:count], ends, strict=False)], 0.7
+        )
+        data = scene.flying_paths_update(
+            now,
+            [(scene.point_field(s), e) for s, e in zip(starts[:count], ends, strict=False)],
+            0.7,
+        )
+        assert SceneUpdate.FromString(data) == SceneUpdate(entities=[built])
