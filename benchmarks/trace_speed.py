@@ -37,6 +37,7 @@ from dessim.noise import NO_NOISE
 from dessim.simulation import simulate
 from dessim.trace import TraceWriter
 from dessim.trace.reader import read_events, read_info
+from dessim.trace.schema import TOPIC_FLEET, is_uav_status_topic
 from planners import make_plan, registry
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -138,7 +139,8 @@ def traced_mission(m: int, directory: Path) -> dict[str, float]:
     bare = time.process_time() - started
     info = read_info(path)
     size = path.stat().st_size
-    status = sum(c.messages for c in info.channels if c.topic.startswith("/uav/"))
+    status = sum(c.messages for c in info.channels if is_uav_status_topic(c.topic))
+    fleet = sum(c.messages for c in info.channels if c.topic == TOPIC_FLEET)
     path.unlink()
     return {
         "m": m,
@@ -149,6 +151,7 @@ def traced_mission(m: int, directory: Path) -> dict[str, float]:
         "bare": bare,
         "messages": info.message_count,
         "status": status,
+        "fleet": fleet,
         "bytes": size,
     }
 
@@ -170,7 +173,8 @@ def run(config: Config) -> Section:
             "wall (s)",
             "bare simulate CPU (s)",
             "messages",
-            "of them UAV status",
+            "of them per-UAV status",
+            "fleet status",
             "file (MiB)",
         ],
         [
@@ -183,6 +187,7 @@ def run(config: Config) -> Section:
                 r["bare"],
                 int(r["messages"]),
                 int(r["status"]),
+                int(r["fleet"]),
                 r["bytes"] / 2**20,
             ]
             for r in rows
@@ -191,6 +196,8 @@ def run(config: Config) -> Section:
     body = (
         "`random_scenario(m, 0, size=10·√m)` planned by `tsp`, traced at 10 Hz "
         "(`benchmarks/trace_speed.py`); CPU is the process time of simulate-with-trace. "
+        "The flying UAVs' status at every sample is one `/uav/fleet` message per sample; "
+        "`/uav/N/status` is written at state changes (docs/traces.md). "
         f"Fitted growth: size ∝ m^{size_k:.2f}, CPU time ∝ m^{time_k:.2f}.\n\n" + body
     )
     last = rows[-1]
@@ -200,7 +207,10 @@ def run(config: Config) -> Section:
             f"< {GOAL_SECONDS:g} s",
             f"{last['cpu']:.1f} s CPU at m = {int(last['m']):,}",
             int(last["m"]) == GOAL_TASKS and last["cpu"] < GOAL_SECONDS,
-            "" if int(last["m"]) == GOAL_TASKS else "quick run: not measured at the goal's m",
+            "quick run: not measured at the goal's m"
+            if int(last["m"]) != GOAL_TASKS
+            else f"{last['cpu'] / GOAL_SECONDS:.2f} × the target; {int(last['messages']):,} "
+            "messages, one fleet status per sample instead of one per flying UAV",
         ),
         Goal(
             "trace size grows slowly",
