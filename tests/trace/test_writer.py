@@ -310,7 +310,7 @@ def test_writing_after_close_is_refused(
 
 
 def test_finished_flights_in_wire_format_decode_as_built() -> None:
-    """The keyframes' byte assembly (scene.finished_update) is the message finished_entity builds."""
+    """scene.finished_update (keyframes from bytes) is the message of scene.finished_entity."""
     from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 
     from dessim.trace import scene
