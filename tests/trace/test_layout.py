@@ -29,6 +29,7 @@ from dessim.trace.layout import (
     grid_spacing,
     layout_text,
     mission_extent,
+    mission_layout,
     trace_layout,
 )
 from dessim.trace.schema import EPOCH_NS, UAV_STATES, clean_energy
@@ -248,3 +249,28 @@ def test_fixed_epoch(fig7_trace: tuple[Path, Outcome, Read]) -> None:
     assert [log for log, _, _ in read.messages[TOPIC_EVENTS]] == [
         round(e.time * 1e9) for e in events
     ]
+
+
+def test_per_uav_status_at_state_changes_only(fig7_trace: tuple[Path, Outcome, Read]) -> None:
+    """/uav/N/status: t = 0 and one message per state change; the samples are in /uav/fleet."""
+    _, outcome, read = fig7_trace
+    for uav in outcome.uavs:
+        rows = read.messages[uav_status_topic(uav.uav)]
+        states = [m.state for _, _, m in rows]
+        assert rows[0][0] == 0 and states[0] == "carried"
+        assert all(a != b for a, b in itertools.pairwise(states)), states
+    fleet_times = read.times(TOPIC_FLEET)
+    assert fleet_times == sorted(set(fleet_times)) and fleet_times[0] == 0
+    assert len(read.messages[TOPIC_FLEET][0][2].uavs) == len(outcome.uavs)  # t = 0: all
+
+
+def test_a_trace_without_the_fleet_topic_plots_the_uav_topics() -> None:
+    """Traces written before /uav/fleet: the battery series read /uav/N/status.energy."""
+    scenario = random_scenario(3, 2)
+    plan = make_plan(scenario, "nearest", {}).plan
+    old = _series(mission_layout(scenario, plan, fleet=False))
+    new = _series(mission_layout(scenario, plan))
+    for uav in range(3):
+        assert old.count(f"{uav_status_topic(uav)}.energy") == 1
+        assert new.count(fleet_energy_path(uav)) == 1
+        assert f"{uav_status_topic(uav)}.energy" not in new
