@@ -47,6 +47,7 @@ import numpy as np
 
 from dessim.scenario import Scenario
 from planners.collect import CollectModel, CollectRoute, below_every_task, launch_and_wait
+from planners.stop_positions import minimax_point
 
 #: How many stops after a UAV's launch the greedy pass and ``best_recovery`` look at.
 LOOKAHEAD = 4
@@ -133,6 +134,12 @@ START_DESCENTS = 3
 START_SHARE = 0.3
 #: Missions up to this many tasks descend from every start.
 SMALL_TASKS = 12
+#: How many of the best descended starts get a search of their own (a probe), and the
+#: share of the budget the probes split; the best probe's route gets the rest.
+PROBES = 4
+PROBE_SHARE = 0.5
+#: Compass-search evaluations per stop at the end of each probe and of the final search.
+POLISH_PER_STOP = 200
 
 
 def starts(scenario: Scenario) -> list[CollectRoute]:
@@ -166,6 +173,8 @@ class CollectSearch:
         self.steps = [self.base_step] * len(route.positions)
         #: Late acceptance: a move is also kept when it beats this score (set by the loop).
         self.threshold: Score | None = None
+        #: Minimax ground points of launch groups (sorted task tuples), see :meth:`anchor`.
+        self.anchors: dict[tuple[int, ...], tuple[float, float]] = {}
 
     # -- scoring ------------------------------------------------------------------
 
@@ -182,6 +191,14 @@ class CollectSearch:
             self.current, self.score = candidate, score
             return True
         return False
+
+    def strict(self, candidate: CollectRoute) -> bool:
+        """:meth:`consider` without late acceptance: keep ``candidate`` only if better."""
+        threshold, self.threshold = self.threshold, None
+        try:
+            return self.consider(candidate)
+        finally:
+            self.threshold = threshold
 
     # -- moves ----------------------------------------------------------------------
 
@@ -432,6 +449,109 @@ class CollectSearch:
         candidate.recover_at[q] = max(candidate.recover_at[q], here + 1)
         return self.consider(candidate)
 
+    def polish(self, budget: int) -> None:
+        """Compass search on the stop positions: each stop in turn tries steps along the
+        axes and diagonals, halving the step when none improves, down to MIN_STEP or until
+        ``budget`` evaluations are spent (deterministic)."""
+        directions = [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)]
+        directions += [(a * math.sqrt(0.5), b * math.sqrt(0.5)) for a in (1, -1) for b in (1, -1)]
+        step = self.base_step / 4.0
+        spent = 0
+        while step >= MIN_STEP and spent < budget:
+            improved = False
+            for i in range(len(self.current.positions)):
+                for dx, dy in directions:
+                    if i >= len(self.current.positions) or spent >= budget:
+                        break
+                    x, y = self.current.positions[i]
+                    candidate = self.current.copy()
+                    candidate.positions[i] = (x + step * dx, y + step * dy)
+                    spent += 1
+                    if self.strict(candidate):
+                        improved = True
+                        break
+            if not improved:
+                step /= 2.0
+
+    # -- regrouping: launch groups change, stops re-placed at their minimax points -------
+
+    def anchor(self, group: tuple[int, ...]) -> tuple[float, float]:
+        """The minimax ground point of ``group`` (:func:`minimax_point`, cached)."""
+        key = tuple(sorted(group))
+        if key not in self.anchors:
+            point, _ = minimax_point(self.model.scenario, key)
+            self.anchors[key] = (float(point[0]), float(point[1]))
+        return self.anchors[key]
+
+    def settle(self, candidate: CollectRoute, moved: list[int]) -> CollectRoute:
+        """``candidate`` with each UAV of ``moved`` in turn at its best recovery stop at or
+        after its launch (by score; the first of equal wins)."""
+        n = len(candidate.positions)
+        for q in moved:
+            first = candidate.launch_stop(self.m)[q]
+            best, best_score = candidate, self.measure(candidate.ordered(self.model))
+            for j in range(first, n):
+                if j == candidate.recover_at[q]:
+                    continue
+                trial = candidate.copy()
+                trial.recover_at[q] = j
+                score = self.measure(trial.ordered(self.model))
+                if score < best_score:
+                    best, best_score = trial, score
+            candidate = best
+        return candidate
+
+    def regroup(self) -> bool:
+        """Move one UAV's launch to another launch stop (or to a stop of its own just
+        after its own), both stops re-placed at the minimax points of their new groups,
+        and its recovery re-chosen."""
+        route = self.current
+        q = self.pick_task()
+        here = route.launch_stop(self.m)[q]
+        targets = [i for i, g in enumerate(route.launches) if g and i != here]
+        candidate = route.copy()
+        if not targets or self.rng.random() < 0.2:
+            if len(route.launches[here]) < 2:
+                return False
+            candidate = insert_stop(route, here + 1, self.xy[q])
+            j, source = here + 1, here
+        else:
+            j, source = int(self.rng.choice(targets)), here
+        candidate.launches[source] = tuple(t for t in candidate.launches[source] if t != q)
+        if candidate.recover_at[q] == source:
+            candidate.recover_at[q] = j
+        candidate.launches[j] = (*candidate.launches[j], q)
+        candidate.positions[j] = self.anchor(candidate.launches[j])
+        if candidate.launches[source]:
+            candidate.positions[source] = self.anchor(candidate.launches[source])
+        where = candidate.launch_stop(self.m)
+        candidate.recover_at = [max(k, where[t]) for t, k in enumerate(candidate.recover_at)]
+        return self.strict(self.settle(candidate, [q]))
+
+    def exchange(self) -> bool:
+        """Exchange two UAVs between their launch stops, both stops re-placed at the
+        minimax points of their new groups, and both recoveries re-chosen."""
+        route = self.current
+        where = route.launch_stop(self.m)
+        q = self.pick_task()
+        others = [t for t in range(self.m) if where[t] != where[q]]
+        if not others:
+            return False
+        r = int(self.rng.choice(others))
+        a, b = where[q], where[r]
+        candidate = route.copy()
+        candidate.launches[a] = tuple(r if t == q else t for t in route.launches[a])
+        candidate.launches[b] = tuple(q if t == r else t for t in route.launches[b])
+        candidate.positions[a] = self.anchor(candidate.launches[a])
+        candidate.positions[b] = self.anchor(candidate.launches[b])
+        own = {q: b, r: a}
+        for t, k in ((q, a), (r, b)):
+            if route.recover_at[t] == k:
+                candidate.recover_at[t] = own[t]
+        where = candidate.launch_stop(self.m)
+        candidate.recover_at = [max(k, where[t]) for t, k in enumerate(candidate.recover_at)]
+        return self.strict(self.settle(candidate, [q, r]))
+
     def rendezvous(self) -> bool:
         """Insert a stop that only recovers, between two stops (or after the last)."""
         route = self.current
@@ -521,6 +641,8 @@ MOVES: tuple[tuple[str, float], ...] = (
     ("relocate_stop", 1.0),
     ("isolate", 1.0),
     ("rendezvous", 1.0),
+    ("regroup", 1.0),
+    ("exchange", 1.0),
 )
 
 
@@ -532,6 +654,7 @@ def search_route(
     max_iterations: int | None = None,
     time_limit: float = 1.0,
     started: float | None = None,
+    polish: int = 0,
 ) -> tuple[CollectRoute, dict[str, float]]:
     """The best route found from ``start`` (never worse than it) and search figures."""
     started = time.perf_counter() if started is None else started
@@ -571,6 +694,10 @@ def search_route(
             kicked = search.kick(best, 1 + int(rng.integers(3)))
             search.current, search.score = kicked, search.measure(kicked)
             search.steps = [search.base_step] * len(kicked.positions)
+    if polish:
+        search.current, search.score = best, best_score
+        search.polish(polish)
+        best, best_score = search.current.copy(), search.score
     figures = {
         "iterations": float(iterations),
         "accepted": float(accepted),
@@ -581,7 +708,11 @@ def search_route(
 
 def plan_collect(scenario: Scenario, params: Any) -> CollectRoute:
     """refine's collect plan: the best launch-and-wait route, improved by :func:`search_route`
-    (``params`` is a :class:`planners.refine.RefineParams`)."""
+    (``params`` is a :class:`planners.refine.RefineParams`).
+
+    The descended starts (distinct by score) are each searched for a share
+    :data:`PROBE_SHARE` of the budget split :data:`PROBES` ways (seeds ``seed``,
+    ``seed + 1``, …); the best probe's route gets the rest of the budget."""
     started = time.perf_counter()
     model = CollectModel(scenario)
     _, start = baseline_route(scenario)
@@ -589,7 +720,8 @@ def plan_collect(scenario: Scenario, params: Any) -> CollectRoute:
     ranked = sorted(
         (model.score(*route_parts(route.ordered(model))), k) for k, route in enumerate(candidates)
     )
-    begin, best_start = start, model.score(*route_parts(start))
+    start_score = model.score(*route_parts(start))
+    descended: dict[Score, CollectRoute] = {start_score: start}
     descents = len(ranked) if scenario.task_count <= SMALL_TASKS else START_DESCENTS
     for count, (_, k) in enumerate(ranked[:descents]):
         timed_out = time.perf_counter() - started >= START_SHARE * params.time_limit
@@ -597,18 +729,39 @@ def plan_collect(scenario: Scenario, params: Any) -> CollectRoute:
             break
         trial = CollectSearch(scenario, candidates[k], np.random.default_rng(params.seed))
         trial.descend()
-        if trial.score < best_start:
-            begin, best_start = trial.current, trial.score
+        descended.setdefault(trial.score, trial.current)
+    probes = [descended[score] for score in sorted(descended)[:PROBES]]
+    if params.max_iterations is not None:
+        share = params.max_iterations * PROBE_SHARE // len(probes)
+        budgets = [(int(share), 0.0)] * len(probes)
+        rest = (params.max_iterations - int(share) * len(probes), 0.0)
+    else:
+        left = max(params.time_limit - (time.perf_counter() - started), 0.0)
+        budgets = [(0, left * PROBE_SHARE / len(probes))] * len(probes)
+        rest = (0, left * (1.0 - PROBE_SHARE))
+    best, best_score = start, start_score
+    for k, (route, (iterations, seconds)) in enumerate(zip(probes, budgets, strict=True)):
+        found, _ = search_route(
+            scenario,
+            route,
+            seed=params.seed + k,
+            max_iterations=iterations if params.max_iterations is not None else None,
+            time_limit=seconds,
+            polish=POLISH_PER_STOP * len(route.positions),
+        )
+        score = model.score(*route_parts(found))
+        if score < best_score:
+            best, best_score = found, score
     found, _ = search_route(
         scenario,
-        begin,
-        seed=params.seed,
-        max_iterations=params.max_iterations,
-        time_limit=params.time_limit,
-        started=started,
+        best,
+        seed=params.seed + len(probes),
+        max_iterations=rest[0] if params.max_iterations is not None else None,
+        time_limit=rest[1],
+        polish=POLISH_PER_STOP * len(best.positions),
     )
-    if model.score(found.positions, found.launches, found.recover_at) < model.score(
-        start.positions, start.launches, start.recover_at
-    ):
-        return found.ordered(model)
+    if model.score(*route_parts(found)) < best_score:
+        best = found
+    if model.score(*route_parts(best)) < start_score:
+        return best.ordered(model)
     return start
