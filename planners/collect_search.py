@@ -14,7 +14,10 @@ each reversed, and all of these *blocked* (:func:`blocked`: blocks of stops laun
 without waiting, then the block's points are visited again to recover). The best few
 get a coordinate descent on their recovery stops, and the best of all, never worse than
 the best launch-and-wait plan, starts the search; the result is never worse than that
-plan either. The moves:
+plan either. :func:`plan_collect` searches from the :data:`PROBES` best distinct
+descended starts (probes) and then continues from the best probe's route; every search
+ends with a compass search on the stop positions (:meth:`CollectSearch.polish`). The
+moves:
 
 - **leapfrog**: move a UAV's recovery to another stop at or after its launch (the
   carrier launches, drives on, and collects it further along), or to the best one;
@@ -26,7 +29,10 @@ plan either. The moves:
   two consecutive stops, **swap pairs** (two stops and the stops recovering their UAVs),
   **reverse** a run or **relocate** a stop in the order, **isolate** a UAV
   at a stop of its own, and **rendezvous**: insert a stop that launches nothing and
-  recovers UAVs of the stops around it.
+  recovers UAVs of the stops around it;
+- **regroup** a UAV's launch to another launch stop (or a stop of its own) and
+  **exchange** two UAVs' launch stops: the changed stops go to the minimax points of their
+  new groups and the moved UAVs' recoveries are re-chosen; kept only if they improve.
 
 A move is kept when it improves the score or beats the score of :data:`LATE` moves ago
 (late acceptance). After a run of failed moves the search restarts from a random kick of
