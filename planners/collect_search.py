@@ -52,7 +52,13 @@ from typing import Any
 import numpy as np
 
 from dessim.scenario import Scenario
-from planners.collect import CollectModel, CollectRoute, below_every_task, launch_and_wait
+from planners.collect import (
+    CollectModel,
+    CollectRoute,
+    below_every_task,
+    launch_and_wait,
+    route_from_stops,
+)
 from planners.stop_positions import minimax_point
 
 #: How many stops after a UAV's launch the greedy pass and ``best_recovery`` look at.
@@ -62,6 +68,10 @@ STALE_PER_STOP = 3
 STALE_BASE = 20
 #: Late-acceptance history length: a move is kept if it beats the score of LATE moves ago.
 LATE = 30
+#: regroup and exchange re-fit the positions of the stops they change when the result is
+#: within this share of the current makespan, with at most this many evaluations.
+REFIT_MARGIN = 0.05
+REFIT_EVALUATIONS = 96
 #: First nudge step, as a fraction of the one-way range.
 STEP = 0.25
 #: Smallest nudge step (m).
@@ -119,6 +129,50 @@ def blocked(route: CollectRoute, block: int, reverse: bool) -> CollectRoute:
     return CollectRoute(positions, launches, [twin[launch[q]] for q in range(m)])
 
 
+def collect_below(scenario: Scenario, route: CollectRoute, reverse: bool) -> CollectRoute:
+    """``route``'s launch stops without waiting, then one stop directly below every task
+    (in launch order, or reversed) that recovers that task's UAV."""
+    xy = [(float(t[0]), float(t[1])) for t in scenario.task_array]
+    order = [q for group in route.launches for q in group]
+    if reverse:
+        order = order[::-1]
+    n = len(route.positions)
+    recover_at = [0] * len(route.recover_at)
+    for k, q in enumerate(order):
+        recover_at[q] = n + k
+    return CollectRoute(
+        [*route.positions, *(xy[q] for q in order)],
+        [*route.launches, *([()] * len(order))],
+        recover_at,
+    )
+
+
+#: One-way ranges of the wide starts, as fractions of what a UAV can fly out when it
+#: lands directly below its task (the rest of its endurance after service and landing).
+WIDE = (0.5, 0.7, 0.9)
+
+
+def wide_routes(scenario: Scenario) -> list[CollectRoute]:
+    """Starts with launch groups wider than a round trip allows: ``tsp``'s stops at a
+    one-way range of :data:`WIDE` × what a UAV landing below its task can fly out, each
+    UAV recovered by a stop below its task (:func:`collect_below`, both orders)."""
+    from planners.tsp import TSPPlanner
+
+    model = CollectModel(scenario)
+    top = float(model.tasks[:, 2].max(initial=0.0))
+    budget = model.limit - max(model.service, default=0.0) - model.recover
+    reach = model.speed * budget - top
+    result: list[CollectRoute] = []
+    for fraction in WIDE:
+        one_way = fraction * reach
+        if one_way <= top:
+            continue
+        stops = TSPPlanner().stops(scenario.with_range(one_way), TSPPlanner.Params())
+        route = route_from_stops(scenario, stops).with_own()
+        result += [collect_below(scenario, route, False), collect_below(scenario, route, True)]
+    return result
+
+
 def below_in_order(scenario: Scenario, route: CollectRoute) -> CollectRoute:
     """One stop directly below each task, in ``route``'s launch order, launch and wait."""
     order = [q for group in route.launches for q in group]
@@ -156,7 +210,7 @@ def starts(scenario: Scenario) -> list[CollectRoute]:
         backwards = reversed_route(route)
         bases += [route, below_in_order(scenario, route), backwards]
         bases.append(below_in_order(scenario, backwards))
-    result = list(bases)
+    result = list(bases) + wide_routes(scenario)
     for route in bases:
         for block in BLOCKS:
             size = block or len(route.positions)
@@ -507,6 +561,34 @@ class CollectSearch:
             candidate = best
         return candidate
 
+    def refit(self, candidate: CollectRoute, stops: set[int]) -> CollectRoute:
+        """``candidate`` after a short compass search on the positions of ``stops`` (at most
+        :data:`REFIT_EVALUATIONS` scores), tried only when it is within :data:`REFIT_MARGIN`
+        of the current makespan."""
+        used = set(candidate.recover_at)
+        kept = [i for i, g in enumerate(candidate.launches) if g or i in used]
+        chosen = [new for new, old in enumerate(kept) if old in stops]
+        candidate = compact(candidate).ordered(self.model)
+        score = self.measure(candidate)
+        if not score[0] <= self.score[0] * (1.0 + REFIT_MARGIN):
+            return candidate
+        directions = [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)]
+        step, spent = self.base_step / 8.0, 0
+        while step >= self.base_step / 128.0 and spent < REFIT_EVALUATIONS:
+            improved = False
+            for i in chosen:
+                for dx, dy in directions:
+                    x, y = candidate.positions[i]
+                    trial = candidate.copy()
+                    trial.positions[i] = (x + step * dx, y + step * dy)
+                    spent += 1
+                    value = self.measure(trial)
+                    if value < score:
+                        candidate, score, improved = trial, value, True
+            if not improved:
+                step /= 2.0
+        return candidate
+
     def regroup(self) -> bool:
         """Move one UAV's launch to another launch stop (or to a stop of its own just
         after its own), both stops re-placed at the minimax points of their new groups,
@@ -532,7 +614,8 @@ class CollectSearch:
             candidate.positions[source] = self.anchor(candidate.launches[source])
         where = candidate.launch_stop(self.m)
         candidate.recover_at = [max(k, where[t]) for t, k in enumerate(candidate.recover_at)]
-        return self.strict(self.settle(candidate, [q]))
+        settled = self.settle(candidate, [q])
+        return self.strict(self.refit(settled, {source, j, settled.recover_at[q]}))
 
     def exchange(self) -> bool:
         """Exchange two UAVs between their launch stops, both stops re-placed at the
@@ -556,7 +639,8 @@ class CollectSearch:
                 candidate.recover_at[t] = own[t]
         where = candidate.launch_stop(self.m)
         candidate.recover_at = [max(k, where[t]) for t, k in enumerate(candidate.recover_at)]
-        return self.strict(self.settle(candidate, [q, r]))
+        settled = self.settle(candidate, [q, r])
+        return self.strict(self.refit(settled, {a, b, settled.recover_at[q], settled.recover_at[r]}))
 
     def rendezvous(self) -> bool:
         """Insert a stop that only recovers, between two stops (or after the last)."""
