@@ -8,8 +8,8 @@ stop recovers its own UAVs) and by ``refine``; the gain is the relative makespan
 reduction of refine against the better of the two (noiseless closed form). A second
 table compares refine with ``exact`` on missions of 4–6 tasks. refine runs a fixed
 number of move attempts (``max_iterations``), so the tables do not depend on the
-machine's load. Goals: a mean gain of at least 10 % over 6–50 tasks; a mean gap to
-exact of at most 1 % on m ≤ 6.
+machine's load. Goals: a mean gain of at least 10 % over 6–50 tasks; a gap to exact
+of at most 1 % on every mission with m ≤ 6.
 
 The tables go into docs/benchmarks.md (``make bench``) and, between
 ``<!-- collect-quality:begin -->`` and ``<!-- collect-quality:end -->``, into
@@ -107,7 +107,7 @@ def gain_table(config: Config) -> tuple[str, float]:
     return text, mean
 
 
-def exact_table(config: Config) -> tuple[str, float]:
+def exact_table(config: Config) -> tuple[str, float, float]:
     sizes = (4,) if config.quick else EXACT_SIZES
     seeds = SEEDS[:1] if config.quick else SEEDS
     iterations = 300 if config.quick else REFINE_ITERATIONS
@@ -136,12 +136,12 @@ def exact_table(config: Config) -> tuple[str, float]:
         "exact starts from refine's plan, so the gap is never negative; exact's figure is "
         "the best known, not a certified optimum)."
     )
-    return text, mean
+    return text, mean, max(gaps)
 
 
 def section_text(config: Config) -> tuple[str, list[Goal]]:
     gains, mean_gain = gain_table(config)
-    exact, mean_gap = exact_table(config)
+    exact, mean_gap, max_gap = exact_table(config)
     body = (
         "Random collect missions (benchmarks/collect_quality.py): tasks in a 100 m field, "
         "heights ≤ 10 m, endurance (50 m + v_R·σ)/v_R, landing 2 s, the paper's Fig. 7 rates. "
@@ -158,9 +158,9 @@ def section_text(config: Config) -> tuple[str, list[Goal]]:
         ),
         Goal(
             "collect: refine within 1 % of exact (m ≤ 6)",
-            f"≤ {100 * EXACT_GOAL:.0f} % on average",
-            f"{100 * mean_gap:+.2f} %",
-            mean_gap <= EXACT_GOAL,
+            f"≤ {100 * EXACT_GOAL:.0f} % on every mission",
+            f"max {100 * max_gap:+.2f} % (mean {100 * mean_gap:+.2f} %)",
+            max_gap <= EXACT_GOAL,
         ),
     ]
     return body, goals

@@ -10,8 +10,10 @@ kept.
 
 The starts (:func:`starts`) are the launch-and-wait plans of ``tsp`` and ``nearest``
 (:func:`planners.collect.launch_and_wait`), one stop below every task in their orders,
-each reversed, and all of these *blocked* (:func:`blocked`: blocks of stops launch
-without waiting, then the block's points are visited again to recover). The best few
+each reversed, *wide* starts (:func:`wide_routes`: launch groups wider than a round trip
+allows, each UAV recovered below its task), and all but the wide ones *blocked*
+(:func:`blocked`: blocks of stops launch without waiting, then the block's points are
+visited again to recover). The best few
 get a coordinate descent on their recovery stops, and the best of all, never worse than
 the best launch-and-wait plan, starts the search; the result is never worse than that
 plan either. :func:`plan_collect` searches from the :data:`PROBES` best distinct
@@ -32,7 +34,8 @@ moves:
   recovers UAVs of the stops around it;
 - **regroup** a UAV's launch to another launch stop (or a stop of its own) and
   **exchange** two UAVs' launch stops: the changed stops go to the minimax points of their
-  new groups and the moved UAVs' recoveries are re-chosen; kept only if they improve.
+  new groups, the moved UAVs' recoveries are re-chosen and the changed stops re-fitted
+  (:meth:`CollectSearch.refit`); kept only if they improve.
 
 A move is kept when it improves the score or beats the score of :data:`LATE` moves ago
 (late acceptance). After a run of failed moves the search restarts from a random kick of
@@ -640,7 +643,9 @@ class CollectSearch:
         where = candidate.launch_stop(self.m)
         candidate.recover_at = [max(k, where[t]) for t, k in enumerate(candidate.recover_at)]
         settled = self.settle(candidate, [q, r])
-        return self.strict(self.refit(settled, {a, b, settled.recover_at[q], settled.recover_at[r]}))
+        return self.strict(
+            self.refit(settled, {a, b, settled.recover_at[q], settled.recover_at[r]})
+        )
 
     def rendezvous(self) -> bool:
         """Insert a stop that only recovers, between two stops (or after the last)."""

@@ -8,6 +8,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any, ClassVar
 
+import numpy as np
 import pytest
 import yaml
 from hypothesis import given, settings
@@ -21,7 +22,7 @@ from dessim.scenario import Scenario
 from dessim.schedule import evaluate
 from planners import make_plan
 from planners.collect import CollectModel, route_from_stops
-from planners.collect_search import baseline_route
+from planners.collect_search import CollectSearch, baseline_route, wide_routes
 from planners.registry import register
 from tests.helpers import fig7_with
 from tests.planners.test_registry import TinyPlanner, forget
@@ -129,6 +130,35 @@ def test_refine_leapfrogs_and_beats_launch_and_wait_clearly() -> None:
     plan = make_plan(scenario, "refine", {"max_iterations": 300}).plan
     assert any(set(stop.recover) - set(stop.tasks) for stop in plan.stops)  # some leapfrog
     assert evaluate(scenario, plan).makespan < 0.9 * baseline
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_regroup_and_exchange_keep_plans_whole_and_only_improve(seed: int) -> None:
+    scenario = collect_scenario(6, seed, 15.0 * seed)
+    _, start = baseline_route(scenario)
+    search = CollectSearch(scenario, start, np.random.default_rng(seed))
+    changed = 0
+    for k in range(60):
+        before, layout = search.score, [sorted(g) for g in search.current.launches]
+        kept = (search.regroup if k % 2 else search.exchange)()
+        route = search.current
+        assert search.score <= before
+        assert kept == (search.score < before)
+        assert sorted(q for g in route.launches for q in g) == list(range(6))
+        where = route.launch_stop(6)
+        assert all(route.recover_at[q] >= where[q] for q in range(6))
+        changed += [sorted(g) for g in route.launches] != layout
+    assert changed > 0  # some launch groups changed
+
+
+def test_wide_starts_recover_every_uav_directly_below_its_task() -> None:
+    scenario = collect_scenario(8, 5, 10.0)
+    routes = wide_routes(scenario)
+    assert routes
+    for route in routes:
+        for q, j in enumerate(route.recover_at):
+            assert route.positions[j] == pytest.approx(tuple(scenario.task_array[q][:2]))
+            assert not route.launches[j]
 
 
 def test_the_lower_bound_counts_service_return_and_the_landing_pad() -> None:
