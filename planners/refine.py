@@ -19,7 +19,9 @@ a random kick of the best route (iterated local search). All random choices come
 When stops are free (τ = 0) the search starts instead, if it is better, from the shortest
 tour through every task's reach disc (:mod:`planners.touring`, the Close-Enough TSP;
 closed when ``carrier.return_to_start`` is set), which gets most of the budget. The
-budget is ``time_limit`` × clip(m / 12, 1, 50) (:func:`search_budget`).
+budget is ``time_limit`` × clip(m / 12, 1, 50) (:func:`search_budget`), in seconds of CPU
+of the planning process (``time.process_time``), so that the same budget buys the same
+search on an idle and on a loaded machine.
 """
 
 from __future__ import annotations
@@ -87,7 +89,7 @@ TOURING_SLACK = 1e-9
 
 @dataclass(frozen=True)
 class RefineParams(PlannerParams):
-    """``time_limit`` s of search (ignored when ``max_iterations`` is set, so that a run is
+    """``time_limit`` s of search, seconds of CPU (ignored when ``max_iterations`` is set, so that a run is
     reproducible whatever the machine); ``max_iterations`` move attempts; ``seed``."""
 
     time_limit: float = 1.0
@@ -722,9 +724,10 @@ def refine_route(
 ) -> tuple[list[Stop], dict[str, float]]:
     """Run the search from ``start``; returns the best stops found and search figures.
 
-    The time limit runs from ``started`` (a ``time.perf_counter()`` value; default now).
+    The time limit runs from ``started`` (a ``time.process_time()`` value: seconds of CPU of
+    this process, so that a loaded machine does not cut the search; default now).
     """
-    started = time.perf_counter() if started is None else started
+    started = time.process_time() if started is None else started
     rng = np.random.default_rng(params.seed)
     route = route_from_stops(scenario, start)
     if len(route.groups) <= WHOLE_ROUTE_STOPS:
@@ -744,7 +747,7 @@ def refine_route(
         if params.max_iterations is not None:
             if iterations >= params.max_iterations:
                 break
-        elif time.perf_counter() - started >= params.time_limit:
+        elif time.process_time() - started >= params.time_limit:
             break
         iterations += 1
         if scenario.task_count <= NEIGHBOURHOOD_TASKS and rng.random() < 0.5:
@@ -810,7 +813,7 @@ def touring_stops(scenario: Scenario, params: RefineParams, started: float) -> l
     radii = reach_radii(tasks[:, 2], range_, TOURING_SLACK, squared_range=range_**2)
     if np.any(radii <= 0.0):  # a task at the height of the range: only right below it
         return None
-    left = max(params.time_limit - (time.perf_counter() - started), 0.0)
+    left = max(params.time_limit - (time.process_time() - started), 0.0)
     tour = disc_tour(
         tasks[:, :2],
         radii,
@@ -844,7 +847,7 @@ class RefinePlanner:
             from planners.collect_search import plan_collect
 
             return plan_collect(scenario, params).stops()
-        started = time.perf_counter()
+        started = time.process_time()  # CPU seconds: the budget is work, not wall time
         budget = search_budget(params.time_limit, scenario.task_count)
         with single_threaded():
             _, start = best_baseline(scenario)

@@ -82,6 +82,12 @@ WARM_MU = 0.1
 WARM_PRECISION = 1e-7
 #: Newton steps at most per barrier weight.
 NEWTON_STEPS = 50
+#: Record-to-record acceptance: a kicked tour is kept when it is shorter than the current
+#: one, or within this fraction of the best tour, the band shrinking linearly to 0 over
+#: the budget (kicks or CPU seconds); the search walks back to the best tour after
+#: STALE_KICKS kicks without a new best.
+ACCEPT = 1e-3
+STALE_KICKS = 200
 #: A move must gain at least this (m) to count.
 EPS = 1e-10
 
@@ -791,10 +797,10 @@ def disc_tour(
     """A short tour from ``start`` entering every disc (centres (n, 2), radii (n,), m).
 
     ``closed``: back to the start. ``kicks`` ILS kicks (then deterministic), else as
-    many as ``time_limit`` s allow. ``initial``: an order of disc indices to start from
+    many as ``time_limit`` s of CPU (``time.process_time``) allow. ``initial``: an order of disc indices to start from
     (0-based; default: farthest insertion, :meth:`_Search.farthest_insertion`).
     """
-    started = time.perf_counter()
+    started = time.process_time()  # seconds of CPU, not wall time
     centres = np.asarray(centres, dtype=float).reshape(-1, 2)
     radii = np.asarray(radii, dtype=float)
     n = len(centres)
@@ -824,12 +830,12 @@ def disc_tour(
             best, best_length = search.state(), search.length()
     assert best is not None
     search.restore(best)
-    done = 0
+    done = stale = 0
     while n >= 4:
         if kicks is not None:
             if done >= kicks:
                 break
-        elif time.perf_counter() - started >= time_limit:
+        elif time.process_time() - started >= time_limit:
             break
         done += 1
         saved = search.state()
@@ -845,11 +851,23 @@ def disc_tour(
         if done % 50 == 0:
             search.optimise_points()
             value = search.length()
-        if value < current - 1e-12:
-            if value < best_length:
-                best, best_length = search.state(), value
+        if kicks is not None:
+            progress = done / max(kicks, 1)
+        else:
+            progress = (time.process_time() - started) / max(time_limit, 1e-9)
+        band = ACCEPT * max(1.0 - progress, 0.0) * best_length
+        if value < best_length - 1e-12:
+            best, best_length = search.state(), value
+            stale = 0
+        else:
+            stale += 1
+        if value < current - 1e-12 or (value != current and value < best_length + band):
+            pass  # accepted: the search walks on from here
         else:
             search.restore(saved)
+        if stale >= STALE_KICKS:  # back to the best tour after a long walk
+            search.restore(best)
+            stale = 0
     search.restore(best)
     search.optimise_points()
     final = search.length()
