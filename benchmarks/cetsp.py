@@ -21,6 +21,7 @@ import json
 import math
 import statistics
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -33,8 +34,9 @@ from planners import make_plan, registry
 SETS = ("cetsp_2d", "cetsp_rnd")
 BEST_KNOWN = INSTANCES / "cetsp_2d" / "best_known_2D10.txt"
 PLANS = ROOT / "docs" / "cetsp"
-#: Time cap of one planning (s); refine's own budget is at most 40 s at m = 1000.
-TIMEOUT = 120.0
+#: Wall-clock cap of one planning (s). refine's budget is at most 50 CPU s (m ≥ 600),
+#: which a loaded machine can stretch several times over in wall time.
+TIMEOUT = 900.0
 QUICK_TIMEOUT = 30.0
 #: ``--quick``: only instances up to this many targets.
 QUICK_TASKS = 40
@@ -104,7 +106,9 @@ def independent_length(plan_file: Path, instance_file: Path) -> tuple[float, flo
 
 def _plan(path: Path, planner: str) -> dict[str, Any]:
     scenario = cetsp_scenario(path)
+    cpu = time.process_time()
     result = make_plan(scenario, planner)
+    cpu = time.process_time() - cpu
     plan = result.plan
     check_plan(plan, scenario, str(path))
     bad = flights_out_of_range(plan, scenario)
@@ -112,6 +116,7 @@ def _plan(path: Path, planner: str) -> dict[str, Any]:
         "positions": [tuple(stop.position) for stop in plan.stops],
         "stops": len(plan.stops),
         "seconds": float(result.stats["planning_seconds"]),
+        "cpu": cpu,
         "out_of_range": len(bad),
         "makespan": float(result.prediction.makespan),
         "plan": result,
@@ -153,12 +158,12 @@ def run(config: Config) -> Section:
             length = closed_tour(scenario, value["positions"])
             gap = 100.0 * (length / known[name] - 1.0)
             gaps[planner].append(gap)
-            row += [gap, value["seconds"]]
+            row += [gap, value["cpu"]]
             if planner == "refine":
                 small, every = worst_time.get(planner, (0.0, 0.0))
                 worst_time[planner] = (
-                    max(small, value["seconds"]) if m <= 100 else small,
-                    max(every, value["seconds"]),
+                    max(small, value["cpu"]) if m <= 100 else small,
+                    max(every, value["cpu"]),
                 )
                 if length < known[name] - 1e-9 * known[name] and not config.quick:
                     PLANS.mkdir(parents=True, exist_ok=True)
@@ -179,7 +184,7 @@ def run(config: Config) -> Section:
         rows.append(row)
     headers = ["instance", "m", "best known (m)"]
     for planner in planners:
-        headers += [f"{planner} gap %", f"{planner} s"]
+        headers += [f"{planner} gap %", f"{planner} CPU s"]
     summary = [
         [
             planner,
@@ -193,7 +198,9 @@ def run(config: Config) -> Section:
         "Closed carrier tour of each planner's plan (recomputed from the stop positions) "
         "against the best known CETSP tour (BnB_CETSP Upper_Bounds/2D10: radius × 1.0, z "
         "dropped), on the instances imported with `--overlap 1 --flat --preset cetsp`. "
-        "Gap in %, planning time in s (the planner's `planning_seconds`; one core). "
+        "Gap in %, planning time in CPU seconds of the planning process (`time.process_time` "
+        "around `make_plan`: one core's work, whatever the machine's load; refine's budget "
+        "is counted in the same CPU seconds). "
         f"`exact` is skipped (it plans m ≤ {EXACT_TASKS} only).",
         "",
         table(headers, rows),
@@ -240,8 +247,8 @@ def run(config: Config) -> Section:
         goals.append(
             Goal(
                 "`refine` CETSP planning time",
-                "≤ 10 s up to 100 targets, ≤ 60 s each",
-                f"worst {fmt(small)} s (≤ 100 targets), {fmt(every)} s (all)",
+                "≤ 10 CPU s up to 100 targets, ≤ 60 CPU s each",
+                f"worst {fmt(small)} CPU s (≤ 100 targets), {fmt(every)} CPU s (all)",
                 small <= 10.0 and every <= 60.0,
             )
         )

@@ -83,10 +83,10 @@ WARM_PRECISION = 1e-7
 #: Newton steps at most per barrier weight.
 NEWTON_STEPS = 50
 #: Record-to-record acceptance: a kicked tour is kept when it is shorter than the current
-#: one, or within this fraction of the best tour, the band shrinking linearly to 0 over
-#: the budget (kicks or CPU seconds); the search walks back to the best tour after
-#: STALE_KICKS kicks without a new best.
-ACCEPT = 1e-3
+#: one, or longer than the best by less than this fraction of the best tour's mean edge
+#: (length / n), the band shrinking linearly to 0 over the budget (kicks or CPU seconds);
+#: the search walks back to the best tour after STALE_KICKS kicks without a new best.
+ACCEPT = 0.1
 STALE_KICKS = 200
 #: A move must gain at least this (m) to count.
 EPS = 1e-10
@@ -302,7 +302,12 @@ class _Search:
         near = ranked[:, :count] + 1
         self.neighbours: list[list[int]] = [[]] + [[int(v) for v in row] for row in near]
         wide = ranked[:, : min(RUIN, n - 1)] + 1
-        self.ruin_near: list[list[int]] = [[]] + [[int(v) for v in row] for row in wide]
+        # the start's own nearest discs: a ruin around it re-threads the tour through it
+        home = np.hypot(*(self.c[1:] - self.c[0]).T) - self.rad[1:]
+        first = np.argsort(home, kind="stable")[: min(RUIN, n)] + 1
+        self.ruin_near: list[list[int]] = [[int(v) for v in first]] + [
+            [int(v) for v in row] for row in wide
+        ]
         self.seq: list[int] = [0]
         self.pos: list[int] = [0] * (n + 1)
 
@@ -679,11 +684,15 @@ class _Search:
             gap = np.minimum(gap, np.hypot(*(self.c - here).T) - self.rad)
 
     def ruin(self) -> list[int]:
-        """Take out a disc and its nearest neighbours, put them back by cheapest insertion
-        (farthest from the tour first); returns the re-inserted nodes."""
-        seed = 1 + int(self.rng.integers(self.n))
+        """Take out a disc and its nearest neighbours (or, one time in n + 1, the discs
+        nearest the start), put them back by cheapest insertion in random order; returns
+        the re-inserted nodes."""
+        seed = int(self.rng.integers(self.n + 1))
         size = 1 + int(self.rng.integers(min(RUIN, len(self.ruin_near[seed]) + 1)))
-        nodes = [seed, *self.ruin_near[seed][: size - 1]]
+        if seed == 0:  # the start stays: its nearest discs go
+            nodes = self.ruin_near[0][:size]
+        else:
+            nodes = [seed, *self.ruin_near[seed][: size - 1]]
         self.remove(nodes)
         self.rng.shuffle(nodes)
         for node in nodes:
@@ -855,7 +864,7 @@ def disc_tour(
             progress = done / max(kicks, 1)
         else:
             progress = (time.process_time() - started) / max(time_limit, 1e-9)
-        band = ACCEPT * max(1.0 - progress, 0.0) * best_length
+        band = ACCEPT * max(1.0 - progress, 0.0) * best_length / n
         if value < best_length - 1e-12:
             best, best_length = search.state(), value
             stale = 0

@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from dessim.importers import import_scenario
 from dessim.plan import flights_out_of_range
 from planners import make_plan
+from planners import touring
 from planners.touring import disc_tour, touching_points
 
 
@@ -85,3 +86,21 @@ def test_refine_reaches_the_published_tour_of_a_small_cetsp_instance() -> None:
     assert result.prediction.makespan * scenario.carrier.max_speed == pytest.approx(
         length, abs=1e-4
     )
+
+
+@settings(max_examples=5, deadline=None)
+@given(seed=st.integers(0, 2**16), closed=st.booleans())
+def test_accepting_longer_tours_still_returns_the_best_one_seen(seed: int, closed: bool) -> None:
+    # a wide record-to-record band: the walk keeps many longer tours, the result must not
+    rng = np.random.default_rng(seed)
+    centres = rng.uniform(0.0, 60.0, (14, 2))
+    radii = rng.uniform(1.0, 5.0, 14)
+    start = np.array([30.0, 30.0])
+    base = disc_tour(centres, radii, start, closed, seed=2, kicks=0)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(touring, "ACCEPT", 0.2)
+        patch.setattr(touring, "STALE_KICKS", 7)
+        walked = disc_tour(centres, radii, start, closed, seed=2, kicks=40)
+    assert sorted(walked.order) == list(range(14))
+    assert walked.length <= base.length + 1e-9
+    assert walked.length == pytest.approx(_length(start, walked.points, closed), rel=1e-12)
