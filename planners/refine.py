@@ -89,8 +89,9 @@ TOURING_SLACK = 1e-9
 
 @dataclass(frozen=True)
 class RefineParams(PlannerParams):
-    """``time_limit`` s of search, seconds of CPU (ignored when ``max_iterations`` is set, so that a run is
-    reproducible whatever the machine); ``max_iterations`` move attempts; ``seed``."""
+    """``time_limit`` s of search, in seconds of CPU (ignored when ``max_iterations`` is
+    set, so that a run is reproducible whatever the machine); ``max_iterations`` move
+    attempts; ``seed``."""
 
     time_limit: float = 1.0
     max_iterations: int | None = None

@@ -23,12 +23,20 @@ the GTSP-free heuristics of Dong, Yuan et al.):
   (red-black), vectorised, until the length changes by less than 1e-12 relative;
 * Or-opt of a single disc re-chooses its point at the insertion place, so a disc
   that the tour already crosses moves there at no cost;
-* **iterated local search**: a random local double-bridge (three cuts within a
-  window of positions), the local search from the touched nodes, the touching
-  points re-optimised around them, kept when the tour is shorter.
+* **iterated local search**: a kick — ruin and recreate (a disc and up to 19 of its
+  nearest, or the discs nearest the start, taken out and put back by cheapest
+  insertion) or a random local double-bridge (three cuts within a window of
+  positions) —, the local search from the touched nodes, the touching points
+  re-optimised around them; the result is accepted by **record-to-record travel**:
+  when shorter than the current tour, or longer than the best tour by less than
+  :data:`ACCEPT` × its mean edge, a band that shrinks linearly to 0 over the budget;
+  after :data:`STALE_KICKS` kicks without a new best the walk goes back to the best.
 
 Everything is in metres. Deterministic for a given seed and number of kicks; a
-time limit only cuts the number of kicks.
+time limit, in seconds of CPU of this process (``time.process_time``, so that a loaded
+machine buys the same search, only later), only cuts the number of kicks (and the
+acceptance band's schedule follows the CPU seconds used). fast_tsp's own time limit for
+the two TSP constructions is wall-clock (its API).
 """
 
 from __future__ import annotations
@@ -689,10 +697,8 @@ class _Search:
         the re-inserted nodes."""
         seed = int(self.rng.integers(self.n + 1))
         size = 1 + int(self.rng.integers(min(RUIN, len(self.ruin_near[seed]) + 1)))
-        if seed == 0:  # the start stays: its nearest discs go
-            nodes = self.ruin_near[0][:size]
-        else:
-            nodes = [seed, *self.ruin_near[seed][: size - 1]]
+        # around the start (seed 0), the start stays and its nearest discs go
+        nodes = self.ruin_near[0][:size] if seed == 0 else [seed, *self.ruin_near[seed][: size - 1]]
         self.remove(nodes)
         self.rng.shuffle(nodes)
         for node in nodes:
@@ -806,8 +812,8 @@ def disc_tour(
     """A short tour from ``start`` entering every disc (centres (n, 2), radii (n,), m).
 
     ``closed``: back to the start. ``kicks`` ILS kicks (then deterministic), else as
-    many as ``time_limit`` s of CPU (``time.process_time``) allow. ``initial``: an order of disc indices to start from
-    (0-based; default: farthest insertion, :meth:`_Search.farthest_insertion`).
+    many as ``time_limit`` s of CPU (``time.process_time``) allow. ``initial``: an order
+    of disc indices to start from (0-based; default: the best of :data:`CONSTRUCTIONS`).
     """
     started = time.process_time()  # seconds of CPU, not wall time
     centres = np.asarray(centres, dtype=float).reshape(-1, 2)

@@ -13,8 +13,7 @@ from hypothesis import strategies as st
 
 from dessim.importers import import_scenario
 from dessim.plan import flights_out_of_range
-from planners import make_plan
-from planners import touring
+from planners import make_plan, touring
 from planners.touring import disc_tour, touching_points
 
 
