@@ -23,12 +23,20 @@ the GTSP-free heuristics of Dong, Yuan et al.):
   (red-black), vectorised, until the length changes by less than 1e-12 relative;
 * Or-opt of a single disc re-chooses its point at the insertion place, so a disc
   that the tour already crosses moves there at no cost;
-* **iterated local search**: a random local double-bridge (three cuts within a
-  window of positions), the local search from the touched nodes, the touching
-  points re-optimised around them, kept when the tour is shorter.
+* **iterated local search**: a kick — ruin and recreate (a disc and up to 19 of its
+  nearest, or the discs nearest the start, taken out and put back by cheapest
+  insertion) or a random local double-bridge (three cuts within a window of
+  positions) —, the local search from the touched nodes, the touching points
+  re-optimised around them; the result is accepted by **record-to-record travel**:
+  when shorter than the current tour, or longer than the best tour by less than
+  :data:`ACCEPT` × its mean edge, a band that shrinks linearly to 0 over the budget;
+  after :data:`STALE_KICKS` kicks without a new best the walk goes back to the best.
 
 Everything is in metres. Deterministic for a given seed and number of kicks; a
-time limit only cuts the number of kicks.
+time limit, in seconds of CPU of this process (``time.process_time``, so that a loaded
+machine buys the same search, only later), only cuts the number of kicks (and the
+acceptance band's schedule follows the CPU seconds used). fast_tsp's own time limit for
+the two TSP constructions is wall-clock (its API).
 """
 
 from __future__ import annotations
@@ -82,6 +90,12 @@ WARM_MU = 0.1
 WARM_PRECISION = 1e-7
 #: Newton steps at most per barrier weight.
 NEWTON_STEPS = 50
+#: Record-to-record acceptance: a kicked tour is kept when it is shorter than the current
+#: one, or longer than the best by less than this fraction of the best tour's mean edge
+#: (length / n), the band shrinking linearly to 0 over the budget (kicks or CPU seconds);
+#: the search walks back to the best tour after STALE_KICKS kicks without a new best.
+ACCEPT = 0.1
+STALE_KICKS = 200
 #: A move must gain at least this (m) to count.
 EPS = 1e-10
 
@@ -296,7 +310,12 @@ class _Search:
         near = ranked[:, :count] + 1
         self.neighbours: list[list[int]] = [[]] + [[int(v) for v in row] for row in near]
         wide = ranked[:, : min(RUIN, n - 1)] + 1
-        self.ruin_near: list[list[int]] = [[]] + [[int(v) for v in row] for row in wide]
+        # the start's own nearest discs: a ruin around it re-threads the tour through it
+        home = np.hypot(*(self.c[1:] - self.c[0]).T) - self.rad[1:]
+        first = np.argsort(home, kind="stable")[: min(RUIN, n)] + 1
+        self.ruin_near: list[list[int]] = [[int(v) for v in first]] + [
+            [int(v) for v in row] for row in wide
+        ]
         self.seq: list[int] = [0]
         self.pos: list[int] = [0] * (n + 1)
 
@@ -673,11 +692,13 @@ class _Search:
             gap = np.minimum(gap, np.hypot(*(self.c - here).T) - self.rad)
 
     def ruin(self) -> list[int]:
-        """Take out a disc and its nearest neighbours, put them back by cheapest insertion
-        (farthest from the tour first); returns the re-inserted nodes."""
-        seed = 1 + int(self.rng.integers(self.n))
+        """Take out a disc and its nearest neighbours (or, one time in n + 1, the discs
+        nearest the start), put them back by cheapest insertion in random order; returns
+        the re-inserted nodes."""
+        seed = int(self.rng.integers(self.n + 1))
         size = 1 + int(self.rng.integers(min(RUIN, len(self.ruin_near[seed]) + 1)))
-        nodes = [seed, *self.ruin_near[seed][: size - 1]]
+        # around the start (seed 0), the start stays and its nearest discs go
+        nodes = self.ruin_near[0][:size] if seed == 0 else [seed, *self.ruin_near[seed][: size - 1]]
         self.remove(nodes)
         self.rng.shuffle(nodes)
         for node in nodes:
@@ -791,10 +812,10 @@ def disc_tour(
     """A short tour from ``start`` entering every disc (centres (n, 2), radii (n,), m).
 
     ``closed``: back to the start. ``kicks`` ILS kicks (then deterministic), else as
-    many as ``time_limit`` s allow. ``initial``: an order of disc indices to start from
-    (0-based; default: farthest insertion, :meth:`_Search.farthest_insertion`).
+    many as ``time_limit`` s of CPU (``time.process_time``) allow. ``initial``: an order
+    of disc indices to start from (0-based; default: the best of :data:`CONSTRUCTIONS`).
     """
-    started = time.perf_counter()
+    started = time.process_time()  # seconds of CPU, not wall time
     centres = np.asarray(centres, dtype=float).reshape(-1, 2)
     radii = np.asarray(radii, dtype=float)
     n = len(centres)
@@ -824,12 +845,12 @@ def disc_tour(
             best, best_length = search.state(), search.length()
     assert best is not None
     search.restore(best)
-    done = 0
+    done = stale = 0
     while n >= 4:
         if kicks is not None:
             if done >= kicks:
                 break
-        elif time.perf_counter() - started >= time_limit:
+        elif time.process_time() - started >= time_limit:
             break
         done += 1
         saved = search.state()
@@ -845,11 +866,23 @@ def disc_tour(
         if done % 50 == 0:
             search.optimise_points()
             value = search.length()
-        if value < current - 1e-12:
-            if value < best_length:
-                best, best_length = search.state(), value
+        if kicks is not None:
+            progress = done / max(kicks, 1)
+        else:
+            progress = (time.process_time() - started) / max(time_limit, 1e-9)
+        band = ACCEPT * max(1.0 - progress, 0.0) * best_length / n
+        if value < best_length - 1e-12:
+            best, best_length = search.state(), value
+            stale = 0
+        else:
+            stale += 1
+        if value < current - 1e-12 or (value != current and value < best_length + band):
+            pass  # accepted: the search walks on from here
         else:
             search.restore(saved)
+        if stale >= STALE_KICKS:  # back to the best tour after a long walk
+            search.restore(best)
+            stale = 0
     search.restore(best)
     search.optimise_points()
     final = search.length()
