@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
+import numpy.typing as npt
 
 from dessim.kinematics import PLAN_SLACK, REACH_INSET, reach_radii
 from dessim.plan import Stop
@@ -46,7 +47,9 @@ from planners.stop_positions import (
     optimise_chain,
     optimise_route,
     retreat,
+    RouteTimes,
     route_times,
+    run_times,
     single_threaded,
     stop_lateness,
     unloading_order,
@@ -76,6 +79,10 @@ FRESH_TASKS = 30
 RUIN_TASKS = 3
 #: How many nearby stops a move considers as partners.
 NEIGHBOURS = 5
+#: Routes longer than this many stops: greedy insertion (:meth:`RouteSearch.insert_task`)
+#: tries only the INSERT_NEAR stops nearest the task and re-times only what it changes.
+INSERT_ALL_STOPS = 100
+INSERT_NEAR = 8
 #: The search budget is ``time_limit`` up to this many tasks, then grows with m.
 BUDGET_TASKS = 12
 BUDGET_CAP = 50.0
@@ -128,6 +135,83 @@ def route_to_stops(route: Route) -> list[Stop]:
         Stop((float(p[0]), float(p[1])), tuple(g))
         for g, p in zip(route.groups, route.positions, strict=True)
     ]
+
+
+@dataclass(frozen=True)
+class Splice:
+    """A route's exact times and running extremes, to score a local edit of it in O(1)
+    stops: replacing stops ``first:end`` by one stop changes the legs into that stop and
+    the next, the turns up to the first unchanged moving leg after it, and shifts every
+    later stop by one constant (its finishing times all move by the same Δ)."""
+
+    times: RouteTimes
+    finish: FloatArray
+    prefix_max: FloatArray
+    prefix_sum: FloatArray
+    suffix_max: FloatArray
+    suffix_sum: FloatArray
+    moving: npt.NDArray[np.bool_]
+
+    @staticmethod
+    def of(scenario: Scenario, route: Route) -> Splice:
+        times = route_times(scenario, route.groups, route.positions, route.lateness)
+        finish = times.finish
+        start = np.asarray(scenario.carrier.start, dtype=float)
+        previous = np.vstack([start, route.positions[:-1]])
+        moving = np.hypot(*(route.positions - previous).T) > 0.0
+        return Splice(
+            times,
+            finish,
+            np.maximum.accumulate(finish),
+            np.cumsum(finish),
+            np.maximum.accumulate(finish[::-1])[::-1],
+            np.cumsum(finish[::-1])[::-1],
+            moving,
+        )
+
+    def score(
+        self,
+        scenario: Scenario,
+        route: Route,
+        first: int,
+        end: int,
+        group: Group,
+        position: FloatArray,
+        lateness: float,
+    ) -> tuple[float, float]:
+        """(makespan, sum of finishing times) of ``route`` with stops ``first:end`` replaced
+        by one stop (``end == first``: a stop inserted there), as :meth:`RouteSearch.measure`
+        up to rounding."""
+        count = len(route.groups)
+        last = end  # the old stops end..last are re-timed too
+        while last + 1 < count and not (last >= end + 1 and self.moving[last]):
+            last += 1
+        if last >= count:
+            last = count - 1
+        if first > 0:
+            origin = route.positions[first - 1]
+            heading = float(self.times.heading[first - 1])
+            clock = float(self.times.depart[first - 1])
+        else:
+            carrier = scenario.carrier
+            origin = np.asarray(carrier.start, dtype=float)
+            heading, clock = carrier.heading, 0.0
+        groups = [group, *route.groups[end : last + 1]]
+        positions = np.vstack([position[None, :], route.positions[end : last + 1]])
+        late = np.concatenate([[lateness], route.lateness[end : last + 1]])
+        window = run_times(scenario, origin, heading, clock, groups, positions, late)
+        finish = window.finish
+        makespan = float(np.max(finish))
+        total = float(np.sum(finish))
+        if first > 0:
+            makespan = max(makespan, float(self.prefix_max[first - 1]))
+            total += float(self.prefix_sum[first - 1])
+        after = last + 1 if end <= last else end
+        if after < count:
+            shift = float(window.depart[-1] - self.times.depart[after - 1])
+            makespan = max(makespan, float(self.suffix_max[after]) + shift)
+            total += float(self.suffix_sum[after]) + shift * (count - after)
+        return makespan, total
 
 
 class RouteSearch:
@@ -565,7 +649,11 @@ class RouteSearch:
         return False
 
     def insert_task(self, route: Route, task: int) -> Route:
-        """Greedy insertion: the best (quick score) of joining each stop or a new stop anywhere."""
+        """Greedy insertion: the best (quick score) of joining each stop or a new stop anywhere
+        (routes of more than :data:`INSERT_ALL_STOPS` stops: near the task only,
+        :meth:`insert_task_near`)."""
+        if len(route.groups) > INSERT_ALL_STOPS:
+            return self.insert_task_near(route, task)
         best: tuple[tuple[float, float], Route] | None = None
         start = np.asarray(self.scenario.carrier.start, dtype=float)
         count = len(route.groups)
@@ -601,6 +689,50 @@ class RouteSearch:
         assert best is not None
         return best[1]
 
+    def insert_task_near(self, route: Route, task: int) -> Route:
+        """:meth:`insert_task` for a long route: joining one of the :data:`INSERT_NEAR` stops
+        nearest the task, or a new stop just before or after one of them, each scored by
+        re-timing only the stops the insertion changes (:meth:`spliced_score`)."""
+        start = np.asarray(self.scenario.carrier.start, dtype=float)
+        count = len(route.groups)
+        base = Splice.of(self.scenario, route)
+        gaps = np.hypot(*(route.positions - self.xy[task]).T)
+        near = sorted(int(k) for k in np.argsort(gaps, kind="stable")[:INSERT_NEAR])
+        best: tuple[tuple[float, float], int, int, Group, FloatArray, float] | None = None
+        options: list[tuple[int, int, Group, FloatArray]] = []
+        for target in near:
+            position = self.joined_position(route.groups[target], route.positions[target], task)
+            if position is not None:
+                options.append((target, target + 1, (*route.groups[target], task), position))
+        for slot in sorted({k + d for k in near for d in (0, 1)}):
+            before = route.positions[slot - 1] if slot > 0 else start
+            point = np.array(
+                nearest_reachable_point(
+                    (float(before[0]), float(before[1])),
+                    self.scenario.tasks[task],
+                    self.scenario.uav.range * (1.0 - PLAN_SLACK),
+                )
+            )
+            options.append((slot, slot, (task,), point))
+        for first, end, group, position in options:
+            group = unloading_order(self.scenario, group, position)
+            lateness = stop_lateness(self.scenario, group, position)
+            score = base.score(self.scenario, route, first, end, group, position, lateness)
+            if best is None or score < best[0]:
+                best = (score, first, end, group, position, lateness)
+        assert best is not None
+        _, first, end, group, position, lateness = best
+        result = route.copy()
+        result.groups[first:end] = [group]
+        if end == first:
+            result.positions = np.insert(result.positions, first, position, axis=0)
+            result.lateness = np.insert(result.lateness, first, lateness)
+        else:
+            result.positions[first] = position
+            result.lateness[first] = lateness
+        assert len(result.groups) == count + (end == first)
+        return result
+
     def ruin_recreate(self) -> bool:
         """Take out a task and its nearest neighbours, then reinsert them greedily."""
         route = self.current
@@ -609,23 +741,28 @@ class RouteSearch:
         size = min(m, 1 + int(self.rng.integers(RUIN_TASKS)))
         gaps = np.hypot(*(self.xy - self.xy[seed]).T)
         removed = [int(q) for q in np.argsort(gaps, kind="stable")[:size]]
+        taken = set(removed)
         kept = [
-            (tuple(q for q in g if q not in removed), p)
-            for g, p in zip(route.groups, route.positions, strict=True)
+            (tuple(q for q in g if q not in taken), p, late, len(g))
+            for g, p, late in zip(route.groups, route.positions, route.lateness, strict=True)
         ]
-        kept = [(g, p) for g, p in kept if g]
+        kept = [item for item in kept if item[0]]
         if not kept:
             return False
         partial = Route(
-            [g for g, _ in kept],
-            np.array([p for _, p in kept], dtype=float),
+            [g for g, _, _, _ in kept],
+            np.array([p for _, p, _, _ in kept], dtype=float),
             np.zeros(len(kept)),
         )
-        self.settle(partial, list(range(len(kept))))
+        if len(kept) > INSERT_ALL_STOPS:  # long route: re-settle only the stops that lost tasks
+            partial.lateness = np.array([late for _, _, late, _ in kept], dtype=float)
+            self.settle(partial, [k for k, item in enumerate(kept) if len(item[0]) < item[3]])
+        else:
+            self.settle(partial, list(range(len(kept))))
         self.rng.shuffle(removed)
         for task in removed:
             partial = self.insert_task(partial, task)
-        touched = [k for k, g in enumerate(partial.groups) if set(g) & set(removed)]
+        touched = [k for k, g in enumerate(partial.groups) if taken.intersection(g)]
         return self.consider(partial, touched)
 
     def construct(self) -> Route:

@@ -122,6 +122,15 @@ def unloading_order(
     return tuple(longest_flight_first(group, flights(scenario, group, position)))
 
 
+def unload_durations(scenario: Scenario, groups: Sequence[Group]) -> FloatArray:
+    """How long the carrier stays at each stop (s), vectorised :func:`unload_duration`."""
+    carrier = scenario.carrier
+    if carrier.unload == "per_stop":
+        return np.full(len(groups), carrier.unload_time)
+    sizes = np.fromiter(map(len, groups), dtype=float, count=len(groups))
+    return np.asarray(carrier.unload_time * sizes)
+
+
 def route_times(
     scenario: Scenario,
     groups: Sequence[Group],
@@ -133,29 +142,46 @@ def route_times(
     ``lateness`` (per stop) may be passed when the caller already knows it.
     """
     carrier = scenario.carrier
+    origin = np.asarray(carrier.start, dtype=float)
+    return run_times(scenario, origin, carrier.heading, 0.0, groups, positions, lateness)
+
+
+def run_times(
+    scenario: Scenario,
+    origin: FloatArray,
+    heading: float,
+    clock: float,
+    groups: Sequence[Group],
+    positions: FloatArray,
+    lateness: FloatArray | None = None,
+) -> RouteTimes:
+    """:func:`route_times` of a run of stops that the carrier starts from ``origin``
+    (heading ``heading``, radians) at ``clock`` seconds: the times of a window of a route
+    given the state the stops before it leave."""
+    carrier = scenario.carrier
     count = len(groups)
     points = np.asarray(positions, dtype=float).reshape(count, 2)
-    previous = np.vstack([np.asarray(carrier.start, dtype=float), points[:-1]])
+    previous = np.vstack([origin, points[:-1]])
     delta = points - previous
     distance = np.hypot(delta[:, 0], delta[:, 1])
     bearing = np.arctan2(delta[:, 1], delta[:, 0])
     moving = distance > 0.0
     # A zero-length leg keeps the heading: forward-fill the bearing of the last real leg.
     last_real = np.maximum.accumulate(np.where(moving, np.arange(count), -1))
-    heading = np.where(last_real >= 0, bearing[np.maximum(last_real, 0)], carrier.heading)
-    before = np.concatenate([[carrier.heading], heading[:-1]])
+    heading_at = np.where(last_real >= 0, bearing[np.maximum(last_real, 0)], heading)
+    before = np.concatenate([[heading], heading_at[:-1]])
     turn = np.where(moving, np.abs(turn_angles(before, bearing)) / carrier.turn_rate, 0.0)
     drive = drive_times(distance, carrier.max_speed, carrier.acceleration)
-    unload = np.array(
-        [unload_duration(carrier.unload, carrier.unload_time, len(g)) for g in groups]
-    )
+    unload = unload_durations(scenario, groups)
     legs = turn + drive
     arrive = np.cumsum(legs) + np.concatenate([[0.0], np.cumsum(unload)[:-1]])
+    if clock != 0.0:
+        arrive = arrive + clock
     if lateness is None:
         lateness = np.array(
             [stop_lateness(scenario, g, p) for g, p in zip(groups, points, strict=True)]
         )
-    return RouteTimes(arrive, arrive + unload, np.asarray(lateness, dtype=float), heading)
+    return RouteTimes(arrive, arrive + unload, np.asarray(lateness, dtype=float), heading_at)
 
 
 def retreat(
