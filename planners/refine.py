@@ -43,11 +43,11 @@ from planners.stop_positions import (
     Chain,
     FloatArray,
     Group,
+    RouteTimes,
     minimax_point,
     optimise_chain,
     optimise_route,
     retreat,
-    RouteTimes,
     route_times,
     run_times,
     single_threaded,
@@ -83,6 +83,8 @@ NEIGHBOURS = 5
 #: tries only the INSERT_NEAR stops nearest the task and re-times only what it changes.
 INSERT_ALL_STOPS = 100
 INSERT_NEAR = 8
+#: Spliced scores this close (s) to the best are compared again on the whole route.
+SPLICE_TIE = 1e-6
 #: The search budget is ``time_limit`` up to this many tasks, then grows with m.
 BUDGET_TASKS = 12
 BUDGET_CAP = 50.0
@@ -692,13 +694,11 @@ class RouteSearch:
     def insert_task_near(self, route: Route, task: int) -> Route:
         """:meth:`insert_task` for a long route: joining one of the :data:`INSERT_NEAR` stops
         nearest the task, or a new stop just before or after one of them, each scored by
-        re-timing only the stops the insertion changes (:meth:`spliced_score`)."""
+        re-timing only the stops the insertion changes (:meth:`Splice.score`)."""
         start = np.asarray(self.scenario.carrier.start, dtype=float)
-        count = len(route.groups)
         base = Splice.of(self.scenario, route)
         gaps = np.hypot(*(route.positions - self.xy[task]).T)
         near = sorted(int(k) for k in np.argsort(gaps, kind="stable")[:INSERT_NEAR])
-        best: tuple[tuple[float, float], int, int, Group, FloatArray, float] | None = None
         options: list[tuple[int, int, Group, FloatArray]] = []
         for target in near:
             position = self.joined_position(route.groups[target], route.positions[target], task)
@@ -714,24 +714,38 @@ class RouteSearch:
                 )
             )
             options.append((slot, slot, (task,), point))
+        scored: list[tuple[tuple[float, float], int, int, Group, FloatArray, float]] = []
         for first, end, group, position in options:
             group = unloading_order(self.scenario, group, position)
             lateness = stop_lateness(self.scenario, group, position)
             score = base.score(self.scenario, route, first, end, group, position, lateness)
+            scored.append((score, first, end, group, position, lateness))
+        assert scored
+        lowest = min(item[0] for item in scored)
+        # Options that tie up to rounding are told apart by their whole-route score, as
+        # the exhaustive insertion does (the first of equals wins).
+        close = [
+            item
+            for item in scored
+            if item[0][0] <= lowest[0] + SPLICE_TIE and item[0][1] <= lowest[1] + SPLICE_TIE
+        ]
+        best: tuple[tuple[float, float], Route] | None = None
+        for _, first, end, group, position, lateness in close:
+            result = route.copy()
+            result.groups[first:end] = [group]
+            if end == first:
+                result.positions = np.insert(result.positions, first, position, axis=0)
+                result.lateness = np.insert(result.lateness, first, lateness)
+            else:
+                result.positions[first] = position
+                result.lateness[first] = lateness
+            if len(close) == 1:
+                return result
+            score = self.measure(result)
             if best is None or score < best[0]:
-                best = (score, first, end, group, position, lateness)
+                best = (score, result)
         assert best is not None
-        _, first, end, group, position, lateness = best
-        result = route.copy()
-        result.groups[first:end] = [group]
-        if end == first:
-            result.positions = np.insert(result.positions, first, position, axis=0)
-            result.lateness = np.insert(result.lateness, first, lateness)
-        else:
-            result.positions[first] = position
-            result.lateness[first] = lateness
-        assert len(result.groups) == count + (end == first)
-        return result
+        return best[1]
 
     def ruin_recreate(self) -> bool:
         """Take out a task and its nearest neighbours, then reinsert them greedily."""
