@@ -15,6 +15,9 @@ where one early, long flight sets the makespan). After a run of failed moves the
 search restarts from a fresh greedy construction, the best route reversed, or
 a random kick of the best route (iterated local search). All random choices come from one
 ``numpy`` generator seeded with ``seed``. Times in seconds, positions in metres.
+On long routes a greedy reinsertion is local (:class:`Splice`): only the stops near
+the task are tried, each scored by re-timing only the stops it changes, so one move
+costs O(stops) work, not O(stops²).
 
 When stops are free (τ = 0) the search starts instead, if it is better, from the shortest
 tour through every task's reach disc (:mod:`planners.touring`, the Close-Enough TSP;
