@@ -77,7 +77,8 @@ CHOICES = """\
   The compared number is the closed tour through the plan's stop positions, recomputed in
   the benchmark with `math.fsum`, not the planner's or the model's figure; the published
   values are BnB_CETSP's `Upper_Bounds/2D10.txt`. Each planning runs in a forked child
-  capped at 120 s. A tour shorter than the published one is saved under `docs/cetsp/`.
+  capped at 900 s of wall time (the goal is judged in CPU s). A tour shorter than the
+  published one is saved under `docs/cetsp/`.
 - **Load-robust measures.** The planning goal is judged on the smaller of the planner's
   wall time and the CPU time of `make_plan`; the profile uses a CPU-time clock with the
   garbage collector paused (GC is measured apart), so a descheduled process does not charge
