@@ -311,6 +311,19 @@ class CollectRoute:
                 where[q] = i
         return where
 
+    def reordered(self, order: Sequence[int], m: int) -> CollectRoute:
+        """The stops visited in ``order`` (old indices); a recovery that would now come
+        before its UAV's launch moves to the launch stop."""
+        new_index = {old: new for new, old in enumerate(order)}
+        route = CollectRoute(
+            [self.positions[k] for k in order],
+            [self.launches[k] for k in order],
+            [new_index[k] for k in self.recover_at],
+        )
+        where = route.launch_stop(m)
+        route.recover_at = [max(k, where[q]) for q, k in enumerate(route.recover_at)]
+        return route
+
     def ordered(self, model: CollectModel) -> CollectRoute:
         """The route with every stop's UAVs in :meth:`CollectModel.launch_order`."""
         launches = [

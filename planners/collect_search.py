@@ -440,7 +440,6 @@ class CollectSearch:
         if n < 2:
             return False
         a, b = sorted(int(x) for x in self.rng.choice(n, size=2, replace=False))
-        where = route.launch_stop(self.m)
         back_a = {route.recover_at[q] for q in route.launches[a]}
         back_b = {route.recover_at[q] for q in route.launches[b]}
         order = list(range(n))
@@ -449,14 +448,7 @@ class CollectSearch:
             c, d = back_a.pop(), back_b.pop()
             if {c, d}.isdisjoint({a, b}):
                 order[c], order[d] = d, c
-        new_index = {old: new for new, old in enumerate(order)}
-        candidate = CollectRoute(
-            [route.positions[k] for k in order],
-            [route.launches[k] for k in order],
-            [new_index[k] for k in route.recover_at],
-        )
-        where = candidate.launch_stop(self.m)
-        candidate.recover_at = [max(k, where[q]) for q, k in enumerate(candidate.recover_at)]
+        candidate = route.reordered(order, self.m)
         return self.consider(candidate)
 
     def reverse_run(self) -> bool:
@@ -467,14 +459,7 @@ class CollectSearch:
             return False
         i, j = sorted(int(x) for x in self.rng.choice(n, size=2, replace=False))
         order = [*range(i), *range(j, i - 1, -1), *range(j + 1, n)]
-        new_index = {old: new for new, old in enumerate(order)}
-        candidate = CollectRoute(
-            [route.positions[k] for k in order],
-            [route.launches[k] for k in order],
-            [new_index[k] for k in route.recover_at],
-        )
-        where = candidate.launch_stop(self.m)
-        candidate.recover_at = [max(k, where[q]) for q, k in enumerate(candidate.recover_at)]
+        candidate = route.reordered(order, self.m)
         return self.consider(candidate)
 
     def relocate_stop(self) -> bool:
@@ -486,14 +471,7 @@ class CollectSearch:
         i, j = (int(x) for x in self.rng.choice(n, size=2, replace=False))
         order = [k for k in range(n) if k != i]
         order.insert(j, i)
-        new_index = {old: new for new, old in enumerate(order)}
-        candidate = CollectRoute(
-            [route.positions[k] for k in order],
-            [route.launches[k] for k in order],
-            [new_index[k] for k in route.recover_at],
-        )
-        where = candidate.launch_stop(self.m)
-        candidate.recover_at = [max(k, where[q]) for q, k in enumerate(candidate.recover_at)]
+        candidate = route.reordered(order, self.m)
         return self.consider(candidate)
 
     def isolate(self) -> bool:
