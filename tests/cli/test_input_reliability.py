@@ -348,6 +348,7 @@ def test_importers_take_plain_numbers_only(
 # --- case 17: size ----------------------------------------------------------------------------
 
 
+@pytest.mark.slow  # PyYAML builds the 1,000,001 tasks before the count is checked: ~30 s
 def test_too_many_tasks(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from dessim.scenario_file import MAX_TASKS
 
