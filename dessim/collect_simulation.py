@@ -353,14 +353,7 @@ def simulate_collect(
     :func:`dessim.simulation.simulate` for ``mission: collect``."""
     mission = _Collect(scenario, plan, factors, observers)
     env = mission.env
-    mission.emit(
-        "start",
-        MISSION,
-        scenario=scenario.name,
-        planner=plan.planner,
-        stops=len(plan.stops),
-        uavs=scenario.task_count,
-    )
+    mission.emit_start()
     where = recovery_stops(plan)
     uavs: list[list[CollectUAVProcess]] = []
     count = 0

@@ -126,6 +126,17 @@ class _Mission:
             for observer in self.observers:
                 observer(event)
 
+    def emit_start(self) -> None:
+        """The mission's first event: what is run (the same for both missions)."""
+        self.emit(
+            "start",
+            MISSION,
+            scenario=self.scenario.name,
+            planner=self.plan.planner,
+            stops=len(self.plan.stops),
+            uavs=self.scenario.task_count,
+        )
+
 
 #: A leg's timed phases, in order.
 PHASES = ("turn", "accelerate", "cruise", "decelerate")
@@ -340,14 +351,7 @@ class _Deployment(_Mission):
         #: Each release so far: its UAVs and when they took off (s).
         self.released: list[tuple[range, float]] = []
         if self.recording:
-            self.emit(
-                "start",
-                MISSION,
-                scenario=scenario.name,
-                planner=plan.planner,
-                stops=len(plan.stops),
-                uavs=scenario.task_count,
-            )
+            self.emit_start()
         self.env.process(self.carrier())
 
     def carrier(self) -> Generator[simpy.Event, Any, None]:

@@ -49,7 +49,12 @@ def make_scenario(
 
 def fig7_with(**changes: object) -> dict[str, Any]:
     """The Fig. 7 scenario as a mapping with changes at ``a__b`` paths (None deletes)."""
-    data: dict[str, Any] = json.loads(json.dumps(yaml.safe_load(FIG7.read_text())))
+    return scenario_with(FIG7, **changes)
+
+
+def scenario_with(path: Path, **changes: object) -> dict[str, Any]:
+    """A scenario file as a mapping with changes at ``a__b`` paths (None deletes)."""
+    data: dict[str, Any] = json.loads(json.dumps(yaml.safe_load(path.read_text())))
     for dotted, value in changes.items():
         *parents, last = dotted.split("__")
         node = data

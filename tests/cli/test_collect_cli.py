@@ -12,7 +12,7 @@ import yaml
 
 from dessim.cli import main
 from tests.cli.test_cli_errors import assert_refused, run
-from tests.helpers import FIG7, ROOT, SCENARIOS
+from tests.helpers import FIG7, ROOT, SCENARIOS, scenario_with
 
 COLLECT = SCENARIOS / "paper_fig7_collect.yaml"
 PLAN = ROOT / "tests" / "data" / "paper_fig7_collect_plan.json"
@@ -20,17 +20,7 @@ PLAN = ROOT / "tests" / "data" / "paper_fig7_collect_plan.json"
 
 def collect_with(**changes: Any) -> dict[str, Any]:
     """The collect scenario as a mapping with changes at ``a__b`` paths (None deletes)."""
-    data: dict[str, Any] = yaml.safe_load(COLLECT.read_text())
-    for dotted, value in changes.items():
-        *parents, last = dotted.split("__")
-        node = data
-        for part in parents:
-            node = node[part]
-        if value is None:
-            del node[last]
-        else:
-            node[last] = value
-    return data
+    return scenario_with(COLLECT, **changes)
 
 
 def plan_with(stops: list[dict[str, Any]]) -> dict[str, Any]:
