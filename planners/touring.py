@@ -14,13 +14,12 @@ the GTSP-free heuristics of Dong, Yuan et al.):
   discs, both orientations) restricted to neighbour lists of the discs' centres,
   with don't-look bits (a queue of nodes whose edges changed);
 * for a fixed order, the **touching points**: minimise Σ‖p_k − p_{k+1}‖ with p_k in
-  disc k, a convex problem. We solve it by exact block coordinate descent: the best
-  point of one disc between two fixed neighbours a, b is on the segment ab when the
-  segment crosses the disc (it then costs nothing: the disc is visited "for free"),
-  else the point of the circle where the reflection law holds (the outward normal
-  bisects the angle a-x-b), found by a damped fixed-point iteration and kept only
-  when it shortens the tour (monotone). Sweeps alternate odd and even positions
-  (red-black), vectorised, until the length changes by less than 1e-12 relative;
+  disc k, a convex problem, solved by a primal barrier method with banded Newton steps
+  (:func:`touching_points`), over the whole tour or over windows of it. Between kicks,
+  a cheap screen moves one point at a time to its exact best place between its two
+  neighbours (:func:`best_point`: on the segment ab when it crosses the disc — the
+  disc is then visited "for free" — else the reflection point of the circle); it can
+  stall where points coincide, so it only decides which kicks are solved exactly;
 * Or-opt of a single disc re-chooses its point at the insertion place, so a disc
   that the tour already crosses moves there at no cost;
 * **iterated local search**: a kick — ruin and recreate (a disc and up to 19 of its
@@ -30,7 +29,11 @@ the GTSP-free heuristics of Dong, Yuan et al.):
   re-optimised around them; the result is accepted by **record-to-record travel**:
   when shorter than the current tour, or longer than the best tour by less than
   :data:`ACCEPT` × its mean edge, a band that shrinks linearly to 0 over the budget;
-  after :data:`STALE_KICKS` kicks without a new best the walk goes back to the best.
+  after :data:`STALE_KICKS` kicks without a new best the walk goes back to the best;
+* **one search per starting tour**: each of the three starting tours
+  (:data:`CONSTRUCTIONS`) gets its own search for an equal part of :data:`EXPLORE` of
+  the budget, and the best result goes on with the rest: single runs from one start
+  end in different basins, 2 % apart on concentricCircles4 and team4_400.
 
 Everything is in metres. Deterministic for a given seed and number of kicks; a
 time limit, in seconds of CPU of this process (``time.process_time``, so that a loaded
@@ -53,6 +56,8 @@ from scipy.linalg.lapack import dgbsv
 from scipy.spatial.distance import cdist
 
 FloatArray = npt.NDArray[np.float64]
+#: A tour as the search keeps it: the order (node 0 the start) and every node's point.
+TourState = tuple[list[int], list[float], list[float]]
 
 #: Neighbour-list length of the order search (nearest discs by centre gap).
 NEIGHBOURS = 10
@@ -76,11 +81,15 @@ TSP_SHARE = 0.05
 TSP_SECONDS = 2.0
 #: Integer scale of fast_tsp's distance matrix.
 TSP_SCALE = 65_000
-#: A kick whose screened length (:meth:`_Search.relax_local`) is above the current one by
-#: more than this fraction is dropped without solving its touching points exactly.
-SCREEN = 2e-3
+#: A kick whose screened length (:meth:`_Search.relax_local`, an upper bound of its exact
+#: one) is above what acceptance allows by more than this many mean edges (length / n) is
+#: dropped without solving its touching points exactly.
+SCREEN = 0.05
 #: Share of ruin-and-recreate kicks (the others: local double bridges).
-RUIN_SHARE = 0.7
+RUIN_SHARE = 0.8
+#: Share of the budget spent on a search from each starting tour (split evenly among
+#: them); the best of those searches goes on with the rest.
+EXPLORE = 0.5
 #: A warm start (a window of a nearly optimal tour): points moved this far into their
 #: discs, and the first barrier weight (× chain length / m).
 WARM_INSET = 0.9
@@ -91,10 +100,12 @@ WARM_PRECISION = 1e-7
 #: Newton steps at most per barrier weight.
 NEWTON_STEPS = 50
 #: Record-to-record acceptance: a kicked tour is kept when it is shorter than the current
-#: one, or longer than the best by less than this fraction of the best tour's mean edge
-#: (length / n), the band shrinking linearly to 0 over the budget (kicks or CPU seconds);
-#: the search walks back to the best tour after STALE_KICKS kicks without a new best.
-ACCEPT = 0.1
+#: one, or longer than the best by less than this many of the best tour's mean edges
+#: (length / n), the band shrinking linearly to 0 over each search's budget (kicks or CPU
+#: seconds); the search walks back to the best tour after STALE_KICKS kicks without a new
+#: best. (0.1 left concentricCircles4 at 0.8–2.5 % and team4_400 at up to 2.8 % over
+#: seeds; 1.0 with the per-start searches: ≤ 0.8 % and ≤ 1.4 %, docs/planners.md.)
+ACCEPT = 1.0
 STALE_KICKS = 200
 #: A move must gain at least this (m) to count.
 EPS = 1e-10
@@ -730,10 +741,10 @@ class _Search:
         ends = {p1 - 1, p1, p1 + len(b) - 1, p1 + len(b), p3, p3 + 1}
         return [seq[k] for k in ends if 0 < k < size]
 
-    def state(self) -> tuple[list[int], list[float], list[float]]:
+    def state(self) -> TourState:
         return list(self.seq), list(self.px), list(self.py)
 
-    def restore(self, saved: tuple[list[int], list[float], list[float]]) -> None:
+    def restore(self, saved: TourState) -> None:
         self.seq, self.px, self.py = list(saved[0]), list(saved[1]), list(saved[2])
         for i, node in enumerate(self.seq):
             self.pos[node] = i
@@ -798,6 +809,60 @@ def centre_tour(
     return tour[at + 1 :] + tour[:at]
 
 
+def iterated_search(
+    search: _Search,
+    start: TourState,
+    kicks: int | None,
+    seconds: float,
+) -> tuple[TourState, float]:
+    """Iterated local search from the tour ``start``: ``kicks`` kicks (deterministic), else
+    as many as ``seconds`` of CPU allow; returns the best tour found and its length."""
+    started = time.process_time()
+    search.restore(start)
+    best, best_length = search.state(), search.length()
+    n = search.n
+    done = stale = 0
+    while n >= 4:
+        if kicks is not None:
+            if done >= kicks:
+                break
+            progress = done / max(kicks, 1)
+        else:
+            progress = (time.process_time() - started) / max(seconds, 1e-9)
+            if progress >= 1.0:
+                break
+        done += 1
+        saved = search.state()
+        current = search.length()
+        moved = search.ruin() if search.rng.random() < RUIN_SHARE else search.kick()
+        touched = search.local_search(moved) | set(moved)
+        if search.seq == saved[0]:  # the kick undid itself: nothing to solve
+            search.restore(saved)
+            stale += 1
+            continue
+        search.relax_local(touched)
+        value = search.length()
+        band = ACCEPT * max(1.0 - progress, 0.0) * best_length / n
+        if value < max(current, best_length + band) + SCREEN * best_length / n:
+            search.optimise_local(touched)  # promising: solve its points exactly
+            search.descend(sorted(touched))
+            value = search.length()
+        if done % 50 == 0:
+            search.optimise_points()
+            value = search.length()
+        if value < best_length - 1e-12:
+            best, best_length = search.state(), value
+            stale = 0
+        else:
+            stale += 1
+        if not (value < current - 1e-12 or (value != current and value < best_length + band)):
+            search.restore(saved)
+        if stale >= STALE_KICKS:  # back to the best tour after a long walk
+            search.restore(best)
+            stale = 0
+    return best, best_length
+
+
 def disc_tour(
     centres: FloatArray,
     radii: FloatArray,
@@ -811,9 +876,11 @@ def disc_tour(
 ) -> DiscTour:
     """A short tour from ``start`` entering every disc (centres (n, 2), radii (n,), m).
 
-    ``closed``: back to the start. ``kicks`` ILS kicks (then deterministic), else as
-    many as ``time_limit`` s of CPU (``time.process_time``) allow. ``initial``: an order
-    of disc indices to start from (0-based; default: the best of :data:`CONSTRUCTIONS`).
+    ``closed``: back to the start. ``kicks`` ILS kicks in all (then deterministic), else
+    as many as ``time_limit`` s of CPU (``time.process_time``) allow; half of them (or
+    :data:`EXPLORE` of the time) go to one search from each starting tour, the rest to
+    the best of those. ``initial``: an order of disc indices to start from (0-based;
+    default: the three of :data:`CONSTRUCTIONS`).
     """
     started = time.process_time()  # seconds of CPU, not wall time
     centres = np.asarray(centres, dtype=float).reshape(-1, 2)
@@ -823,8 +890,7 @@ def disc_tour(
         return DiscTour([], np.zeros((0, 2)), 0.0)
     rng = np.random.default_rng(seed)
     search = _Search(centres, radii, np.asarray(start, dtype=float), closed, rng)
-    best: tuple[list[int], list[float], list[float]] | None = None
-    best_length = math.inf
+    starts: list[tuple[TourState, float]] = []
     for construction in ("given",) if initial is not None else CONSTRUCTIONS:
         search.px, search.py = list(search.cx), list(search.cy)
         if construction == "given":
@@ -841,48 +907,23 @@ def disc_tour(
             search.local_search()
         search.optimise_points()
         search.descend()
-        if search.length() < best_length:
-            best, best_length = search.state(), search.length()
-    assert best is not None
-    search.restore(best)
-    done = stale = 0
-    while n >= 4:
-        if kicks is not None:
-            if done >= kicks:
-                break
-        elif time.process_time() - started >= time_limit:
-            break
-        done += 1
-        saved = search.state()
-        current = search.length()
-        moved = search.ruin() if search.rng.random() < RUIN_SHARE else search.kick()
-        touched = search.local_search(moved) | set(moved)
-        search.relax_local(touched)
-        value = search.length()
-        if value < current + SCREEN * current:  # promising: solve its points exactly
-            search.optimise_local(touched)
-            search.descend(sorted(touched))
-            value = search.length()
-        if done % 50 == 0:
-            search.optimise_points()
-            value = search.length()
-        if kicks is not None:
-            progress = done / max(kicks, 1)
-        else:
-            progress = (time.process_time() - started) / max(time_limit, 1e-9)
-        band = ACCEPT * max(1.0 - progress, 0.0) * best_length / n
-        if value < best_length - 1e-12:
-            best, best_length = search.state(), value
-            stale = 0
-        else:
-            stale += 1
-        if value < current - 1e-12 or (value != current and value < best_length + band):
-            pass  # accepted: the search walks on from here
-        else:
-            search.restore(saved)
-        if stale >= STALE_KICKS:  # back to the best tour after a long walk
-            search.restore(best)
-            stale = 0
+        starts.append((search.state(), search.length()))
+    # every start tour gets its own short search, the best result the rest of the budget:
+    # runs from different starts end in different basins (concentricCircles, team4_400)
+    starts.sort(key=lambda pair: pair[1])
+    explore = [] if n < 4 else starts
+    finals: list[tuple[TourState, float]] = []
+    share = (EXPLORE * time_limit - (time.process_time() - started)) / max(len(explore), 1)
+    kicks_each = None if kicks is None else kicks // (2 * max(len(explore), 1))
+    for state, _ in explore:
+        finals.append(iterated_search(search, state, kicks_each, max(share, 0.0)))
+    kicks_rest = None if kicks is None else kicks - (kicks_each or 0) * len(explore)
+    if not finals:
+        finals = [starts[0]]
+    best, best_length = min(finals, key=lambda pair: pair[1])
+    left = time_limit - (time.process_time() - started)
+    if n >= 4:
+        best, best_length = iterated_search(search, best, kicks_rest, max(left, 0.0))
     search.restore(best)
     search.optimise_points()
     final = search.length()
