@@ -30,10 +30,11 @@ the GTSP-free heuristics of Dong, Yuan et al.):
   when shorter than the current tour, or longer than the best tour by less than
   :data:`ACCEPT` × its mean edge, a band that shrinks linearly to 0 over the budget;
   after :data:`STALE_KICKS` kicks without a new best the walk goes back to the best;
-* **one search per starting tour**: each of the three starting tours
-  (:data:`CONSTRUCTIONS`) gets its own search for an equal part of :data:`EXPLORE` of
-  the budget, and the best result goes on with the rest: single runs from one start
-  end in different basins, 2 % apart on concentricCircles4 and team4_400.
+* **short searches first**: each of the three starting tours (:data:`CONSTRUCTIONS`)
+  gets :data:`SEARCHES_PER_START` searches of its own (their own random kicks) for an
+  equal part of :data:`EXPLORE` of the budget, and the best result goes on with the
+  rest: single runs end in different basins, up to 2 % apart on concentricCircles4 and
+  team4_400.
 
 Everything is in metres. Deterministic for a given seed and number of kicks; a
 time limit, in seconds of CPU of this process (``time.process_time``, so that a loaded
@@ -87,9 +88,11 @@ TSP_SCALE = 65_000
 SCREEN = 0.05
 #: Share of ruin-and-recreate kicks (the others: local double bridges).
 RUIN_SHARE = 0.8
-#: Share of the budget spent on a search from each starting tour (split evenly among
-#: them); the best of those searches goes on with the rest.
-EXPLORE = 0.5
+#: Share of the budget spent on short searches, :data:`SEARCHES_PER_START` from each
+#: starting tour with their own random kicks (split evenly); the best of those searches
+#: goes on with the rest.
+EXPLORE = 0.6
+SEARCHES_PER_START = 2
 #: A warm start (a window of a nearly optimal tour): points moved this far into their
 #: discs, and the first barrier weight (× chain length / m).
 WARM_INSET = 0.9
@@ -152,12 +155,15 @@ def touching_points(
     inner = WARM_INSET if warm else 0.9
     shrink = np.where(dist > inner * r, inner * r / np.maximum(dist, 1e-300), 1.0)
     p = c + off * shrink[:, None]
-    ends = [a[None, :], None, b[None, :]] if b is not None else [a[None, :], None]
     closed_end = b is not None
+    full = np.empty((m + 2 if closed_end else m + 1, 2))
+    full[0] = a
+    if b is not None:
+        full[-1] = b
 
     def chain(q: FloatArray) -> FloatArray:
-        ends[1] = q
-        return np.vstack(ends)  # type: ignore[arg-type]
+        full[1 : m + 1] = q
+        return full
 
     scale = max(_chain_length(a, b, p), 1e-9)
     mu = (WARM_MU if warm else 0.1) * scale / m
@@ -181,6 +187,7 @@ def touching_points(
                 np.sum(np.sqrt(dq[:, 0] ** 2 + dq[:, 1] ** 2 + eps2)) - mu * np.sum(np.log(s))
             )
 
+        value = barrier(p)
         for _ in range(NEWTON_STEPS):
             d = np.diff(chain(p), axis=0)
             phi2 = d[:, 0] ** 2 + d[:, 1] ** 2 + eps2
@@ -226,7 +233,6 @@ def touching_points(
             decrement = -float(np.sum(step * g))
             if not decrement > 2.0 * (stop if mu <= mu_end else max(stop, 0.1 * mu)):
                 break
-            value = barrier(p)
             # the longest step that keeps every point strictly inside its disc:
             # |o + t·step|² < r² ⇔ A t² + 2 B t − s < 0, positive root t = (−B + √(B² + A s))/A
             sq = step[:, 0] ** 2 + step[:, 1] ** 2
@@ -238,12 +244,13 @@ def touching_points(
             t = min(1.0, 0.99 * float(np.min(roots))) if roots.size else 1.0
             while t > 1e-12:
                 trial = p + t * step
-                if barrier(trial) <= value - 0.25 * t * decrement:
+                trial_value = barrier(trial)
+                if trial_value <= value - 0.25 * t * decrement:
                     break
                 t *= 0.5
             else:
                 break
-            p = trial
+            p, value = trial, trial_value
         if mu <= mu_end:
             break
         mu = max(mu / 16.0, mu_end)
@@ -844,8 +851,7 @@ def iterated_search(
         value = search.length()
         band = ACCEPT * max(1.0 - progress, 0.0) * best_length / n
         if value < max(current, best_length + band) + SCREEN * best_length / n:
-            search.optimise_local(touched)  # promising: solve its points exactly
-            search.descend(sorted(touched))
+            search.descend(sorted(touched))  # promising: its points solved exactly
             value = search.length()
         if done % 50 == 0:
             search.optimise_points()
@@ -878,8 +884,8 @@ def disc_tour(
 
     ``closed``: back to the start. ``kicks`` ILS kicks in all (then deterministic), else
     as many as ``time_limit`` s of CPU (``time.process_time``) allow; half of them (or
-    :data:`EXPLORE` of the time) go to one search from each starting tour, the rest to
-    the best of those. ``initial``: an order of disc indices to start from (0-based;
+    :data:`EXPLORE` of the time) go to short searches from each starting tour, the rest
+    to the best of those. ``initial``: an order of disc indices to start from (0-based;
     default: the three of :data:`CONSTRUCTIONS`).
     """
     started = time.process_time()  # seconds of CPU, not wall time
@@ -908,10 +914,10 @@ def disc_tour(
         search.optimise_points()
         search.descend()
         starts.append((search.state(), search.length()))
-    # every start tour gets its own short search, the best result the rest of the budget:
-    # runs from different starts end in different basins (concentricCircles, team4_400)
+    # short searches from every start tour, the best one goes on with the rest of the
+    # budget: single runs end in basins up to 2 % apart (concentricCircles, team4_400)
     starts.sort(key=lambda pair: pair[1])
-    explore = [] if n < 4 else starts
+    explore = [] if n < 4 else starts * SEARCHES_PER_START
     finals: list[tuple[TourState, float]] = []
     share = (EXPLORE * time_limit - (time.process_time() - started)) / max(len(explore), 1)
     kicks_each = None if kicks is None else kicks // (2 * max(len(explore), 1))
