@@ -22,7 +22,8 @@ costs O(stops) work, not O(stops²).
 When stops are free (τ = 0) the search starts instead, if it is better, from the shortest
 tour through every task's reach disc (:mod:`planners.touring`, the Close-Enough TSP;
 closed when ``carrier.return_to_start`` is set), which gets most of the budget. The
-budget is ``time_limit`` × clip(m / 12, 1, 50) (:func:`search_budget`), in seconds of CPU
+budget is ``time_limit`` × clip(m / 12 × max(1, sqrt(m / 100)), 1, 50) (:func:`search_budget`:
+1 s up to 12 tasks, 8.3 s at 100, 50 s from 331 on), in seconds of CPU
 of the planning process (``time.process_time``), so that the same budget buys the same
 search on an idle and on a loaded machine.
 """
@@ -90,8 +91,10 @@ INSERT_ALL_STOPS = 100
 INSERT_NEAR = 8
 #: Spliced scores this close (s) to the best are compared again on the whole route.
 SPLICE_TIE = 1e-6
-#: The search budget is ``time_limit`` up to this many tasks, then grows with m.
+#: The search budget is ``time_limit`` up to BUDGET_TASKS tasks, then grows in proportion
+#: to m, and beyond BUDGET_STEEPER tasks as m^1.5, up to BUDGET_CAP × ``time_limit``.
 BUDGET_TASKS = 12
+BUDGET_STEEPER = 100
 BUDGET_CAP = 50.0
 #: Share of the budget the disc tour (:mod:`planners.touring`) gets when stops are free.
 TOURING_SHARE = 0.8
@@ -942,9 +945,13 @@ def refine_route(
 
 def search_budget(time_limit: float, task_count: int) -> float:
     """Seconds of search: ``time_limit`` up to :data:`BUDGET_TASKS` tasks, then in
-    proportion to m (about 8.3 s at 100 tasks with the default 1 s), at most
-    :data:`BUDGET_CAP` × ``time_limit`` (50 s from 600 tasks on)."""
-    return time_limit * min(max(1.0, task_count / BUDGET_TASKS), BUDGET_CAP)
+    proportion to m (about 8.3 s at 100 tasks with the default 1 s), beyond
+    :data:`BUDGET_STEEPER` tasks as m^1.5 (both the kicks a large tour needs and the
+    cost of each grow with m: 23.6 s at 200, 43.3 s at 300), at most
+    :data:`BUDGET_CAP` × ``time_limit`` (50 s from 331 tasks on)."""
+    linear = task_count / BUDGET_TASKS
+    steeper = math.sqrt(max(1.0, task_count / BUDGET_STEEPER))
+    return time_limit * min(max(1.0, linear * steeper), BUDGET_CAP)
 
 
 def free_stops(scenario: Scenario) -> bool:
