@@ -34,7 +34,7 @@ from planners import make_plan, registry
 SETS = ("cetsp_2d", "cetsp_rnd")
 BEST_KNOWN = INSTANCES / "cetsp_2d" / "best_known_2D10.txt"
 PLANS = ROOT / "docs" / "cetsp"
-#: Wall-clock cap of one planning (s). refine's budget is at most 50 CPU s (m ≥ 600),
+#: Wall-clock cap of one planning (s). refine's budget is at most 50 CPU s (m ≥ 331),
 #: which a loaded machine can stretch several times over in wall time.
 TIMEOUT = 900.0
 QUICK_TIMEOUT = 30.0
