@@ -106,8 +106,8 @@ NEWTON_STEPS = 50
 #: one, or longer than the best by less than this many of the best tour's mean edges
 #: (length / n), the band shrinking linearly to 0 over each search's budget (kicks or CPU
 #: seconds); the search walks back to the best tour after STALE_KICKS kicks without a new
-#: best. (0.1 left concentricCircles4 at 0.8–2.5 % and team4_400 at up to 2.8 % over
-#: seeds; 1.0 with the per-start searches: ≤ 0.8 % and ≤ 1.4 %, docs/planners.md.)
+#: best. (0.1 left single runs in basins up to 2 % apart with the seed; the spread over
+#: seeds before and after: benchmarks/cetsp_seeds.py, table in docs/planners.md.)
 ACCEPT = 1.0
 STALE_KICKS = 200
 #: A move must gain at least this (m) to count.
