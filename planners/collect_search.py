@@ -379,7 +379,6 @@ class CollectSearch:
             return False
         i = int(self.rng.integers(n - 1))
         a, b = route.positions[i], route.positions[i + 1]
-        improved = False
         for point in (a, b, ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)):
             candidate = route.copy()
             candidate.positions[i] = point
@@ -387,9 +386,8 @@ class CollectSearch:
             candidate.launches[i + 1] = ()
             candidate.recover_at = [i if j == i + 1 else j for j in route.recover_at]
             if self.consider(candidate):
-                improved = True
-                break
-        return improved
+                return True
+        return False
 
     def gather(self) -> bool:
         """Land the UAVs of one stop at another (each no earlier than its launch), the

@@ -131,6 +131,22 @@ class Route:
     def copy(self) -> Route:
         return Route(list(self.groups), self.positions.copy(), self.lateness.copy())
 
+    def delete_stop(self, k: int) -> None:
+        """Remove stop ``k`` with its tasks, position and lateness."""
+        del self.groups[k]
+        self.positions = np.delete(self.positions, k, axis=0)
+        self.lateness = np.delete(self.lateness, k)
+
+    def remove_task(self, task: int, k: int) -> bool:
+        """Take ``task`` out of stop ``k``; the stop goes too if it is left empty (then
+        True)."""
+        rest = tuple(q for q in self.groups[k] if q != task)
+        if rest:
+            self.groups[k] = rest
+            return False
+        self.delete_stop(k)
+        return True
+
 
 def route_from_stops(scenario: Scenario, stops: list[Stop]) -> Route:
     groups = [tuple(stop.tasks) for stop in stops]
@@ -402,15 +418,10 @@ class RouteSearch:
             candidate = route.copy()
             candidate.groups[target] = (*candidate.groups[target], task)
             candidate.positions[target] = position
-            rest = tuple(q for q in candidate.groups[source] if q != task)
             touched = [target]
-            if rest:
-                candidate.groups[source] = rest
+            if not candidate.remove_task(task, source):
                 touched.append(source)
             else:
-                del candidate.groups[source]
-                candidate.positions = np.delete(candidate.positions, source, axis=0)
-                candidate.lateness = np.delete(candidate.lateness, source)
                 touched = [k - (k > source) for k in touched]
                 touched += [k for k in (source - 1, source) if 0 <= k < len(candidate.groups)]
             if self.consider(candidate, sorted(set(touched))):
@@ -430,13 +441,7 @@ class RouteSearch:
                 if slot > 0
                 else np.asarray(self.scenario.carrier.start, dtype=float)
             )
-            point = np.array(
-                nearest_reachable_point(
-                    (float(before[0]), float(before[1])),
-                    self.scenario.tasks[task],
-                    self.scenario.uav.range * (1.0 - PLAN_SLACK),
-                )
-            )
+            point = self.new_stop_point(before, task)
             candidate = route.copy()
             candidate.groups[source] = tuple(q for q in route.groups[source] if q != task)
             candidate.groups.insert(slot, (task,))
@@ -466,9 +471,7 @@ class RouteSearch:
                 candidate.groups[keep] = route.groups[a] + route.groups[b]
                 candidate.positions[keep] = point
                 drop = b if keep == a else a
-                del candidate.groups[drop]
-                candidate.positions = np.delete(candidate.positions, drop, axis=0)
-                candidate.lateness = np.delete(candidate.lateness, drop)
+                candidate.delete_stop(drop)
                 index = keep - (drop < keep)
                 touched = {index} | {k for k in (drop - 1, drop) if 0 <= k < len(candidate.groups)}
                 if self.consider(candidate, sorted(touched)):
@@ -680,13 +683,7 @@ class RouteSearch:
             options.append(option)
         for slot in range(count + 1):
             before = route.positions[slot - 1] if slot > 0 else start
-            point = np.array(
-                nearest_reachable_point(
-                    (float(before[0]), float(before[1])),
-                    self.scenario.tasks[task],
-                    self.scenario.uav.range * (1.0 - PLAN_SLACK),
-                )
-            )
+            point = self.new_stop_point(before, task)
             option = route.copy()
             option.groups.insert(slot, (task,))
             option.positions = np.insert(option.positions, slot, point, axis=0)
@@ -699,6 +696,17 @@ class RouteSearch:
                 best = (score, option)
         assert best is not None
         return best[1]
+
+    def new_stop_point(self, before: FloatArray, task: int) -> FloatArray:
+        """Where a new stop serving only ``task`` goes after the point ``before``: the
+        nearest point from which the task is in range (with the plan's slack)."""
+        return np.array(
+            nearest_reachable_point(
+                (float(before[0]), float(before[1])),
+                self.scenario.tasks[task],
+                self.scenario.uav.range * (1.0 - PLAN_SLACK),
+            )
+        )
 
     def insert_task_near(self, route: Route, task: int) -> Route:
         """:meth:`insert_task` for a long route: joining one of the :data:`INSERT_NEAR` stops
@@ -715,13 +723,7 @@ class RouteSearch:
                 options.append((target, target + 1, (*route.groups[target], task), position))
         for slot in sorted({k + d for k in near for d in (0, 1)}):
             before = route.positions[slot - 1] if slot > 0 else start
-            point = np.array(
-                nearest_reachable_point(
-                    (float(before[0]), float(before[1])),
-                    self.scenario.tasks[task],
-                    self.scenario.uav.range * (1.0 - PLAN_SLACK),
-                )
-            )
+            point = self.new_stop_point(before, task)
             options.append((slot, slot, (task,), point))
         scored: list[tuple[tuple[float, float], int, int, Group, FloatArray, float]] = []
         for first, end, group, position in options:
@@ -792,13 +794,7 @@ class RouteSearch:
         """A fresh route: every task inserted greedily (:meth:`insert_task`) in random order."""
         order = [int(q) for q in self.rng.permutation(self.scenario.task_count)]
         first = order[0]
-        point = np.array(
-            nearest_reachable_point(
-                self.scenario.carrier.start,
-                self.scenario.tasks[first],
-                self.scenario.uav.range * (1.0 - PLAN_SLACK),
-            )
-        )
+        point = self.new_stop_point(np.asarray(self.scenario.carrier.start, dtype=float), first)
         route = Route([(first,)], point[None, :], np.zeros(1))
         self.settle(route, [0])
         for task in order[1:]:
@@ -851,13 +847,7 @@ class RouteSearch:
                     continue
                 kicked.groups[target] = (*kicked.groups[target], task)
                 kicked.positions[target] = position
-                rest = tuple(q for q in kicked.groups[source] if q != task)
-                if rest:
-                    kicked.groups[source] = rest
-                else:
-                    del kicked.groups[source]
-                    kicked.positions = np.delete(kicked.positions, source, axis=0)
-                    kicked.lateness = np.delete(kicked.lateness, source)
+                kicked.remove_task(task, source)
                 break
         self.settle(kicked, list(range(len(kicked.groups))))
         if len(kicked.groups) <= WHOLE_ROUTE_STOPS:

@@ -65,3 +65,14 @@ def scenario_with(path: Path, **changes: object) -> dict[str, Any]:
         else:
             node[last] = value
     return data
+
+
+def assert_refused(status: int, err: str, *fragments: str) -> None:
+    """A CLI refusal as we promise it: exit code 2, one line on stderr naming every
+    fragment, no traceback."""
+    assert status == 2, err
+    assert "Traceback" not in err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    for fragment in fragments:
+        assert fragment in lines[0], (fragment, lines[0])

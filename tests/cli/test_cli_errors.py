@@ -11,22 +11,13 @@ import pytest
 import yaml
 
 from dessim.cli import main
-from tests.helpers import fig7_with
+from tests.helpers import assert_refused, fig7_with
 
 
 def run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
     status = main(argv)
     err = capsys.readouterr().err
     return status, err
-
-
-def assert_refused(status: int, err: str, *fragments: str) -> None:
-    assert status == 2, err
-    assert "Traceback" not in err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    for fragment in fragments:
-        assert fragment in lines[0], (fragment, lines[0])
 
 
 #: Two of the scenario refusals of tests/model/test_scenario_file.py, through the CLI.

@@ -11,8 +11,8 @@ import pytest
 import yaml
 
 from dessim.cli import main
-from tests.cli.test_cli_errors import assert_refused, run
-from tests.helpers import FIG7, ROOT, SCENARIOS, scenario_with
+from tests.cli.test_cli_errors import run
+from tests.helpers import FIG7, ROOT, SCENARIOS, assert_refused, scenario_with
 
 COLLECT = SCENARIOS / "paper_fig7_collect.yaml"
 PLAN = ROOT / "tests" / "data" / "paper_fig7_collect_plan.json"

@@ -24,7 +24,7 @@ from planners import make_plan
 from planners.collect import CollectModel, route_from_stops
 from planners.collect_search import CollectSearch, baseline_route, wide_routes
 from planners.registry import register
-from tests.helpers import fig7_with
+from tests.helpers import assert_refused, fig7_with
 from tests.planners.test_registry import TinyPlanner, forget
 from tests.strategies import collect_missions
 
@@ -239,13 +239,7 @@ def test_the_command_line_refuses_with_exit_2_and_one_line(
 ) -> None:
     path = collect_file(tmp_path, **changes)
     status = main(["plan", str(path), *argv, "-o", str(tmp_path / "plan.json")])
-    err = capsys.readouterr().err
-    assert status == 2, err
-    assert "Traceback" not in err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    for fragment in fragments:
-        assert fragment in lines[0], (fragment, lines[0])
+    assert_refused(status, capsys.readouterr().err, *fragments)
     assert not (tmp_path / "plan.json").exists()
 
 

@@ -72,15 +72,9 @@ def test_long_route_insertion_returns_a_whole_route_with_the_task() -> None:
     search = RouteSearch(scenario, route, np.random.default_rng(0))
     task = 17
     k = search.stop_of(task)
-    rest = tuple(q for q in route.groups[k] if q != task)
     partial = route.copy()
-    if rest:
-        partial.groups[k] = rest
-    else:
-        del partial.groups[k]
-        partial.positions = np.delete(partial.positions, k, axis=0)
-        partial.lateness = np.delete(partial.lateness, k)
-    search.settle(partial, [k] if rest else [])
+    emptied = partial.remove_task(task, k)
+    search.settle(partial, [] if emptied else [k])
     result = search.insert_task_near(partial, task)
     assert sorted(q for g in result.groups for q in g) == list(range(400))
     assert len(result.positions) == len(result.groups) == len(result.lateness)
