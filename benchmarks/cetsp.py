@@ -182,6 +182,11 @@ def run(config: Config) -> Section:
                         ]
                     )
         rows.append(row)
+    if not config.quick:  # a plan file left from an earlier run is no longer in the table
+        written = {f"{row[0]}.refine.json" for row in shorter}
+        for stale in PLANS.glob("*.refine.json"):
+            if stale.name not in written:
+                stale.unlink()
     headers = ["instance", "m", "best known (m)"]
     for planner in planners:
         headers += [f"{planner} gap %", f"{planner} CPU s"]
