@@ -27,7 +27,8 @@ from typing import Any
 
 from benchmarks.common import INSTANCES, ROOT, Config, Goal, Section, fmt, guarded, table
 from dessim.importers import import_scenario
-from dessim.plan import check_plan, flights_out_of_range, save_plan
+from dessim.plan import flights_out_of_range, save_plan
+from dessim.plan_check import check_plan
 from dessim.scenario import Scenario
 from planners import make_plan, registry
 

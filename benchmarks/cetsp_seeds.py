@@ -31,7 +31,7 @@ from pathlib import Path
 
 from benchmarks.cetsp import best_known, cetsp_scenario, closed_tour, instance_files
 from benchmarks.common import ROOT, rewrite_region, table
-from dessim.plan import check_plan
+from dessim.plan_check import check_plan
 from planners import make_plan
 
 DOC = ROOT / "docs" / "planners.md"

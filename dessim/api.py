@@ -19,7 +19,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from dessim.noise import NO_NOISE, Factors, NoiseSpec, draw_factors
-from dessim.plan import Plan, PlanningResult, check_plan
+from dessim.plan import Plan, PlanningResult
+from dessim.plan_check import check_plan
 from dessim.scenario import Scenario
 
 if TYPE_CHECKING:

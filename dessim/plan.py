@@ -17,7 +17,6 @@ one gives the plan, and the file's prediction separately for comparison.
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,7 +25,6 @@ from typing import Annotated, Any
 from pydantic import BaseModel, ConfigDict, Field
 
 from dessim.boundary import load_json_mapping, validate_model
-from dessim.errors import InputError
 from dessim.files import write_text_atomic
 from dessim.kinematics import flight_distance, within_range
 from dessim.scenario import Point2, Scenario
@@ -201,98 +199,6 @@ def save_plan(plan: Plan | PlanningResult, path: str | Path) -> None:
     """Write the plan JSON (with its prediction and statistics when given a result);
     an unwritable path is bad input."""
     write_text_atomic(path, plan.to_json(), what="the plan")
-
-
-def check_plan(plan: Plan, scenario: Scenario, source: str = "<plan>") -> None:
-    """Refuse a plan that does not fit the scenario: every task exactly once, valid indices;
-    in a collect mission also every UAV recovered once, at or after its launch, within its
-    endurance without noise (:func:`check_recoveries`)."""
-    collect = scenario.mission == "collect"
-    seen: dict[int, int] = {}
-    for stop_index, stop in enumerate(plan.stops):
-        if stop.recover and not collect:
-            raise InputError(
-                source,
-                "recover is only for a collect mission (mission: collect)",
-                ["stops", stop_index, "recover"],
-            )
-        if not stop.tasks and not (collect and stop.recover):
-            message = (
-                "a stop must launch or recover at least one UAV"
-                if collect
-                else "a stop must unload at least one task"
-            )
-            raise InputError(source, message, ["stops", stop_index])
-        for slot, task in enumerate(stop.tasks):
-            where: list[str | int] = ["stops", stop_index, "tasks", slot]
-            if not 0 <= task < scenario.task_count:
-                raise InputError(
-                    source,
-                    f"task {task} does not exist (the scenario has {scenario.task_count})",
-                    where,
-                )
-            if task in seen:
-                raise InputError(
-                    source, f"task {task} is served twice (also at stop {seen[task]})", where
-                )
-            seen[task] = stop_index
-        if not all(math.isfinite(c) for c in stop.position):
-            raise InputError(source, "position must be finite", ["stops", stop_index, "position"])
-    missing = sorted(set(range(scenario.task_count)) - set(seen))
-    if missing:
-        raise InputError(source, f"tasks {missing} are not served by any stop", ["stops"])
-    if scenario.carrier.uavs < scenario.task_count:
-        raise InputError(source, "the carrier carries fewer UAVs than there are tasks")
-    if collect:
-        check_recoveries(plan, scenario, seen, source)
-
-
-def check_recoveries(
-    plan: Plan, scenario: Scenario, launched_at: Mapping[int, int], source: str
-) -> None:
-    """A collect plan's recoveries: each UAV lands once, at a stop j ≥ the stop that
-    launched it, and without noise no UAV's flight time (launch to landing complete,
-    hovering and queueing included) exceeds its endurance."""
-    recovered: dict[int, int] = {}
-    for stop_index, stop in enumerate(plan.stops):
-        for slot, task in enumerate(stop.recover):
-            where: list[str | int] = ["stops", stop_index, "recover", slot]
-            if not 0 <= task < scenario.task_count:
-                raise InputError(
-                    source,
-                    f"task {task} does not exist (the scenario has {scenario.task_count})",
-                    where,
-                )
-            if task in recovered:
-                raise InputError(
-                    source,
-                    f"the UAV of task {task} is recovered twice (also at stop {recovered[task]})",
-                    where,
-                )
-            if launched_at[task] > stop_index:
-                raise InputError(
-                    source,
-                    f"the UAV of task {task} is recovered at stop {stop_index}, before its "
-                    f"launch at stop {launched_at[task]}",
-                    where,
-                )
-            recovered[task] = stop_index
-    never = sorted(set(range(scenario.task_count)) - set(recovered))
-    if never:
-        raise InputError(source, f"the UAVs of tasks {never} are never recovered", ["stops"])
-    from dessim.collect import evaluate_collect  # the collect closed form uses this module
-
-    schedule = evaluate_collect(scenario, plan)
-    assert schedule.collect is not None
-    for uav in schedule.collect.uavs:
-        if uav.lost:
-            raise InputError(
-                source,
-                f"without noise the UAV of task {uav.task} cannot be stowed within its "
-                f"endurance of {scenario.uav.endurance:.6g} s (out, service, back, hovering "
-                f"and landing): it is lost at {uav.lost_at:.6g} s",
-                ["stops", recovered[uav.task], "recover"],
-            )
 
 
 def flights_out_of_range(plan: Plan, scenario: Scenario) -> list[tuple[int, float]]:

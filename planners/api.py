@@ -38,9 +38,9 @@ from dessim.plan import (
     PlanningResult,
     Prediction,
     Stop,
-    check_plan,
     flights_out_of_range,
 )
+from dessim.plan_check import check_plan
 from dessim.scenario import Scenario
 from dessim.schedule import evaluate
 from planners.base import PlannerParams, build_params, collect_support, params_to_dict

@@ -100,7 +100,8 @@ def resolve_plan(args: argparse.Namespace, scenario: Scenario) -> PlanningResult
         raise InputError("plan", "give either --plan or --planner, not both")
     if not args.plan:
         return _make_plan(scenario, args.planner or DEFAULT_PLANNER, args.params)
-    from dessim.plan import PlanningResult, check_plan, flights_out_of_range, load_plan_file
+    from dessim.plan import PlanningResult, flights_out_of_range, load_plan_file
+    from dessim.plan_check import check_plan
     from planners import predict
 
     stored = load_plan_file(args.plan)

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from dessim.batch import evaluate_block
-from dessim.collect import CollectUAV
 from dessim.noise import FactorBlock, Factors
 from dessim.plan import Plan, Stop
+from dessim.results import CollectUAV
 from dessim.scenario import CarrierSpec, Scenario, UAVSpec
 from dessim.schedule import evaluate
 from dessim.simulation import Outcome, simulate

@@ -22,15 +22,10 @@ from hypothesis import strategies as st
 
 from dessim.events import Event
 from dessim.kinematics import carrier_leg, drive_phases_array
+from dessim.mission import MODEL_CACHE_SIZE, MissionModel, mission_model
 from dessim.noise import Factors
 from dessim.plan import Plan, Stop
-from dessim.simulation import (
-    MODEL_CACHE_SIZE,
-    DeployModel,
-    deploy_model,
-    paused_gc,
-    simulate,
-)
+from dessim.simulation import paused_gc, simulate
 from tests.helpers import make_scenario
 from tests.strategies import factors, plans, scenarios
 
@@ -113,14 +108,14 @@ def test_drive_phases_of_many_legs_are_carrier_legs_phases(
 
 def test_a_model_is_prepared_once_per_scenario_and_plan() -> None:
     scenario, plan = make_scenario(TASKS), _plan()
-    model = deploy_model(scenario, plan)
-    assert deploy_model(scenario, plan) is model
+    model = mission_model(scenario, plan)
+    assert mission_model(scenario, plan) is model
     equal_plan = Plan(plan.scenario, plan.planner, plan.stops)  # equal, but another object
-    assert deploy_model(scenario, equal_plan) is not model
+    assert mission_model(scenario, equal_plan) is not model
     for _ in range(MODEL_CACHE_SIZE):
-        deploy_model(scenario, Plan(plan.scenario, plan.planner, plan.stops))
-    assert deploy_model(scenario, plan) is not model  # the oldest entry went first
-    assert isinstance(model, DeployModel)
+        mission_model(scenario, Plan(plan.scenario, plan.planner, plan.stops))
+    assert mission_model(scenario, plan) is not model  # the oldest entry went first
+    assert isinstance(model, MissionModel)
 
 
 def _ours(obj: object) -> bool:

@@ -17,7 +17,8 @@ from hypothesis import strategies as st
 from dessim.cli import main
 from dessim.errors import InputError
 from dessim.generate import random_scenario
-from dessim.plan import Plan, check_plan
+from dessim.plan import Plan
+from dessim.plan_check import check_plan
 from dessim.scenario import Scenario
 from dessim.schedule import evaluate
 from planners import make_plan
