@@ -35,8 +35,7 @@ from benchmarks.common import replace_region, table
 from dessim.kinematics import drive_times, turn_angles
 from dessim.plan import Plan, Stop, flights_out_of_range
 from dessim.plots import save_plan_figure
-from dessim.scenario import CarrierSpec, Scenario, UAVSpec
-from dessim.scenario_file import load_scenario
+from dessim.scenario import CarrierSpec, Scenario, UAVSpec, load_scenario
 from dessim.schedule import evaluate
 from planners import make_plan, tour
 

@@ -16,8 +16,7 @@ from dataclasses import dataclass
 from benchmarks.common import INSTANCES, ROOT, Config, Guarded, Section, fmt, guarded, table
 from dessim.generate import random_scenario
 from dessim.importers import import_scenario, minimum_feasible_range, read_instance
-from dessim.scenario import Scenario
-from dessim.scenario_file import load_scenario
+from dessim.scenario import Scenario, load_scenario
 from planners import lower_bound, make_plan, registry
 
 FIG7 = ROOT / "data" / "scenarios" / "paper_fig7.yaml"

@@ -25,7 +25,7 @@ import numpy as np
 from benchmarks.common import section_script, table
 from dessim.generate import random_scenario
 from dessim.noise import FactorDistribution, NoiseSpec, draw_factors
-from dessim.scenario_file import load_scenario
+from dessim.scenario import load_scenario
 from dessim.schedule import evaluate
 from planners import make_plan
 

@@ -21,7 +21,7 @@ from typing import Any
 
 from benchmarks.common import ROOT, Config, Goal, Section, table
 from benchmarks.simulation_cost import NOISE, mission, reference_planner
-from dessim.scenario_file import scenario_to_mapping
+from dessim.scenario import scenario_to_mapping
 
 GOAL_SPEEDUP = 1.8
 GOAL_DASK = 1.8

@@ -36,8 +36,7 @@ if TYPE_CHECKING:
         load_noise,
     )
     from dessim.plan import Plan, PlanningResult, Prediction, Stop, load_plan, save_plan
-    from dessim.scenario import CarrierSpec, Scenario, UAVSpec
-    from dessim.scenario_file import load_scenario
+    from dessim.scenario import CarrierSpec, Scenario, UAVSpec, load_scenario
     from dessim.schedule import Schedule, evaluate
     from dessim.simulation import Outcome
     from dessim.version import __version__
@@ -65,7 +64,7 @@ _EXPORTS: dict[str, str] = {
     "evaluate": "dessim.schedule",
     "load_noise": "dessim.noise",
     "load_plan": "dessim.plan",
-    "load_scenario": "dessim.scenario_file",
+    "load_scenario": "dessim.scenario",
     "make_plan": "planners",
     "predict": "planners",
     "save_plan": "dessim.plan",

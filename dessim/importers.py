@@ -23,8 +23,14 @@ from typing import Any
 
 from dessim.boundary import apply_assignments, parse_assignment, read_text
 from dessim.errors import InputError, short_repr
-from dessim.scenario import Point2, Point3, Scenario
-from dessim.scenario_file import MAX_TASKS, ScenarioModel, scenario_from_mapping
+from dessim.scenario import (
+    MAX_TASKS,
+    Point2,
+    Point3,
+    Scenario,
+    ScenarioModel,
+    scenario_from_mapping,
+)
 
 FORMATS: tuple[str, ...] = ("cetsp", "behdani", "tspd")
 

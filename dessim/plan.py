@@ -27,8 +27,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from dessim.boundary import load_json_mapping, validate_model
 from dessim.files import write_text_atomic
 from dessim.kinematics import flight_distance, within_range
-from dessim.scenario import Point2, Scenario
-from dessim.scenario_file import MAX_COORDINATE, MAX_TASKS
+from dessim.scenario import MAX_COORDINATE, MAX_TASKS, Point2, Scenario
 
 
 @dataclass(frozen=True)

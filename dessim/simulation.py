@@ -236,7 +236,7 @@ def unbind(env: simpy.Environment) -> None:
     for name, value in list(attributes.items()):
         if isinstance(value, MethodType) and value.__self__ is env:
             del attributes[name]
-    env._queue.clear()  # type: ignore[attr-defined]
+    env._queue.clear()
 
 
 class _Run:

@@ -19,8 +19,6 @@ import numpy as np
 import numpy.typing as npt
 
 if TYPE_CHECKING:
-    import pandas as pd
-
     from studies.spec import StudySpec
 
 #: The run columns a collect study adds after the result columns.
@@ -87,16 +85,3 @@ def flatten(arrays: Mapping[str, npt.NDArray[Any]]) -> dict[str, npt.NDArray[Any
     columns = {name: np.asarray(values).reshape(-1) for name, values in arrays.items()}
     count = len(next(iter(columns.values())))
     return {"mission": np.full(count, "collect", dtype=object), **columns}
-
-
-def summarise(group: pd.DataFrame) -> dict[str, float]:
-    """Means and 95 % intervals of the numeric collect columns of one cell × planner."""
-    from studies.stats import mean_interval
-
-    result: dict[str, float] = {}
-    for name in NUMERIC:
-        interval = mean_interval(group[name].to_numpy(dtype=float))
-        result[f"{name}_mean"] = interval.estimate
-        result[f"{name}_ci95_low"] = interval.low
-        result[f"{name}_ci95_high"] = interval.high
-    return result

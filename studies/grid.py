@@ -15,111 +15,14 @@ workers, chunking, executor or interruptions.
 
 from __future__ import annotations
 
-import copy
-import itertools
-from collections.abc import Iterable, Iterator, Mapping
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from collections.abc import Iterable, Iterator
 
 import numpy as np
 
-from dessim.errors import InputError
-from dessim.noise import FactorBlock, NoiseSpec, draw_block, noise_from_mapping
-from dessim.scenario import Scenario
-from dessim.scenario_file import scenario_from_mapping
-
-if TYPE_CHECKING:
-    from studies.spec import Scalar, StudySpec
+from dessim.noise import FactorBlock, NoiseSpec, draw_block
 
 #: Replications per random block (and the unit of work and of the results store).
 BLOCK_SIZE = 256
-
-
-@dataclass(frozen=True)
-class Cell:
-    """One point of the sweep, resolved: its scenario, noise and each planner's parameters."""
-
-    index: int
-    values: tuple[tuple[str, Scalar], ...]
-    scenario: Scenario
-    noise: NoiseSpec
-    params: tuple[Mapping[str, Any], ...]  # one per planner entry, in study order
-
-    @property
-    def label(self) -> str:
-        """The cell's name in file names: ``cell000``, ``cell001``, …"""
-        return f"cell{self.index:03d}"
-
-    def describe(self) -> str:
-        return ", ".join(f"{path}={value}" for path, value in self.values) or "(no sweep)"
-
-
-def assignments(spec: StudySpec) -> list[tuple[tuple[str, Scalar], ...]]:
-    """Every cell's sweep values, in cell order (the last axis varies fastest; a sampled
-    design's points in sample order)."""
-    if spec.points is not None:
-        return list(spec.points)
-    axes = [[(axis.path, value) for value in axis.values] for axis in spec.sweep]
-    return [tuple(combination) for combination in itertools.product(*axes)]
-
-
-def _cell_noise(spec: StudySpec, values: tuple[tuple[str, Scalar], ...]) -> NoiseSpec:
-    data: dict[str, Any] | None = copy.deepcopy(dict(spec.noise_data)) if spec.noise_data else None
-    for path, value in values:
-        if path.startswith("noise."):
-            _, source_name, field = path.split(".")
-            data = data if data is not None else {}
-            entry = dict(data.get(source_name) or {})
-            entry[field] = value
-            data[source_name] = entry
-    return noise_from_mapping(data, spec.source, prefix=["noise"])
-
-
-def _cell_params(
-    spec: StudySpec, values: tuple[tuple[str, Scalar], ...]
-) -> tuple[Mapping[str, Any], ...]:
-    from planners.base import build_params
-    from planners.registry import get_planner
-
-    result: list[Mapping[str, Any]] = []
-    for entry in spec.planners:
-        implementation = get_planner(entry.name)
-        known = set(implementation.Params.__dataclass_fields__)
-        params = dict(entry.params)
-        for path, value in values:
-            name = path.removeprefix("params.")
-            if path.startswith("params.") and name in known:
-                params[name] = value
-        build_params(implementation, params, spec.source)  # raises on a bad swept value
-        result.append(params)
-    return tuple(result)
-
-
-def resolve_cell(spec: StudySpec, index: int, values: tuple[tuple[str, Scalar], ...]) -> Cell:
-    """Build one cell; a value that breaks the scenario, noise or a planner is an InputError."""
-    scenario_values = [
-        (path, value)
-        for path, value in values
-        if not path.startswith("params.") and not path.startswith("noise.") and path != "instance"
-    ]
-    data, origin = spec.scenario_data, spec.scenario_source
-    for path, value in values:
-        if path == "instance":
-            data, origin = spec.instance_data(str(value))
-    try:
-        scenario = scenario_from_mapping(dict(data), origin, [*spec.overrides, *scenario_values])
-        noise = _cell_noise(spec, values)
-        params = _cell_params(spec, values)
-    except InputError as error:
-        where = ", ".join(f"{p}={v}" for p, v in values)
-        field = f"{error.field}: " if error.field else ""
-        raise InputError(spec.source, f"with {where}: {field}{error.problem}", ["sweep"]) from None
-    return Cell(index, values, scenario, noise, params)
-
-
-def cells(spec: StudySpec) -> list[Cell]:
-    """Every cell of the study, resolved and validated."""
-    return [resolve_cell(spec, index, values) for index, values in enumerate(assignments(spec))]
 
 
 def block_count(replications: int) -> int:

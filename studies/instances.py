@@ -73,7 +73,7 @@ def _list(value: Any, source: str, where: list[str | int], kind: type) -> list[A
 
 def _generated(spec: Any, source: str, where: list[str | int]) -> list[Instance]:
     from dessim.generate import random_scenario
-    from dessim.scenario_file import scenario_to_mapping
+    from dessim.scenario import scenario_to_mapping
 
     if not isinstance(spec, Mapping):
         raise InputError(source, "must be a mapping {tasks: …, seeds: …}", where)
@@ -111,7 +111,7 @@ def _generated(spec: Any, source: str, where: list[str | int]) -> list[Instance]
 
 def _imported(spec: Any, base: Path, source: str, where: list[str | int]) -> list[Instance]:
     from dessim.importers import FORMATS, import_scenario
-    from dessim.scenario_file import scenario_to_mapping
+    from dessim.scenario import scenario_to_mapping
 
     if not isinstance(spec, Mapping):
         raise InputError(source, "must be a mapping {format: …, path: … or glob: …}", where)

@@ -24,10 +24,9 @@ from dessim.plan import Plan
 from dessim.scenario import Scenario
 from studies import analysis, plots
 from studies.executors import LocalPoolExecutor, available_cores
-from studies.grid import Cell, cells
 from studies.instances import INSTANCE_AXIS
 from studies.manifest import ResultsLock
-from studies.spec import StudySpec, load_study
+from studies.spec import Cell, StudySpec, cells, load_study
 from studies.stats import Runs, cell_frames, compare, summarise
 from studies.store import STUDY_FILE, ResultsStore
 

@@ -42,11 +42,11 @@ from studies.engines import (
     trace_path,
 )
 from studies.executors import Executor, TaskInputError, make_executor
-from studies.grid import BLOCK_SIZE, Cell, block_count, block_rows, cells, iter_chunks
+from studies.grid import BLOCK_SIZE, block_count, block_rows, iter_chunks
 from studies.manifest import ResultsLock, describe_kept
 from studies.progress import Progress
 from studies.sequential import Moments, blocks_wanted, check_points, stopping_point
-from studies.spec import StudySpec, check_name, load_study
+from studies.spec import Cell, StudySpec, cells, check_name, load_study
 from studies.stats import RunsFile
 from studies.store import (
     PARTS_DIR,

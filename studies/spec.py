@@ -13,7 +13,9 @@ so that a value that breaks the scenario is reported before anything runs.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import itertools
 import math
 import re
 from collections.abc import Mapping
@@ -25,8 +27,8 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from dessim.boundary import known_dotted_path, load_yaml_mapping, validate_model
 from dessim.errors import InputError, short_repr
-from dessim.noise import SOURCES, noise_from_mapping
-from dessim.scenario_file import ScenarioModel, scenario_from_mapping
+from dessim.noise import SOURCES, NoiseSpec, noise_from_mapping
+from dessim.scenario import Scenario, ScenarioModel, scenario_from_mapping
 from studies import grid
 from studies.design import GRID, Design, Range
 from studies.instances import INSTANCE_AXIS, Instance, load_instances
@@ -736,7 +738,7 @@ def study_from_mapping(data: Mapping[str, Any], source: str, path: Path | None =
         instances=instances,
     )
     _check_runs(spec)
-    grid.cells(spec)  # every cell must give a valid scenario, noise and planner parameters
+    cells(spec)  # every cell must give a valid scenario, noise and planner parameters
     return spec
 
 
@@ -748,3 +750,90 @@ def load_study(path: str | Path) -> StudySpec:
     except ValueError as error:  # PyYAML lets int()'s refusal of a 4300+ digit number through
         raise InputError(str(path), f"invalid YAML: {short_repr(str(error))}") from None
     return study_from_mapping(data, str(path), path)
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One point of the sweep, resolved: its scenario, noise and each planner's parameters."""
+
+    index: int
+    values: tuple[tuple[str, Scalar], ...]
+    scenario: Scenario
+    noise: NoiseSpec
+    params: tuple[Mapping[str, Any], ...]  # one per planner entry, in study order
+
+    @property
+    def label(self) -> str:
+        """The cell's name in file names: ``cell000``, ``cell001``, …"""
+        return f"cell{self.index:03d}"
+
+    def describe(self) -> str:
+        return ", ".join(f"{path}={value}" for path, value in self.values) or "(no sweep)"
+
+
+def assignments(spec: StudySpec) -> list[tuple[tuple[str, Scalar], ...]]:
+    """Every cell's sweep values, in cell order (the last axis varies fastest; a sampled
+    design's points in sample order)."""
+    if spec.points is not None:
+        return list(spec.points)
+    axes = [[(axis.path, value) for value in axis.values] for axis in spec.sweep]
+    return [tuple(combination) for combination in itertools.product(*axes)]
+
+
+def _cell_noise(spec: StudySpec, values: tuple[tuple[str, Scalar], ...]) -> NoiseSpec:
+    data: dict[str, Any] | None = copy.deepcopy(dict(spec.noise_data)) if spec.noise_data else None
+    for path, value in values:
+        if path.startswith("noise."):
+            _, source_name, field = path.split(".")
+            data = data if data is not None else {}
+            entry = dict(data.get(source_name) or {})
+            entry[field] = value
+            data[source_name] = entry
+    return noise_from_mapping(data, spec.source, prefix=["noise"])
+
+
+def _cell_params(
+    spec: StudySpec, values: tuple[tuple[str, Scalar], ...]
+) -> tuple[Mapping[str, Any], ...]:
+    from planners.base import build_params
+    from planners.registry import get_planner
+
+    result: list[Mapping[str, Any]] = []
+    for entry in spec.planners:
+        implementation = get_planner(entry.name)
+        known = set(implementation.Params.__dataclass_fields__)
+        params = dict(entry.params)
+        for path, value in values:
+            name = path.removeprefix("params.")
+            if path.startswith("params.") and name in known:
+                params[name] = value
+        build_params(implementation, params, spec.source)  # raises on a bad swept value
+        result.append(params)
+    return tuple(result)
+
+
+def resolve_cell(spec: StudySpec, index: int, values: tuple[tuple[str, Scalar], ...]) -> Cell:
+    """Build one cell; a value that breaks the scenario, noise or a planner is an InputError."""
+    scenario_values = [
+        (path, value)
+        for path, value in values
+        if not path.startswith("params.") and not path.startswith("noise.") and path != "instance"
+    ]
+    data, origin = spec.scenario_data, spec.scenario_source
+    for path, value in values:
+        if path == "instance":
+            data, origin = spec.instance_data(str(value))
+    try:
+        scenario = scenario_from_mapping(dict(data), origin, [*spec.overrides, *scenario_values])
+        noise = _cell_noise(spec, values)
+        params = _cell_params(spec, values)
+    except InputError as error:
+        where = ", ".join(f"{p}={v}" for p, v in values)
+        field = f"{error.field}: " if error.field else ""
+        raise InputError(spec.source, f"with {where}: {field}{error.problem}", ["sweep"]) from None
+    return Cell(index, values, scenario, noise, params)
+
+
+def cells(spec: StudySpec) -> list[Cell]:
+    """Every cell of the study, resolved and validated."""
+    return [resolve_cell(spec, index, values) for index, values in enumerate(assignments(spec))]

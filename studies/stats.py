@@ -96,6 +96,17 @@ def wilson_interval(successes: int, n: int, confidence: float = CONFIDENCE) -> I
     return Interval(p, low, high)
 
 
+def _collect_summary(group: pd.DataFrame) -> dict[str, float]:
+    """Means and 95 % intervals of the numeric collect columns of one cell × planner."""
+    result: dict[str, float] = {}
+    for name in collect_columns.NUMERIC:
+        interval = mean_interval(group[name].to_numpy(dtype=float))
+        result[f"{name}_mean"] = interval.estimate
+        result[f"{name}_ci95_low"] = interval.low
+        result[f"{name}_ci95_high"] = interval.high
+    return result
+
+
 def _summarise(group: pd.DataFrame) -> dict[str, float]:
     makespan = group["makespan"].to_numpy(dtype=float)
     success = group["success"].to_numpy(dtype=bool)
@@ -205,7 +216,7 @@ def _summary_rows(cell_runs: pd.DataFrame, sweep: Sequence[str]) -> list[dict[st
                 **{path: first[path] for path in sweep},
                 "planner": planner,
                 **_summarise(group),
-                **(collect_columns.summarise(group) if "landed_uavs" in group else {}),
+                **(_collect_summary(group) if "landed_uavs" in group else {}),
             }
         )
     return rows

@@ -6,8 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from dessim.scenario import Scenario
-from dessim.scenario_file import load_scenario
+from dessim.scenario import Scenario, load_scenario
 from tests.helpers import FIG3, FIG7
 
 

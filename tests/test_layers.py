@@ -9,6 +9,8 @@ import sys
 import tomllib
 from pathlib import Path
 
+import pytest
+
 import dessim
 from tests.helpers import ROOT
 
@@ -51,3 +53,29 @@ def test_a_forbidden_import_inside_a_function_breaks_the_lint(tmp_path: Path) ->
     assert broken.returncode != 0
     assert "planners never import SimPy" in broken.stdout
     assert "BROKEN" in broken.stdout and "planners.nearest -> simpy" in broken.stdout
+
+
+@pytest.mark.parametrize(
+    ("module", "cycle"),
+    [
+        # the engines: the closed form reaching back into the SimPy model
+        ("dessim/schedule.py", "from dessim import simulation"),
+        # a TYPE_CHECKING import counts too: the grid of cells reaching back into the spec
+        (
+            "studies/grid.py",
+            "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    import studies.runner",
+        ),
+    ],
+)
+def test_an_import_cycle_breaks_the_lint(tmp_path: Path, module: str, cycle: str) -> None:
+    """The acyclic contract fails on a deliberately added cycle between two modules."""
+    for package in ("dessim", "planners", "studies"):
+        shutil.copytree(ROOT / package, tmp_path / package, ignore=shutil.ignore_patterns("*.pyc"))
+    shutil.copy(ROOT / "pyproject.toml", tmp_path / "pyproject.toml")
+    path = tmp_path / module
+    header = "from typing import TYPE_CHECKING  # noqa\n"
+    path.write_text(path.read_text() + f"\n\n{header}{cycle}  # noqa\n")
+    broken = _lint(tmp_path)
+    assert broken.returncode != 0
+    assert "no import cycles between the modules" in broken.stdout
+    assert "BROKEN" in broken.stdout

@@ -37,7 +37,7 @@ def _command(args: argparse.Namespace) -> str:
 
 def run_import(args: argparse.Namespace) -> int:
     from dessim.importers import import_scenario
-    from dessim.scenario_file import dump_scenario
+    from dessim.scenario import dump_scenario
 
     scenario, comment = import_scenario(
         args.format,

@@ -66,7 +66,7 @@ def _plot(scenario: Scenario, plan: Plan, path: str) -> None:
 
 def run_plan(args: argparse.Namespace) -> int:
     from dessim.plan import save_plan
-    from dessim.scenario_file import load_scenario
+    from dessim.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, args.overrides)
     result = _make_plan(scenario, args.planner, args.params)
@@ -199,7 +199,7 @@ def _print_outcome(outcome: Outcome, plan: Plan) -> None:
 def run_simulate(args: argparse.Namespace) -> int:
     from dessim.api import run_factors
     from dessim.noise import NO_NOISE, load_noise
-    from dessim.scenario_file import load_scenario
+    from dessim.scenario import load_scenario
     from dessim.simulation import simulate
 
     scenario = load_scenario(args.scenario, args.overrides)
@@ -259,7 +259,7 @@ def _validate(path: Path) -> str:
     from dessim.boundary import load_yaml_mapping
     from dessim.noise import noise_from_mapping
     from dessim.plan import load_plan
-    from dessim.scenario_file import scenario_from_mapping
+    from dessim.scenario import scenario_from_mapping
 
     if path.suffix == ".json":
         plan = load_plan(path)

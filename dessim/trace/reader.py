@@ -33,8 +33,7 @@ from mcap_protobuf.decoder import DecoderFactory
 
 from dessim.errors import InputError
 from dessim.plan import Plan, plan_from_dict
-from dessim.scenario import Scenario
-from dessim.scenario_file import parse_scenario_text
+from dessim.scenario import Scenario, parse_scenario_text
 from dessim.trace.schema import TOPIC_EVENTS
 
 EVENT_COLUMNS: tuple[str, ...] = ("time", "kind", "entity", "uav", "task", "stop", "data")

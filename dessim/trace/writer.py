@@ -45,8 +45,7 @@ from dessim.files import atomic_write
 from dessim.noise import NoiseSpec
 from dessim.plan import Plan, Prediction, plan_json_text
 from dessim.scenario import Point3 as Point3D
-from dessim.scenario import Scenario
-from dessim.scenario_file import scenario_to_mapping
+from dessim.scenario import Scenario, scenario_to_mapping
 from dessim.simulation import Outcome
 from dessim.trace import scene
 from dessim.trace.replay import (

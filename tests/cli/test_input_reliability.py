@@ -350,7 +350,7 @@ def test_importers_take_plain_numbers_only(
 
 @pytest.mark.slow  # PyYAML builds the 1,000,001 tasks before the count is checked: ~30 s
 def test_too_many_tasks(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from dessim.scenario_file import MAX_TASKS
+    from dessim.scenario import MAX_TASKS
 
     data = fig7_with(tasks=[[0, 0, 1]] * (MAX_TASKS + 1))
     del data["carrier"]["uavs"]
@@ -363,7 +363,7 @@ def test_too_many_tasks(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
 def test_100k_tasks_validate_quickly(tmp_path: Path) -> None:
     import random
 
-    from dessim.scenario_file import load_scenario
+    from dessim.scenario import load_scenario
 
     rng = random.Random(1)
     data = fig7_with(

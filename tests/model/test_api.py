@@ -15,7 +15,7 @@ import dessim
 import dessim.api
 from dessim import FactorDistribution, InputError, NoiseSpec, Scenario
 from dessim.cli import main
-from dessim.scenario_file import load_scenario
+from dessim.scenario import load_scenario
 from tests.helpers import FIG7
 
 NOISE = {

@@ -9,7 +9,7 @@ import pytest
 
 from dessim.cli import main
 from dessim.importers import import_scenario, read_cetsp
-from dessim.scenario_file import load_scenario
+from dessim.scenario import load_scenario
 from tests.helpers import ROOT
 
 INSTANCES = ROOT.parent / "shared" / "instances"

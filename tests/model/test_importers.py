@@ -23,7 +23,7 @@ from dessim.importers import (
     read_instance,
     read_tspd,
 )
-from dessim.scenario_file import load_scenario
+from dessim.scenario import load_scenario
 from tests.helpers import ROOT
 
 INSTANCES = ROOT.parent / "shared" / "instances"

@@ -21,8 +21,7 @@ from dessim.cli import main
 from dessim.kinematics import carrier_leg, drive_time, turn_time
 from dessim.noise import FactorBlock
 from dessim.plan import Plan, Stop
-from dessim.scenario import Scenario
-from dessim.scenario_file import load_scenario
+from dessim.scenario import Scenario, load_scenario
 from dessim.schedule import evaluate
 from dessim.simulation import simulate
 from planners.bounds import lower_bound

@@ -14,7 +14,7 @@ from dessim.noise import (
     draw_factors,
     noise_from_mapping,
 )
-from dessim.scenario_file import load_scenario
+from dessim.scenario import load_scenario
 from dessim.simulation import simulate
 from planners import make_plan
 from tests.helpers import FIG7

@@ -11,7 +11,7 @@ from dessim.cli import main
 from dessim.errors import InputError
 from dessim.plan import load_plan
 from dessim.plots import plan_title, plot_plan, save_plan_figure
-from dessim.scenario_file import load_scenario
+from dessim.scenario import load_scenario
 from planners import make_plan
 from tests.helpers import make_scenario
 

@@ -15,7 +15,7 @@ from dessim.batch import evaluate_block
 from dessim.errors import InputError
 from dessim.noise import FactorBlock, Factors
 from dessim.plan import Plan, Stop
-from dessim.scenario_file import parse_scenario_text, scenario_to_mapping
+from dessim.scenario import parse_scenario_text, scenario_to_mapping
 from dessim.schedule import evaluate
 from dessim.simulation import simulate
 from tests.helpers import make_scenario
@@ -146,8 +146,7 @@ def test_a_non_boolean_is_refused_naming_the_field() -> None:
 
 
 def test_collect_keys_round_trip_through_the_file_mapping() -> None:
-    from dessim.scenario import Scenario
-    from dessim.scenario_file import scenario_from_mapping
+    from dessim.scenario import Scenario, scenario_from_mapping
 
     scenario = Scenario.create(
         tasks=[(40, 0, 6), (10, 10, 2)],

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from dessim.errors import InputError
-from dessim.scenario_file import dump_scenario, load_scenario, scenario_from_mapping
+from dessim.scenario import dump_scenario, load_scenario, scenario_from_mapping
 from tests.helpers import fig7_with
 
 SCENARIO_CASES = {

@@ -278,8 +278,7 @@ def test_a_plug_in_declares_collect_support_with_one_attribute() -> None:
 
 
 def test_the_collect_sweep_compares_launch_and_wait_with_refine() -> None:
-    from studies.grid import cells
-    from studies.spec import load_study
+    from studies.spec import cells, load_study
     from tests.helpers import ROOT
 
     spec = load_study(ROOT / "configs" / "collect_sweep.yaml")

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from dessim.errors import InputError
 from dessim.generate import random_scenario
 from dessim.kinematics import flight_distance
-from dessim.scenario_file import load_scenario
+from dessim.scenario import load_scenario
 from dessim.schedule import evaluate
 from planners import make_plan
 from planners.geometry import Sphere, minimum_bounding_sphere

@@ -12,9 +12,9 @@ from scipy import stats as scipy_stats
 
 from dessim.cli import main
 from planners import planner_names
-from studies.grid import BLOCK_SIZE, block_factors, cells
+from studies.grid import BLOCK_SIZE, block_factors
 from studies.runner import run_study
-from studies.spec import StudySpec, study_from_mapping
+from studies.spec import StudySpec, cells, study_from_mapping
 from tests.helpers import FIG7
 
 SCENARIO = FIG7

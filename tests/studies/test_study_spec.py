@@ -41,7 +41,7 @@ def replace(old: str, new: str) -> str:
     not {"lee2016", "tsp"} <= set(planner_names()), reason="lee2016/tsp not registered yet"
 )
 def test_the_dmax_sweep_config_is_the_study_of_the_issue() -> None:
-    from studies.grid import cells
+    from studies.spec import cells
 
     spec = load_study(SCENARIO.parents[2] / "configs" / "dmax_sweep.yaml")
     assert spec.name == "dmax_sweep"

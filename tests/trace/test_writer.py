@@ -21,8 +21,7 @@ from dessim.errors import InputError
 from dessim.generate import random_scenario
 from dessim.noise import NO_NOISE, FactorDistribution, NoiseSpec
 from dessim.plan import Plan, plan_from_dict
-from dessim.scenario import Scenario
-from dessim.scenario_file import parse_scenario_text
+from dessim.scenario import Scenario, parse_scenario_text
 from dessim.simulation import Outcome, simulate
 from dessim.trace import (
     TOPIC_DONE_SCENE,

@@ -17,8 +17,7 @@ from mcap_protobuf.decoder import DecoderFactory
 
 from dessim.noise import NO_NOISE, FactorDistribution, NoiseSpec, draw_factors
 from dessim.plan import Plan
-from dessim.scenario import Scenario
-from dessim.scenario_file import load_scenario
+from dessim.scenario import Scenario, load_scenario
 from dessim.simulation import Outcome, simulate
 from dessim.trace import TraceWriter
 from dessim.trace.schema import EPOCH_NS
