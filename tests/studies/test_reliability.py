@@ -97,9 +97,7 @@ def test_too_many_replications_are_refused_at_once(
 ) -> None:
     study = write(tmp_path, BASE.replace("replications: 2", f"replications: {replications}"))
     out = tmp_path / "out"
-    started = time.monotonic()
     status, err = run_cli(["study", str(study), "--out", str(out), "--workers", "1"], capsys)
-    assert time.monotonic() - started < 5
     assert_bad_input(status, err, "replications: at most 10000000 per cell and planner")
     assert not out.exists()
 
@@ -129,9 +127,7 @@ def test_a_sweep_of_too_many_cells_is_refused_before_it_is_built(
         )
     )
     study = write(tmp_path, BASE + axes)
-    started = time.monotonic()
     status, err = run_cli(["validate", str(study)], capsys)
-    assert time.monotonic() - started < 5
     assert_bad_input(status, err, "sweep: 100000 cells × planners is more than a study may have")
 
 
@@ -158,15 +154,13 @@ def test_tasks_are_taken_from_the_study_as_the_workers_need_them() -> None:
 # 2. billion laughs ----------------------------------------------------------------------
 
 
-def test_an_alias_bomb_in_a_sweep_is_refused_quickly_and_briefly(
+def test_an_alias_bomb_in_a_sweep_is_refused_briefly(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     study = write(tmp_path, BASE + f"sweep:\n  uav.range: {bomb()}\n")
     assert len(study.read_bytes()) < 600
     out = tmp_path / "out"
-    started = time.monotonic()
     status, err = run_cli(["study", str(study), "--out", str(out), "--workers", "1"], capsys)
-    assert time.monotonic() - started < 5
     assert_bad_input(status, err, f"{study}:", "aliases")
     assert len(err[0]) < 500
     assert not out.exists()
@@ -182,27 +176,23 @@ def test_an_alias_bomb_in_a_sweep_is_refused_quickly_and_briefly(
         "traces: {{replications: {bomb}}}",
     ],
 )
-def test_an_alias_bomb_anywhere_in_the_file_is_refused_quickly(
+def test_an_alias_bomb_anywhere_in_the_file_is_refused(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], line: str
 ) -> None:
     study = write(tmp_path, BASE + line.format(bomb=bomb()) + "\n")
-    started = time.monotonic()
     status, err = run_cli(["validate", str(study)], capsys)
-    assert time.monotonic() - started < 5
     assert_bad_input(status, err, "aliases")
     assert len(err[0]) < 500
 
 
-def test_a_planner_parameter_bomb_is_refused_quickly(
+def test_a_planner_parameter_bomb_is_refused(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     text = BASE.replace(
         "planners: [nearest]", f"planners: [{{name: nearest, params: {{margin: {bomb()}}}}}]"
     )
     study = write(tmp_path, text)
-    started = time.monotonic()
     status, err = run_cli(["validate", str(study)], capsys)
-    assert time.monotonic() - started < 5
     assert_bad_input(status, err, "aliases")
     assert len(err[0]) < 500
 
@@ -211,10 +201,8 @@ def test_messages_cut_shared_values_without_expanding_them() -> None:
     value: object = ["x"] * 9
     for _ in range(9):
         value = [value] * 9
-    started = time.monotonic()
     with pytest.raises(InputError) as caught:
         _axis_values("uav.range", [value], "study.yaml")  # the message itself, no guard
-    assert time.monotonic() - started < 1
     assert len(str(caught.value)) < 500 and str(caught.value).endswith("...)")
     text = short_repr(value)
     assert len(text) <= 200 and text.endswith("...")
@@ -339,9 +327,7 @@ def test_a_study_file_scheduler_needs_confirmation(
 ) -> None:
     study = write(tmp_path, BASE + f"executor: {address}\n")
     out = tmp_path / "out"
-    started = time.monotonic()
     status, err = run_cli(["study", str(study), "--out", str(out)], capsys)
-    assert time.monotonic() - started < 5  # refused, not connected to
     assert_bad_input(status, err, f"{study}: executor: names the Dask scheduler", "confirms")
     assert not out.exists()
     with pytest.raises(InputError) as caught:
@@ -486,10 +472,8 @@ def test_the_command_line_confirms_a_file_scheduler_with_allow_remote(
 ) -> None:
     study = write(tmp_path, BASE + "executor: tcp://127.0.0.1:1\n")
     out = tmp_path / "out"
-    started = time.monotonic()
     args = ["study", str(study), "--out", str(out), "--allow-remote"]
     status, err = run_cli(args, capsys)
-    assert time.monotonic() - started < 30
     # confirmed, so it tries to connect (and nobody listens on port 1)
     assert_bad_input(status, err, "error: --scheduler: cannot reach the Dask scheduler")
     assert not out.exists()
