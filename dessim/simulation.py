@@ -244,8 +244,8 @@ class _Run:
     the flights, the landing queues and the event log.
 
     With ``recording`` False no event is built (the model tests it before it emits); a
-    run with observers always records. It is also the :class:`dessim.policy.MissionState`
-    a policy sees.
+    run with observers or a policy to ask always records. A policy sees it through
+    :class:`_State`.
     """
 
     def __init__(
@@ -260,10 +260,11 @@ class _Run:
         self.env = simpy.Environment()
         self.model, self.scenario, self.plan, self.factors = model, scenario, plan, factors
         self.observers = tuple(observers)
-        self.recording = recording or bool(self.observers)
-        self.log: list[RawEvent] = []
         self.policy = policy
         self._consult = None if policy is FOLLOW_PLAN else policy.decide
+        # A run that asks a policy records as it goes: replaying it would ask again.
+        self.recording = recording or bool(self.observers) or self._consult is not None
+        self.log: list[RawEvent] = []
         self.flights = Flights(model, factors)
         self.phases = phases(model, factors)
         self.unload_times = unload_times(model, factors)
@@ -310,7 +311,7 @@ class _Run:
         self.until_done = any(model.recovered(u) for u in range(count))
         self.pending = count + (self.home is not None) if self.until_done else 0
         #: Whether one-way flights report their end (to the log, a policy or the count).
-        self.follow_flights = self.recording or self._consult is not None or self.until_done
+        self.follow_flights = self.recording or self.until_done
 
     # The event log ----------------------------------------------------------------
 
@@ -347,32 +348,12 @@ class _Run:
         """A decision event: ask the policy (the default follows the plan unasked)."""
         if self._consult is None:
             return
-        action = self._consult(Decision(kind, self.env.now, self.at_stop, uavs), self)
+        action = self._consult(Decision(kind, self.env.now, self.at_stop, uavs), _State(self))
         if action is not Action.FOLLOW_PLAN:
             raise ValueError(
                 f"policy {self.policy!r} answered {action!r} at {kind} (t = {self.env.now:g} s); "
                 "this model can only follow the plan"
             )
-
-    @property
-    def time(self) -> float:
-        return self.env.now
-
-    @property
-    def stop(self) -> int | None:
-        return self.at_stop
-
-    @property
-    def uav_status(self) -> Sequence[str]:
-        status = list(self.status)
-        now, model = self.env.now, self.model
-        for uavs, launched in self.released:
-            for uav in uavs:
-                if not model.recovered(uav):
-                    ended = now >= launched + self.flights.duration[uav]
-                    arrived = bool(self.flights.arrives[uav])
-                    status[uav] = (ARRIVED if arrived else DEPLETED) if ended else FLYING
-        return tuple(status)
 
     # The carrier ---------------------------------------------------------------------
 
@@ -761,6 +742,37 @@ class _Run:
             return _LazyOutcome(self, makespan, distance, success, len(failed), summary)
         self.emit("end", MISSION, makespan=makespan, success=success, failed=failed)
         return Outcome(makespan, distance, success, self.results(), tuple(self.log), summary)
+
+
+class _State:
+    """What a policy sees of a run (:class:`dessim.policy.MissionState`): the clock, the
+    carrier's stop and each UAV's status so far; never the run's random factors."""
+
+    __slots__ = ("_run",)
+
+    def __init__(self, run: _Run) -> None:
+        self._run = run
+
+    @property
+    def time(self) -> float:
+        return self._run.env.now
+
+    @property
+    def stop(self) -> int | None:
+        return self._run.at_stop
+
+    @property
+    def uav_status(self) -> Sequence[str]:
+        run = self._run
+        status = list(run.status)
+        now, model = run.env.now, run.model
+        for uavs, launched in run.released:
+            for uav in uavs:
+                if not model.recovered(uav):
+                    ended = now >= launched + run.flights.duration[uav]
+                    arrived = bool(run.flights.arrives[uav])
+                    status[uav] = (ARRIVED if arrived else DEPLETED) if ended else FLYING
+        return tuple(status)
 
 
 class _LazyOutcome(Outcome):
