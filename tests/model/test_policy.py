@@ -9,6 +9,8 @@ an answer the model cannot carry out is refused.
 
 from __future__ import annotations
 
+import itertools
+
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -111,7 +113,7 @@ def test_asking_a_policy_changes_nothing(data: st.DataObject) -> None:
     assert asked.raw_events == default.raw_events
     arrivals = [d for d in recorder.decisions if d.kind == "arrive"]
     assert [d.stop for d in arrivals] == list(range(len(plan.stops)))
-    assert all(a.time <= b.time for a, b in zip(recorder.decisions, recorder.decisions[1:]))
+    assert all(a.time <= b.time for a, b in itertools.pairwise(recorder.decisions))
 
 
 def test_an_answer_the_model_cannot_follow_is_refused() -> None:
