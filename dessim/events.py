@@ -8,7 +8,7 @@ skipped), ``arrive``; per stop ``unload`` (one per unload), ``launch`` (one per
 UAV), ``depart``; per UAV ``arrival`` or ``depleted``; with
 ``carrier.return_to_start`` a last ``leg`` (numbered one past the last stop's) and
 its phases, then ``home``; finally ``end``. A collect mission
-(:mod:`dessim.collect_simulation`) has per UAV ``launch``, ``serving`` (at the
+(recovered UAVs, :mod:`dessim.mission`) has per UAV ``launch``, ``serving`` (at the
 task), ``returning`` (service over, flying back), ``waiting`` (over its recovery
 stop, hovering), ``landing`` and ``stowed``, or ``lost`` where its battery ran dry.
 docs/formats.md lists the data fields of each kind.
