@@ -18,6 +18,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from dessim.kinematics import PLAN_SLACK, reach_radius
 from dessim.scenario import Point2, Point3
+from planners.linalg import det3, principal_axes, project, solve3
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -101,14 +102,18 @@ def _circumsphere3(a: Vector, b: Vector, c: Vector) -> Sphere | None:
 
 
 def _circumsphere4(a: Vector, b: Vector, c: Vector, d: Vector) -> Sphere | None:
-    """The sphere through four points, None if they are (nearly) coplanar."""
-    rows = np.array([_sub(b, a), _sub(c, a), _sub(d, a)])
-    rhs = 0.5 * np.einsum("ij,ij->i", rows, rows)
-    scale = float(np.abs(rows).max()) or 1.0
-    if abs(float(np.linalg.det(rows / scale))) <= 1e-12:
+    """The sphere through four points, None if they are (nearly) coplanar.
+
+    Its centre a + o solves 2(p − a)·o = |p − a|² for p = b, c, d: a 3 × 3 system, by
+    Cramer's rule (:func:`planners.linalg.solve3`, the same bits on every CPU).
+    """
+    rows = (_sub(b, a), _sub(c, a), _sub(d, a))
+    rhs = (0.5 * _dot(rows[0], rows[0]), 0.5 * _dot(rows[1], rows[1]), 0.5 * _dot(rows[2], rows[2]))
+    scale = max(abs(x) for row in rows for x in row) or 1.0
+    if abs(det3([[x / scale for x in row] for row in rows])) <= 1e-12:
         return None
-    offset = np.linalg.solve(rows, rhs)
-    center = (a[0] + float(offset[0]), a[1] + float(offset[1]), a[2] + float(offset[2]))
+    offset = solve3(rows, rhs)
+    center = (a[0] + offset[0], a[1] + offset[1], a[2] + offset[2])
     radius = max(_distance(center, p) for p in (a, b, c, d))
     return Sphere(center, radius)
 
@@ -201,17 +206,17 @@ def hull_vertices(points: FloatArray) -> FloatArray:
     if len(unique) <= 4:
         return unique
     centred = unique - unique.mean(axis=0)
-    _, singular, basis = np.linalg.svd(centred, full_matrices=False)
-    scale = float(singular[0])
+    singular, basis = principal_axes(centred)  # the SVD's, in fixed rounding
+    scale = singular[0]
     if scale == 0.0:
         return unique[:1]
-    rank = int(np.sum(singular > 1e-10 * scale))
+    rank = sum(1 for value in singular if value > 1e-10 * scale)
     try:
         if rank == 1:
-            along = centred @ basis[0]
+            along = project(centred, basis[0])
             return unique[[int(np.argmin(along)), int(np.argmax(along))]]
         if rank == 2:
-            flat = centred @ basis[:2].T
+            flat = np.column_stack([project(centred, basis[0]), project(centred, basis[1])])
             return np.asarray(unique[ConvexHull(flat).vertices], dtype=float)
         return np.asarray(unique[ConvexHull(unique).vertices], dtype=float)
     except (QhullError, ValueError):

@@ -33,6 +33,7 @@ from dessim.plan import Stop
 from dessim.scenario import Point2, Scenario
 from planners.base import PlannerParams
 from planners.geometry import FloatArray, Sphere, minimum_bounding_sphere
+from planners.linalg import dot2, principal_axes, project
 from planners.tour import closed_path, open_path
 
 IntArray = npt.NDArray[np.intp]
@@ -99,11 +100,12 @@ def split_cluster(points: FloatArray, method: str) -> npt.NDArray[np.bool_]:
     principal component (the direction of largest spread, which is what makes
     the bounding sphere large). ``kmeans`` then runs Lloyd's 2-means in 3D from
     that cut, which lowers the spread within both parts further; if it empties
-    a part, the principal-axis cut is kept.
+    a part, the principal-axis cut is kept. The first point is always in the part
+    left out of the mask.
     """
     centred = points - points.mean(axis=0)
-    _, _, basis = np.linalg.svd(centred, full_matrices=False)
-    along = centred @ basis[0]
+    _, basis = principal_axes(centred)  # the SVD's first axis, in fixed rounding
+    along = project(centred, basis[0])
     mask = along > 0.5 * (along.min() + along.max()) if np.ptp(along) > 0 else along > 0
     if mask.all() or not mask.any():
         # All projections equal up to rounding: split by rank, which always works.
@@ -111,7 +113,7 @@ def split_cluster(points: FloatArray, method: str) -> npt.NDArray[np.bool_]:
         mask = np.zeros(len(points), dtype=bool)
         mask[order[len(points) // 2 :]] = True
     if method == "axis":
-        return np.asarray(mask, dtype=bool)
+        return _first_point_outside(mask)
     best = mask
     for _ in range(LLOYD_ITERATIONS):
         a, b = points[~best].mean(axis=0), points[best].mean(axis=0)
@@ -121,7 +123,13 @@ def split_cluster(points: FloatArray, method: str) -> npt.NDArray[np.bool_]:
         if np.array_equal(new, best):
             break
         best = new
-    return np.asarray(best, dtype=bool)
+    return _first_point_outside(best)
+
+
+def _first_point_outside(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
+    """The mask or its complement, whichever leaves the first point out: the sign of a
+    principal axis is arbitrary, and this way the split does not depend on it."""
+    return np.asarray(~mask if mask[0] else mask, dtype=bool)
 
 
 def cluster_tasks(tasks: FloatArray, range_: float, method: str = "kmeans") -> list[Cluster]:
@@ -205,7 +213,8 @@ def deployment_point(
     target: FloatArray
     if next_center is not None and float(np.hypot(*(next_center - carrier))) > 0.0:
         direction = (next_center - carrier) / float(np.hypot(*(next_center - carrier)))
-        target = carrier + float(np.dot(centre - carrier, direction)) * direction  # foot on (11)
+        along = (centre[0] - carrier[0]) * direction[0] + (centre[1] - carrier[1]) * direction[1]
+        target = carrier + float(along) * direction  # foot of the perpendicular on (11)
     else:
         target = carrier
     offset = target - centre
@@ -238,7 +247,7 @@ def entry_distance(
     """
     radii_sq = np.maximum(squared_reach_radii(points[:, 2], range_), 0.0)
     rel = origin - points[:, :2]
-    b = rel @ direction
+    b = dot2(rel, direction)
     c = (rel**2).sum(axis=1) - radii_sq
     disc = np.maximum(b * b - c, 0.0)
     entries = -b - np.sqrt(disc)

@@ -48,6 +48,7 @@ from dessim.kinematics import (
     unload_duration,
 )
 from dessim.scenario import Scenario
+from planners.linalg import dot2
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -196,14 +197,14 @@ def retreat(
     range_ = scenario.uav.range
     reach2 = squared_reach_radii(tasks[:, 2], range_, PLAN_SLACK, squared_range=range_**2)
     step = np.asarray(point, dtype=float) - anchor
-    span2 = float(step @ step)
+    span2 = float(step[0] * step[0] + step[1] * step[1])
     offset = anchor[None, :] - tasks[:, :2]
     if span2 == 0.0:
         return np.array(anchor, dtype=float)
     inside = np.einsum("ij,ij->i", offset, offset) - reach2
-    if np.all(inside + 2.0 * offset @ step + span2 <= 0.0):
+    half_b = dot2(offset, step)
+    if np.all(inside + 2.0 * half_b + span2 <= 0.0):
         return np.array(point, dtype=float)
-    half_b = offset @ step
     root = (-half_b + np.sqrt(np.maximum(half_b * half_b - span2 * inside, 0.0))) / span2
     scale = float(np.clip(np.min(root), 0.0, 1.0))
     return np.asarray(anchor + scale * step)
