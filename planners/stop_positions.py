@@ -32,7 +32,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import minimize
 from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
 
 from dessim.kinematics import (
@@ -49,6 +48,7 @@ from dessim.kinematics import (
 )
 from dessim.scenario import Scenario
 from planners.linalg import dot2
+from planners.sqp import minimise_linear
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -220,39 +220,106 @@ def reaches(
 def minimax_point(scenario: Scenario, group: Sequence[int]) -> tuple[FloatArray, float]:
     """The ground point minimising the longest flight to the group, and that flight (m).
 
-    A convex problem (min over w of max_q ‖w − v_q‖² on the ground plane), solved
-    by SLSQP in epigraph form; the group fits one stop iff the flight is ≤ d_max.
+    min over w of max_q f_q(w), f_q(w) = ‖w − v_q‖² + z_q² (v_q the task's projection,
+    z_q its height): the smallest ball centred on the ground that holds every task, a
+    problem of combinatorial dimension 3, solved exactly by Welzl's algorithm
+    (:func:`_minimax_welzl`) in the group's order. The group fits one stop iff the
+    flight is ≤ d_max.
     """
     tasks = scenario.task_array[list(group)]
     if len(group) == 1:
         return np.array(tasks[0, :2]), float(tasks[0, 2])
-    xy = tasks[:, :2]
+    points = [(float(x), float(y), float(z) * float(z)) for x, y, z in tasks]
+    wx, wy = _minimax_welzl(points)
+    best = np.array([wx, wy])
+    return best, float(math.sqrt(np.max(squared_flight_distances(best, tasks))))
 
-    def squared(w: FloatArray) -> FloatArray:
-        return squared_flight_distances(w[:2], tasks)
 
-    start = xy.mean(axis=0)
-    u0 = float(np.max(squared(start)))
-    result = minimize(
-        lambda v: v[2],
-        np.array([start[0], start[1], u0]),
-        jac=lambda v: np.array([0.0, 0.0, 1.0]),
-        constraints=[
-            {
-                "type": "ineq",
-                "fun": lambda v: v[2] - squared(v),
-                "jac": lambda v: np.column_stack(
-                    [2.0 * (xy[:, 0] - v[0]), 2.0 * (xy[:, 1] - v[1]), np.ones(len(xy))]
-                ),
-            }
-        ],
-        method="SLSQP",
-        options={"ftol": 1e-12, "maxiter": 200},
-    )
-    best = np.asarray(result.x[:2], dtype=float)
-    if float(np.max(squared(best))) > u0:
-        best = start
-    return best, float(math.sqrt(np.max(squared(best))))
+#: Relative slack of the covering test in :func:`_minimax_welzl`, so that rounding in a
+#: basis point does not make a task on the boundary "outside" (a geometric tolerance,
+#: like planners.geometry's for spheres, not a range slack).
+_COVER_SLACK = 1e-12
+
+_Power = tuple[float, float, float]  # (x, y, z²) of a task
+
+
+def _power(w: tuple[float, float], p: _Power) -> float:
+    return (w[0] - p[0]) ** 2 + (w[1] - p[1]) ** 2 + p[2]
+
+
+def _basis_point(support: list[_Power]) -> tuple[float, float] | None:
+    """The point where f is equal for 1–3 tasks, lowest on that set; None if degenerate.
+
+    One task: its projection. Two, a and b: the point a + λ(b − a) of the line f_a = f_b
+    (a line: the quadratic terms cancel) nearest to a, λ = ½ + (z_b² − z_a²)/(2|b − a|²).
+    Three: the crossing of two such lines, 2u·(b − a) = |b − a|² + z_b² − z_a² (and c),
+    by Cramer's rule; None when the projections are collinear.
+    """
+    a = support[0]
+    if len(support) == 1:
+        return a[0], a[1]
+    bx, by = support[1][0] - a[0], support[1][1] - a[1]
+    b2 = bx * bx + by * by
+    if len(support) == 2:
+        if b2 == 0.0:
+            return None
+        lam = 0.5 + (support[1][2] - a[2]) / (2.0 * b2)
+        return a[0] + lam * bx, a[1] + lam * by
+    cx, cy = support[2][0] - a[0], support[2][1] - a[1]
+    c2 = cx * cx + cy * cy
+    det = 2.0 * (bx * cy - by * cx)
+    if abs(det) <= 1e-12 * (b2 + c2) or det == 0.0:
+        return None
+    rb, rc = b2 + support[1][2] - a[2], c2 + support[2][2] - a[2]
+    return a[0] + (rb * cy - rc * by) / det, a[1] + (bx * rc - cx * rb) / det
+
+
+def _lowest_covering(support: list[_Power]) -> tuple[float, float]:
+    """The best basis point of any subset of ``support`` that covers all of it (the
+    degenerate case of three tasks with collinear projections)."""
+    best: tuple[float, float] | None = None
+    best_value = math.inf
+    n = len(support)
+    subsets = [[i] for i in range(n)] + [[i, j] for i in range(n) for j in range(i + 1, n)]
+    for subset in subsets:
+        w = _basis_point([support[i] for i in subset])
+        if w is None:
+            continue
+        value = max(_power(w, p) for p in support)
+        if value < best_value:
+            best, best_value = w, value
+    assert best is not None  # a single task always gives a point
+    return best
+
+
+def _minimax_welzl(points: list[_Power]) -> tuple[float, float]:
+    """min over w of max_q f_q(w) by the iterative, move-to-front-free form of Welzl's
+    algorithm (three nested loops: at most three tasks fix the optimum), in the given
+    order, so the result is reproducible; expected linear time for tasks in no special
+    order, O(n³) at worst, and n is one stop's group."""
+
+    def solve(support: list[_Power]) -> tuple[tuple[float, float], float]:
+        w = _basis_point(support)
+        if w is None:
+            w = _lowest_covering(support)
+        return w, max(_power(w, p) for p in support)
+
+    def covers(ball: tuple[tuple[float, float], float], p: _Power) -> bool:
+        return _power(ball[0], p) <= ball[1] * (1.0 + _COVER_SLACK)
+
+    ball = solve([points[0]])
+    for i in range(1, len(points)):
+        if covers(ball, points[i]):
+            continue
+        ball = solve([points[i]])
+        for j in range(i):
+            if covers(ball, points[j]):
+                continue
+            ball = solve([points[i], points[j]])
+            for k in range(j):
+                if not covers(ball, points[k]):
+                    ball = solve([points[i], points[j], points[k]])
+    return ball[0]
 
 
 @dataclass(frozen=True)
@@ -460,15 +527,10 @@ def optimise_chain(
     x0 = problem.pack(np.asarray(chain.positions, dtype=float))
     objective = np.zeros(problem.size)
     objective[-1] = 1.0
-    result = minimize(
-        lambda x: x[-1],
-        x0,
-        jac=lambda x: objective,
-        constraints=[{"type": "ineq", "fun": problem.constraints, "jac": problem.jacobian}],
-        method="SLSQP",
-        options={"ftol": tolerance, "maxiter": max_iterations},
+    x = minimise_linear(
+        objective, problem.constraints, problem.jacobian, x0, max_iterations, tolerance
     )
-    points = problem.positions(np.asarray(result.x, dtype=float))
+    points = problem.positions(x)
     if not np.all(np.isfinite(points)):
         return np.array(chain.positions, dtype=float)
     for k in problem.free_index:
