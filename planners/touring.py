@@ -53,7 +53,6 @@ from dataclasses import dataclass
 import fast_tsp
 import numpy as np
 import numpy.typing as npt
-from scipy.linalg.lapack import dgbsv
 from scipy.spatial.distance import cdist
 
 FloatArray = npt.NDArray[np.float64]
@@ -128,6 +127,85 @@ def _chain_length(a: FloatArray, b: FloatArray | None, points: FloatArray) -> fl
     return float(np.sum(np.hypot(*np.diff(np.vstack(parts), axis=0).T)))
 
 
+def block_tridiagonal_solve(
+    d11: FloatArray,
+    d12: FloatArray,
+    d22: FloatArray,
+    e11: FloatArray,
+    e12: FloatArray,
+    e22: FloatArray,
+    bx: FloatArray,
+    by: FloatArray,
+) -> FloatArray | None:
+    """Solve H·x = b for H symmetric positive definite and block tridiagonal in 2×2 blocks.
+
+    Diagonal blocks D_k = [[d11, d12], [d12, d22]]_k (m of them), symmetric
+    off-diagonal blocks E_k = [[e11, e12], [e12, e22]]_k between unknowns k−1 and k
+    (m − 1), right-hand side (bx, by). Block elimination (the block Thomas algorithm:
+    S_0 = D_0, S_k = D_k − E_k S_{k−1}⁻¹ E_k, then back substitution), no pivoting,
+    which positive definiteness makes safe: every S_k is positive definite. In plain
+    Python floats, each operation in a fixed order, so the result has the same bits on
+    every CPU (LAPACK's banded solver does not: its BLAS kernel is chosen at run time).
+    O(m). Returns the (m, 2) solution, or None if a pivot block is not positive definite
+    (rounding in a nearly singular system).
+    """
+    m = len(d11)
+    s11, s12, s22 = float(d11[0]), float(d12[0]), float(d22[0])
+    px, py = float(bx[0]), float(by[0])
+    det = s11 * s22 - s12 * s12
+    if not (det > 0.0 and s11 > 0.0):
+        return None
+    p11, p12, p22 = s22 / det, -s12 / det, s11 / det
+    # inverses of the Schur complements S_k and the reduced right-hand sides z_k
+    inverses = [(p11, p12, p22)]
+    reduced = [(px, py)]
+    for a11, a12, a22, q11, q12, q22, rx, ry in zip(
+        d11[1:].tolist(),
+        d12[1:].tolist(),
+        d22[1:].tolist(),
+        e11.tolist(),
+        e12.tolist(),
+        e22.tolist(),
+        bx[1:].tolist(),
+        by[1:].tolist(),
+        strict=True,
+    ):
+        # W = E_k S_{k−1}⁻¹ (general 2×2), S_k = D_k − W E_k, z_k = b_k − W z_{k−1}
+        w11 = q11 * p11 + q12 * p12
+        w12 = q11 * p12 + q12 * p22
+        w21 = q12 * p11 + q22 * p12
+        w22 = q12 * p12 + q22 * p22
+        s11 = a11 - (w11 * q11 + w12 * q12)
+        s12 = a12 - (w11 * q12 + w12 * q22)
+        s22 = a22 - (w21 * q12 + w22 * q22)
+        px, py = rx - (w11 * px + w12 * py), ry - (w21 * px + w22 * py)
+        det = s11 * s22 - s12 * s12
+        if not (det > 0.0 and s11 > 0.0):
+            return None
+        p11, p12, p22 = s22 / det, -s12 / det, s11 / det
+        inverses.append((p11, p12, p22))
+        reduced.append((px, py))
+    # back substitution: x_k = S_k⁻¹ (z_k − E_{k+1} x_{k+1})
+    ux = p11 * px + p12 * py
+    uy = p12 * px + p22 * py
+    solution = [(ux, uy)]
+    for (p11, p12, p22), (rx, ry), q11, q12, q22 in zip(
+        inverses[-2::-1],
+        reduced[-2::-1],
+        e11[::-1].tolist(),
+        e12[::-1].tolist(),
+        e22[::-1].tolist(),
+        strict=True,
+    ):
+        rx -= q11 * ux + q12 * uy
+        ry -= q12 * ux + q22 * uy
+        ux = p11 * rx + p12 * ry
+        uy = p12 * rx + p22 * ry
+        solution.append((ux, uy))
+    solution.reverse()
+    return np.array(solution).reshape(m, 2)
+
+
 def touching_points(
     a: FloatArray,
     b: FloatArray | None,
@@ -169,10 +247,6 @@ def touching_points(
     mu = (WARM_MU if warm else 0.1) * scale / m
     mu_end = (WARM_PRECISION if warm else 1e-10) * scale / m
     stop = 1e-9 * scale / m
-    xi = np.arange(0, 2 * m, 2)
-    yi = xi + 1
-    ab = np.zeros((7, 2 * m))
-    work = np.zeros((10, 2 * m))  # LAPACK's band layout: 3 extra rows for the LU fill
     r2 = r * r
     while True:
         eps2 = mu * mu
@@ -217,17 +291,12 @@ def touching_points(
             d11 += 2.0 * inv + inv2 * o[:, 0] ** 2
             d22 += 2.0 * inv + inv2 * o[:, 1] ** 2
             d12 += inv2 * o[:, 0] * o[:, 1]
-            o11, o22, o12 = -h11[1:m], -h22[1:m], -h12[1:m]
-            # banded storage: ab[3 + i - j, j] = H[i, j]
-            ab[3, xi], ab[3, yi] = d11, d22
-            ab[2, yi], ab[4, xi] = d12, d12
-            ab[1, xi[1:]], ab[1, yi[1:]] = o11, o22
-            ab[0, yi[1:]], ab[2, xi[1:]] = o12, o12
-            ab[5, xi[:-1]], ab[5, yi[:-1]] = o11, o22
-            ab[4, yi[:-1]], ab[6, xi[:-1]] = o12, o12
-            work[3:] = ab
-            _, _, solution, info = dgbsv(3, 3, work, -g.ravel(), overwrite_ab=1, overwrite_b=1)
-            if info != 0:
+            # the Hessian is block tridiagonal: 2×2 blocks D_k on the diagonal, −(edge
+            # Hessian) E_k between points k−1 and k; symmetric positive definite
+            solution = block_tridiagonal_solve(
+                d11, d12, d22, -h11[1:m], -h12[1:m], -h22[1:m], -g[:, 0], -g[:, 1]
+            )
+            if solution is None:
                 break
             step = solution.reshape(m, 2)
             decrement = -float(np.sum(step * g))

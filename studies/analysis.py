@@ -35,6 +35,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from planners.linalg import least_squares, project
 from studies.sequential import Precision
 from studies.stats import wilson_interval
 
@@ -132,8 +133,8 @@ def influence_ranking(
         x = group[numeric].to_numpy(dtype=float)
         zx = (x - x.mean(axis=0)) / x.std(axis=0)
         zy = (y - y.mean()) / y.std()
-        coefficients, *_ = np.linalg.lstsq(zx, zy, rcond=None)
-        fitted = zx @ coefficients
+        coefficients = least_squares(zx, zy)  # fixed rounding: no BLAS/LAPACK kernel
+        fitted = project(zx, coefficients)
         fits[str(planner)] = float(1.0 - ((zy - fitted) ** 2).sum() / (zy**2).sum())
         entries = []
         for k, path in enumerate(numeric):
