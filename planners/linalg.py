@@ -120,7 +120,7 @@ def principal_axes(centred: FloatArray) -> tuple[list[float], list[list[float]]]
     return spreads, axes
 
 
-def project(points: FloatArray, axis: Sequence[float]) -> FloatArray:
+def project(points: FloatArray, axis: Sequence[float] | FloatArray) -> FloatArray:
     """``points @ axis`` for (n, d) points, summed term by term in coordinate order."""
     p = np.asarray(points, dtype=float)
     total = p[:, 0] * float(axis[0])

@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-import daqp  # type: ignore[import-untyped]
+import daqp  # type: ignore[import-not-found]  # compiled, no stubs
 import numpy as np
 import numpy.typing as npt
 
@@ -55,9 +55,7 @@ def _solve_qp(
 ) -> tuple[FloatArray, FloatArray] | None:
     """(d, λ ≥ 0) of min ½dᵀHd + costᵀd s.t. jacobian·d ≥ lower; None if DAQP fails."""
     upper = np.full(len(lower), _UNBOUNDED)
-    step, _, flag, info = daqp.solve(
-        hessian, cost, jacobian, upper, lower, primal_tol=_QP_PRIMAL
-    )
+    step, _, flag, info = daqp.solve(hessian, cost, jacobian, upper, lower, primal_tol=_QP_PRIMAL)
     if flag < 0 or not np.all(np.isfinite(step)):
         return None
     return np.asarray(step, dtype=float), np.maximum(-np.asarray(info["lam"], dtype=float), 0.0)

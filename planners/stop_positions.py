@@ -8,10 +8,12 @@ latest UAV arrival (eq. 2). We solve the epigraph problem
 
     minimise t  subject to  arrival_q(w) ≤ t  and  ‖w_α(q) − v_q‖ ≤ d_max  for every task q,
 
-with SLSQP and analytic Jacobians. The drive time is smooth except at a
+by sequential quadratic programming with analytic Jacobians (:mod:`planners.sqp`,
+the method of Kraft's SLSQP in arithmetic of fixed rounding, so that a plan is the
+same on every CPU). The drive time is smooth except at a
 zero-length leg, but the turn term |wrap(bearing_k − bearing_{k−1})|/ω_C has a
 kink where a leg continues straight on; we lift it exactly with one variable
-per leg, s_k ≥ ±wrap(bearing_k − bearing_{k−1}), so SLSQP sees smooth
+per leg, s_k ≥ ±wrap(bearing_k − bearing_{k−1}), so the SQP sees smooth
 constraints around the kink (the only remaining non-smooth points are a U-turn,
 wrap = ±π, which the optimum avoids, and a zero-length leg, which we treat as a
 separate case: the first stop exactly at the carrier's start). The problem is
@@ -60,10 +62,11 @@ PIN_DISTANCE = 5.0
 
 @contextmanager
 def single_threaded() -> Iterator[None]:
-    """Run SLSQP's tiny linear algebra on one BLAS thread.
+    """Keep any BLAS call of the planners on one thread.
 
-    The matrices here are a few dozen rows; a multi-threaded BLAS spends far more on
-    waking threads than on the work (many times slower on a busy two-core machine).
+    The position problems no longer call BLAS (:mod:`planners.sqp`), but the matrices
+    of a planner are a few dozen rows at most, and a multi-threaded BLAS spends far more
+    on waking threads than on such work (many times slower on a busy two-core machine).
     """
     with threadpool_limits(limits=1, user_api="blas"):
         yield
@@ -518,7 +521,7 @@ def optimise_chain(
 ) -> FloatArray:
     """Locally optimal positions (n, 2) of the chain's free stops, fixed ones unchanged.
 
-    The start positions of free stops must reach their tasks: a result that SLSQP
+    The start positions of free stops must reach their tasks: a result that the SQP
     leaves slightly out of range is pulled back towards them (:func:`retreat`).
     """
     problem = _ChainProblem(scenario, chain)
@@ -549,7 +552,7 @@ def optimise_route(
     Each start is optimised with every stop free, and — when the first group can
     be served from the carrier's start and the first stop ends up within
     :data:`PIN_DISTANCE` of it — once more with the first stop pinned there (a
-    zero-length first leg, which SLSQP cannot reach by itself: the drive time
+    zero-length first leg, which the SQP cannot reach by itself: the drive time
     has an infinite slope at 0 and the bearing is undefined). The
     starts themselves are candidates too, so the result is never worse than the
     best start. Returns (positions, exact makespan).
