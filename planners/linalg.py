@@ -8,6 +8,11 @@ two nearly equal makespans may take another branch. The planners' matrices are t
 (3 × 3, a few dozen rows), so they are handled here in plain Python floats, each
 operation in a fixed order: explicit formulas, :func:`math.fsum` for sums of
 products, and the cyclic Jacobi method for symmetric eigenproblems.
+
+NumPy's own loops of ``arctan2``, ``log``, ``exp`` and ``power`` are chosen for the
+CPU too (AVX-512, AVX2 or baseline: ``NPY_DISABLE_CPU_FEATURES`` shows it), and their
+last digits differ between them; :func:`arctan2` and :func:`log_sum` take the
+C library's functions, element by element, as the closed form (``math``) does.
 """
 
 from __future__ import annotations
@@ -154,3 +159,13 @@ def least_squares(x: FloatArray, y: FloatArray) -> FloatArray:
         weight = math.fsum(vector[i] * moment[i] for i in range(p)) / value
         beta = [beta[i] + weight * vector[i] for i in range(p)]
     return np.array(beta)
+
+
+def arctan2(y: FloatArray, x: FloatArray) -> FloatArray:
+    """``numpy.arctan2`` of 1-D arrays by :func:`math.atan2`, element by element."""
+    return np.array([math.atan2(a, b) for a, b in zip(y.tolist(), x.tolist(), strict=True)])
+
+
+def log_sum(values: FloatArray) -> float:
+    """Σ log(v) by :func:`math.log` and :func:`math.fsum` (``numpy.log`` is CPU-dispatched)."""
+    return math.fsum(map(math.log, np.asarray(values, dtype=float).ravel().tolist()))

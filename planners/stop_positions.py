@@ -49,7 +49,7 @@ from dessim.kinematics import (
     unload_duration,
 )
 from dessim.scenario import Scenario
-from planners.linalg import dot2
+from planners.linalg import arctan2, dot2
 from planners.sqp import minimise_linear
 
 FloatArray = npt.NDArray[np.float64]
@@ -168,7 +168,7 @@ def run_times(
     previous = np.vstack([origin, points[:-1]])
     delta = points - previous
     distance = np.hypot(delta[:, 0], delta[:, 1])
-    bearing = np.arctan2(delta[:, 1], delta[:, 0])
+    bearing = arctan2(delta[:, 1], delta[:, 0])
     moving = distance > 0.0
     # A zero-length leg keeps the heading: forward-fill the bearing of the last real leg.
     last_real = np.maximum.accumulate(np.where(moving, np.arange(count), -1))
@@ -444,7 +444,7 @@ class _ChainProblem:
         previous[1:] = points[:-1]
         delta = points - previous
         length = np.maximum(np.sqrt(delta[:, 0] ** 2 + delta[:, 1] ** 2), 1e-9)
-        bearing = np.arctan2(delta[:, 1], delta[:, 0])
+        bearing = arctan2(delta[:, 1], delta[:, 0])
         before = np.where(self.has_reference, bearing[self.reference_safe], self.chain.heading)
         angle = turn_angles(before, bearing)
         angle[self.still] = 0.0

@@ -55,6 +55,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial.distance import cdist
 
+from planners.linalg import log_sum
+
 FloatArray = npt.NDArray[np.float64]
 #: A tour as the search keeps it: the order (node 0 the start) and every node's point.
 TourState = tuple[list[int], list[float], list[float]]
@@ -257,9 +259,7 @@ def touching_points(
             if np.any(s <= 0.0):
                 return math.inf
             dq = np.diff(chain(q), axis=0)
-            return float(
-                np.sum(np.sqrt(dq[:, 0] ** 2 + dq[:, 1] ** 2 + eps2)) - mu * np.sum(np.log(s))
-            )
+            return float(np.sum(np.sqrt(dq[:, 0] ** 2 + dq[:, 1] ** 2 + eps2)) - mu * log_sum(s))
 
         value = barrier(p)
         for _ in range(NEWTON_STEPS):

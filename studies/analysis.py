@@ -35,7 +35,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from planners.linalg import least_squares, project
+from planners.linalg import least_squares, log_sum, project
 from studies.sequential import Precision
 from studies.stats import wilson_interval
 
@@ -81,7 +81,7 @@ def instance_aggregate(summary: pd.DataFrame, reference: str) -> pd.DataFrame:
                 "problems": count,
                 "makespan_mean": float(means[planner].mean()),
                 "ratio_mean": float(ratio[planner].mean()),
-                "ratio_geomean": float(np.exp(np.log(ratio[planner]).mean())),
+                "ratio_geomean": geometric_mean(ratio[planner].to_numpy(dtype=float)),
                 "wins": won,
                 "win_rate": interval.estimate,
                 "win_ci95_low": interval.low,
@@ -99,6 +99,11 @@ def _numeric(summary: pd.DataFrame, parameters: Sequence[str]) -> list[str]:
         if numeric and not pd.api.types.is_bool_dtype(column) and column.nunique() > 1:
             result.append(path)
     return result
+
+
+def geometric_mean(values: np.ndarray) -> float:
+    """exp(mean(log v)) by :mod:`math` (NumPy's log and exp loops are CPU-dispatched)."""
+    return math.exp(log_sum(values) / values.size) if values.size else math.nan
 
 
 def first_order_sobol(x: np.ndarray, y: np.ndarray) -> float:

@@ -53,7 +53,11 @@ class Range:
     def at(self, unit: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """The values at unit coordinates in [0, 1] (clipped into [low, high])."""
         if self.log:
-            values = np.exp(math.log(self.low) + unit * (math.log(self.high) - math.log(self.low)))
+            exponent = math.log(self.low) + unit * (math.log(self.high) - math.log(self.low))
+            # math.exp, not numpy.exp: NumPy's loop is chosen for the CPU (AVX-512 or not)
+            # and its last digits differ between them
+            flat = [math.exp(v) for v in np.asarray(exponent, dtype=float).ravel().tolist()]
+            values = np.array(flat).reshape(np.shape(exponent))
         else:
             values = self.low + unit * (self.high - self.low)
         return np.clip(values, self.low, self.high)
