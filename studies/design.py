@@ -60,7 +60,7 @@ class Range:
             values = np.array(flat).reshape(np.shape(exponent))
         else:
             values = self.low + unit * (self.high - self.low)
-        return np.clip(values, self.low, self.high)
+        return np.asarray(np.clip(values, self.low, self.high), dtype=float)
 
     def grid_values(self) -> tuple[float, ...]:
         """``count`` values from low to high (evenly spaced, or geometrically with ``log``)."""
