@@ -4,7 +4,7 @@ planners.linalg (Jacobi eigenvectors, Cramer's rule, least squares), the exact
 minimax point of a group, the block tridiagonal solver of the touring barrier and the
 SQP of the stop positions each agree with the library routine they replace to
 rounding; and a few of them give the same bits under OpenBLAS's Prescott and Haswell
-kernels (subprocesses) as in this process.
+kernels and NumPy's baseline loops (subprocesses) as in this process.
 """
 
 from __future__ import annotations
@@ -187,10 +187,22 @@ def probe() -> list[str]:
     return out
 
 
+def _numpy_dispatch_targets() -> str:
+    """NumPy's CPU-dispatched targets on this build (AVX2, AVX-512, ...), space-separated:
+    disabled through ``NPY_DISABLE_CPU_FEATURES``, NumPy runs its baseline loops."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_dispatch__
+    except ImportError:  # NumPy 1.x
+        from numpy.core._multiarray_umath import __cpu_dispatch__
+    return " ".join(__cpu_dispatch__)
+
+
 def test_the_same_bits_under_every_blas_kernel() -> None:
+    """Prescott's BLAS kernels with NumPy's baseline loops, Haswell's with NumPy's own
+    choice, and this process (the machine's default) give the same bits."""
     here = probe()
-    for kernel in ("Prescott", "Haswell"):
-        env = {**os.environ, "OPENBLAS_CORETYPE": kernel}
+    for kernel, disabled in (("Prescott", _numpy_dispatch_targets()), ("Haswell", "")):
+        env = {**os.environ, "OPENBLAS_CORETYPE": kernel, "NPY_DISABLE_CPU_FEATURES": disabled}
         env.pop("OPENBLAS_L2_SIZE", None)
         done = subprocess.run(
             [sys.executable, "-c", _PROBE, str(ROOT)],
