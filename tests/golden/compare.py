@@ -2,9 +2,10 @@
 their structure.
 
 ``python -m tests.golden.compare OLD NEW`` (two ``expected`` folders) prints, for a
-regeneration commit, the largest relative change of any number in the plans and
-simulations (makespans, positions, times), and every plan whose structure changed
-(another number of stops, another order, other tasks at a stop), with both makespans.
+regeneration commit, the largest relative change of a makespan or position in the
+plans and simulations, the largest absolute change of any other number, and every
+plan whose structure changed (another number of stops, another order, other tasks at
+a stop), with both makespans.
 """
 
 from __future__ import annotations
@@ -43,9 +44,16 @@ def _structure(plan: dict[str, Any]) -> list[tuple[tuple[int, ...], tuple[int, .
     return [(tuple(s["tasks"]), tuple(s.get("recover", ()))) for s in plan["stops"]]
 
 
-def compare(old: Path, new: Path) -> tuple[float, str, list[str]]:
-    """(largest relative change, where, plans whose structure changed)."""
+#: The numbers whose relative change a regeneration reports (others, such as a charge
+#: left near zero, have no meaningful relative change; their absolute change is shown).
+MEASURED = ("makespan", "position")
+
+
+def compare(old: Path, new: Path) -> tuple[float, str, float, str, list[str]]:
+    """(largest relative change of a makespan or position, where, largest absolute change
+    of any other number, where, plans whose structure changed)."""
     worst, where = 0.0, ""
+    worst_other, where_other = 0.0, ""
     changed = []
     for path in sorted(old.rglob("*.json")):
         other = new / path.relative_to(old)
@@ -54,20 +62,25 @@ def compare(old: Path, new: Path) -> tuple[float, str, list[str]]:
         a, b = json.loads(path.read_text()), json.loads(other.read_text())
         numbers_a, numbers_b = _numbers(a), _numbers(b)
         for key in numbers_a.keys() & numbers_b.keys():
-            change = _relative(numbers_a[key], numbers_b[key])
-            if change > worst:
-                worst, where = change, f"{path.relative_to(old)}{key}"
+            name = f"{path.relative_to(old)}{key}"
+            if any(word in key for word in MEASURED):
+                change = _relative(numbers_a[key], numbers_b[key])
+                if change > worst:
+                    worst, where = change, name
+            elif abs(numbers_b[key] - numbers_a[key]) > worst_other:
+                worst_other, where_other = abs(numbers_b[key] - numbers_a[key]), name
         if path.parent.name == "plans" and _structure(a) != _structure(b):
             changed.append(
                 f"{path.stem}: makespan {a['predicted']['makespan']} → {b['predicted']['makespan']}"
             )
-    return worst, where, changed
+    return worst, where, worst_other, where_other, changed
 
 
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
-    worst, where, changed = compare(Path(args[0]), Path(args[1]))
-    print(f"largest relative change: {worst:.3g} ({where or 'none'})")
+    worst, where, other, where_other, changed = compare(Path(args[0]), Path(args[1]))
+    print(f"largest relative change of a makespan or position: {worst:.3g} ({where or 'none'})")
+    print(f"largest absolute change of any other number: {other:.3g} ({where_other or 'none'})")
     print("plans with another structure: " + ("; ".join(changed) if changed else "none"))
     return 0
 
