@@ -30,19 +30,19 @@ test: lint
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2 -m 'not slow'
 
-# The golden test under the machine's own BLAS kernel (the environment's choice unset)
-# and under two kernels that every x86-64 CPU has: no result may depend on the kernel
+# The golden test under the machine's own BLAS kernel (the environment's choice unset),
+# under two kernels that every x86-64 CPU has, and with NumPy's AVX-512 loops turned off
+# (an AVX2-only CPU): no result may depend on the kernel or on NumPy's CPU dispatch
 # (docs/architecture.md). `make test` ran it under the environment as it is.
-KERNELS := default Prescott Haswell
+GOLDEN := $(BIN)/python -m pytest -q -n 2 tests/test_golden.py
 test-kernels: $(STAMP)
-	for kernel in $(KERNELS); do \
-		echo "golden test under the BLAS kernel: $$kernel"; \
-		if [ $$kernel = default ]; then \
-			env -u OPENBLAS_CORETYPE $(BIN)/python -m pytest -q -n 2 tests/test_golden.py || exit 1; \
-		else \
-			OPENBLAS_CORETYPE=$$kernel $(BIN)/python -m pytest -q -n 2 tests/test_golden.py || exit 1; \
-		fi; \
-	done
+	@echo "golden test under the machine's default BLAS kernel"
+	env -u OPENBLAS_CORETYPE $(GOLDEN)
+	@echo "golden test under OPENBLAS_CORETYPE=Prescott and Haswell"
+	OPENBLAS_CORETYPE=Prescott $(GOLDEN)
+	OPENBLAS_CORETYPE=Haswell $(GOLDEN)
+	@echo "golden test without NumPy's AVX-512 loops"
+	NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR" $(GOLDEN)
 
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks
