@@ -79,7 +79,7 @@ from dessim.noise import Factors
 from dessim.plan import Plan
 from dessim.policy import FOLLOW_PLAN, Action, Decision, Policy
 from dessim.results import CollectSummary, CollectUAV, UAVResult
-from dessim.scenario import Scenario
+from dessim.scenario import Point3, Scenario
 
 __all__ = [
     "MODEL_CACHE_SIZE",
@@ -604,24 +604,7 @@ class _Run:
         if self.recording:
             energy = max(0.0, 1.0 - (stowed - flight.launch) / self.scenario.uav.endurance)
             self.emit("stowed", uav_entity(uav), task=task, stop=stop, energy_left=energy)
-        times = self.times[uav]
-        self.collected.append(
-            CollectUAV(
-                uav=uav,
-                task=task,
-                stop=model.stops[uav],
-                recover_stop=stop,
-                launch=flight.launch,
-                served=times["serving"],
-                returning=times["returning"],
-                reached=times["waiting"],
-                landing=landing,
-                stowed=stowed,
-                lost_at=None,
-                lost_position=None,
-                endurance=self.scenario.uav.endurance,
-            )
-        )
+        self.record(uav, flight, landing=landing, stowed=stowed)
         self.decide("landing", (uav,))
         self.finish()
 
@@ -643,26 +626,40 @@ class _Run:
         task = model.tasks[uav]
         if self.recording:
             self.emit("lost", uav_entity(uav), task=task, position=list(where))
-        times = self.times[uav]
+        self.record(uav, flight, lost_at=self.env.now, lost_position=where)
+        self.decide("lost", (uav,))
+        self.finish()
+
+    def record(
+        self,
+        uav: int,
+        flight: Flight,
+        *,
+        landing: float | None = None,
+        stowed: float | None = None,
+        lost_at: float | None = None,
+        lost_position: Point3 | None = None,
+    ) -> None:
+        """The result of a recovered UAV that was stowed or lost: the times its round trip
+        reached (None for the phases it did not finish) and how it ended."""
+        model, times = self.model, self.times[uav]
         self.collected.append(
             CollectUAV(
                 uav=uav,
-                task=task,
+                task=model.tasks[uav],
                 stop=model.stops[uav],
-                recover_stop=stop,
+                recover_stop=model.recover_stops[uav],
                 launch=flight.launch,
                 served=times.get("serving"),
                 returning=times.get("returning"),
                 reached=times.get("waiting"),
-                landing=None,
-                stowed=None,
-                lost_at=self.env.now,
-                lost_position=where,
+                landing=landing,
+                stowed=stowed,
+                lost_at=lost_at,
+                lost_position=lost_position,
                 endurance=self.scenario.uav.endurance,
             )
         )
-        self.decide("lost", (uav,))
-        self.finish()
 
     def finish(self) -> None:
         """One more of what the run waits for has ended (a recovered UAV, the drive home)."""
