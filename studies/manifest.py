@@ -14,7 +14,18 @@ checks the stored plans and parts against their hashes.
 ``.dessim.lock`` is an advisory lock (``fcntl.flock``, POSIX) held for the
 whole of a run or a report rebuild; it holds the PID and host of the holder, so
 a second run on the same folder is refused naming the first. A lock file that
-no process holds (its run was killed) is simply taken over.
+no process holds (its run was killed) is simply taken over. The lock is never
+entered in the manifest (an entry naming it, or the manifest, is ignored), so
+starting over never removes the lock of a running study.
+
+Nothing inside a results folder is followed: the lock, the manifest, every file
+dessim writes, removes or replaces and every folder on the way to it is looked at
+with :func:`os.lstat` first (:func:`check_entry`), and a symbolic link, or an
+entry of the wrong kind (a FIFO, a device, a file where a folder belongs), is an
+InputError naming it. Temporary files are created with ``O_CREAT | O_EXCL |
+O_NOFOLLOW``. So a link planted in the folder can neither redirect a write nor a
+removal outside it (docs/studies.md, "What dessim does with files in a results
+folder").
 """
 
 from __future__ import annotations
@@ -26,6 +37,7 @@ import hashlib
 import json
 import os
 import socket
+import stat
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
@@ -33,6 +45,7 @@ from types import TracebackType
 from typing import Any
 
 from dessim.errors import InputError
+from dessim.files import file_kind
 
 MANIFEST_FILE = "manifest.json"
 LOCK_FILE = ".dessim.lock"
@@ -45,6 +58,66 @@ CONTROL_FILES = (MANIFEST_FILE, LOCK_FILE)
 def temporary_name(name: str) -> str:
     """Where a file is written before it is moved into place (``.tmp-<pid>-<name>``)."""
     return f".tmp-{os.getpid()}-{name}"
+
+
+def _link_problem(path: Path) -> str:
+    try:
+        target = os.readlink(path)
+    except OSError:
+        target = "?"
+    return (
+        f"is a symbolic link (to {target!r}); dessim follows no link inside a results "
+        "folder: remove it, or choose another results folder"
+    )
+
+
+def check_entry(root: Path, name: str, *, folder: bool = False) -> Path:
+    """``root / name``, after checking with :func:`os.lstat` that every folder on the way
+    is a real folder (not a link) and that the entry itself is missing or a real folder
+    (``folder``) or regular file; otherwise an InputError naming the offending entry."""
+    path = root
+    parts = PurePosixPath(name).parts
+    for index, part in enumerate(parts):
+        path = path / part
+        last = index == len(parts) - 1
+        try:
+            mode = os.lstat(path).st_mode
+        except FileNotFoundError:
+            return root / name
+        except (OSError, ValueError) as error:
+            reason = error.strerror if isinstance(error, OSError) else "not a valid path"
+            raise InputError(str(path), f"cannot be looked at ({reason})") from None
+        if stat.S_ISLNK(mode):
+            raise InputError(str(path), _link_problem(path))
+        wanted_folder = folder or not last
+        if wanted_folder and not stat.S_ISDIR(mode):
+            raise InputError(
+                str(path),
+                f"is {file_kind(mode)} where dessim keeps a folder; remove it, or choose "
+                "another results folder",
+            )
+        if not wanted_folder and not stat.S_ISREG(mode):
+            raise InputError(
+                str(path),
+                f"is {file_kind(mode)}, not a regular file; remove it, or choose another "
+                "results folder",
+            )
+    return path
+
+
+def create_temporary(path: Path) -> Path:
+    """Create ``path`` (a temporary name) empty and new: ``O_EXCL | O_NOFOLLOW``, after
+    removing a leftover entry of that name (``unlink`` removes a link, not its target)."""
+    with contextlib.suppress(FileNotFoundError):
+        os.unlink(path)
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o644)
+    os.close(fd)
+    return path
+
+
+def write_error(path: Path, error: OSError) -> InputError:
+    """An OSError while writing in a results folder, as an InputError naming the file."""
+    return InputError(str(path), f"cannot be written ({error.strerror or error})")
 
 
 def file_digest(path: Path) -> tuple[str, int]:
@@ -61,9 +134,14 @@ def study_digest(identity: Mapping[str, Any]) -> str:
 
 
 def _relative(name: str) -> str | None:
-    """``name`` if it is a plain relative path inside the folder, else None."""
+    """``name`` if it is a plain relative path inside the folder (not the lock or the
+    manifest, never results), else None."""
+    if not isinstance(name, str) or not name or "\0" in name or name in CONTROL_FILES:
+        return None
     path = PurePosixPath(name)
-    if not name or path.is_absolute() or any(part in ("", ".", "..") for part in path.parts):
+    if path.is_absolute() or any(part in ("", ".", "..") for part in path.parts):
+        return None
+    if str(path) in CONTROL_FILES:
         return None
     return str(path)
 
@@ -96,11 +174,13 @@ class Manifest:
     @classmethod
     def load(cls, root: Path) -> Manifest | None:
         """The folder's manifest, None if it has none; a damaged one is an InputError."""
-        path = root / MANIFEST_FILE
+        path = check_entry(root, MANIFEST_FILE)
         if not path.is_file():
             return None
         try:
-            data = json.loads(path.read_text(encoding="utf-8"))
+            fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+            with os.fdopen(fd, "rb") as stream:
+                data = json.loads(stream.read().decode("utf-8"))
             if data.get("format") != MANIFEST_FORMAT:
                 raise ValueError(f"format {data.get('format')!r}, expected {MANIFEST_FORMAT}")
             files = {
@@ -110,6 +190,8 @@ class Manifest:
             }
             directories = [d for d in data["directories"] if _relative(d) is not None]
             return cls(root, str(data["study"]), str(data["dessim"]), files, directories)
+        except OSError as error:
+            raise InputError(str(path), f"cannot be read ({error.strerror or error})") from None
         except (ValueError, KeyError, TypeError, AttributeError) as error:
             problem = f"is damaged ({error}); dessim cannot tell which files it wrote"
             raise InputError(str(path), problem) from None
@@ -126,20 +208,26 @@ class Manifest:
         # json's indenting encoder is pure Python (minutes over a 1,000-cell study).
         text = json.dumps(data) + "\n"
         temporary = self.root / temporary_name(MANIFEST_FILE)
+        check_entry(self.root, MANIFEST_FILE)
         try:
-            temporary.write_text(text, encoding="utf-8")
+            create_temporary(temporary).write_text(text, encoding="utf-8")
             os.replace(temporary, self.path)
+        except OSError as error:
+            raise write_error(self.path, error) from None
         finally:
             temporary.unlink(missing_ok=True)
 
     def record(self, name: str, sha256: str, size: int) -> None:
         """Enter a file (before it is moved into place) and save."""
+        if _relative(name) != name:
+            raise ValueError(f"the manifest cannot list {name!r}")
         self.files[name] = Entry(sha256, size)
         self.save()
 
     def expect(self, names: Iterable[str]) -> None:
         """Enter files another process is about to write (hash unknown yet) and save."""
         for name in names:
+            check_entry(self.root, name)  # a worker writes it: no link may stand there
             self.files.setdefault(name, Entry(None, None))
         self.save()
 
@@ -150,7 +238,7 @@ class Manifest:
             return
         for name in names:
             path = self.root / name
-            if path.is_file():
+            if _regular(path):
                 self.files[name] = Entry(*file_digest(path))
         self.save()
 
@@ -167,6 +255,8 @@ class Manifest:
         path = self.root / name
         if entry is None or entry.sha256 is None:
             return f"{MANIFEST_FILE} does not record it"
+        if path.is_symlink():
+            return "it is a symbolic link"
         if not path.is_file():
             return "it is missing"
         if path.stat().st_size != entry.size:
@@ -178,6 +268,14 @@ class Manifest:
     def listed(self, prefix: str) -> list[str]:
         """The recorded files whose path starts with ``prefix`` (sorted)."""
         return sorted(name for name in self.files if name.startswith(prefix))
+
+
+def _regular(path: Path) -> bool:
+    """``path`` is a regular file itself (a link to one is not)."""
+    try:
+        return stat.S_ISREG(os.lstat(path).st_mode)
+    except (OSError, ValueError):
+        return False
 
 
 def _inside(root: Path, path: Path) -> bool:
@@ -207,7 +305,7 @@ def clear(manifest: Manifest) -> list[str]:
     root = manifest.root
     for name in manifest.files:
         path = root / name
-        if _inside(root, path) and path.is_file():
+        if name not in CONTROL_FILES and _inside(root, path) and _regular(path):
             path.unlink()
     ours = {*manifest.directories, "."}
     for folder in sorted(ours, key=lambda name: -name.count("/")):
@@ -215,7 +313,7 @@ def clear(manifest: Manifest) -> list[str]:
         if not (directory.is_dir() and _inside(root, directory)):
             continue
         for path in directory.iterdir():
-            if path.is_file() and not path.is_symlink() and _is_leftover(manifest, path):
+            if _regular(path) and _is_leftover(manifest, path):
                 path.unlink()
     for folder in sorted(manifest.directories, key=lambda name: (-name.count("/"), name)):
         directory = root / folder
@@ -260,11 +358,17 @@ class ResultsLock:
 
     def acquire(self) -> None:
         while True:
-            try:
-                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            check_entry(self.root, LOCK_FILE)  # not a link, FIFO or device: refused
+            try:  # no link followed, no wait on a FIFO put there since
+                flags = os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_NOCTTY
+                fd = os.open(self.path, flags, 0o644)
             except OSError as error:
                 problem = f"cannot lock {self.path}: {error.strerror or error}"
                 raise InputError(self.source, problem) from None
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                os.close(fd)
+                check_entry(self.root, LOCK_FILE)
+                raise InputError(str(self.path), "is not a regular file")
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:

@@ -40,12 +40,16 @@ from studies.engines import RESULT_COLUMNS, ChunkResult
 from studies.grid import block_count
 from studies.manifest import (
     CONTROL_FILES,
+    LOCK_FILE,
     MANIFEST_FILE,
     Manifest,
+    check_entry,
     clear,
+    create_temporary,
     file_digest,
     study_digest,
     temporary_name,
+    write_error,
 )
 from studies.spec import StudySpec
 from studies.stats import RunsFile
@@ -59,6 +63,8 @@ TRACES_DIR = "traces"
 PLOTS_DIR = "plots"
 #: The folders dessim makes in a results folder.
 DIRECTORIES = (PARTS_DIR, PLANS_DIR, TRACES_DIR, PLOTS_DIR)
+#: Where the report's plan plots go (inside plots/).
+PLAN_PLOTS_DIR = f"{PLOTS_DIR}/plans"
 
 #: How parts and runs.parquet are written: LZ4 without dictionary pages is 2.4 times as
 #: fast to write as the defaults (Snappy, dictionaries) and smaller, for these columns.
@@ -81,6 +87,16 @@ def _first_difference(old: Mapping[str, Any], new: Mapping[str, Any]) -> str:
         if old.get(key) != new.get(key):
             return key
     return "?"
+
+
+def check_folder(root: Path) -> None:
+    """Refuse a results folder whose lock, manifest, study.yaml, runs or folders are
+    symbolic links or of the wrong kind (FIFOs, devices, a file for a folder), naming
+    the first; nothing is changed on disk. Called before a run or report touches it."""
+    for name in (LOCK_FILE, MANIFEST_FILE, STUDY_FILE, RUNS_PARQUET, RUNS_CSV):
+        check_entry(root, name)
+    for name in (*DIRECTORIES, PLAN_PLOTS_DIR):
+        check_entry(root, name, folder=True)
 
 
 def _contents(root: Path) -> list[Path]:
@@ -109,6 +125,7 @@ def check_target(root: Path, spec: StudySpec, *, resume: bool, force: bool) -> T
         raise InputError("resume", "resume or force (start over), not both")
     if root.exists() and not root.is_dir():
         raise InputError("out", f"{root} is a file, not a folder")
+    check_folder(root)
     if not _contents(root):
         return Target(root, "fresh")
     manifest = Manifest.load(root)
@@ -183,7 +200,7 @@ class ResultsStore:
         manifest.save()  # first, so everything that follows is accounted for
         store = cls(root, manifest)
         for name in DIRECTORIES:
-            (root / name).mkdir(exist_ok=True)
+            check_entry(root, name, folder=True).mkdir(exist_ok=True)
             manifest.add_directory(name)
         for directory in (store.parts, store.traces):
             for stale in directory.glob(".tmp-*"):
@@ -197,6 +214,7 @@ class ResultsStore:
     @classmethod
     def existing(cls, root: Path) -> ResultsStore:
         """Open a finished results folder (to rebuild its report); nothing is written."""
+        check_folder(root)
         if not (root / STUDY_FILE).is_file():
             raise InputError(str(root), f"not a study results folder (no {STUDY_FILE})")
         manifest = Manifest.load(root)
@@ -226,12 +244,15 @@ class ResultsStore:
     def write(self, name: str, write: Callable[[Path], object]) -> Path:
         """Write the file ``name`` (relative) through ``write(temporary)``, enter it in the
         manifest and move it into place."""
-        path = self.root / name
+        path = check_entry(self.root, name)
         temporary = path.with_name(temporary_name(path.name))
         try:
-            write(temporary)
+            write(create_temporary(temporary))
             self.manifest.record(name, *file_digest(temporary))
+            check_entry(self.root, name)
             os.replace(temporary, path)
+        except OSError as error:
+            raise write_error(path, error) from None
         finally:
             temporary.unlink(missing_ok=True)
         return path
@@ -240,7 +261,11 @@ class ResultsStore:
         return self.write(name, lambda target: target.write_text(text, encoding="utf-8"))
 
     def add_directory(self, path: Path) -> Path:
-        path.mkdir(parents=True, exist_ok=True)
+        check_entry(self.root, self.relative(path), folder=True)
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise write_error(path, error) from None
         self.manifest.add_directory(self.relative(path))
         self.manifest.save()
         return path
@@ -350,14 +375,17 @@ class ResultsStore:
 
     def _write_pair(self, parquet: str, csv: str, write: Callable[[Path, Path], None]) -> None:
         """Write two files with one function (each through a temporary name)."""
-        paths = [self.root / parquet, self.root / csv]
+        paths = [check_entry(self.root, parquet), check_entry(self.root, csv)]
         temporaries = [path.with_name(temporary_name(path.name)) for path in paths]
         try:
-            write(temporaries[0], temporaries[1])
+            write(create_temporary(temporaries[0]), create_temporary(temporaries[1]))
             for name, temporary in zip((parquet, csv), temporaries, strict=True):
                 self.manifest.record(name, *file_digest(temporary))
-            for temporary, path in zip(temporaries, paths, strict=True):
+            for name, temporary, path in zip((parquet, csv), temporaries, paths, strict=True):
+                check_entry(self.root, name)
                 os.replace(temporary, path)
+        except OSError as error:
+            raise write_error(paths[0], error) from None
         finally:
             for temporary in temporaries:
                 temporary.unlink(missing_ok=True)

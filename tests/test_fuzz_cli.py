@@ -6,7 +6,10 @@ structures (wrong types, missing, extra and duplicate keys, deep nesting,
 unicode), damages a good trace, and runs ``validate``, ``plan``, ``simulate``
 (``--plan``, ``--noise``, ``--seed``, ``--trace``), ``import`` and ``trace
 info | events | render`` through :func:`dessim.cli.main`. Every exit must be 0 or
-2 (never 1, an internal error), with no traceback on stderr.
+2 (never 1, an internal error), with no traceback on stderr. Every command that
+writes a file is also given hostile output paths (an input, links to an input, to
+another file and to nothing, a folder, a FIFO, a null device, a 0600 file, a
+missing folder): inputs, link targets and special files must not change.
 
 ``DESSIM_FUZZ_EXAMPLES`` sets the number of examples (default 30, well under a
 minute); a long local run: ``DESSIM_FUZZ_EXAMPLES=20000 timeout 900 pytest
@@ -20,7 +23,11 @@ import io
 import json
 import os
 import random
+import select
+import stat
 import tempfile
+import threading
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -304,3 +311,115 @@ def test_damaged_traces_exit_0_or_2(good_trace: bytes, seed: int, command: str, 
             check(["trace", "events", str(path), "--csv", str(here / "e.csv")])
         else:
             check(["trace", "render", str(path), "-o", str(here / "r.png"), "--dpi", dpi])
+
+
+#: Commands that write a file, with the placeholder ``{out}`` for the output path.
+WRITERS = {
+    "plan": ["plan", "{s}", "--planner", "nearest", "-o", "{out}"],
+    "plot": ["plan", "{s}", "--planner", "nearest", "--plot", "{out}"],
+    "simulate": ["simulate", "{s}", "--planner", "nearest", "--trace", "{out}"],
+    "events": ["trace", "events", "{t}", "--csv", "{out}"],
+    "layout": ["trace", "layout", "{t}", "-o", "{out}"],
+    "extract": ["trace", "extract", "{t}", "--scenario", "{out}"],
+    "import": ["import", "cetsp", "{i}", "-o", "{out}"],
+}
+OUTPUTS = ["input", "input-link", "other-link", "dangling-link", "folder", "fifo", "null",
+           "private", "missing-folder", "fresh"]  # fmt: skip
+
+
+def _entries(here: Path) -> dict[str, tuple[int, bytes]]:
+    """Every entry of ``here`` (not following links): its mode and bytes (or link text)."""
+    found = {}
+    for path in sorted(here.iterdir()):
+        status = os.lstat(path)
+        if stat.S_ISLNK(status.st_mode):
+            content = os.readlink(path).encode()
+        elif stat.S_ISREG(status.st_mode):
+            content = path.read_bytes()
+        else:
+            content = b""
+        found[path.name] = (status.st_mode, content)
+    return found
+
+
+def _drain(path: Path) -> Callable[[], None]:
+    """Read a FIFO in a thread until the writer closes it; returns the stop function."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)  # a reader, so a writer's open returns
+    stop = threading.Event()
+
+    def read() -> None:
+        while not stop.is_set():
+            ready, _, _ = select.select([fd], [], [], 0.05)
+            if ready:
+                with contextlib.suppress(BlockingIOError):
+                    os.read(fd, 65536)
+
+    thread = threading.Thread(target=read, daemon=True)
+    thread.start()
+
+    def close() -> None:
+        stop.set()
+        thread.join()
+        os.close(fd)
+
+    return close
+
+
+@pytest.mark.parametrize("output", OUTPUTS)
+@pytest.mark.parametrize("command", sorted(WRITERS))
+def test_outputs_never_destroy_inputs_or_special_files(
+    good_trace: bytes, command: str, output: str
+) -> None:
+    """Whatever the output path is, the command exits 0 or 2; inputs, link targets and
+    special files are unchanged but for a written FIFO or device, which stay what they are."""
+    with tempfile.TemporaryDirectory() as folder:
+        here = Path(folder)
+        inputs = {"s": here / "s.yaml", "t": here / "t.mcap", "i": here / "i.txt"}
+        inputs["s"].write_bytes(FIG7.read_bytes())
+        inputs["t"].write_bytes(good_trace)
+        inputs["i"].write_text("//Depot: 0, 0, 0\n10 0 0 5 1\n0 10 0 5 1\n")
+        (here / "mine.txt").write_text("someone else's\n")
+        words = WRITERS[command]
+        first_input = next(w for w in words if w in ("{s}", "{t}", "{i}"))[1:-1]
+        out = here / "out"
+        stop: Callable[[], None] | None = None
+        if output == "input":
+            out = inputs[first_input]
+        elif output == "input-link":
+            out.symlink_to(inputs[first_input].name)
+        elif output == "other-link":
+            out.symlink_to("mine.txt")
+        elif output == "dangling-link":
+            out.symlink_to("nowhere.txt")
+        elif output == "folder":
+            out.mkdir()
+        elif output == "fifo":
+            os.mkfifo(out)
+            stop = _drain(out)
+        elif output == "null":  # a node of its own: a regression replaces it, not /dev/null
+            try:
+                os.mknod(out, stat.S_IFCHR | 0o666, os.makedev(1, 3))
+            except PermissionError:
+                pytest.skip("creating a device node needs root")
+        elif output == "private":
+            out.write_text("old\n")
+            os.chmod(out, 0o600)
+        elif output == "missing-folder":
+            out = here / "no" / "out"
+        before = _entries(here)
+        argv = [word.format(out=out, **{k: str(v) for k, v in inputs.items()}) for word in words]
+        try:
+            check(argv)
+        finally:
+            if stop is not None:
+                stop()
+        after = _entries(here)
+        changed = {
+            name for name in before.keys() | after.keys() if before.get(name) != after.get(name)
+        }
+        allowed = (
+            {"out", "t.layout.json", "out.layout.json"} if output in ("fresh", "private") else set()
+        )
+        assert changed <= allowed, (argv, changed)
+        if output == "private" and "out" in changed:
+            assert stat.S_IMODE(os.lstat(out).st_mode) == 0o600

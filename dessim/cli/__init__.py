@@ -151,6 +151,27 @@ def add_set_option(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def declare_paths(
+    parser: argparse.ArgumentParser, inputs: Sequence[str], outputs: Sequence[str]
+) -> None:
+    """Name the options (by ``dest``) of a subcommand that are files it reads and files
+    it writes: :func:`check_paths` refuses an output that is one of the inputs."""
+    parser.set_defaults(input_options=tuple(inputs), output_options=tuple(outputs))
+
+
+def check_paths(args: argparse.Namespace) -> None:
+    """Refuse, before anything is read, an output path that is an input of the command."""
+    from dessim.files import refuse_overwriting_inputs
+
+    def given(names: Sequence[str]) -> list[str]:
+        values = [getattr(args, name, None) for name in names]
+        return [str(value) for value in values if value]
+
+    outputs = given(getattr(args, "output_options", ()))
+    if outputs:
+        refuse_overwriting_inputs(given(getattr(args, "input_options", ())), outputs)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand registered."""
     parser = _Parser(
@@ -179,6 +200,7 @@ def _main(argv: Sequence[str] | None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
+        check_paths(args)
         status: int = args.handler(args)
         return status
     except InputError as error:

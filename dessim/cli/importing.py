@@ -11,7 +11,7 @@ import shlex
 import sys
 from typing import Any
 
-from dessim.cli import add_set_option
+from dessim.cli import add_set_option, declare_paths
 
 #: The instance formats (``dessim.importers.FORMATS``, repeated so that ``--help``
 #: needs no import of the library; tests/cli checks that they agree).
@@ -99,3 +99,4 @@ def register(subparsers: Any) -> None:
     )
     add_set_option(parser)
     parser.set_defaults(handler=run_import)
+    declare_paths(parser, ["file"], ["output"])

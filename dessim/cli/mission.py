@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from dessim.cli import add_set_option, seed_number
+from dessim.cli import add_set_option, declare_paths, seed_number
 from dessim.errors import InputError
 
 if TYPE_CHECKING:
@@ -225,9 +225,11 @@ def run_simulate(args: argparse.Namespace) -> int:
         outcome = simulate(scenario, plan, factors, observers)
         if trace is not None:
             trace.close(outcome)
+            from dessim.files import is_stream
             from dessim.trace.layout import write_layout
 
-            layout = write_layout(args.trace)  # RUN.layout.json beside the trace
+            if not is_stream(args.trace):  # a device or FIFO cannot be read back
+                layout = write_layout(args.trace)  # RUN.layout.json beside the trace
     except BaseException as error:  # an interrupted run leaves an existing trace unchanged
         if trace is not None:
             trace.abort(error)
@@ -237,7 +239,8 @@ def run_simulate(args: argparse.Namespace) -> int:
     else:
         _print_outcome(outcome, plan)
         if args.trace:
-            print(f"trace written to {args.trace}, its layout to {layout}")
+            where = f"its layout to {layout}" if layout else "no layout (not a regular file)"
+            print(f"trace written to {args.trace}, {where}")
     return 0
 
 
@@ -290,6 +293,7 @@ def register(subparsers: Any) -> None:
     plan.add_argument("-o", "--output", metavar="PLAN.json", help="write the plan here")
     plan.add_argument("--plot", metavar="PLAN.png", help="draw the plan (3D and top view)")
     plan.set_defaults(handler=run_plan)
+    declare_paths(plan, ["scenario"], ["output", "plot"])
 
     sim = subparsers.add_parser("simulate", help="simulate one mission in SimPy")
     _add_scenario_options(sim)
@@ -314,6 +318,7 @@ def register(subparsers: Any) -> None:
     )
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.set_defaults(handler=run_simulate)
+    declare_paths(sim, ["scenario", "plan", "noise"], ["trace"])
 
     lister = subparsers.add_parser("planners", help="list the available planners")
     lister.add_argument("-v", "--verbose", action="store_true", help="show parameters")

@@ -13,6 +13,8 @@ import argparse
 import sys
 from typing import Any
 
+from dessim.cli import declare_paths
+
 #: Longest metadata value printed in full by ``trace info`` (longer ones: first line).
 _SHORT_VALUE = 80
 
@@ -152,6 +154,7 @@ def register(subparsers: Any) -> None:
     )
     events.add_argument("--data", action="store_true", help="include the data column (JSON)")
     events.set_defaults(handler=run_events)
+    declare_paths(events, ["trace"], ["csv"])
 
     render = commands.add_parser("render", help="a top view of the mission (PNG or GIF)")
     render.add_argument("trace", metavar="RUN.mcap")
@@ -161,6 +164,7 @@ def register(subparsers: Any) -> None:
     render.add_argument("--frames", type=int, default=60, help="GIF frames (default 60)")
     render.add_argument("--dpi", type=int, default=120, help="resolution (default 120)")
     render.set_defaults(handler=run_render)
+    declare_paths(render, ["trace"], ["output"])
 
     layout = commands.add_parser(
         "layout", help="a Foxglove/Lichtblick layout fitted to the trace (JSON)"
@@ -170,6 +174,7 @@ def register(subparsers: Any) -> None:
         "-o", "--output", required=True, metavar="layout.json", help="layout file to write"
     )
     layout.set_defaults(handler=run_layout)
+    declare_paths(layout, ["trace"], ["output"])
 
     extract = commands.add_parser(
         "extract", help="write the scenario, plan and noise files embedded in the trace"
@@ -179,3 +184,4 @@ def register(subparsers: Any) -> None:
     extract.add_argument("--plan", metavar="PLAN.json", help="write the plan here")
     extract.add_argument("--noise", metavar="NOISE.yaml", help="write the noise file here")
     extract.set_defaults(handler=run_extract)
+    declare_paths(extract, ["trace"], ["scenario", "plan", "noise"])

@@ -376,3 +376,46 @@ def test_a_changed_plan_is_refused_on_resume_and_report(
     line = one_error(capsys, "study", str(study_file), "--out", str(out), "--resume")
     assert line.startswith(f"error: {plan}: is not the plan this study stored (its size differs")
     assert one_error(capsys, "report", str(out)).startswith(f"error: {plan}: is not the plan")
+
+
+# --- issue 23: the lock is never the manifest's, odd names in the manifest ------------------
+
+
+def test_a_manifest_listing_the_lock_cannot_remove_a_live_lock(
+    study_file: Path, tmp_path: Path
+) -> None:
+    from studies.manifest import ResultsLock, clear
+
+    out = tmp_path / "out"
+    run(study_file, out)
+    data = json.loads((out / MANIFEST_FILE).read_text())
+    data["files"][LOCK_FILE] = {"sha256": "0" * 64, "size": 10}
+    data["files"][f"./{LOCK_FILE}"] = {"sha256": "0" * 64, "size": 10}
+    (out / MANIFEST_FILE).write_text(json.dumps(data))
+    manifest = Manifest.load(out)
+    assert manifest is not None and not manifest.listed(".")
+    with ResultsLock(out, "out"):  # a running study holds it; a start over clears
+        clear(manifest)
+        assert (out / LOCK_FILE).is_file()
+        with pytest.raises(InputError, match="is in use by another dessim run"):
+            ResultsLock(out, "out").acquire()
+    with pytest.raises(ValueError, match="cannot list"):
+        manifest.record(LOCK_FILE, "0" * 64, 1)
+
+
+def test_a_manifest_name_with_a_nul_is_ignored(
+    study_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    run(study_file, out)
+    commands = [["study", str(study_file), "--out", str(out), option] for option in OPTIONS]
+    for argv in [*commands, ["report", str(out), "--workers", "1"]]:
+        data = json.loads((out / MANIFEST_FILE).read_text())
+        data["files"]["parts/x\u0000.parquet"] = {"sha256": "0" * 64, "size": 1}
+        data["directories"].append("pa\u0000rts")
+        (out / MANIFEST_FILE).write_text(json.dumps(data))
+        status, err = cli(capsys, *argv)
+        assert status == 0, (argv, err)
+
+
+OPTIONS = ("--force", "--resume")
