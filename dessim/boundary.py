@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -251,30 +252,43 @@ def load_yaml_text(text: str, source: str, *, pure_python: bool = False) -> Any:
         raise InputError(source, f"invalid YAML: {short_repr(str(error))}") from None
 
 
-def read_text(path: Path) -> str:
-    """The file's text, or an InputError when it cannot be read or is too large."""
+def read_bytes(path: Path, limit: int = MAX_FILE_BYTES) -> bytes:
+    """The file's bytes, at most ``limit``: more is an InputError, whatever ``stat`` says
+    (a device such as /dev/zero or a FIFO reports size 0), so at most ``limit`` + 1
+    bytes are ever read."""
     try:
-        size = path.stat().st_size
-    except FileNotFoundError:
-        raise InputError(str(path), "no such file") from None
-    except OSError as error:
-        raise InputError(str(path), f"cannot be read ({error.strerror})") from None
-    if size > MAX_FILE_BYTES:
-        raise InputError(
-            str(path), f"the file is {size:,} bytes, more than the limit of {MAX_FILE_BYTES:,}"
-        )
-    try:
-        return path.read_text(encoding="utf-8")
+        with path.open("rb") as stream:
+            size = os.fstat(stream.fileno()).st_size
+            if size > limit:
+                data = b""
+            else:
+                data = stream.read(limit + 1)
+                size = len(data) if len(data) > limit else size
     except FileNotFoundError:
         raise InputError(str(path), "no such file") from None
     except IsADirectoryError:
         raise InputError(str(path), "is a directory, not a file") from None
+    except OSError as error:
+        raise InputError(str(path), f"cannot be read ({error.strerror})") from None
+    except ValueError:  # an embedded NUL in the name
+        raise InputError(short_repr(str(path)), "is not a valid file name") from None
+    if size > limit or len(data) > limit:
+        if len(data) > limit:  # stat did not know (a device, a FIFO, a growing file)
+            raise InputError(str(path), f"holds more than the limit of {limit:,} bytes")
+        raise InputError(str(path), f"the file is {size:,} bytes, more than the limit of {limit:,}")
+    return data
+
+
+def read_text(path: Path) -> str:
+    """The file's text, or an InputError when it cannot be read, is too large
+    (:func:`read_bytes`) or is not UTF-8."""
+    data = read_bytes(path)
+    try:  # universal newlines, as text mode reads them
+        return data.decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")
     except UnicodeDecodeError as error:
         raise InputError(
             str(path), f"is not UTF-8 text (byte {error.start}: {error.reason})"
         ) from None
-    except OSError as error:
-        raise InputError(str(path), f"cannot be read ({error.strerror})") from None
 
 
 def parse_yaml_mapping(text: str, source: str) -> dict[str, Any]:

@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial import ConvexHull, QhullError
 
-from dessim.kinematics import PLAN_SLACK, reach_radius
+from dessim.kinematics import PLAN_SLACK, flight_distance, reach_radius, within_range
 from dessim.scenario import Point2, Point3
 
 FloatArray = npt.NDArray[np.float64]
@@ -33,7 +33,21 @@ def nearest_reachable_point(origin: Point2, task: Point3, range_: float) -> Poin
     gap = math.hypot(dx, dy)
     if gap <= radius:
         return origin
-    return (task[0] + dx * radius / gap, task[1] + dy * radius / gap)
+    point = (task[0] + dx * radius / gap, task[1] + dy * radius / gap)
+    # Far from the origin a float holds a coordinate to ~1e-16 of its size: with a range
+    # of a few float steps (1e-6 m at 1e7 m) the boundary point rounds out of range.
+    # Then step inwards until the flight fits, at worst onto the task's own projection
+    # (a flight of z ≤ d_max); a point that fits is kept exactly as before.
+    for inset in _INSETS:
+        if within_range(flight_distance(point, task), range_):
+            return point
+        scale = radius * inset / gap
+        point = (task[0] + dx * scale, task[1] + dy * scale)
+    return (task[0], task[1])
+
+
+#: Fractions of the reach radius tried, in turn, when the boundary point rounds out of range.
+_INSETS = (1.0 - 1e-9, 1.0 - 1e-6, 1.0 - 1e-3, 0.9, 0.5, 0.0)
 
 
 @dataclass(frozen=True)

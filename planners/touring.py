@@ -110,8 +110,22 @@ NEWTON_STEPS = 50
 #: seeds before and after: benchmarks/cetsp_seeds.py, table in docs/planners.md.)
 ACCEPT = 1.0
 STALE_KICKS = 200
-#: A move must gain at least this (m) to count.
+#: A move must gain at least this (m) to count, or EPS_ULPS float steps of the largest
+#: coordinate if that is more (from about 65 km on): at 1e7 m a float's step is 2e-9 m,
+#: and rounding alone would make a move and its reverse both "gain" EPS, for ever.
 EPS = 1e-10
+EPS_ULPS = 8
+#: Budget guards, should rounding still make moves cycle. Timed runs: the order search
+#: stops, whatever it finds, once DEADLINE_FACTOR × ``time_limit`` + DEADLINE_SECONDS of
+#: CPU have gone since :func:`disc_tour` started (every search loop checks it). Runs with
+#: a kick count (reproducible): one local search stops after MAX_POPS_PER_NODE × (n + 1)
+#: nodes taken from its queue. Neither is reached on ordinary input (a local search takes
+#: at most about 5 pops per node on the CETSP instances and the golden scenarios).
+DEADLINE_FACTOR = 2.0
+DEADLINE_SECONDS = 1.0
+MAX_POPS_PER_NODE = 50
+#: Nodes taken from the queue between two looks at the clock.
+CLOCK_EVERY = 64
 
 
 @dataclass
@@ -336,6 +350,13 @@ class _Search:
         ]
         self.seq: list[int] = [0]
         self.pos: list[int] = [0] * (n + 1)
+        #: CPU time (``time.process_time``) past which the order search stops.
+        self.deadline = math.inf
+        scale = float(np.max(np.abs(self.c))) + float(np.max(self.rad))
+        self.eps = max(EPS, EPS_ULPS * math.ulp(scale))
+
+    def out_of_time(self) -> bool:
+        return time.process_time() > self.deadline
 
     # -- tour bookkeeping ------------------------------------------------------
 
@@ -391,7 +412,7 @@ class _Search:
                 continue
             b = self.seq[ib]
             d_bd = 0.0 if jd < 0 else self.d(b, self.seq[jd])
-            if d_ac + d_bd < d_ab + d_cd - EPS:
+            if d_ac + d_bd < d_ab + d_cd - self.eps:
                 if i < j:
                     self.reverse(i + 1, j)
                 else:
@@ -416,13 +437,13 @@ class _Search:
             if j > i:
                 # p a ... q c -> p q ... a c
                 gain = d_pa + self.d(q, c) - self.d(p, q) - self.d(a, c)
-                if gain > EPS:
+                if gain > self.eps:
                     self.reverse(i, jp)
                     return [p, a, q, c]
             else:
                 # q c ... p a -> q p ... c a
                 gain = d_pa + self.d(q, c) - self.d(q, p) - self.d(c, a)
-                if gain > EPS:
+                if gain > self.eps:
                     self.reverse(j, ip)
                     return [p, a, q, c]
         # open tail: reverse the tail after a neighbour so that the tour ends differently
@@ -435,7 +456,7 @@ class _Search:
                 # p a ... c  -> p c ... a (reverse a..c) only when c is the last
                 if j == last:
                     gain = d_pa - self.d(p, c)
-                    if gain > EPS:
+                    if gain > self.eps:
                         self.reverse(i, last)
                         return [p, a, c]
         return None
@@ -460,7 +481,7 @@ class _Search:
                 s, e = seq[first], seq[last]
                 removed = self.d(u, s) + (self.d(e, v) if v >= 0 else 0.0)
                 removed -= self.d(u, v) if v >= 0 else 0.0
-                if removed <= EPS:
+                if removed <= self.eps:
                     continue
                 for c in self.neighbours[a]:
                     j = self.pos[c]
@@ -488,7 +509,7 @@ class _Search:
                                 )
                             else:
                                 px, py, cost = self._end_point(x, s)
-                            if cost - base < removed - EPS:
+                            if cost - base < removed - self.eps:
                                 self.px[s], self.py[s] = px, py
                                 self._move(first, last, k, False)
                                 return [u, s, x] + ([v] if v >= 0 else []) + ([y] if y >= 0 else [])
@@ -496,7 +517,7 @@ class _Search:
                         for flip in (False, True):
                             head, tail = (e, s) if flip else (s, e)
                             added = self.d(x, head) + (self.d(tail, y) if y >= 0 else 0.0) - base
-                            if added < removed - EPS:
+                            if added < removed - self.eps:
                                 self._move(first, last, k, flip)
                                 return (
                                     [u, s, e, x] + ([v] if v >= 0 else []) + ([y] if y >= 0 else [])
@@ -534,7 +555,12 @@ class _Search:
         queue = deque(range(1, self.n + 1) if active is None else [a for a in active if a > 0])
         queued = set(queue)
         touched: set[int] = set()
-        while queue:
+        pops = 0
+        most = MAX_POPS_PER_NODE * (self.n + 1)
+        while queue and pops < most:
+            pops += 1
+            if pops % CLOCK_EVERY == 0 and self.out_of_time():
+                break
             a = queue.popleft()
             queued.discard(a)
             changed = self.two_opt(a) or self.or_opt(a)
@@ -760,6 +786,8 @@ class _Search:
         """Order search and touching points, alternated until neither improves."""
         value = self.length()
         for _ in range(50):
+            if self.out_of_time():
+                break
             touched = self.local_search(active)
             if active is None:
                 self.optimise_points()
@@ -829,7 +857,7 @@ def iterated_search(
     best, best_length = search.state(), search.length()
     n = search.n
     done = stale = 0
-    while n >= 4:
+    while n >= 4 and not search.out_of_time():
         if kicks is not None:
             if done >= kicks:
                 break
@@ -896,6 +924,8 @@ def disc_tour(
         return DiscTour([], np.zeros((0, 2)), 0.0)
     rng = np.random.default_rng(seed)
     search = _Search(centres, radii, np.asarray(start, dtype=float), closed, rng)
+    if kicks is None:  # a timed run; a run with a kick count is bounded by its pops
+        search.deadline = started + DEADLINE_FACTOR * time_limit + DEADLINE_SECONDS
     starts: list[tuple[TourState, float]] = []
     for construction in ("given",) if initial is not None else CONSTRUCTIONS:
         search.px, search.py = list(search.cx), list(search.cy)

@@ -36,6 +36,10 @@ from dessim.errors import InputError, short_repr
 INSTANCE_AXIS = "instance"
 #: The most instances a study may name.
 MAX_INSTANCES = 2_000
+#: Largest seed of a generated instance (numpy's default_rng takes any, a study's seed no more).
+MAX_SEED = 2**63 - 1
+#: Largest ``size`` and ``height`` of generated instances (m): the coordinate and z bounds.
+MAX_EXTENT = {"size": 1e7, "height": 1e5}
 
 
 @dataclass(frozen=True)
@@ -87,18 +91,34 @@ def _generated(spec: Any, source: str, where: list[str | int]) -> list[Instance]
     if isinstance(raw_seeds, int) and not isinstance(raw_seeds, bool):
         if raw_seeds < 1:
             raise InputError(source, "must be at least 1", [*where, "seeds"])
+        if len(tasks) * raw_seeds > MAX_INSTANCES:  # counted before any list is built
+            raise InputError(source, f"more than {MAX_INSTANCES} instances", where)
         seeds = list(range(raw_seeds))
     else:
         seeds = _list(raw_seeds, source, [*where, "seeds"], int)
+        for seed in seeds:
+            if not 0 <= seed <= MAX_SEED:
+                raise InputError(
+                    source, f"a seed is 0 … 2**63 - 1 (got {short_repr(seed)})", [*where, "seeds"]
+                )
+    if len(tasks) * len(seeds) > MAX_INSTANCES:
+        raise InputError(source, f"more than {MAX_INSTANCES} instances", where)
     extent: dict[str, float] = {"size": 100.0, "height": 30.0}  # random_scenario's defaults
     for key in ("size", "height"):
         if key in spec:
             value = spec[key]
-            if not isinstance(value, int | float) or isinstance(value, bool) or value <= 0:
-                raise InputError(source, "must be a positive number of metres", [*where, key])
+            if (
+                not isinstance(value, int | float)
+                or isinstance(value, bool)
+                or not 0 < value <= MAX_EXTENT[key]
+            ):
+                raise InputError(
+                    source,
+                    f"must be a number of metres, above 0 and at most {MAX_EXTENT[key]:,.0f} "
+                    f"(got {short_repr(value)})",
+                    [*where, key],
+                )
             extent[key] = float(value)
-    if len(tasks) * len(seeds) > MAX_INSTANCES:
-        raise InputError(source, f"more than {MAX_INSTANCES} instances", where)
     result = []
     for count in tasks:
         if not 1 <= count <= 10_000:
@@ -184,6 +204,8 @@ def _source(entry: Any, base: Path, source: str, where: list[str | int]) -> list
 def load_instances(raw: Any, base: Path, source: str) -> tuple[Instance, ...]:
     """The instances of a ``scenarios:`` value; ``base`` is the study file's folder."""
     entries: Sequence[Any] = raw if isinstance(raw, list) else [raw]
+    if not entries:
+        raise InputError(source, "is an empty list: name at least one instance", ["scenarios"])
     found: list[Instance] = []
     for index, entry in enumerate(entries):
         where: list[str | int] = ["scenarios", index] if isinstance(raw, list) else ["scenarios"]

@@ -377,3 +377,53 @@ def test_100k_tasks_validate_quickly(tmp_path: Path) -> None:
     # bound leaves room for a busy CI runner
     assert time.perf_counter() - start < 15.0
     assert scenario.task_count == 100_000
+
+
+# --- issue 23 ---------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("command", ["validate", "simulate", "plan"])
+def test_a_device_is_read_no_further_than_the_limit(command: str) -> None:
+    """Case 7: /dev/zero reports size 0; at most the limit + 1 bytes are read. In a child
+    process with 2 GB of address space, so that a regression fails instead of eating the
+    machine's memory."""
+    import resource
+    import subprocess
+    import sys
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (2 * 2**30, 2 * 2**30))
+
+    done = subprocess.run(
+        [sys.executable, "-m", "dessim", command, "/dev/zero"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        preexec_fn=limit,
+    )
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1, done.stderr
+    assert lines[0] == "error: /dev/zero: holds more than the limit of 268,435,456 bytes"
+
+
+@pytest.mark.parametrize(
+    ("generate", "fragment"),
+    [
+        ("seeds: 1000000000", "more than 2000 instances"),
+        ("seeds: 100000000", "more than 2000 instances"),
+        ("seeds: [-1]", "scenarios.generate.seeds: a seed is 0"),
+        ("seeds: [18446744073709551616]", "scenarios.generate.seeds: a seed is 0"),
+        ("seeds: 2, size: .inf", "scenarios.generate.size: must be a number of metres"),
+        ("seeds: 2, height: 1e300", "scenarios.generate.height: must be a number of metres"),
+    ],
+)
+def test_generated_instance_counts_are_checked_before_anything_is_built(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], generate: str, fragment: str
+) -> None:
+    """Case 8: counts and seeds checked first (a billion seeds used to hang)."""
+    study = tmp_path / "g.yaml"
+    study.write_text(
+        f"name: g\nscenarios: {{generate: {{tasks: 5, {generate}}}}}\n"
+        "planners: [nearest]\nreplications: 2\n"
+    )
+    refused(["validate", str(study)], capsys, str(study), fragment)
