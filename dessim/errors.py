@@ -6,7 +6,10 @@ readable line naming the source and the field. The source is a file path, or
 the name of a library argument (``rate``, ``workers``, ``params``); the
 library never speaks of command-line flags: the command line maps argument
 names to its flags when it prints the error (``dessim.cli``), and exits with
-status 2. Anything else is an internal error (status 1).
+status 2. Work stopped by something outside the input and outside dessim (a worker
+process killed by a signal or the out-of-memory killer) raises :class:`StoppedWork`,
+one line saying what happened and how to go on; the command line exits with status 3.
+Anything else is an internal error (status 1).
 
 ``InputError`` pickles, so it crosses process-pool and Dask boundaries as itself.
 """
@@ -37,6 +40,11 @@ _LINE_BREAKS = {
     code: f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}"
     for code in (0x0A, 0x0B, 0x0C, 0x0D, 0x1C, 0x1D, 0x1E, 0x85, 0x2028, 0x2029)
 }
+
+
+class StoppedWork(Exception):
+    """Work stopped from outside (a worker process died); nothing is wrong with the input,
+    and what was finished is kept. The message is one line ending with what to do."""
 
 
 def one_line(text: str) -> str:

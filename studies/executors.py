@@ -39,9 +39,10 @@ import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol, TypeVar
 
-from dessim.errors import InputError
+from dessim.errors import InputError, StoppedWork
 
 TaskT = TypeVar("TaskT")
 ResultT = TypeVar("ResultT")
@@ -188,6 +189,10 @@ class LocalPoolExecutor:
                     except InputError as error:
                         raise TaskInputError(error, number) from error
                     yield result
+        except BrokenProcessPool:
+            raise StoppedWork(
+                "a worker process died (killed by a signal, or by the out-of-memory killer)"
+            ) from None
         finally:
             for future in pending:
                 future.cancel()

@@ -391,6 +391,24 @@ class ResultsLock:
         os.pwrite(fd, (json.dumps(me) + "\n").encode("utf-8"), 0)
         self._fd = fd
 
+    def refuse_if_held(self) -> None:
+        """An InputError naming the holder if another run holds the lock now; nothing is
+        written (a free or missing lock file is left as it is)."""
+        check_entry(self.root, LOCK_FILE)
+        try:
+            fd = os.open(self.path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_NOCTTY)
+        except FileNotFoundError:
+            return
+        except OSError as error:
+            raise InputError(self.source, f"cannot read {self.path}: {error.strerror}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 4096, 0).decode("utf-8", "replace")
+            raise InputError(self.source, self._busy(holder)) from None
+        finally:
+            os.close(fd)
+
     def _busy(self, holder: str) -> str:
         try:
             data = json.loads(holder)

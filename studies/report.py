@@ -20,6 +20,7 @@ import pandas as pd
 import yaml
 from matplotlib.figure import Figure
 
+from dessim.errors import StoppedWork
 from dessim.plan import Plan
 from dessim.scenario import Scenario
 from studies import analysis, plots
@@ -29,7 +30,7 @@ from studies.instances import INSTANCE_AXIS
 from studies.manifest import ResultsLock
 from studies.spec import StudySpec, load_study
 from studies.stats import Runs, cell_frames, compare, summarise
-from studies.store import STUDY_FILE, ResultsStore
+from studies.store import STUDY_FILE, ResultsStore, check_folder
 
 REPORT_FILE = "report.md"
 SUMMARY_FILE = "summary.csv"
@@ -662,8 +663,15 @@ def rebuild_report(directory: str | Path, workers: int | None = None) -> Path:
     """Recompute the statistics, plots and report of a finished results directory from its
     stored runs, study.yaml and plans (nothing is simulated); returns report.md."""
     root = Path(directory).expanduser().resolve()
+    check_folder(root)
+    ResultsLock(root, str(root)).refuse_if_held()  # a running study: say so, by PID
     ResultsStore.existing(root)  # refuse before taking the lock (which writes a file)
     with ResultsLock(root, str(root)):
         store = ResultsStore.existing(root)
         spec = load_study(store.study_file)
-        return write_report(store, spec, cells(spec), store.runs_file(spec), workers)
+        try:
+            return write_report(store, spec, cells(spec), store.runs_file(spec), workers)
+        except StoppedWork as stop:
+            raise StoppedWork(
+                f"{root}: {stop}; nothing is lost: rebuild the report again"
+            ) from None

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from dessim.errors import InputError, short_repr
+from dessim.errors import InputError, StoppedWork, short_repr
 from dessim.plan import PlanningResult
 from studies.engines import (
     CellJob,
@@ -432,7 +432,12 @@ def _run_locked(
     for name, problem in damaged:
         meter.note(f"{spec.name}: {root / name}: {problem}; computing its runs again")
     with contextlib.closing(executor):
-        plans = plan_cells(spec, study_cells, executor, previous)  # before writing anything
+        try:
+            plans = plan_cells(spec, study_cells, executor, previous)  # before writing anything
+        except StoppedWork as stop:
+            raise StoppedWork(
+                f"{spec.name}: {stop} while planning; nothing was written: run the study again"
+            ) from None
         store, kept = ResultsStore.prepare(
             target, spec, provenance, __version__, tuple(name for name, _ in damaged)
         )
@@ -472,6 +477,12 @@ def _run_locked(
                 meter.update(len(result))
         except TaskInputError as failure:  # a cell whose numbers no simulation can take
             raise InputError(spec.source, failure.problem, [failure.source]) from failure.error
+        except StoppedWork as stop:
+            meter.close()
+            raise StoppedWork(
+                f"{spec.name}: {stop}; the finished runs are kept in {root}: resume the study "
+                "there to continue"
+            ) from None
         except KeyboardInterrupt:
             meter.close(
                 f"{spec.name}: interrupted; the finished runs are kept in {root}; "
@@ -488,7 +499,13 @@ def _run_locked(
             f"{spec.name}: shadow check: {shadow.runs} runs agree on the batch engine and "
             f"the SimPy model (largest makespan difference {shadow.largest:.3g} s)"
         )
-    report_path = statistics_and_report(store, spec, study_cells, runs, workers, report=report)
+    try:
+        report_path = statistics_and_report(store, spec, study_cells, runs, workers, report=report)
+    except StoppedWork as stop:
+        raise StoppedWork(
+            f"{spec.name}: {stop} while drawing the report; every run is stored in {root}: "
+            "rebuild the report from it"
+        ) from None
     meter.close(summary)
     return StudyRun(
         root,

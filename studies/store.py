@@ -226,6 +226,14 @@ class ResultsStore:
             raise InputError(
                 str(root), f"has no {RUNS_PARQUET}: the study did not finish (resume it)"
             )
+        for name in (STUDY_FILE, RUNS_PARQUET):  # what the report is built from
+            problem = manifest.problem(name)
+            if problem is not None:
+                raise InputError(
+                    str(root / name),
+                    f"is not the file this study stored: {problem}; put it back, or run "
+                    "the study again (force a start over)",
+                )
         return cls(root, manifest)
 
     @classmethod

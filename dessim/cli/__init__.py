@@ -2,7 +2,9 @@
 
 Exit status: 0 success, 2 bad input (usage, an invalid file, an infeasible
 scenario, a file that ``init`` would overwrite) with one readable line on stderr
-and no traceback, 1 an internal error. Each group of subcommands lives in its
+and no traceback, 3 work stopped from outside (a worker process killed: one line
+saying what is kept and how to go on, such as resuming the study), 1 an internal
+error. Each group of subcommands lives in its
 own module with a ``register(subparsers)`` function; this module only wires
 them, owns the shared options and maps errors to exit codes. The library raises
 :class:`~dessim.errors.InputError` naming its arguments (``overrides``,
@@ -24,7 +26,7 @@ import traceback
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
-from dessim.errors import InputError
+from dessim.errors import InputError, StoppedWork, one_line
 
 #: Library argument names → the flags that set them, for error messages: the
 #: library names its arguments (``InputError("workers", ...)``), never flags.
@@ -209,6 +211,9 @@ def _main(argv: Sequence[str] | None) -> int:
     except UsageError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    except StoppedWork as error:  # a worker process died; the work can go on (resume)
+        print(f"error: {one_line(str(error))}", file=sys.stderr)
+        return 3
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

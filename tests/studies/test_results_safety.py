@@ -419,3 +419,56 @@ def test_a_manifest_name_with_a_nul_is_ignored(
 
 
 OPTIONS = ("--force", "--resume")
+
+
+# --- issue 23: report checks what it reads; a running study is named ------------------------
+
+
+def _finished(study_file: Path, tmp_path: Path) -> Path:
+    out = tmp_path / "out"
+    run(study_file, out)
+    return out
+
+
+def test_report_refuses_an_edited_study_file(
+    study_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Case 13: replications 300 → 500 in study.yaml used to be reported as 500."""
+    out = _finished(study_file, tmp_path)
+    text = (out / "study.yaml").read_text()
+    (out / "study.yaml").write_text(text.replace("replications: 300", "replications: 500"))
+    line = one_error(capsys, "report", str(out), "--workers", "1")
+    assert line.startswith(f"error: {out / 'study.yaml'}: is not the file this study stored")
+    assert "SHA-256 differs" in line
+
+
+@pytest.mark.parametrize("damage", ["truncated", "foreign"])
+def test_report_refuses_a_damaged_runs_file(
+    study_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], damage: str
+) -> None:
+    """Case 10: a truncated runs.parquet (ArrowInvalid) or another parquet (KeyError)."""
+    import pandas as pd
+
+    out = _finished(study_file, tmp_path)
+    runs = out / "runs.parquet"
+    if damage == "truncated":
+        runs.write_bytes(runs.read_bytes()[:500])
+    else:
+        pd.DataFrame({"x": [1.0, 2.0]}).to_parquet(runs)
+    line = one_error(capsys, "report", str(out), "--workers", "1")
+    assert line.startswith(f"error: {runs}: is not the file this study stored")
+
+
+def test_report_on_a_running_study_names_its_holder(
+    study_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Case 19: not "the study did not finish" while it is running."""
+    from studies.manifest import ResultsLock
+
+    out = _finished(study_file, tmp_path)
+    (out / "runs.parquet").unlink()  # as in the middle of a run
+    with ResultsLock(out, "out"):
+        line = one_error(capsys, "report", str(out), "--workers", "1")
+    assert f"is in use by another dessim run (PID {os.getpid()} on {socket.gethostname()}" in line
+    line = one_error(capsys, "report", str(out), "--workers", "1")
+    assert line.endswith("the study did not finish (resume it)")

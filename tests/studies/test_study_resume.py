@@ -95,3 +95,55 @@ def test_kill_9_then_resume_gives_the_rows_of_an_uninterrupted_run(tmp_path: Pat
     assert len(resumed) == 2 * CELLS * BLOCKS * BLOCK_SIZE
     assert not resumed.duplicated(["cell", "planner", "replication"]).any()
     pd.testing.assert_frame_equal(resumed, expected, check_exact=True)
+
+
+def _children(pid: int) -> list[int]:
+    """The child processes of ``pid`` (Linux: /proc/PID/task/PID/children)."""
+    path = Path(f"/proc/{pid}/task/{pid}/children")
+    return [int(word) for word in path.read_text().split()] if path.exists() else []
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs Linux /proc")
+def test_a_killed_worker_stops_the_study_with_exit_3_and_resume_finishes_it(
+    tmp_path: Path,
+) -> None:
+    """Issue 23, case 11: a pool worker killed (as by the OOM killer) is one line, exit 3,
+    saying that the finished runs are kept and the study can be resumed; it then is."""
+    study_file = tmp_path / "killed.yaml"
+    study_file.write_text(STUDY, encoding="utf-8")
+    out = tmp_path / "out"
+    parts = out / "parts"
+    process = subprocess.Popen(
+        dessim("study", str(study_file), "--out", str(out), "--workers", "2"),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and process.poll() is None:
+            if parts.is_dir() and any(parts.glob("cell*.parquet")) and _children(process.pid):
+                break
+            time.sleep(0.02)
+        assert process.poll() is None, "the study ended before a worker could be killed"
+        os.kill(_children(process.pid)[0], signal.SIGKILL)
+        _, err = process.communicate(timeout=120)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait(timeout=30)
+    assert process.returncode == 3, err
+    assert "Traceback" not in err and "internal error" not in err, err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("error: killed: a worker process died"), last
+    assert last.endswith(f"the finished runs are kept in {out}: resume the study there to continue")
+    again = subprocess.run(
+        dessim("study", str(study_file), "--out", str(out), "--resume", "--workers", "1"),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert again.returncode == 0, again.stderr
+    assert len(pd.read_parquet(out / "runs.parquet")) == 2 * CELLS * BLOCKS * BLOCK_SIZE
