@@ -37,9 +37,24 @@ MAX_YAML_NODES = 20_000_000
 #: Most aliases (``*name``) in one YAML document.
 MAX_YAML_ALIASES = 10_000
 
-#: YAML 1.2 (core schema) floats that YAML 1.1 reads as strings: an exponent without a
-#: sign or without a dot (``1e3``, ``1e308``, ``5e-324``, ``2.5E3``).
-_YAML12_FLOAT = re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$")
+#: The YAML 1.2 core schema (yaml.org/spec/1.2.2, 10.3), which every file is read with
+#: (PyYAML implements YAML 1.1, whose octal ``010`` = 8, sexagesimal ``1:30`` = 90,
+#: ``1_000``, booleans ``yes``/``on``/``off`` and timestamps are plain strings here):
+#: null, booleans, decimal (``010`` is 10), ``0o`` octal and ``0x`` hex integers, floats
+#: with an optional exponent (``1e3``, ``5e-324``), ``.inf`` and ``.nan``. PyYAML's merge
+#: key ``<<`` is kept.
+_CORE_SCHEMA: tuple[tuple[str, str, str], ...] = (
+    ("tag:yaml.org,2002:null", r"^(?:~|null|Null|NULL|)$", "~nN"),
+    ("tag:yaml.org,2002:bool", r"^(?:true|True|TRUE|false|False|FALSE)$", "tTfF"),
+    ("tag:yaml.org,2002:int", r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$", "-+0123456789"),
+    (
+        "tag:yaml.org,2002:float",
+        r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
+        r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$",
+        "-+0123456789.",
+    ),
+    ("tag:yaml.org,2002:merge", r"^(?:<<)$", "<"),
+)
 
 _PLAIN_FLOAT = re.compile(r"[-+]?[0-9]+\.[0-9]*\Z")
 _PLAIN_INT = re.compile(r"[-+]?(?:0|[1-9][0-9]*)\Z")
@@ -124,6 +139,19 @@ class _Loader(_BaseLoader):  # type: ignore[misc,valid-type]
         _check_size(node)
         return yaml.constructor.SafeConstructor.construct_document(self, node)
 
+    def construct_yaml_int(self, node: Any) -> int:
+        """A core-schema integer: decimal whatever its leading zeros, ``0o`` octal, ``0x``
+        hex (an explicit ``!!int`` with another spelling is refused as not a number)."""
+        text = str(self.construct_scalar(node))
+        try:
+            if text.startswith(("0o", "0x")):
+                return int(text[2:], 8 if text[1] == "o" else 16)
+            return int(text, 10)
+        except ValueError:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"{short_repr(text)} is not a YAML 1.2 integer", node.start_mark
+            ) from None
+
 
 class _PurePythonLoader(yaml.SafeLoader):
     """The same rules on PyYAML's pure-Python loader (used when libyaml is missing; tested)."""
@@ -132,10 +160,20 @@ class _PurePythonLoader(yaml.SafeLoader):
     construct_object = _Loader.construct_object
     construct_mapping = _Loader.construct_mapping
     construct_document = _Loader.construct_document
+    construct_yaml_int = _Loader.construct_yaml_int
 
 
 for _loader in (_Loader, _PurePythonLoader):
-    _loader.add_implicit_resolver("tag:yaml.org,2002:float", _YAML12_FLOAT, list("-+0123456789."))
+    _loader.yaml_implicit_resolvers = {}  # YAML 1.1's, replaced by the core schema
+    for _tag, _pattern, _first in _CORE_SCHEMA:
+        _starts: list[Any] = list(_first) + ([""] if _tag.endswith(":null") else [])
+        _loader.add_implicit_resolver(_tag, re.compile(_pattern), _starts)
+    _loader.add_constructor("tag:yaml.org,2002:int", _loader.construct_yaml_int)
+    _loader.yaml_constructors = {
+        tag: function
+        for tag, function in _loader.yaml_constructors.items()
+        if tag != "tag:yaml.org,2002:timestamp"  # no implicit dates: an explicit one is refused
+    } | {"tag:yaml.org,2002:int": _loader.construct_yaml_int}
 
 
 class _TooLarge(Exception):

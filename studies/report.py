@@ -17,9 +17,9 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
-import yaml
 from matplotlib.figure import Figure
 
+from dessim.boundary import parse_yaml_mapping
 from dessim.errors import StoppedWork
 from dessim.plan import Plan
 from dessim.scenario import Scenario
@@ -644,7 +644,7 @@ def write_report(
     figures = draw_figures(store, spec, study_cells, summary, runs, result.influence)
     plan_figures = draw_plan_figures(store, spec, study_cells, workers)
     study_text = (store.root / STUDY_FILE).read_text(encoding="utf-8")
-    provenance = dict(yaml.safe_load(study_text).get("provenance") or {})
+    provenance = dict(parse_yaml_mapping(study_text, str(store.study_file)).get("provenance") or {})
     text = render_report(
         spec,
         study_text,

@@ -427,3 +427,51 @@ def test_generated_instance_counts_are_checked_before_anything_is_built(
         "planners: [nearest]\nreplications: 2\n"
     )
     refused(["validate", str(study)], capsys, str(study), fragment)
+
+
+def _fig7_text_with_first_task(task: str) -> str:
+    lines = FIG7.read_text().splitlines()
+    first = next(i for i, line in enumerate(lines) if line.startswith("tasks:")) + 1
+    lines[first] = f"  - {task}"
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize(
+    ("task", "x"), [("[010, 5, 1]", 10.0), ("[0o10, 5, 1]", 8.0), ("[0x10, 5, 1]", 16.0)]
+)
+def test_yaml_numbers_follow_the_1_2_core_schema(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], task: str, x: float
+) -> None:
+    """Case 14: 010 is ten (YAML 1.1: octal 8); 0o10 is the octal spelling."""
+    from dessim.scenario_file import load_scenario
+
+    path = tmp_path / "s.yaml"
+    path.write_text(_fig7_text_with_first_task(task))
+    assert load_scenario(path).tasks[0][0] == x
+
+
+@pytest.mark.parametrize("task", ["[1:30, 5, 1]", "[1_0, 5, 1]", "[yes, 5, 1]", "[on, 5, 1]"])
+def test_yaml_1_1_spellings_are_strings_and_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], task: str
+) -> None:
+    """Case 14: sexagesimal 1:30 (YAML 1.1: 90), 1_0, yes and on are strings here."""
+    path = tmp_path / "s.yaml"
+    path.write_text(_fig7_text_with_first_task(task))
+    refused(["validate", str(path)], capsys, str(path), "tasks[0]")
+
+
+def test_yaml_booleans_are_only_true_and_false(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    data = yaml.safe_load(FIG7.read_text())
+    for spelling in ("yes", "on", "y"):
+        text = yaml.safe_dump(data).replace("uavs: 6", f"uavs: 6\n  return_to_start: {spelling}")
+        path = write_text(tmp_path / f"{spelling}.yaml", text)
+        refused(["validate", str(path)], capsys, "carrier.return_to_start", "valid boolean")
+    text = yaml.safe_dump(data).replace("uavs: 6", "uavs: 6\n  return_to_start: true")
+    assert run(["validate", str(write_text(tmp_path / "t.yaml", text))], capsys)[0] == 0
+
+
+def write_text(path: Path, text: str) -> Path:
+    path.write_text(text, encoding="utf-8")
+    return path
