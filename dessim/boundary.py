@@ -17,10 +17,10 @@ import os
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Annotated, Any, TypeVar
 
 import yaml
-from pydantic import BaseModel, ValidationError
+from pydantic import AfterValidator, BaseModel, Field, ValidationError
 
 from dessim.errors import InputError, short_repr
 
@@ -426,6 +426,22 @@ def load_json_mapping(path: Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise InputError(str(path), "the top level must be a JSON object")
     return data
+
+
+def printable(text: str) -> str:
+    """``text`` if every character prints (no control character such as a carriage
+    return, no line break, no bidirectional override); else a ValueError saying which."""
+    for char in text:
+        if not char.isprintable():
+            raise ValueError(
+                f"must hold printable characters only, not {char!a} (a control or "
+                "formatting character)"
+            )
+    return text
+
+
+#: A name a file gives (a scenario's ``name``): 1–200 printable characters.
+PrintableName = Annotated[str, Field(min_length=1, max_length=200), AfterValidator(printable)]
 
 
 def _describe(error: Mapping[str, Any]) -> str:

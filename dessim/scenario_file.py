@@ -21,6 +21,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from dessim.boundary import (
+    PrintableName,
     apply_assignments,
     load_yaml_mapping,
     parse_assignment,
@@ -108,7 +109,7 @@ class UAVModel(BaseModel):
 class ScenarioModel(BaseModel):
     model_config = STRICT
 
-    name: str = Field(default="scenario", min_length=1, max_length=200)
+    name: PrintableName = "scenario"
     mission: Literal["deploy", "collect"] = "deploy"
     carrier: CarrierModel
     uav: UAVModel

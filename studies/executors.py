@@ -58,6 +58,12 @@ PARENT_CHECK_SECONDS = 1.0
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
+def check_workers(workers: int | None) -> None:
+    """Refuse a worker count below 1 (None: all cores), the same for every command."""
+    if workers is not None and (isinstance(workers, bool) or workers < 1):
+        raise InputError("workers", f"must be at least 1 (got {workers})")
+
+
 class TaskInputError(InputError):
     """The InputError that task number ``index`` (of the tasks given to ``run``) raised."""
 

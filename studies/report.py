@@ -24,7 +24,7 @@ from dessim.errors import StoppedWork
 from dessim.plan import Plan
 from dessim.scenario import Scenario
 from studies import analysis, plots
-from studies.executors import LocalPoolExecutor, available_cores
+from studies.executors import LocalPoolExecutor, available_cores, check_workers
 from studies.grid import Cell, cells
 from studies.instances import INSTANCE_AXIS
 from studies.manifest import ResultsLock
@@ -662,6 +662,7 @@ def write_report(
 def rebuild_report(directory: str | Path, workers: int | None = None) -> Path:
     """Recompute the statistics, plots and report of a finished results directory from its
     stored runs, study.yaml and plans (nothing is simulated); returns report.md."""
+    check_workers(workers)
     root = Path(directory).expanduser().resolve()
     check_folder(root)
     ResultsLock(root, str(root)).refuse_if_held()  # a running study: say so, by PID

@@ -41,7 +41,7 @@ from studies.engines import (
     run_task,
     trace_path,
 )
-from studies.executors import Executor, TaskInputError, make_executor
+from studies.executors import Executor, TaskInputError, check_workers, make_executor
 from studies.grid import BLOCK_SIZE, Cell, block_count, block_rows, cells, iter_chunks
 from studies.manifest import ResultsLock, describe_kept
 from studies.progress import Progress
@@ -374,8 +374,7 @@ def run_study(
     """
     spec = study if isinstance(study, StudySpec) else load_study(study)
     check_remote(spec, scheduler, allow_remote)
-    if workers is not None and workers < 1:
-        raise InputError("workers", f"must be at least 1 (got {workers})")
+    check_workers(workers)
     if resume and force:
         raise InputError("resume", "resume or force (start over), not both")
     root = results_root(spec, out)
@@ -427,7 +426,12 @@ def _run_locked(
     if spec.precision is not None:  # unknown until the cells stop: count the first look
         total = len(study_cells) * len(spec.planners) * check_points(spec.precision)[0]
     already = sum(block_rows(spec.replications, b) for c, b in done if c < len(study_cells))
-    executor = make_executor(workers, address, max(missing, plan_jobs))
+    try:
+        executor = make_executor(workers, address, max(missing, plan_jobs))
+    except InputError as error:  # blame where the address came from: the file's executor
+        if scheduler is None and error.source == "scheduler":
+            raise InputError(spec.source, error.problem, ["executor"]) from None
+        raise
     meter = Progress(spec.name, total, already * len(spec.planners), enabled=progress)
     for name, problem in damaged:
         meter.note(f"{spec.name}: {root / name}: {problem}; computing its runs again")

@@ -58,15 +58,19 @@ def error_line(error: InputError) -> str:
     )
 
 
-#: Characters never printed raw: C0 controls but tab, newline and carriage return, DEL,
-#: C1 controls, and the bidirectional overrides that reorder what a terminal shows.
-_CONTROL = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\x7f-\x9f\u200e\u200f\u202a-\u202e\u2066-\u2069]")
+#: Characters never printed raw: C0 controls but tab and newline, DEL, C1 controls, and
+#: the bidirectional overrides that reorder what a terminal shows. A carriage return
+#: (which lets a value overwrite what was printed before it on its line) is escaped too,
+#: but for the one that starts a progress bar's redraw (:func:`clean`).
+_CONTROL = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f\u200e\u200f\u202a-\u202e\u2066-\u2069]")
 
 
 def clean(text: str) -> str:
     """``text`` with terminal control characters shown as escapes (``\\x1b``), never raw:
     file names, scenario names and trace metadata are user input and reach a terminal."""
-    return _CONTROL.sub(lambda match: ascii(match.group())[1:-1], text)
+    redraw = text.startswith("\r")  # a progress bar going back to the line's start
+    escaped = _CONTROL.sub(lambda match: ascii(match.group())[1:-1], text[redraw:])
+    return "\r" * redraw + escaped
 
 
 class _CleanStream(io.TextIOBase):

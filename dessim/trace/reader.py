@@ -253,13 +253,22 @@ def read_attachments(path: str | Path) -> dict[str, TraceAttachment]:
     """Every attachment of a trace by name, its bytes read whole."""
     with _open(path) as stream:
         reader = _reader(stream, path)
+        found: dict[str, TraceAttachment] = {}
         try:
-            return {
-                record.name: TraceAttachment(record.name, record.media_type, bytes(record.data))
-                for record in reader.iter_attachments()
-            }
+            for record in reader.iter_attachments():
+                if record.name in found:  # which one is the trace's? refuse to guess
+                    sizes = f"{len(found[record.name].data):,} and {len(record.data):,} bytes"
+                    raise InputError(
+                        str(path),
+                        f"holds two attachments named {record.name!r} ({sizes}); a dessim "
+                        "trace has one of each, so neither can be trusted",
+                    )
+                found[record.name] = TraceAttachment(
+                    record.name, record.media_type, bytes(record.data)
+                )
         except _DAMAGED as error:
             raise _damaged(path, "reading the attachments", error) from None
+        return found
 
 
 def trace_scenario_plan(

@@ -475,3 +475,56 @@ def test_yaml_booleans_are_only_true_and_false(
 def write_text(path: Path, text: str) -> Path:
     path.write_text(text, encoding="utf-8")
     return path
+
+
+def test_a_trace_with_two_scenario_attachments_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Case 15: extract used to write the last one silently."""
+    from mcap.writer import Writer
+
+    path = tmp_path / "two.mcap"
+    with path.open("wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="", library="test")
+        for text in (FIG7.read_text(), "name: other\n"):
+            writer.add_attachment(
+                create_time=0, log_time=0, name="scenario.yaml", media_type="text/yaml",
+                data=text.encode(),
+            )  # fmt: skip
+        writer.finish()
+    out = tmp_path / "s.yaml"
+    refused(
+        ["trace", "extract", str(path), "--scenario", str(out)],
+        capsys,
+        str(path),
+        "two attachments named 'scenario.yaml'",
+    )
+    assert not out.exists()
+
+
+def test_a_scenario_name_with_a_carriage_return_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Case 17: names are printable characters only."""
+    for name in ("a\rb", "a\u202eb", "tab\there"):
+        path = write_yaml(tmp_path / "s.yaml", fig7_with(name=name))
+        refused(["validate", str(path)], capsys, "name: must hold printable characters only")
+
+
+def test_no_raw_carriage_return_reaches_the_terminal(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Case 17: trace metadata printed by trace info --full is sanitised, \\r included."""
+    from mcap.writer import Writer
+
+    path = tmp_path / "m.mcap"
+    with path.open("wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="", library="evil\rlibrary")
+        writer.add_metadata("run", {"note": "hidden\rshown", "other": "x\x1b[2Ky"})
+        writer.finish()
+    status, out, err = run(["trace", "info", str(path), "--full"], capsys)
+    assert status == 0, err
+    assert "\r" not in out and "\x1b" not in out
+    assert "hidden\\rshown" in out and "evil\\rlibrary" in out

@@ -490,9 +490,12 @@ def test_the_command_line_confirms_a_file_scheduler_with_allow_remote(
     args = ["study", str(study), "--out", str(out), "--allow-remote"]
     status, err = run_cli(args, capsys)
     assert time.monotonic() - started < 30
-    # confirmed, so it tries to connect (and nobody listens on port 1)
-    assert_bad_input(status, err, "error: --scheduler: cannot reach the Dask scheduler")
+    # confirmed, so it tries to connect (and nobody listens on port 1); issue 23, case 18:
+    # the error names the file's executor, where the address came from, not --scheduler
+    assert_bad_input(status, err, f"error: {study}: executor: cannot reach the Dask scheduler")
     assert not out.exists()
+    status, err = run_cli([*args, "--scheduler", "tcp://127.0.0.1:1"], capsys)
+    assert_bad_input(status, err, "error: --scheduler: cannot reach the Dask scheduler")
 
 
 @pytest.mark.parametrize(

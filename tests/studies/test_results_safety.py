@@ -472,3 +472,18 @@ def test_report_on_a_running_study_names_its_holder(
     assert f"is in use by another dessim run (PID {os.getpid()} on {socket.gethostname()}" in line
     line = one_error(capsys, "report", str(out), "--workers", "1")
     assert line.endswith("the study did not finish (resume it)")
+
+
+@pytest.mark.parametrize("workers", ["0", "-3"])
+def test_report_refuses_a_worker_count_below_one_as_study_does(
+    study_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], workers: str
+) -> None:
+    """Case 16: the same check for study and report."""
+    out = _finished(study_file, tmp_path)
+    expected = f"error: --workers: must be at least 1 (got {workers})"
+    assert one_error(capsys, "report", str(out), "--workers", workers) == expected
+    other = tmp_path / "other"
+    assert (
+        one_error(capsys, "study", str(study_file), "--out", str(other), "--workers", workers)
+        == expected
+    )
