@@ -451,6 +451,8 @@ def _describe(error: Mapping[str, Any]) -> str:
         return "unknown key"
     if kind == "missing":
         return "missing required key"
+    if kind in {"model_type", "model_attributes_type", "dataclass_type", "dict_type"}:
+        return f"must be a mapping of keys (got {short_repr(value, 60)})"  # no class names
     if kind in {"finite_number"} or (isinstance(value, float) and not math.isfinite(value)):
         return f"must be a finite number (got {value})"
     message = str(error.get("msg", "invalid value"))

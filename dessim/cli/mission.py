@@ -257,24 +257,66 @@ def run_planners(args: argparse.Namespace) -> int:
     return 0
 
 
-def _validate(path: Path) -> str:
-    from dessim.boundary import load_yaml_mapping
+#: The kinds of file ``validate`` checks (``--kind``), in the order it looks for them.
+FILE_KINDS = ("plan", "study", "scenario", "noise")
+
+
+def file_kind(data: dict[str, Any], path: Path) -> str:
+    """What kind of file a mapping is, by its keys (never by the file's name): a plan has
+    ``stops`` or ``planner``; a study ``planners``, ``scenarios``, a ``scenario`` without
+    ``tasks``, …; a scenario ``tasks``, ``carrier`` or ``uav``; a noise file only noise
+    sources. Otherwise an InputError asking for ``--kind``."""
+    from dessim.noise import SOURCES
+
+    keys = set(data)
+    study = {"planners", "replications", "sweep", "scenarios", "design", "precision", "set"}
+    if {"stops", "planner"} & keys:
+        return "plan"
+    if study & keys or ("scenario" in keys and "tasks" not in keys):
+        return "study"
+    if {"tasks", "carrier", "uav"} & keys:
+        return "scenario"
+    if keys <= set(SOURCES):
+        return "noise"
+    raise InputError(
+        str(path),
+        "cannot tell what kind of file this is (a plan has stops:, a study planners:, a "
+        f"scenario tasks:, a noise file only {', '.join(SOURCES)}); give --kind "
+        f"({' | '.join(FILE_KINDS)})",
+    )
+
+
+def _read_mapping(path: Path) -> dict[str, Any]:
+    """The file's top-level mapping: JSON when it is JSON (plans), else YAML."""
+    from dessim.boundary import load_json_mapping, load_yaml_mapping, read_text
+
+    if read_text(path).lstrip().startswith("{"):
+        try:
+            return load_json_mapping(path)
+        except InputError:  # a YAML flow mapping ({name: x, …}) is YAML
+            pass
+    return load_yaml_mapping(path)
+
+
+def _validate(path: Path, kind: str | None) -> str:
     from dessim.noise import noise_from_mapping
     from dessim.plan import load_plan
     from dessim.scenario_file import scenario_from_mapping
 
-    if path.suffix == ".json":
+    if kind is None:
+        kind = file_kind(_read_mapping(path), path)
+    if kind == "plan":
         plan = load_plan(path)
         return f"valid plan ({plan.planner}, {len(plan.stops)} stops, {len(plan.task_order)} tasks)"
-    data = load_yaml_mapping(path)
-    if "tasks" in data or "carrier" in data:
-        scenario = scenario_from_mapping(data, str(path))
-        return f"valid scenario {scenario.name!r} ({scenario.task_count} tasks)"
-    if {"planners", "replications", "sweep", "scenario"} & data.keys():
+    if kind == "study":
         from studies import load_study
 
         study = load_study(path)
         return f"valid study {study.name!r}"
+    data = _read_mapping(path)
+    if kind == "scenario":
+        scenario = scenario_from_mapping(data, str(path))
+        return f"valid scenario {scenario.name!r} ({scenario.task_count} tasks)"
     noise = noise_from_mapping(data, str(path))
     kinds = ", ".join(noise.to_dict())
     return f"valid noise file ({kinds})"
@@ -282,7 +324,7 @@ def _validate(path: Path) -> str:
 
 def run_validate(args: argparse.Namespace) -> int:
     for name in args.files:
-        print(f"{name}: {_validate(Path(name))}")
+        print(f"{name}: {_validate(Path(name), args.kind)}")
     return 0
 
 
@@ -326,4 +368,9 @@ def register(subparsers: Any) -> None:
 
     validate = subparsers.add_parser("validate", help="check scenario, plan, noise or study files")
     validate.add_argument("files", nargs="+", metavar="FILE")
+    validate.add_argument(
+        "--kind",
+        choices=FILE_KINDS,
+        help="check every FILE as this kind (default: told by each file's keys)",
+    )
     validate.set_defaults(handler=run_validate)

@@ -308,18 +308,13 @@ def test_plan_for_another_scenario(tmp_path: Path, capsys: pytest.CaptureFixture
 def test_control_characters_are_not_printed(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    """A name with terminal escapes is refused (issue 23: printable names only), and the
+    refusal shows them escaped; trace metadata: test_no_raw_carriage_return_reaches_…"""
     scenario = write_yaml(tmp_path / "s.yaml", fig7_with(name="evil\x1b[2J\x07\u202e"))
-    trace = tmp_path / "t.mcap"
-    status, out, err = run(
-        ["simulate", str(scenario), "--planner", "nearest", "--trace", str(trace)], capsys
-    )
-    assert status == 0
-    status, out, err = run(["trace", "info", str(trace), "--full"], capsys)
-    assert status == 0
-    assert "\x1b" not in out + err and "\x07" not in out and "\u202e" not in out
-    assert "evil\\x1b[2J" in out
     status, out, err = run(["validate", str(scenario)], capsys)
-    assert "\x1b" not in out
+    assert status == 2
+    assert "\x1b" not in out + err and "\x07" not in err and "\u202e" not in err
+    assert "must hold printable characters only" in err
 
 
 def test_not_an_mcap_file_says_why(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -528,3 +523,43 @@ def test_no_raw_carriage_return_reaches_the_terminal(
     assert status == 0, err
     assert "\r" not in out and "\x1b" not in out
     assert "hidden\\rshown" in out and "evil\\rlibrary" in out
+
+
+@pytest.mark.parametrize("name", ["plan.JSON", "plan.plan", "plan"])
+def test_validate_tells_a_plan_by_its_content(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str
+) -> None:
+    """Case 20: a plan not named *.json used to be checked as a study."""
+    path = plan_file(tmp_path / name)
+    status, out, err = run(["validate", str(path)], capsys)
+    assert status == 0, err
+    assert out.strip() == f"{path}: valid plan (nearest, 1 stops, 6 tasks)"
+
+
+def test_validate_tells_a_scenario_missing_its_carrier_from_a_noise_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = write_yaml(tmp_path / "u.yaml", {"uav": {"speed": 1.0, "range": 7.0}})
+    refused(["validate", str(path)], capsys, f"{path}: carrier: missing required key")
+    unknown = write_yaml(tmp_path / "f.yaml", {"foo": 1})
+    refused(["validate", str(unknown)], capsys, "cannot tell what kind of file", "--kind")
+    noise = write_yaml(tmp_path / "n.yaml", {"uav_speed": {"dist": "lognormal", "cv": 0.1}})
+    refused(["validate", "--kind", "scenario", str(noise)], capsys, "missing required key")
+    status, out, _ = run(["validate", "--kind", "noise", str(noise)], capsys)
+    assert status == 0 and "valid noise file" in out
+
+
+def test_a_set_of_a_whole_section_names_no_internal_class(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """Case 20: --set carrier= used to say "instance of CarrierModel"."""
+    for assignment in ("carrier=", "carrier=3", "uav=x"):
+        line = refused(["plan", str(FIG7), "--set", assignment], capsys, "must be a mapping")
+        assert "Model" not in line
+
+
+def test_an_empty_instance_list_says_so(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Case 20: scenarios: [] is not "every optional source is absent"."""
+    study = tmp_path / "g.yaml"
+    study.write_text("name: g\nscenarios: []\nplanners: [nearest]\nreplications: 2\n")
+    refused(["validate", str(study)], capsys, "scenarios: is an empty list")
