@@ -13,13 +13,14 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Annotated, Any, TypeVar
 
 import yaml
-from pydantic import BaseModel, ValidationError
+from pydantic import AfterValidator, BaseModel, Field, ValidationError
 
 from dessim.errors import InputError, short_repr
 
@@ -36,9 +37,24 @@ MAX_YAML_NODES = 20_000_000
 #: Most aliases (``*name``) in one YAML document.
 MAX_YAML_ALIASES = 10_000
 
-#: YAML 1.2 (core schema) floats that YAML 1.1 reads as strings: an exponent without a
-#: sign or without a dot (``1e3``, ``1e308``, ``5e-324``, ``2.5E3``).
-_YAML12_FLOAT = re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$")
+#: The YAML 1.2 core schema (yaml.org/spec/1.2.2, 10.3), which every file is read with
+#: (PyYAML implements YAML 1.1, whose octal ``010`` = 8, sexagesimal ``1:30`` = 90,
+#: ``1_000``, booleans ``yes``/``on``/``off`` and timestamps are plain strings here):
+#: null, booleans, decimal (``010`` is 10), ``0o`` octal and ``0x`` hex integers, floats
+#: with an optional exponent (``1e3``, ``5e-324``), ``.inf`` and ``.nan``. PyYAML's merge
+#: key ``<<`` is kept.
+_CORE_SCHEMA: tuple[tuple[str, str, str], ...] = (
+    ("tag:yaml.org,2002:null", r"^(?:~|null|Null|NULL|)$", "~nN"),
+    ("tag:yaml.org,2002:bool", r"^(?:true|True|TRUE|false|False|FALSE)$", "tTfF"),
+    ("tag:yaml.org,2002:int", r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$", "-+0123456789"),
+    (
+        "tag:yaml.org,2002:float",
+        r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
+        r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$",
+        "-+0123456789.",
+    ),
+    ("tag:yaml.org,2002:merge", r"^(?:<<)$", "<"),
+)
 
 _PLAIN_FLOAT = re.compile(r"[-+]?[0-9]+\.[0-9]*\Z")
 _PLAIN_INT = re.compile(r"[-+]?(?:0|[1-9][0-9]*)\Z")
@@ -123,6 +139,19 @@ class _Loader(_BaseLoader):  # type: ignore[misc,valid-type]
         _check_size(node)
         return yaml.constructor.SafeConstructor.construct_document(self, node)
 
+    def construct_yaml_int(self, node: Any) -> int:
+        """A core-schema integer: decimal whatever its leading zeros, ``0o`` octal, ``0x``
+        hex (an explicit ``!!int`` with another spelling is refused as not a number)."""
+        text = str(self.construct_scalar(node))
+        try:
+            if text.startswith(("0o", "0x")):
+                return int(text[2:], 8 if text[1] == "o" else 16)
+            return int(text, 10)
+        except ValueError:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"{short_repr(text)} is not a YAML 1.2 integer", node.start_mark
+            ) from None
+
 
 class _PurePythonLoader(yaml.SafeLoader):
     """The same rules on PyYAML's pure-Python loader (used when libyaml is missing; tested)."""
@@ -131,10 +160,20 @@ class _PurePythonLoader(yaml.SafeLoader):
     construct_object = _Loader.construct_object
     construct_mapping = _Loader.construct_mapping
     construct_document = _Loader.construct_document
+    construct_yaml_int = _Loader.construct_yaml_int
 
 
 for _loader in (_Loader, _PurePythonLoader):
-    _loader.add_implicit_resolver("tag:yaml.org,2002:float", _YAML12_FLOAT, list("-+0123456789."))
+    _loader.yaml_implicit_resolvers = {}  # YAML 1.1's, replaced by the core schema
+    for _tag, _pattern, _first in _CORE_SCHEMA:
+        _starts: list[Any] = list(_first) + ([""] if _tag.endswith(":null") else [])
+        _loader.add_implicit_resolver(_tag, re.compile(_pattern), _starts)
+    _loader.add_constructor("tag:yaml.org,2002:int", _loader.construct_yaml_int)
+    _loader.yaml_constructors = {
+        tag: function
+        for tag, function in _loader.yaml_constructors.items()
+        if tag != "tag:yaml.org,2002:timestamp"  # no implicit dates: an explicit one is refused
+    } | {"tag:yaml.org,2002:int": _loader.construct_yaml_int}
 
 
 class _TooLarge(Exception):
@@ -251,30 +290,43 @@ def load_yaml_text(text: str, source: str, *, pure_python: bool = False) -> Any:
         raise InputError(source, f"invalid YAML: {short_repr(str(error))}") from None
 
 
-def read_text(path: Path) -> str:
-    """The file's text, or an InputError when it cannot be read or is too large."""
+def read_bytes(path: Path, limit: int = MAX_FILE_BYTES) -> bytes:
+    """The file's bytes, at most ``limit``: more is an InputError, whatever ``stat`` says
+    (a device such as /dev/zero or a FIFO reports size 0), so at most ``limit`` + 1
+    bytes are ever read."""
     try:
-        size = path.stat().st_size
-    except FileNotFoundError:
-        raise InputError(str(path), "no such file") from None
-    except OSError as error:
-        raise InputError(str(path), f"cannot be read ({error.strerror})") from None
-    if size > MAX_FILE_BYTES:
-        raise InputError(
-            str(path), f"the file is {size:,} bytes, more than the limit of {MAX_FILE_BYTES:,}"
-        )
-    try:
-        return path.read_text(encoding="utf-8")
+        with path.open("rb") as stream:
+            size = os.fstat(stream.fileno()).st_size
+            if size > limit:
+                data = b""
+            else:
+                data = stream.read(limit + 1)
+                size = len(data) if len(data) > limit else size
     except FileNotFoundError:
         raise InputError(str(path), "no such file") from None
     except IsADirectoryError:
         raise InputError(str(path), "is a directory, not a file") from None
+    except OSError as error:
+        raise InputError(str(path), f"cannot be read ({error.strerror})") from None
+    except ValueError:  # an embedded NUL in the name
+        raise InputError(short_repr(str(path)), "is not a valid file name") from None
+    if size > limit or len(data) > limit:
+        if len(data) > limit:  # stat did not know (a device, a FIFO, a growing file)
+            raise InputError(str(path), f"holds more than the limit of {limit:,} bytes")
+        raise InputError(str(path), f"the file is {size:,} bytes, more than the limit of {limit:,}")
+    return data
+
+
+def read_text(path: Path) -> str:
+    """The file's text, or an InputError when it cannot be read, is too large
+    (:func:`read_bytes`) or is not UTF-8."""
+    data = read_bytes(path)
+    try:  # universal newlines, as text mode reads them
+        return data.decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")
     except UnicodeDecodeError as error:
         raise InputError(
             str(path), f"is not UTF-8 text (byte {error.start}: {error.reason})"
         ) from None
-    except OSError as error:
-        raise InputError(str(path), f"cannot be read ({error.strerror})") from None
 
 
 def parse_yaml_mapping(text: str, source: str) -> dict[str, Any]:
@@ -376,6 +428,22 @@ def load_json_mapping(path: Path) -> dict[str, Any]:
     return data
 
 
+def printable(text: str) -> str:
+    """``text`` if every character prints (no control character such as a carriage
+    return, no line break, no bidirectional override); else a ValueError saying which."""
+    for char in text:
+        if not char.isprintable():
+            raise ValueError(
+                f"must hold printable characters only, not {char!a} (a control or "
+                "formatting character)"
+            )
+    return text
+
+
+#: A name a file gives (a scenario's ``name``): 1–200 printable characters.
+PrintableName = Annotated[str, Field(min_length=1, max_length=200), AfterValidator(printable)]
+
+
 def _describe(error: Mapping[str, Any]) -> str:
     kind = str(error.get("type", ""))
     value = error.get("input")
@@ -383,6 +451,8 @@ def _describe(error: Mapping[str, Any]) -> str:
         return "unknown key"
     if kind == "missing":
         return "missing required key"
+    if kind in {"model_type", "model_attributes_type", "dataclass_type", "dict_type"}:
+        return f"must be a mapping of keys (got {short_repr(value, 60)})"  # no class names
     if kind in {"finite_number"} or (isinstance(value, float) and not math.isfinite(value)):
         return f"must be a finite number (got {value})"
     message = str(error.get("msg", "invalid value"))

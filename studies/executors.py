@@ -39,9 +39,10 @@ import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol, TypeVar
 
-from dessim.errors import InputError
+from dessim.errors import InputError, StoppedWork
 
 TaskT = TypeVar("TaskT")
 ResultT = TypeVar("ResultT")
@@ -55,6 +56,12 @@ DASK_TASKS_IN_FLIGHT = 4
 #: How often (s) a pool worker's watchdog checks that its parent is still alive.
 PARENT_CHECK_SECONDS = 1.0
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def check_workers(workers: int | None) -> None:
+    """Refuse a worker count below 1 (None: all cores), the same for every command."""
+    if workers is not None and (isinstance(workers, bool) or workers < 1):
+        raise InputError("workers", f"must be at least 1 (got {workers})")
 
 
 class TaskInputError(InputError):
@@ -188,6 +195,10 @@ class LocalPoolExecutor:
                     except InputError as error:
                         raise TaskInputError(error, number) from error
                     yield result
+        except BrokenProcessPool:
+            raise StoppedWork(
+                "a worker process died (killed by a signal, or by the out-of-memory killer)"
+            ) from None
         finally:
             for future in pending:
                 future.cancel()

@@ -17,18 +17,19 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
-import yaml
 from matplotlib.figure import Figure
 
+from dessim.boundary import parse_yaml_mapping
+from dessim.errors import StoppedWork
 from dessim.plan import Plan
 from dessim.scenario import Scenario
 from studies import analysis, plots
-from studies.executors import LocalPoolExecutor, available_cores
+from studies.executors import LocalPoolExecutor, available_cores, check_workers
 from studies.instances import INSTANCE_AXIS
 from studies.manifest import ResultsLock
 from studies.spec import Cell, StudySpec, cells, load_study
 from studies.stats import Runs, cell_frames, compare, summarise
-from studies.store import STUDY_FILE, ResultsStore
+from studies.store import STUDY_FILE, ResultsStore, check_folder
 
 REPORT_FILE = "report.md"
 SUMMARY_FILE = "summary.csv"
@@ -642,7 +643,7 @@ def write_report(
     figures = draw_figures(store, spec, study_cells, summary, runs, result.influence)
     plan_figures = draw_plan_figures(store, spec, study_cells, workers)
     study_text = (store.root / STUDY_FILE).read_text(encoding="utf-8")
-    provenance = dict(yaml.safe_load(study_text).get("provenance") or {})
+    provenance = dict(parse_yaml_mapping(study_text, str(store.study_file)).get("provenance") or {})
     text = render_report(
         spec,
         study_text,
@@ -660,9 +661,17 @@ def write_report(
 def rebuild_report(directory: str | Path, workers: int | None = None) -> Path:
     """Recompute the statistics, plots and report of a finished results directory from its
     stored runs, study.yaml and plans (nothing is simulated); returns report.md."""
+    check_workers(workers)
     root = Path(directory).expanduser().resolve()
+    check_folder(root)
+    ResultsLock(root, str(root)).refuse_if_held()  # a running study: say so, by PID
     ResultsStore.existing(root)  # refuse before taking the lock (which writes a file)
     with ResultsLock(root, str(root)):
         store = ResultsStore.existing(root)
         spec = load_study(store.study_file)
-        return write_report(store, spec, cells(spec), store.runs_file(spec), workers)
+        try:
+            return write_report(store, spec, cells(spec), store.runs_file(spec), workers)
+        except StoppedWork as stop:
+            raise StoppedWork(
+                f"{root}: {stop}; nothing is lost: rebuild the report again"
+            ) from None

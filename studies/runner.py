@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from dessim.errors import InputError, short_repr
+from dessim.errors import InputError, StoppedWork, short_repr
 from dessim.plan import PlanningResult
 from studies.engines import (
     CellJob,
@@ -41,7 +41,7 @@ from studies.engines import (
     run_task,
     trace_path,
 )
-from studies.executors import Executor, TaskInputError, make_executor
+from studies.executors import Executor, TaskInputError, check_workers, make_executor
 from studies.grid import BLOCK_SIZE, block_count, block_rows, iter_chunks
 from studies.manifest import ResultsLock, describe_kept
 from studies.progress import Progress
@@ -374,8 +374,7 @@ def run_study(
     """
     spec = study if isinstance(study, StudySpec) else load_study(study)
     check_remote(spec, scheduler, allow_remote)
-    if workers is not None and workers < 1:
-        raise InputError("workers", f"must be at least 1 (got {workers})")
+    check_workers(workers)
     if resume and force:
         raise InputError("resume", "resume or force (start over), not both")
     root = results_root(spec, out)
@@ -427,12 +426,22 @@ def _run_locked(
     if spec.precision is not None:  # unknown until the cells stop: count the first look
         total = len(study_cells) * len(spec.planners) * check_points(spec.precision)[0]
     already = sum(block_rows(spec.replications, b) for c, b in done if c < len(study_cells))
-    executor = make_executor(workers, address, max(missing, plan_jobs))
+    try:
+        executor = make_executor(workers, address, max(missing, plan_jobs))
+    except InputError as error:  # blame where the address came from: the file's executor
+        if scheduler is None and error.source == "scheduler":
+            raise InputError(spec.source, error.problem, ["executor"]) from None
+        raise
     meter = Progress(spec.name, total, already * len(spec.planners), enabled=progress)
     for name, problem in damaged:
         meter.note(f"{spec.name}: {root / name}: {problem}; computing its runs again")
     with contextlib.closing(executor):
-        plans = plan_cells(spec, study_cells, executor, previous)  # before writing anything
+        try:
+            plans = plan_cells(spec, study_cells, executor, previous)  # before writing anything
+        except StoppedWork as stop:
+            raise StoppedWork(
+                f"{spec.name}: {stop} while planning; nothing was written: run the study again"
+            ) from None
         store, kept = ResultsStore.prepare(
             target, spec, provenance, __version__, tuple(name for name, _ in damaged)
         )
@@ -472,6 +481,12 @@ def _run_locked(
                 meter.update(len(result))
         except TaskInputError as failure:  # a cell whose numbers no simulation can take
             raise InputError(spec.source, failure.problem, [failure.source]) from failure.error
+        except StoppedWork as stop:
+            meter.close()
+            raise StoppedWork(
+                f"{spec.name}: {stop}; the finished runs are kept in {root}: resume the study "
+                "there to continue"
+            ) from None
         except KeyboardInterrupt:
             meter.close(
                 f"{spec.name}: interrupted; the finished runs are kept in {root}; "
@@ -488,7 +503,13 @@ def _run_locked(
             f"{spec.name}: shadow check: {shadow.runs} runs agree on the batch engine and "
             f"the SimPy model (largest makespan difference {shadow.largest:.3g} s)"
         )
-    report_path = statistics_and_report(store, spec, study_cells, runs, workers, report=report)
+    try:
+        report_path = statistics_and_report(store, spec, study_cells, runs, workers, report=report)
+    except StoppedWork as stop:
+        raise StoppedWork(
+            f"{spec.name}: {stop} while drawing the report; every run is stored in {root}: "
+            "rebuild the report from it"
+        ) from None
     meter.close(summary)
     return StudyRun(
         root,

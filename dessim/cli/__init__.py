@@ -2,7 +2,9 @@
 
 Exit status: 0 success, 2 bad input (usage, an invalid file, an infeasible
 scenario, a file that ``init`` would overwrite) with one readable line on stderr
-and no traceback, 1 an internal error. Each group of subcommands lives in its
+and no traceback, 3 work stopped from outside (a worker process killed: one line
+saying what is kept and how to go on, such as resuming the study), 1 an internal
+error. Each group of subcommands lives in its
 own module with a ``register(subparsers)`` function; this module only wires
 them, owns the shared options and maps errors to exit codes. The library raises
 :class:`~dessim.errors.InputError` naming its arguments (``overrides``,
@@ -24,7 +26,7 @@ import traceback
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
-from dessim.errors import InputError
+from dessim.errors import InputError, StoppedWork, one_line
 
 #: Library argument names → the flags that set them, for error messages: the
 #: library names its arguments (``InputError("workers", ...)``), never flags.
@@ -56,15 +58,19 @@ def error_line(error: InputError) -> str:
     )
 
 
-#: Characters never printed raw: C0 controls but tab, newline and carriage return, DEL,
-#: C1 controls, and the bidirectional overrides that reorder what a terminal shows.
-_CONTROL = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\x7f-\x9f\u200e\u200f\u202a-\u202e\u2066-\u2069]")
+#: Characters never printed raw: C0 controls but tab and newline, DEL, C1 controls, and
+#: the bidirectional overrides that reorder what a terminal shows. A carriage return
+#: (which lets a value overwrite what was printed before it on its line) is escaped too,
+#: but for the one that starts a progress bar's redraw (:func:`clean`).
+_CONTROL = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f\u200e\u200f\u202a-\u202e\u2066-\u2069]")
 
 
 def clean(text: str) -> str:
     """``text`` with terminal control characters shown as escapes (``\\x1b``), never raw:
     file names, scenario names and trace metadata are user input and reach a terminal."""
-    return _CONTROL.sub(lambda match: ascii(match.group())[1:-1], text)
+    redraw = text.startswith("\r")  # a progress bar going back to the line's start
+    escaped = _CONTROL.sub(lambda match: ascii(match.group())[1:-1], text[redraw:])
+    return "\r" * redraw + escaped
 
 
 class _CleanStream(io.TextIOBase):
@@ -151,6 +157,27 @@ def add_set_option(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def declare_paths(
+    parser: argparse.ArgumentParser, inputs: Sequence[str], outputs: Sequence[str]
+) -> None:
+    """Name the options (by ``dest``) of a subcommand that are files it reads and files
+    it writes: :func:`check_paths` refuses an output that is one of the inputs."""
+    parser.set_defaults(input_options=tuple(inputs), output_options=tuple(outputs))
+
+
+def check_paths(args: argparse.Namespace) -> None:
+    """Refuse, before anything is read, an output path that is an input of the command."""
+    from dessim.files import refuse_overwriting_inputs
+
+    def given(names: Sequence[str]) -> list[str]:
+        values = [getattr(args, name, None) for name in names]
+        return [str(value) for value in values if value]
+
+    outputs = given(getattr(args, "output_options", ()))
+    if outputs:
+        refuse_overwriting_inputs(given(getattr(args, "input_options", ())), outputs)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand registered."""
     parser = _Parser(
@@ -179,6 +206,7 @@ def _main(argv: Sequence[str] | None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
+        check_paths(args)
         status: int = args.handler(args)
         return status
     except InputError as error:
@@ -187,6 +215,9 @@ def _main(argv: Sequence[str] | None) -> int:
     except UsageError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    except StoppedWork as error:  # a worker process died; the work can go on (resume)
+        print(f"error: {one_line(str(error))}", file=sys.stderr)
+        return 3
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

@@ -305,18 +305,13 @@ def test_plan_for_another_scenario(tmp_path: Path, capsys: pytest.CaptureFixture
 def test_control_characters_are_not_printed(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    """A name with terminal escapes is refused (issue 23: printable names only), and the
+    refusal shows them escaped; trace metadata: test_no_raw_carriage_return_reaches_…"""
     scenario = write_yaml(tmp_path / "s.yaml", fig7_with(name="evil\x1b[2J\x07\u202e"))
-    trace = tmp_path / "t.mcap"
-    status, out, err = run(
-        ["simulate", str(scenario), "--planner", "nearest", "--trace", str(trace)], capsys
-    )
-    assert status == 0
-    status, out, err = run(["trace", "info", str(trace), "--full"], capsys)
-    assert status == 0
-    assert "\x1b" not in out + err and "\x07" not in out and "\u202e" not in out
-    assert "evil\\x1b[2J" in out
     status, out, err = run(["validate", str(scenario)], capsys)
-    assert "\x1b" not in out
+    assert status == 2
+    assert "\x1b" not in out + err and "\x07" not in err and "\u202e" not in err
+    assert "must hold printable characters only" in err
 
 
 def test_not_an_mcap_file_says_why(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -370,3 +365,194 @@ def test_100k_tasks_validate(tmp_path: Path) -> None:
     path = write_yaml(tmp_path / "big.yaml", data)
     scenario = load_scenario(path)
     assert scenario.task_count == 100_000
+
+
+# --- issue 23 ---------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("command", ["validate", "simulate", "plan"])
+def test_a_device_is_read_no_further_than_the_limit(command: str) -> None:
+    """Case 7: /dev/zero reports size 0; at most the limit + 1 bytes are read. In a child
+    process with 2 GB of address space, so that a regression fails instead of eating the
+    machine's memory."""
+    import resource
+    import subprocess
+    import sys
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (2 * 2**30, 2 * 2**30))
+
+    done = subprocess.run(
+        [sys.executable, "-m", "dessim", command, "/dev/zero"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        preexec_fn=limit,
+    )
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1, done.stderr
+    assert lines[0] == "error: /dev/zero: holds more than the limit of 268,435,456 bytes"
+
+
+@pytest.mark.parametrize(
+    ("generate", "fragment"),
+    [
+        ("seeds: 1000000000", "more than 2000 instances"),
+        ("seeds: 100000000", "more than 2000 instances"),
+        ("seeds: [-1]", "scenarios.generate.seeds: a seed is 0"),
+        ("seeds: [18446744073709551616]", "scenarios.generate.seeds: a seed is 0"),
+        ("seeds: 2, size: .inf", "scenarios.generate.size: must be a number of metres"),
+        ("seeds: 2, height: 1e300", "scenarios.generate.height: must be a number of metres"),
+    ],
+)
+def test_generated_instance_counts_are_checked_before_anything_is_built(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], generate: str, fragment: str
+) -> None:
+    """Case 8: counts and seeds checked first (a billion seeds used to hang)."""
+    study = tmp_path / "g.yaml"
+    study.write_text(
+        f"name: g\nscenarios: {{generate: {{tasks: 5, {generate}}}}}\n"
+        "planners: [nearest]\nreplications: 2\n"
+    )
+    refused(["validate", str(study)], capsys, str(study), fragment)
+
+
+def _fig7_text_with_first_task(task: str) -> str:
+    lines = FIG7.read_text().splitlines()
+    first = next(i for i, line in enumerate(lines) if line.startswith("tasks:")) + 1
+    lines[first] = f"  - {task}"
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize(
+    ("task", "x"), [("[010, 5, 1]", 10.0), ("[0o10, 5, 1]", 8.0), ("[0x10, 5, 1]", 16.0)]
+)
+def test_yaml_numbers_follow_the_1_2_core_schema(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], task: str, x: float
+) -> None:
+    """Case 14: 010 is ten (YAML 1.1: octal 8); 0o10 is the octal spelling."""
+    from dessim.scenario import load_scenario
+
+    path = tmp_path / "s.yaml"
+    path.write_text(_fig7_text_with_first_task(task))
+    assert load_scenario(path).tasks[0][0] == x
+
+
+@pytest.mark.parametrize("task", ["[1:30, 5, 1]", "[1_0, 5, 1]", "[yes, 5, 1]", "[on, 5, 1]"])
+def test_yaml_1_1_spellings_are_strings_and_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], task: str
+) -> None:
+    """Case 14: sexagesimal 1:30 (YAML 1.1: 90), 1_0, yes and on are strings here."""
+    path = tmp_path / "s.yaml"
+    path.write_text(_fig7_text_with_first_task(task))
+    refused(["validate", str(path)], capsys, str(path), "tasks[0]")
+
+
+def test_yaml_booleans_are_only_true_and_false(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    data = yaml.safe_load(FIG7.read_text())
+    for spelling in ("yes", "on", "y"):
+        text = yaml.safe_dump(data).replace("uavs: 6", f"uavs: 6\n  return_to_start: {spelling}")
+        path = write_text(tmp_path / f"{spelling}.yaml", text)
+        refused(["validate", str(path)], capsys, "carrier.return_to_start", "valid boolean")
+    text = yaml.safe_dump(data).replace("uavs: 6", "uavs: 6\n  return_to_start: true")
+    assert run(["validate", str(write_text(tmp_path / "t.yaml", text))], capsys)[0] == 0
+
+
+def write_text(path: Path, text: str) -> Path:
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_a_trace_with_two_scenario_attachments_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Case 15: extract used to write the last one silently."""
+    from mcap.writer import Writer
+
+    path = tmp_path / "two.mcap"
+    with path.open("wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="", library="test")
+        for text in (FIG7.read_text(), "name: other\n"):
+            writer.add_attachment(
+                create_time=0, log_time=0, name="scenario.yaml", media_type="text/yaml",
+                data=text.encode(),
+            )  # fmt: skip
+        writer.finish()
+    out = tmp_path / "s.yaml"
+    refused(
+        ["trace", "extract", str(path), "--scenario", str(out)],
+        capsys,
+        str(path),
+        "two attachments named 'scenario.yaml'",
+    )
+    assert not out.exists()
+
+
+def test_a_scenario_name_with_a_carriage_return_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Case 17: names are printable characters only."""
+    for name in ("a\rb", "a\u202eb", "tab\there"):
+        path = write_yaml(tmp_path / "s.yaml", fig7_with(name=name))
+        refused(["validate", str(path)], capsys, "name: must hold printable characters only")
+
+
+def test_no_raw_carriage_return_reaches_the_terminal(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Case 17: trace metadata printed by trace info --full is sanitised, \\r included."""
+    from mcap.writer import Writer
+
+    path = tmp_path / "m.mcap"
+    with path.open("wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="", library="evil\rlibrary")
+        writer.add_metadata("run", {"note": "hidden\rshown", "other": "x\x1b[2Ky"})
+        writer.finish()
+    status, out, err = run(["trace", "info", str(path), "--full"], capsys)
+    assert status == 0, err
+    assert "\r" not in out and "\x1b" not in out
+    assert "hidden\\rshown" in out and "evil\\rlibrary" in out
+
+
+@pytest.mark.parametrize("name", ["plan.JSON", "plan.plan", "plan"])
+def test_validate_tells_a_plan_by_its_content(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str
+) -> None:
+    """Case 20: a plan not named *.json used to be checked as a study."""
+    path = plan_file(tmp_path / name)
+    status, out, err = run(["validate", str(path)], capsys)
+    assert status == 0, err
+    assert out.strip() == f"{path}: valid plan (nearest, 1 stops, 6 tasks)"
+
+
+def test_validate_tells_a_scenario_missing_its_carrier_from_a_noise_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = write_yaml(tmp_path / "u.yaml", {"uav": {"speed": 1.0, "range": 7.0}})
+    refused(["validate", str(path)], capsys, f"{path}: carrier: missing required key")
+    unknown = write_yaml(tmp_path / "f.yaml", {"foo": 1})
+    refused(["validate", str(unknown)], capsys, "cannot tell what kind of file", "--kind")
+    noise = write_yaml(tmp_path / "n.yaml", {"uav_speed": {"dist": "lognormal", "cv": 0.1}})
+    refused(["validate", "--kind", "scenario", str(noise)], capsys, "missing required key")
+    status, out, _ = run(["validate", "--kind", "noise", str(noise)], capsys)
+    assert status == 0 and "valid noise file" in out
+
+
+def test_a_set_of_a_whole_section_names_no_internal_class(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """Case 20: --set carrier= used to say "instance of CarrierModel"."""
+    for assignment in ("carrier=", "carrier=3", "uav=x"):
+        line = refused(["plan", str(FIG7), "--set", assignment], capsys, "must be a mapping")
+        assert "Model" not in line
+
+
+def test_an_empty_instance_list_says_so(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Case 20: scenarios: [] is not "every optional source is absent"."""
+    study = tmp_path / "g.yaml"
+    study.write_text("name: g\nscenarios: []\nplanners: [nearest]\nreplications: 2\n")
+    refused(["validate", str(study)], capsys, "scenarios: is an empty list")

@@ -376,3 +376,114 @@ def test_a_changed_plan_is_refused_on_resume_and_report(
     line = one_error(capsys, "study", str(study_file), "--out", str(out), "--resume")
     assert line.startswith(f"error: {plan}: is not the plan this study stored (its size differs")
     assert one_error(capsys, "report", str(out)).startswith(f"error: {plan}: is not the plan")
+
+
+# --- issue 23: the lock is never the manifest's, odd names in the manifest ------------------
+
+
+def test_a_manifest_listing_the_lock_cannot_remove_a_live_lock(
+    study_file: Path, tmp_path: Path
+) -> None:
+    from studies.manifest import ResultsLock, clear
+
+    out = tmp_path / "out"
+    run(study_file, out)
+    data = json.loads((out / MANIFEST_FILE).read_text())
+    data["files"][LOCK_FILE] = {"sha256": "0" * 64, "size": 10}
+    data["files"][f"./{LOCK_FILE}"] = {"sha256": "0" * 64, "size": 10}
+    (out / MANIFEST_FILE).write_text(json.dumps(data))
+    manifest = Manifest.load(out)
+    assert manifest is not None and not manifest.listed(".")
+    with ResultsLock(out, "out"):  # a running study holds it; a start over clears
+        clear(manifest)
+        assert (out / LOCK_FILE).is_file()
+        with pytest.raises(InputError, match="is in use by another dessim run"):
+            ResultsLock(out, "out").acquire()
+    with pytest.raises(ValueError, match="cannot list"):
+        manifest.record(LOCK_FILE, "0" * 64, 1)
+
+
+def test_a_manifest_name_with_a_nul_is_ignored(
+    study_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    run(study_file, out)
+    commands = [["study", str(study_file), "--out", str(out), option] for option in OPTIONS]
+    for argv in [*commands, ["report", str(out), "--workers", "1"]]:
+        data = json.loads((out / MANIFEST_FILE).read_text())
+        data["files"]["parts/x\u0000.parquet"] = {"sha256": "0" * 64, "size": 1}
+        data["directories"].append("pa\u0000rts")
+        (out / MANIFEST_FILE).write_text(json.dumps(data))
+        status, err = cli(capsys, *argv)
+        assert status == 0, (argv, err)
+
+
+OPTIONS = ("--force", "--resume")
+
+
+# --- issue 23: report checks what it reads; a running study is named ------------------------
+
+
+def _finished(study_file: Path, tmp_path: Path) -> Path:
+    out = tmp_path / "out"
+    run(study_file, out)
+    return out
+
+
+def test_report_refuses_an_edited_study_file(
+    study_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Case 13: replications 300 → 500 in study.yaml used to be reported as 500."""
+    out = _finished(study_file, tmp_path)
+    text = (out / "study.yaml").read_text()
+    (out / "study.yaml").write_text(text.replace("replications: 300", "replications: 500"))
+    line = one_error(capsys, "report", str(out), "--workers", "1")
+    assert line.startswith(f"error: {out / 'study.yaml'}: is not the file this study stored")
+    assert "SHA-256 differs" in line
+
+
+@pytest.mark.parametrize("damage", ["truncated", "foreign"])
+def test_report_refuses_a_damaged_runs_file(
+    study_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], damage: str
+) -> None:
+    """Case 10: a truncated runs.parquet (ArrowInvalid) or another parquet (KeyError)."""
+    import pandas as pd
+
+    out = _finished(study_file, tmp_path)
+    runs = out / "runs.parquet"
+    if damage == "truncated":
+        runs.write_bytes(runs.read_bytes()[:500])
+    else:
+        pd.DataFrame({"x": [1.0, 2.0]}).to_parquet(runs)
+    line = one_error(capsys, "report", str(out), "--workers", "1")
+    assert line.startswith(f"error: {runs}: is not the file this study stored")
+
+
+def test_report_on_a_running_study_names_its_holder(
+    study_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Case 19: not "the study did not finish" while it is running."""
+    from studies.manifest import ResultsLock
+
+    out = _finished(study_file, tmp_path)
+    (out / "runs.parquet").unlink()  # as in the middle of a run
+    with ResultsLock(out, "out"):
+        line = one_error(capsys, "report", str(out), "--workers", "1")
+    assert f"is in use by another dessim run (PID {os.getpid()} on {socket.gethostname()}" in line
+    line = one_error(capsys, "report", str(out), "--workers", "1")
+    assert line.endswith("the study did not finish (resume it)")
+
+
+@pytest.mark.parametrize("workers", ["0", "-3"])
+def test_report_refuses_a_worker_count_below_one_as_study_does(
+    study_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], workers: str
+) -> None:
+    """Case 16: the same check for study and report."""
+    out = _finished(study_file, tmp_path)
+    expected = f"error: --workers: must be at least 1 (got {workers})"
+    assert one_error(capsys, "report", str(out), "--workers", workers) == expected
+    other = tmp_path / "other"
+    assert (
+        one_error(capsys, "study", str(study_file), "--out", str(other), "--workers", workers)
+        == expected
+    )
