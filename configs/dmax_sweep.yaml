@@ -1,11 +1,16 @@
 # The d_max sweep of Lee et al. (2016), Figure 7, under uncertainty: the paper's
-# six-task scenario, the UAV range d_max from 7 to 35 m, three planners, each run
-# 1000 times with noisy carrier speed, UAV speed and unload time.
+# six-task scenario, the UAV range d_max from 7 to 35 m, the paper's planner and two
+# baselines against refine (our local search, docs/planners.md), each run 1000 times
+# with noisy carrier speed, UAV speed and unload time.
 # Run it with `make study` or `dessim study configs/dmax_sweep.yaml`;
 # results go to results/dmax_sweep/ (report.md, CSVs, parquet, plots, traces).
 name: dmax_sweep
 scenario: ../data/scenarios/paper_fig7.yaml   # relative to this file
-planners: [lee2016, nearest, tsp]             # the first is the reference of comparisons.csv
+planners:                                     # the first is the reference of comparisons.csv
+  - lee2016
+  - nearest
+  - tsp
+  - {name: refine, params: {max_iterations: 100}}   # an iteration limit keeps plans reproducible
 sweep:                                        # cartesian product over dotted scenario paths
   uav.range: [7, 10, 15, 20, 25, 30, 35]
 noise:                                        # factors with mean 1 (docs/studies.md)

@@ -1,12 +1,20 @@
-"""Plan plots in the manner of the paper's Figure 7: tasks, stops, paths and reach spheres.
+"""Plan plots in the manner of the paper's Figure 7: tasks, stops, paths and reach.
 
 :func:`plot_plan` draws one plan on one axes — a 3D axes gives the 3D view, a
 plain axes the top view (x, y). Tasks are blue diamonds, deployment points
-yellow circles labelled w1, w2, … in visiting order, the carrier's start a red
-square and its path a red line, each UAV's flight a dashed segment from its
-stop (x, y, 0) to its task, and the d_max sphere (a circle seen from above)
-around each stop. :func:`save_plan_figure` puts both views side by side and
-writes an image. Metres on every axis; the Agg backend only, never a window.
+yellow circles labelled w1, w2, … in visiting order (in the top view, placed
+where they overlap no other label), the carrier's start a red square and its
+path a red line, each UAV's flight a dashed segment from its stop (x, y, 0) to
+its task, and each stop's reach: the d_max sphere (a circle seen from above;
+in the 3D view only its ground circle once the spheres would fill the view).
+In a collect mission the flight back to the recovery stop is dotted and a stop
+that recovers UAVs has a thick outline. :func:`plan_figure` puts both views
+side by side above one legend that says what each mark is; :func:`save_plan_figure`
+writes it. Metres on every axis; the Agg backend only, never a window.
+
+:func:`text_overlaps` and :func:`legends_over_data` check a drawn figure: no two
+text boxes overlap (matplotlib's ``get_window_extent``) and no legend sits on
+the data; the tests run them on every figure dessim writes.
 """
 
 from __future__ import annotations
@@ -16,9 +24,13 @@ from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
+from matplotlib.text import Text
 
+from dessim.display import format_number
 from dessim.errors import InputError
 from dessim.plan import Plan
 from dessim.scenario import Scenario
@@ -28,20 +40,77 @@ TASK_STYLE: dict[str, Any] = {"marker": "D", "color": "tab:blue", "s": 36}
 STOP_STYLE: dict[str, Any] = {"marker": "o", "color": "gold", "edgecolors": "black", "s": 48}
 PATH_COLOR = "tab:red"
 FLIGHT_STYLE: dict[str, Any] = {"color": "0.35", "linestyle": "--", "linewidth": 0.9}
+RETURN_STYLE: dict[str, Any] = {"color": "tab:purple", "linestyle": ":", "linewidth": 1.1}
 SPHERE_COLOR = "tab:orange"
+#: In the 3D view the reach is drawn as a hemisphere only while d_max is at most this
+#: fraction of the mission's ground extent; past it, as its ground circle.
+SPHERE_FRACTION = 0.2
+#: Offsets (points) tried in turn for a stop's label in the top view.
+LABEL_OFFSETS = ((5, 5), (5, -11), (-16, 5), (-16, -11), (8, -3), (-20, -3), (-5, 9), (-5, -15))
 
 
 def plan_title(scenario: Scenario, plan: Plan) -> str:
     """``planner: makespan … s, carrier … m`` of the plan's closed-form schedule."""
     schedule = evaluate(scenario, plan)
     return (
-        f"{plan.planner}: makespan {schedule.makespan:.2f} s, "
-        f"carrier {schedule.carrier_distance:.2f} m"
+        f"{plan.planner}: makespan {format_number(schedule.makespan, 's')}, "
+        f"carrier {format_number(schedule.carrier_distance, 'm')}"
     )
+
+
+def reach_text(scenario: Scenario) -> str:
+    """What a stop's circle is: ``d_max = 15 m`` for a distance battery, the endurance
+    and the nominal one-way reach for an endurance battery."""
+    uav = scenario.uav
+    if uav.battery == "endurance":
+        return (
+            f"endurance {format_number(uav.range / uav.speed, 's')} "
+            f"({format_number(uav.range, 'm')} at v_R = {format_number(uav.speed, 'm/s')})"
+        )
+    return f"d_max = {format_number(uav.range, 'm')}"
 
 
 def _is_3d(ax: Axes) -> bool:
     return getattr(ax, "name", "") == "3d"
+
+
+def _recoveries(plan: Plan) -> dict[int, int]:
+    """Task → the stop (index) whose carrier recovers its UAV (collect plans)."""
+    return {task: k for k, stop in enumerate(plan.stops) for task in stop.recover}
+
+
+def _stop_labels(ax: Axes, points: np.ndarray, avoid: np.ndarray) -> None:
+    """Label the stops w1, w2, … where a label's box overlaps no other label and no
+    marker of ``avoid`` (display coordinates, estimated from the font size)."""
+    figure = ax.get_figure()
+    assert figure is not None
+    transform = ax.transData
+    scale = figure.dpi / 72.0
+    size = 8.0
+    taken: list[tuple[float, float, float, float]] = []
+    marks = [transform.transform(p) for p in avoid]
+    for number, (x, y) in enumerate(points, start=1):
+        text = f"w{number}"
+        width, height = 0.62 * size * len(text) * scale, size * scale
+        anchor = transform.transform((x, y))
+        chosen = LABEL_OFFSETS[0]
+        for dx, dy in LABEL_OFFSETS:
+            x0, y0 = anchor[0] + dx * scale, anchor[1] + dy * scale
+            box = (x0, y0, x0 + width, y0 + height)
+            clear = all(not _boxes_meet(box, other) for other in taken) and all(
+                not (box[0] - 3 < m[0] < box[2] + 3 and box[1] - 3 < m[1] < box[3] + 3)
+                for m in marks
+            )
+            if clear:
+                chosen = (dx, dy)
+                break
+        x0, y0 = anchor[0] + chosen[0] * scale, anchor[1] + chosen[1] * scale
+        taken.append((x0, y0, x0 + width, y0 + height))
+        ax.annotate(text, (x, y), textcoords="offset points", xytext=chosen, fontsize=size)
+
+
+def _boxes_meet(a: tuple[float, float, float, float], b: tuple[float, float, float, float]) -> bool:
+    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
 
 
 def plot_plan(scenario: Scenario, plan: Plan, ax: Axes | None = None) -> Axes:
@@ -54,33 +123,62 @@ def plot_plan(scenario: Scenario, plan: Plan, ax: Axes | None = None) -> Axes:
     start = np.asarray(scenario.carrier.start, dtype=float)
     stops = np.array([stop.position for stop in plan.stops], dtype=float).reshape(-1, 2)
     path = np.vstack([start, stops])
+    if scenario.carrier.return_to_start:
+        path = np.vstack([path, start])
     range_ = scenario.uav.range
+    ground = np.vstack([tasks[:, :2], path])
+    extent = float(np.max(ground.max(axis=0) - ground.min(axis=0))) or 1.0
+    recovers = [k for k, stop in enumerate(plan.stops) if stop.recover]
     if three_d:
-        view.plot(path[:, 0], path[:, 1], np.zeros(len(path)), color=PATH_COLOR, label="carrier")
+        view.plot(path[:, 0], path[:, 1], np.zeros(len(path)), color=PATH_COLOR)
         view.scatter([start[0]], [start[1]], [0.0], marker="s", color=PATH_COLOR, s=50)
-        view.scatter(tasks[:, 0], tasks[:, 1], tasks[:, 2], label="tasks", **TASK_STYLE)
-        view.scatter(stops[:, 0], stops[:, 1], np.zeros(len(stops)), label="stops", **STOP_STYLE)
+        view.scatter(tasks[:, 0], tasks[:, 1], tasks[:, 2], **TASK_STYLE)
+        view.scatter(stops[:, 0], stops[:, 1], np.zeros(len(stops)), **STOP_STYLE)
+        hemispheres = range_ <= SPHERE_FRACTION * extent
         u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 25), np.linspace(0, np.pi / 2, 7))
+        ring = np.linspace(0, 2 * np.pi, 61)
         for x, y in stops:
-            view.plot_wireframe(
-                x + range_ * np.cos(u) * np.sin(v),
-                y + range_ * np.sin(u) * np.sin(v),
-                range_ * np.cos(v),
-                color=SPHERE_COLOR,
-                linewidth=0.4,
-                alpha=0.35,
-            )
+            if hemispheres:
+                view.plot_wireframe(
+                    x + range_ * np.cos(u) * np.sin(v),
+                    y + range_ * np.sin(u) * np.sin(v),
+                    range_ * np.cos(v),
+                    color=SPHERE_COLOR,
+                    linewidth=0.4,
+                    alpha=0.35,
+                )
+            else:
+                view.plot(
+                    x + range_ * np.cos(ring),
+                    y + range_ * np.sin(ring),
+                    np.zeros(ring.size),
+                    color=SPHERE_COLOR,
+                    linewidth=0.6,
+                    alpha=0.5,
+                )
     else:
-        ax.plot(path[:, 0], path[:, 1], color=PATH_COLOR, label="carrier")
-        ax.scatter([start[0]], [start[1]], marker="s", color=PATH_COLOR, s=50)
-        ax.scatter(tasks[:, 0], tasks[:, 1], label="tasks", **TASK_STYLE)
-        ax.scatter(stops[:, 0], stops[:, 1], label="stops", **STOP_STYLE)
+        ax.plot(path[:, 0], path[:, 1], color=PATH_COLOR)
+        ax.scatter([start[0]], [start[1]], marker="s", color=PATH_COLOR, s=50, zorder=3)
+        ax.scatter(tasks[:, 0], tasks[:, 1], zorder=3, **TASK_STYLE)
+        ax.scatter(stops[:, 0], stops[:, 1], zorder=3, **STOP_STYLE)
+        if recovers:
+            ax.scatter(
+                stops[recovers, 0],
+                stops[recovers, 1],
+                marker="o",
+                s=110,
+                facecolors="none",
+                edgecolors="tab:purple",
+                linewidths=1.6,
+                zorder=3,
+            )
         for x, y in stops:
             ax.add_patch(
                 Circle((x, y), range_, fill=False, color=SPHERE_COLOR, linewidth=0.8, alpha=0.7)
             )
         ax.set_aspect("equal", adjustable="datalim")
-    for number, stop in enumerate(plan.stops, start=1):
+    back = _recoveries(plan)
+    for stop in plan.stops:
         x, y = stop.position
         for task in stop.tasks:
             tx, ty, tz = scenario.tasks[task]
@@ -88,10 +186,14 @@ def plot_plan(scenario: Scenario, plan: Plan, ax: Axes | None = None) -> Axes:
                 view.plot([x, tx], [y, ty], [0.0, tz], **FLIGHT_STYLE)
             else:
                 ax.plot([x, tx], [y, ty], **FLIGHT_STYLE)
-        if three_d:
-            view.text(x, y, 0.0, f" w{number}", fontsize=8)
-        else:
-            ax.annotate(f"w{number}", (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
+            if task in back:
+                rx, ry = plan.stops[back[task]].position
+                if three_d:
+                    view.plot([tx, rx], [ty, ry], [tz, 0.0], **RETURN_STYLE)
+                else:
+                    ax.plot([tx, rx], [ty, ry], **RETURN_STYLE)
+    if not three_d:
+        _stop_labels(ax, stops, np.vstack([start[None, :], tasks[:, :2]]))
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     if three_d:
@@ -100,19 +202,80 @@ def plot_plan(scenario: Scenario, plan: Plan, ax: Axes | None = None) -> Axes:
         low, high = points.min(axis=0), points.max(axis=0)
         span = np.maximum(high - low, 1.0)
         # true scale on all axes (spheres look round), z at least 0.3 of the ground span
-        ceiling = max(float(high[2]), range_, 0.3 * float(max(span[0], span[1])))
-        view.set_box_aspect((float(span[0]), float(span[1]), ceiling))
+        ceiling = max(float(high[2]), min(range_, extent), 0.3 * float(max(span[0], span[1])))
+        view.set_box_aspect((float(span[0]), float(span[1]), ceiling), zoom=0.85)
         view.set_zlim(0.0, ceiling)
     ax.set_title(plan_title(scenario, plan), fontsize=9)
     return ax
 
 
-def save_plan_figure(scenario: Scenario, plan: Plan, path: str | Path) -> None:
-    """Write a figure with the 3D view and the top view of ``plan`` (format from the suffix).
+def plan_legend_handles(scenario: Scenario, plan: Plan) -> list[Any]:
+    """What each mark of a plan plot is, for the figure's one legend."""
+    handles: list[Any] = [
+        Line2D(
+            [],
+            [],
+            color=PATH_COLOR,
+            marker="s",
+            markevery=[0],
+            label="carrier path from its start (square)",
+        ),
+        Line2D(
+            [], [], linestyle="", label="stops w1, w2, … (visiting order)", **_marker(STOP_STYLE)
+        ),
+        Line2D([], [], linestyle="", label="tasks", **_marker(TASK_STYLE)),
+        Line2D([], [], label="UAV flight to its task", **FLIGHT_STYLE),
+        Line2D([], [], color=SPHERE_COLOR, label=f"reach of a stop: {reach_text(scenario)}"),
+    ]
+    if any(stop.recover for stop in plan.stops):
+        handles += [
+            Line2D([], [], label="flight back to the recovery stop", **RETURN_STYLE),
+            Line2D(
+                [],
+                [],
+                linestyle="",
+                marker="o",
+                markersize=10,
+                markerfacecolor="none",
+                markeredgecolor="tab:purple",
+                markeredgewidth=1.6,
+                label="recovery stop",
+            ),
+        ]
+    return handles
 
-    An unknown image format or a path that cannot be written is an
-    :class:`~dessim.errors.InputError` naming the path.
-    """
+
+def _marker(style: dict[str, Any]) -> dict[str, Any]:
+    return {
+        "marker": style["marker"],
+        "markerfacecolor": style["color"],
+        "markeredgecolor": style.get("edgecolors", style["color"]),
+        "color": style["color"],
+    }
+
+
+def plan_figure(scenario: Scenario, plan: Plan) -> Figure:
+    """The 3D view and the top view of ``plan`` side by side, one legend below."""
+    figure = Figure(figsize=(13, 6.6), layout="constrained")
+    figure.get_layout_engine().set(wspace=0.08)  # type: ignore[union-attr]
+    plot_plan(scenario, plan, figure.add_subplot(1, 2, 1, projection="3d")).set_title("3D view")
+    plot_plan(scenario, plan, figure.add_subplot(1, 2, 2)).set_title("top view")
+    handles = plan_legend_handles(scenario, plan)
+    figure.legend(
+        handles=handles,
+        loc="outside lower center",
+        ncols=min(4, len(handles)),
+        fontsize=8,
+        frameon=False,
+    )
+    figure.suptitle(
+        f"{scenario.name} ({reach_text(scenario)}, {len(plan.stops)} stops) — "
+        + plan_title(scenario, plan)
+    )
+    return figure
+
+
+def _check_target(path: str | Path) -> tuple[Path, str]:
     target = Path(path)
     suffix = target.suffix.lower().lstrip(".")
     if suffix not in Figure().canvas.get_supported_filetypes():
@@ -120,16 +283,91 @@ def save_plan_figure(scenario: Scenario, plan: Plan, path: str | Path) -> None:
         raise InputError(str(path), f"unknown image format {suffix!r} (known: {known})")
     if not target.parent.is_dir():
         raise InputError(str(path), f"directory {str(target.parent)!r} does not exist")
-    figure = Figure(figsize=(13, 6), layout="constrained")
-    plot_plan(scenario, plan, figure.add_subplot(1, 2, 1, projection="3d")).set_title("3D view")
-    top = plot_plan(scenario, plan, figure.add_subplot(1, 2, 2))
-    top.set_title("top view")
-    top.legend(loc="best", fontsize=8)
-    figure.suptitle(
-        f"{scenario.name} (d_max = {scenario.uav.range:g} m, {len(plan.stops)} stops) — "
-        + plan_title(scenario, plan)
-    )
+    return target, suffix
+
+
+def save_plan_figure(scenario: Scenario, plan: Plan, path: str | Path, *more: str | Path) -> None:
+    """Write a figure with the 3D view and the top view of ``plan`` to ``path`` and to
+    every path of ``more`` (format from each suffix: a PNG and its SVG, say).
+
+    An unknown image format or a path that cannot be written is an
+    :class:`~dessim.errors.InputError` naming the path.
+    """
+    targets = [_check_target(p) for p in (path, *more)]
+    figure = plan_figure(scenario, plan)
     from dessim.files import atomic_write
 
-    with atomic_write(target, "wb", what="the figure") as stream:
-        figure.savefig(stream, dpi=110, format=suffix)
+    for target, suffix in targets:
+        with atomic_write(target, "wb", what="the figure") as stream:
+            figure.savefig(stream, dpi=110, format=suffix)
+
+
+def _shown_tick_labels(axis: Any) -> list[Text]:
+    """The tick labels of ``axis`` that are drawn: those of ticks inside its view."""
+    low, high = sorted(axis.get_view_interval())
+    slack = 1e-9 * max(1.0, abs(low), abs(high))
+    labels = []
+    for tick in axis.get_major_ticks():
+        if low - slack <= tick.get_loc() <= high + slack:
+            labels += [label for label in (tick.label1, tick.label2) if label.get_visible()]
+    return labels
+
+
+def _figure_texts(figure: Figure) -> list[Text]:
+    """Every text a person sees in ``figure`` once drawn: figure texts and legends, and
+    per visible axes its titles, axis labels, shown tick labels, annotations, legend."""
+    texts: list[Text] = list(figure.texts)
+    for legend in figure.legends:
+        texts += legend.get_texts()
+    for ax in figure.axes:
+        if not ax.get_visible():
+            continue
+        texts += [ax.title, ax._left_title, ax._right_title]
+        axes_list = [ax.xaxis, ax.yaxis] + ([ax.zaxis] if _is_3d(ax) else [])  # type: ignore[attr-defined]
+        for axis in axes_list:
+            texts.append(axis.label)
+            texts += _shown_tick_labels(axis)
+        texts += ax.texts
+        legend = ax.get_legend()
+        if legend is not None:
+            texts += legend.get_texts()
+    return [t for t in texts if t.get_visible() and t.get_text().strip()]
+
+
+def text_overlaps(figure: Figure, tolerance: float = 1.0) -> list[tuple[str, str]]:
+    """The pairs of texts of ``figure`` whose boxes overlap by more than ``tolerance``
+    pixels both ways once drawn (matplotlib's ``get_window_extent``): labels, titles,
+    tick labels, annotations and legend entries. Empty for a legible figure."""
+    canvas = FigureCanvasAgg(figure)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    boxes = [(t.get_text(), t.get_window_extent(renderer)) for t in _figure_texts(figure)]
+    found = []
+    for k, (text, box) in enumerate(boxes):
+        for other, other_box in boxes[k + 1 :]:
+            width = min(box.x1, other_box.x1) - max(box.x0, other_box.x0)
+            height = min(box.y1, other_box.y1) - max(box.y0, other_box.y0)
+            if width > tolerance and height > tolerance:
+                found.append((text, other))
+    return found
+
+
+def legends_over_data(figure: Figure) -> list[str]:
+    """The legends of ``figure`` that lie over a visible axes' data area (by the
+    first text of each legend): empty when every legend sits beside the panels."""
+    canvas = FigureCanvasAgg(figure)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    found = []
+    legends = list(figure.legends) + [
+        ax.get_legend() for ax in figure.axes if ax.get_legend() is not None
+    ]
+    for legend in legends:
+        box = legend.get_window_extent(renderer)
+        for ax in figure.axes:
+            shown = ax.get_visible() and ax.axison  # an axes turned off holds no data
+            if shown and box.overlaps(ax.get_window_extent(renderer)):
+                texts = legend.get_texts()
+                found.append(texts[0].get_text() if texts else "(empty legend)")
+                break
+    return found

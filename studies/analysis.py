@@ -35,8 +35,16 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from dessim.display import assignment, format_number, format_percent, quantity
 from studies.sequential import Precision
 from studies.stats import wilson_interval
+
+
+def display_name(path: str) -> str:
+    """``UAV speed v_R``: a parameter's name as the findings say it."""
+    q = quantity(path)
+    return f"{q.name} {q.symbol}" if q.symbol else q.name
+
 
 #: The fewest cells of a Sobol design for which first-order indices are estimated.
 MIN_SOBOL_SAMPLES = 64
@@ -170,8 +178,117 @@ def precision_table(summary: pd.DataFrame, precision: Precision) -> pd.DataFrame
     return table
 
 
-def _describe(cell: int, described: Mapping[int, str]) -> str:
-    return f"cell{cell:03d} ({described.get(cell, '?')})"
+#: No finding is longer than this many characters (lists are cut to fit).
+MAX_FINDING = 300
+
+
+def bounded(head: str, items: Sequence[str], tail: str = ".", limit: int = MAX_FINDING) -> str:
+    """``head`` and as many ``items`` (joined by "; ") as fit within ``limit`` characters,
+    then "(and N more)" if any were left out, then ``tail``."""
+    kept: list[str] = []
+    for k, item in enumerate(items):
+        rest = len(items) - k - 1
+        more = f" (and {rest} more)" if rest else ""
+        if len(head + "; ".join([*kept, item]) + more + tail) > limit and kept:
+            break
+        kept.append(item)
+    left = len(items) - len(kept)
+    more = f" (and {left} more)" if left else ""
+    return head + "; ".join(kept) + more + tail
+
+
+def _ratio_text(ratio: float) -> str:
+    """``26 % shorter`` / ``4.1 % longer`` for a ratio of makespans."""
+    if ratio < 1:
+        return f"{format_percent(1 - ratio, 2)} shorter"
+    return f"{format_percent(ratio - 1, 2)} longer"
+
+
+def _best_planner(summary: pd.DataFrame, comparisons: pd.DataFrame, reference: str) -> str:
+    """The answer to "which planner is best, and by how much"."""
+    means = _means(summary)
+    cells = len(means)
+    wins = _winners(means).sum()
+    best = str(max(means.columns, key=lambda p: (int(wins[p]), -float(means[p].mean()))))
+    ratio = means.div(means[reference], axis=0)
+    geomean = {p: float(np.exp(np.log(ratio[p]).mean())) for p in means.columns}
+    others = ", ".join(f"`{p}` {int(w)}" for p, w in wins.items() if p != best and w > 0)
+    text = (
+        f"`{best}` is the fastest planner: lowest mean makespan in {int(wins[best])} "
+        f"of {cells} cells"
+    )
+    if best != reference:
+        text += (
+            f"; its mean makespan is {format_number(geomean[best])} × `{reference}`'s "
+            f"(geometric mean over the cells, {_ratio_text(geomean[best])})"
+        )
+        rows = comparisons[comparisons["planner"] == best]
+        faster = int((rows["makespan_diff_ci95_high"] < 0).sum())
+        text += f", significantly faster in {faster} of {len(rows)} cells (paired 95 % CI)"
+    else:
+        rivals = [p for p in means.columns if p != reference]
+        if rivals:
+            runner = min(rivals, key=lambda p: geomean[p])
+            text += (
+                f"; the next best, `{runner}`, takes {format_number(geomean[runner])} × as long "
+                "(geometric mean over the cells)"
+            )
+    return text + (f" (wins of the others: {others})." if others else ".")
+
+
+def _most_influential(influence: pd.DataFrame) -> str | None:
+    """The answer to "which parameter matters most" for a sampled design."""
+    if influence.empty:
+        return None
+    order = influence.groupby("parameter", sort=False)["src_abs"].mean().sort_values()
+    top = str(order.index[-1])
+    rows = influence[influence["parameter"] == top]
+    text = (
+        f"{display_name(top)} matters most for every planner"
+        if (
+            influence.loc[influence.groupby("planner")["src_abs"].idxmax(), "parameter"] == top
+        ).all()
+        else f"{display_name(top)} matters most on average over the planners"
+    )
+    text += f": |SRC| {_span(rows['src_abs'])}"
+    if rows["sobol_first"].notna().any():
+        text += f", Sobol S1 {_span(rows['sobol_first'])}"
+    if len(order) > 1:
+        second = str(order.index[-2])
+        spread = _span(influence[influence["parameter"] == second]["src_abs"])
+        text += f"; next: {display_name(second)} (|SRC| {spread})"
+    return text + "."
+
+
+def _span(values: pd.Series) -> str:
+    low, high = float(values.min()), float(values.max())
+    if format_number(low, digits=2) == format_number(high, digits=2):
+        return format_number(low, digits=2)
+    return f"{format_number(low, digits=2)}–{format_number(high, digits=2)}"
+
+
+def _grid_effects(summary: pd.DataFrame, parameters: Sequence[str], best: str) -> str | None:
+    """For a grid: the swept parameter that moves the best planner's mean makespan most
+    (range of its means over the parameter's values, averaged over the others)."""
+    rows = summary[summary["planner"] == best]
+    effects = []
+    for path in parameters:
+        if path not in rows.columns or rows[path].nunique() < 2:
+            continue
+        marginal = rows.groupby(path)["makespan_mean"].mean().sort_index()
+        effects.append((float(marginal.max() - marginal.min()), path, marginal))
+    if not effects:
+        return None
+    _, path, marginal = max(effects, key=lambda e: e[0])
+    first, last = marginal.index[0], marginal.index[-1]
+    text = (
+        f"{display_name(path)} moves `{best}`'s mean makespan most: "
+        f"{format_number(float(marginal.iloc[0]), 's')} at {assignment(path, first)}, "
+        f"{format_number(float(marginal.iloc[-1]), 's')} at {assignment(path, last)}"
+    )
+    if len(effects) > 1:
+        text += " (means over the other swept values)"
+    return text + "."
 
 
 def findings(
@@ -179,20 +296,26 @@ def findings(
     comparisons: pd.DataFrame,
     described: Mapping[int, str],
     precision: Precision | None = None,
-    shown: int = 8,
+    influence: pd.DataFrame | None = None,
+    parameters: Sequence[str] = (),
 ) -> list[str]:
-    """The report's opening sentences, computed from the numbers."""
-    lines: list[str] = []
+    """The report's opening bullets, computed from the numbers, each at most
+    :data:`MAX_FINDING` characters: first the answer to the study's question (the best
+    planner and by how much; which parameter matters most), then the largest
+    significant difference, success and precision."""
+    planners = list(dict.fromkeys(summary["planner"].astype(str)))
+    reference = planners[0]
+    lines: list[str] = [_best_planner(summary, comparisons, reference)]
     means = _means(summary)
-    cells = len(means)
-    wins = _winners(means).sum()
-    ranked = sorted(wins.items(), key=lambda item: -item[1])
-    parts = [f"`{p}` in {int(w)}" for p, w in ranked if w > 0]
-    lines.append(
-        f"Lowest mean makespan, by planner (of {cells} cells; ties count for each): "
-        + ", ".join(parts)
-        + "."
-    )
+    best = lines[0].split("`")[1]
+    if influence is not None:
+        top = _most_influential(influence)
+        if top:
+            lines.append(top)
+    elif len(means) > 1:
+        effect = _grid_effects(summary, parameters, best)
+        if effect:
+            lines.append(effect)
     if not comparisons.empty:
         significant = comparisons[
             (comparisons["makespan_diff_ci95_low"] > 0)
@@ -203,28 +326,33 @@ def findings(
         else:
             largest = int(np.argmax(significant["makespan_diff_mean"].abs().to_numpy()))
             row = significant.iloc[largest]
-            word = "slower" if row["makespan_diff_mean"] > 0 else "faster"
-            base = means.loc[int(row["cell"]), row["reference"]]
+            diff = float(row["makespan_diff_mean"])
+            word = "slower" if diff > 0 else "faster"
+            base = float(means.loc[int(row["cell"]), row["reference"]])
             lines.append(
                 f"Largest significant paired difference: `{row['planner']}` is "
-                f"{abs(row['makespan_diff_mean']):.3g} s {word} than `{row['reference']}` "
-                f"({abs(row['makespan_diff_mean']) / base:.1%} of its mean; 95 % CI "
-                f"[{row['makespan_diff_ci95_low']:+.3g}, {row['makespan_diff_ci95_high']:+.3g}] s) "
-                f"at {_describe(int(row['cell']), described)}; {len(significant)} of "
+                f"{format_number(abs(diff), 's')} {word} than `{row['reference']}` "
+                f"({format_percent(abs(diff) / base)} of its mean) at "
+                f"{_describe(int(row['cell']), described)}; {len(significant)} of "
                 f"{len(comparisons)} comparisons are significant at 95 %."
             )
     low = summary[summary["success_rate"] < SUCCESS_FLOOR].sort_values("success_rate")
     if low.empty:
-        lines.append(f"Success is at least {SUCCESS_FLOOR:.0%} for every planner in every cell.")
+        lines.append(
+            f"Success is at least {format_percent(SUCCESS_FLOOR)} for every planner in every cell."
+        )
     else:
         items = [
-            f"`{r['planner']}` {r['success_rate']:.1%} at {_describe(int(r['cell']), described)}"
-            for _, r in low.head(shown).iterrows()
+            f"`{r['planner']}` {format_percent(r['success_rate'])} at "
+            f"{_describe(int(r['cell']), described)}"
+            for _, r in low.iterrows()
         ]
-        more = f" (and {len(low) - shown} more, see summary.csv)" if len(low) > shown else ""
         lines.append(
-            f"Success falls below {SUCCESS_FLOOR:.0%} in {len(low)} of {len(summary)} "
-            f"cell × planner pairs, lowest first: " + "; ".join(items) + more + "."
+            bounded(
+                f"Success falls below {format_percent(SUCCESS_FLOOR)} in {len(low)} of "
+                f"{len(summary)} cell × planner pairs, lowest first: ",
+                items,
+            )
         )
     if precision is not None and precision.metric == "makespan":
         table = precision_table(summary, precision)
@@ -232,6 +360,10 @@ def findings(
         lines.append(
             f"Precision target met in {int(per_cell['met'].sum())} of {len(per_cell)} cells, "
             f"with {int(per_cell['n'].min())} to {int(per_cell['n'].max())} replications "
-            f"per cell (max {precision.maximum})."
+            f"per cell (at most {precision.maximum})."
         )
     return lines
+
+
+def _describe(cell: int, described: Mapping[int, str]) -> str:
+    return f"cell {cell} ({described.get(cell, '?')})"

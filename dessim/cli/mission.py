@@ -182,7 +182,9 @@ def _print_outcome(outcome: Outcome, plan: Plan) -> None:
         f"{plan.planner}: makespan {outcome.makespan:.3f} s, carrier distance "
         f"{outcome.carrier_distance:.2f} m, {len(plan.stops)} stops, {verdict}"
     )
-    print(f"{'uav':>4} {'task':>5} {'stop':>5} {'launch s':>10} {'arrival s':>10} {'energy':>7}")
+    print(
+        f"{'uav':>4} {'task':>5} {'stop':>5} {'launch s':>10} {'arrival s':>10} {'energy left':>11}"
+    )
     for uav in outcome.uavs:
         arrival = (
             f"{uav.arrival:10.3f}"
@@ -191,7 +193,7 @@ def _print_outcome(outcome: Outcome, plan: Plan) -> None:
         )
         print(
             f"{uav.uav:>4} {uav.task:>5} {uav.stop:>5} {uav.launch:10.3f} {arrival} "
-            f"{uav.energy_left:7.1%}"
+            f"{uav.energy_left:11.1%}"
         )
 
 
