@@ -6,7 +6,7 @@ yellow circles labelled w1, w2, … in visiting order (in the top view, placed
 where they overlap no other label), the carrier's start a red square and its
 path a red line, each UAV's flight a dashed segment from its stop (x, y, 0) to
 its task, and each stop's reach: the d_max sphere (a circle seen from above;
-in the 3D view only its ground circle once the spheres would fill the view).
+in the 3D view only while the spheres would not fill it).
 In a collect mission the flight back to the recovery stop is dotted and a stop
 that recovers UAVs has a thick outline. :func:`plan_figure` puts both views
 side by side above one legend that says what each mark is; :func:`save_plan_figure`
@@ -43,7 +43,7 @@ FLIGHT_STYLE: dict[str, Any] = {"color": "0.35", "linestyle": "--", "linewidth":
 RETURN_STYLE: dict[str, Any] = {"color": "tab:purple", "linestyle": ":", "linewidth": 1.1}
 SPHERE_COLOR = "tab:orange"
 #: In the 3D view the reach is drawn as a hemisphere only while d_max is at most this
-#: fraction of the mission's ground extent; past it, as its ground circle.
+#: fraction of the mission's ground extent; past it, only the top view shows the reach.
 SPHERE_FRACTION = 0.2
 #: Offsets (points) tried in turn for a stop's label in the top view.
 LABEL_OFFSETS = ((5, 5), (5, -11), (-16, 5), (-16, -11), (8, -3), (-20, -3), (-5, 9), (-5, -15))
@@ -79,9 +79,36 @@ def _recoveries(plan: Plan) -> dict[int, int]:
     return {task: k for k, stop in enumerate(plan.stops) for task in stop.recover}
 
 
-def _stop_labels(ax: Axes, points: np.ndarray, avoid: np.ndarray) -> None:
-    """Label the stops w1, w2, … where a label's box overlaps no other label and no
-    marker of ``avoid`` (display coordinates, estimated from the font size)."""
+def small_reach(scenario: Scenario, extent: float) -> bool:
+    """Whether the 3D view draws the reach spheres: while d_max is at most
+    :data:`SPHERE_FRACTION` of the mission's ground extent (m); past it they would
+    fill the view, and only the top view's circles show the reach."""
+    return scenario.uav.range <= SPHERE_FRACTION * extent
+
+
+def _ground_extent(scenario: Scenario, plan: Plan) -> float:
+    points = np.vstack(
+        [
+            np.asarray(scenario.task_array, dtype=float)[:, :2],
+            np.asarray(scenario.carrier.start, dtype=float)[None, :],
+            np.array([s.position for s in plan.stops], dtype=float).reshape(-1, 2),
+        ]
+    )
+    return float(np.max(points.max(axis=0) - points.min(axis=0))) or 1.0
+
+
+def label_stops(ax: Axes, scenario: Scenario, plan: Plan) -> None:
+    """Label the stops w1, w2, … in a top view, each where its box overlaps no other
+    label and neither the start nor a task marker (boxes estimated from the font size
+    in the axes' current display coordinates)."""
+    points = np.array([stop.position for stop in plan.stops], dtype=float).reshape(-1, 2)
+    avoid = np.vstack(
+        [
+            np.asarray(scenario.carrier.start, dtype=float)[None, :],
+            np.asarray(scenario.task_array, dtype=float)[:, :2],
+            points,
+        ]
+    )
     figure = ax.get_figure()
     assert figure is not None
     transform = ax.transData
@@ -91,14 +118,14 @@ def _stop_labels(ax: Axes, points: np.ndarray, avoid: np.ndarray) -> None:
     marks = [transform.transform(p) for p in avoid]
     for number, (x, y) in enumerate(points, start=1):
         text = f"w{number}"
-        width, height = 0.62 * size * len(text) * scale, size * scale
+        width, height = 0.65 * size * len(text) * scale + 2, size * scale + 2
         anchor = transform.transform((x, y))
         chosen = LABEL_OFFSETS[0]
         for dx, dy in LABEL_OFFSETS:
             x0, y0 = anchor[0] + dx * scale, anchor[1] + dy * scale
             box = (x0, y0, x0 + width, y0 + height)
             clear = all(not _boxes_meet(box, other) for other in taken) and all(
-                not (box[0] - 3 < m[0] < box[2] + 3 and box[1] - 3 < m[1] < box[3] + 3)
+                not (box[0] - 4 < m[0] < box[2] + 4 and box[1] - 4 < m[1] < box[3] + 4)
                 for m in marks
             )
             if clear:
@@ -113,8 +140,10 @@ def _boxes_meet(a: tuple[float, float, float, float], b: tuple[float, float, flo
     return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
 
 
-def plot_plan(scenario: Scenario, plan: Plan, ax: Axes | None = None) -> Axes:
-    """Draw ``plan`` on ``ax`` (a new 3D axes if None) and return the axes."""
+def plot_plan(scenario: Scenario, plan: Plan, ax: Axes | None = None, labels: bool = True) -> Axes:
+    """Draw ``plan`` on ``ax`` (a new 3D axes if None) and return the axes. ``labels``:
+    label the stops of a top view now (:func:`label_stops`; a figure whose layout is
+    not final yet labels them after its first draw)."""
     if ax is None:
         ax = Figure(figsize=(7, 6)).add_subplot(projection="3d")
     three_d = _is_3d(ax)
@@ -126,36 +155,23 @@ def plot_plan(scenario: Scenario, plan: Plan, ax: Axes | None = None) -> Axes:
     if scenario.carrier.return_to_start:
         path = np.vstack([path, start])
     range_ = scenario.uav.range
-    ground = np.vstack([tasks[:, :2], path])
-    extent = float(np.max(ground.max(axis=0) - ground.min(axis=0))) or 1.0
+    extent = _ground_extent(scenario, plan)
     recovers = [k for k, stop in enumerate(plan.stops) if stop.recover]
     if three_d:
         view.plot(path[:, 0], path[:, 1], np.zeros(len(path)), color=PATH_COLOR)
         view.scatter([start[0]], [start[1]], [0.0], marker="s", color=PATH_COLOR, s=50)
         view.scatter(tasks[:, 0], tasks[:, 1], tasks[:, 2], **TASK_STYLE)
         view.scatter(stops[:, 0], stops[:, 1], np.zeros(len(stops)), **STOP_STYLE)
-        hemispheres = range_ <= SPHERE_FRACTION * extent
         u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 25), np.linspace(0, np.pi / 2, 7))
-        ring = np.linspace(0, 2 * np.pi, 61)
-        for x, y in stops:
-            if hemispheres:
-                view.plot_wireframe(
-                    x + range_ * np.cos(u) * np.sin(v),
-                    y + range_ * np.sin(u) * np.sin(v),
-                    range_ * np.cos(v),
-                    color=SPHERE_COLOR,
-                    linewidth=0.4,
-                    alpha=0.35,
-                )
-            else:
-                view.plot(
-                    x + range_ * np.cos(ring),
-                    y + range_ * np.sin(ring),
-                    np.zeros(ring.size),
-                    color=SPHERE_COLOR,
-                    linewidth=0.6,
-                    alpha=0.5,
-                )
+        for x, y in stops if small_reach(scenario, extent) else ():  # large: top view only
+            view.plot_wireframe(
+                x + range_ * np.cos(u) * np.sin(v),
+                y + range_ * np.sin(u) * np.sin(v),
+                range_ * np.cos(v),
+                color=SPHERE_COLOR,
+                linewidth=0.4,
+                alpha=0.35,
+            )
     else:
         ax.plot(path[:, 0], path[:, 1], color=PATH_COLOR)
         ax.scatter([start[0]], [start[1]], marker="s", color=PATH_COLOR, s=50, zorder=3)
@@ -192,12 +208,14 @@ def plot_plan(scenario: Scenario, plan: Plan, ax: Axes | None = None) -> Axes:
                     view.plot([tx, rx], [ty, ry], [tz, 0.0], **RETURN_STYLE)
                 else:
                     ax.plot([tx, rx], [ty, ry], **RETURN_STYLE)
-    if not three_d:
-        _stop_labels(ax, stops, np.vstack([start[None, :], tasks[:, :2]]))
+    if not three_d and labels:
+        label_stops(ax, scenario, plan)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     if three_d:
         view.set_zlabel("z (m)")
+        for axis in (view.xaxis, view.yaxis, view.zaxis):
+            axis.labelpad = 20  # clear of the tick labels
         points = np.vstack([tasks, np.column_stack([path, np.zeros(len(path))])])
         low, high = points.min(axis=0), points.max(axis=0)
         span = np.maximum(high - low, 1.0)
@@ -225,7 +243,13 @@ def plan_legend_handles(scenario: Scenario, plan: Plan) -> list[Any]:
         ),
         Line2D([], [], linestyle="", label="tasks", **_marker(TASK_STYLE)),
         Line2D([], [], label="UAV flight to its task", **FLIGHT_STYLE),
-        Line2D([], [], color=SPHERE_COLOR, label=f"reach of a stop: {reach_text(scenario)}"),
+        Line2D(
+            [],
+            [],
+            color=SPHERE_COLOR,
+            label=f"reach of a stop: {reach_text(scenario)}"
+            + ("" if small_reach(scenario, _ground_extent(scenario, plan)) else " (top view)"),
+        ),
     ]
     if any(stop.recover for stop in plan.stops):
         handles += [
@@ -259,7 +283,8 @@ def plan_figure(scenario: Scenario, plan: Plan) -> Figure:
     figure = Figure(figsize=(13, 6.6), layout="constrained")
     figure.get_layout_engine().set(wspace=0.08)  # type: ignore[union-attr]
     plot_plan(scenario, plan, figure.add_subplot(1, 2, 1, projection="3d")).set_title("3D view")
-    plot_plan(scenario, plan, figure.add_subplot(1, 2, 2)).set_title("top view")
+    top = plot_plan(scenario, plan, figure.add_subplot(1, 2, 2), labels=False)
+    top.set_title("top view")
     handles = plan_legend_handles(scenario, plan)
     figure.legend(
         handles=handles,
@@ -272,6 +297,8 @@ def plan_figure(scenario: Scenario, plan: Plan) -> Figure:
         f"{scenario.name} ({reach_text(scenario)}, {len(plan.stops)} stops) — "
         + plan_title(scenario, plan)
     )
+    FigureCanvasAgg(figure).draw()  # the final layout, then the labels where they fit
+    label_stops(top, scenario, plan)
     return figure
 
 

@@ -233,7 +233,7 @@ def _best_planner(summary: pd.DataFrame, comparisons: pd.DataFrame, reference: s
                 f"; the next best, `{runner}`, takes {format_number(geomean[runner])} × as long "
                 "(geometric mean over the cells)"
             )
-    return text + (f" (wins of the others: {others})." if others else ".")
+    return text + (f"; wins of the others: {others}." if others else ".")
 
 
 def _most_influential(influence: pd.DataFrame) -> str | None:

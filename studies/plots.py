@@ -32,9 +32,11 @@ import matplotlib as mpl
 import matplotlib.ticker
 import numpy as np
 import pandas as pd
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 
 from dessim.display import axis_label, format_number, quantity
 
@@ -184,6 +186,11 @@ def sweep_handles(
         handles.append(Line2D([], [], color="grey", linestyle="--", label="planned (no noise)"))
         handles.append(Line2D([], [], color="grey", linewidth=6, alpha=0.25, label="95 % CI"))
     return handles
+
+
+def bar_handles(styles: Mapping[str, Style]) -> list[Patch]:
+    """Legend entries of a bar chart: each planner's colour."""
+    return [Patch(color=c, label=p) for p, (c, _) in styles.items()]
 
 
 def success_limits(low: float) -> tuple[float, float]:
@@ -433,7 +440,7 @@ def plot_influence(
         rows = ranking[ranking["planner"] == planner].set_index("parameter")
         values = rows.reindex(parameters)[measure].to_numpy(dtype=float)
         ax.barh(
-            positions + (k - (len(planners) - 1) / 2) * height,
+            positions - (k - (len(planners) - 1) / 2) * height,  # the first planner on top
             values,
             height,
             color=styles[planner][0],
@@ -479,10 +486,10 @@ def plot_performance_profile(
     ax.xaxis.set_major_locator(mpl.ticker.FixedLocator(ticks))
     ax.xaxis.set_major_formatter(mpl.ticker.FuncFormatter(lambda value, _: f"{value:g}"))
     ax.xaxis.set_minor_formatter(mpl.ticker.NullFormatter())
-    ax.set_xlim(1.0, top)
+    ax.set_xlim(1 / 1.01, top)  # a little room, so a curve at τ = 1 or at 1 shows
     ax.set_xlabel("τ: makespan ratio to the best planner (log scale)")
     ax.set_ylabel("fraction of problems within τ of the best")
-    ax.set_ylim(0.0, 1.0)
+    ax.set_ylim(-0.01, 1.03)
     ax.grid(alpha=0.3, which="both")
     if legend:
         ax.legend(fontsize="small")
@@ -511,7 +518,7 @@ def plot_instance_ratios(
             ratios[planner].to_numpy(dtype=float),
             positions,
             marker=marker,
-            linestyle="",
+            linestyle="none",
             color=colour,
             label=str(planner),
         )
@@ -539,27 +546,25 @@ def panel_grid(count: int, shape: tuple[int, int] | None = None) -> tuple[int, i
 
 def figure_legend(
     figure: Figure,
-    handles: Sequence[Line2D],
+    handles: Sequence[Artist],
     columns: int | None = None,
     slot: Axes | None = None,
 ) -> None:
     """One legend for the whole figure, never over the data: in the empty panel slot
-    ``slot`` when there is one, else beside the panels (a constrained layout makes room
-    for it): to the right of a narrow figure, below a wide one (at least 9 inches) in up
-    to ``columns`` columns."""
+    ``slot`` when there is one, else to the right of the panels (a constrained layout
+    makes room for it; ``columns``: how many columns in the slot)."""
     if slot is not None:
         slot.set_visible(True)
         slot.axis("off")
-        slot.legend(handles=list(handles), loc="center", fontsize="small", frameon=False)
+        slot.legend(
+            handles=list(handles),
+            loc="center",
+            fontsize="small",
+            frameon=False,
+            ncols=columns or 1,
+        )
         return
-    wide = figure.get_figwidth() >= 9.0
-    figure.legend(
-        handles=list(handles),
-        loc="outside lower center" if wide else "outside right upper",
-        ncols=(columns or min(len(handles), 5)) if wide else 1,
-        fontsize="small",
-        frameon=False,
-    )
+    figure.legend(handles=list(handles), loc="outside right upper", fontsize="small", frameon=False)
 
 
 def save_figure(figure: Figure, path: str | Path, format: str | None = None) -> None:

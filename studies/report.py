@@ -21,6 +21,7 @@ import pandas as pd
 import yaml
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from dessim.display import (
     assignment,
@@ -186,11 +187,13 @@ def _facet_shape(summary: pd.DataFrame, others: Sequence[str]) -> tuple[int, int
     return (int(summary[others[0]].nunique()), int(summary[others[1]].nunique()))
 
 
-def _panel_figure(count: int, shape: tuple[int, int] | None, size: tuple[float, float]) -> Any:
+def _panel_figure(
+    count: int, shape: tuple[int, int] | None, size: tuple[float, float], sharex: bool = True
+) -> Any:
     rows, columns = plots.panel_grid(count, shape)
     extra = 0.0 if rows * columns > count else 1.6  # room for a legend beside the panels
     figure = Figure(figsize=(size[0] * columns + extra, size[1] * rows + 0.6), layout="constrained")
-    axes = figure.subplots(rows, columns, squeeze=False, sharex=True, sharey=True)
+    axes = figure.subplots(rows, columns, squeeze=False, sharex=sharex, sharey=True)
     for ax in list(axes.flat)[count:]:
         ax.set_visible(False)
     return figure, axes
@@ -267,7 +270,7 @@ def _scatter_figure(
     summary: pd.DataFrame, parameters: Sequence[str], column: str, styles: Any
 ) -> Figure:
     shown = list(parameters)[:MAX_PANELS]
-    figure, axes = _panel_figure(len(shown), None, (3.8, 3.0))
+    figure, axes = _panel_figure(len(shown), None, (3.8, 3.0), sharex=False)
     for ax, parameter in zip(axes.flat, shown, strict=False):
         plots.plot_design_scatter(summary, parameter, column, ax=ax, styles=styles, legend=False)
         ax.set_ylabel("")
@@ -276,7 +279,7 @@ def _scatter_figure(
         fontsize="medium",
     )
     plots.figure_legend(
-        figure, plots.scatter_handles(styles), columns=len(styles), slot=_slot(axes, len(shown))
+        figure, plots.scatter_handles(styles), columns=2, slot=_slot(axes, len(shown))
     )
     return figure
 
@@ -287,7 +290,7 @@ def _influence_figure(influence: pd.DataFrame, styles: Any) -> Figure:
     axes = figure.subplots(1, len(measures), squeeze=False, sharey=True)
     for ax, measure in zip(axes.flat, measures, strict=True):
         plots.plot_influence(influence, measure, ax=ax, styles=styles, legend=False)
-    plots.figure_legend(figure, plots.sweep_handles(styles))
+    plots.figure_legend(figure, plots.bar_handles(styles))
     return figure
 
 
@@ -472,7 +475,7 @@ def _figure(
                     lambda ax: plots.plot_performance_profile(
                         ratios, ax=ax, styles=styles, legend=False
                     ),
-                    plots.sweep_handles(styles),
+                    plots.sweep_handles(styles, markers=False),
                     (7.6, 4.4),
                 ),
             )
@@ -494,7 +497,14 @@ def _figure(
                     lambda ax: plots.plot_instance_ratios(
                         table, spec.reference, ax=ax, styles=styles, legend=False
                     ),
-                    plots.sweep_handles({k: v for k, v in styles.items() if k != spec.reference}),
+                    [
+                        Line2D(
+                            [], [], color=styles[spec.reference][0], label=f"{spec.reference} (1)"
+                        ),
+                        *plots.sweep_handles(
+                            {k: v for k, v in styles.items() if k != spec.reference}
+                        ),
+                    ],
                     (6.8, 1.6 + 0.24 * len(table)),
                 ),
             )
