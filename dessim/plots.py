@@ -29,6 +29,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 from matplotlib.text import Text
+from matplotlib.ticker import MaxNLocator
 
 from dessim.display import format_number
 from dessim.errors import InputError
@@ -214,8 +215,9 @@ def plot_plan(scenario: Scenario, plan: Plan, ax: Axes | None = None, labels: bo
     ax.set_ylabel("y (m)")
     if three_d:
         view.set_zlabel("z (m)")
-        for axis in (view.xaxis, view.yaxis, view.zaxis):
+        for axis, ticks in ((view.xaxis, 5), (view.yaxis, 5), (view.zaxis, 3)):
             axis.labelpad = 20  # clear of the tick labels
+            axis.set_major_locator(MaxNLocator(ticks))  # few enough not to touch
         points = np.vstack([tasks, np.column_stack([path, np.zeros(len(path))])])
         low, high = points.min(axis=0), points.max(axis=0)
         span = np.maximum(high - low, 1.0)
@@ -361,17 +363,33 @@ def _figure_texts(figure: Figure) -> list[Text]:
     return [t for t in texts if t.get_visible() and t.get_text().strip()]
 
 
+def _corner_ticks(ax: Axes) -> list[Text]:
+    """The first and last shown tick label of each axis of a 3D axes (where two of its
+    axes meet, their end labels may touch; that pair alone is exempt)."""
+    ends: list[Text] = []
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # type: ignore[attr-defined]
+        shown = _shown_tick_labels(axis)
+        ends += shown[:1] + shown[-1:]
+    return ends
+
+
 def text_overlaps(figure: Figure, tolerance: float = 1.0) -> list[tuple[str, str]]:
     """The pairs of texts of ``figure`` whose boxes overlap by more than ``tolerance``
     pixels both ways once drawn (matplotlib's ``get_window_extent``): labels, titles,
-    tick labels, annotations and legend entries. Empty for a legible figure."""
+    tick labels, annotations and legend entries. Empty for a legible figure. The end
+    tick labels of two axes of a 3D view, which meet at the box's corners, are exempt
+    from each other."""
     canvas = FigureCanvasAgg(figure)
     canvas.draw()
     renderer = canvas.get_renderer()
-    boxes = [(t.get_text(), t.get_window_extent(renderer)) for t in _figure_texts(figure)]
+    texts = _figure_texts(figure)
+    corner = {id(t) for ax in figure.axes if _is_3d(ax) for t in _corner_ticks(ax)}
+    boxes = [(t.get_text(), t.get_window_extent(renderer), id(t) in corner) for t in texts]
     found = []
-    for k, (text, box) in enumerate(boxes):
-        for other, other_box in boxes[k + 1 :]:
+    for k, (text, box, first_corner) in enumerate(boxes):
+        for other, other_box, second_corner in boxes[k + 1 :]:
+            if first_corner and second_corner:
+                continue  # a 3D view's axes meet at a corner, where their end ticks touch
             width = min(box.x1, other_box.x1) - max(box.x0, other_box.x0)
             height = min(box.y1, other_box.y1) - max(box.y0, other_box.y0)
             if width > tolerance and height > tolerance:

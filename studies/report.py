@@ -11,6 +11,7 @@ import contextlib
 import functools
 import itertools
 import math
+import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -68,6 +69,8 @@ MAX_PLAN_CELLS = 8
 MAX_TABLE_ROWS = 60
 #: The per-instance ratio plot shows at most this many problems (named ones always).
 MAX_RATIO_ROWS = 40
+#: The names ``generate`` gives its instances (studies.instances); the others are named.
+GENERATED_NAME = re.compile(r"random-m\d+-s\d+$")
 
 
 def plan_plot_cells(count: int, limit: int = MAX_PLAN_CELLS) -> list[int]:
@@ -311,7 +314,9 @@ def instance_ratio_table(summary: pd.DataFrame, reference: str) -> pd.DataFrame:
     (column): mean makespan over the reference's. Every named instance (one not made by
     ``generate``) is kept; past :data:`MAX_RATIO_ROWS` the generated ones are thinned
     evenly."""
-    means = analysis.profile_ratios(summary)  # cell × planner, / best
+    means = analysis.profile_ratios(
+        summary
+    )  # only for the planners' order  # cell × planner, / best
     table = summary.pivot(index="cell", columns="planner", values="makespan_mean")
     table = table[list(means.columns)]
     ratios = table.div(table[reference], axis=0)
@@ -319,7 +324,7 @@ def instance_ratio_table(summary: pd.DataFrame, reference: str) -> pd.DataFrame:
     sweep = [c for c in summary.columns if c == INSTANCE_AXIS]
     names = [str(first.loc[cell, INSTANCE_AXIS]) if sweep else str(cell) for cell in ratios.index]
     ratios.index = pd.Index(names, name="problem")
-    named = [k for k, name in enumerate(names) if not name.startswith("generated")]
+    named = [k for k, name in enumerate(names) if not GENERATED_NAME.match(name)]
     generated = [k for k in range(len(names)) if k not in set(named)]
     room = max(0, MAX_RATIO_ROWS - len(named))
     if len(generated) > room:

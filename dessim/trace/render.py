@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
@@ -28,6 +29,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
+from dessim.display import format_number
 from dessim.errors import InputError, short_repr
 from dessim.events import Event
 from dessim.files import atomic_write
@@ -121,8 +123,12 @@ def load_trace(path: str | Path) -> TraceData:
     )
 
 
-def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
-    """Draw the mission's top view at ``time`` (seconds; ``None`` = the end) on ``ax``."""
+def plot_mission(
+    trace: TraceData, ax: Axes, time: float | None = None, legend: bool = True
+) -> Axes:
+    """Draw the mission's top view at ``time`` (seconds; ``None`` = the end) on ``ax``,
+    with its legend (:func:`mission_handles`) inside the axes unless ``legend`` is False
+    (:func:`render_trace` puts it beside the axes)."""
     now = math.inf if time is None else time
     scenario, plan = trace.scenario, trace.plan
     d_max = scenario.uav.range
@@ -154,7 +160,10 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
     stops = route[1:]
     if scenario.carrier.return_to_start:  # the planned drive back to the start
         route = np.vstack([route, route[:1]])
-    ax.plot(route[:, 0], route[:, 1], ls="--", lw=1.0, color=_PLAN, zorder=2)
+    # the plan dashed above the traced path, which mostly covers it
+    ax.plot(route[:, 0], route[:, 1], ls=(0, (4, 3)), lw=1.0, color=_PLAN, zorder=6.5)
+    start = scenario.carrier.start
+    ax.scatter([start[0]], [start[1]], marker="s", s=50, color=_CARRIER, zorder=7)
     ax.scatter(stops[:, 0], stops[:, 1], marker="s", s=14 if many else 30, color=_STOP, zorder=4)
 
     shown = trace.carrier_t <= now
@@ -220,7 +229,11 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
     if not many:
         for q, (x, y, z) in enumerate(tasks):
             ax.annotate(
-                f"T{q} ({z:g} m)", (x, y), textcoords="offset points", xytext=(5, 4), fontsize=7
+                f"T{q} ({format_number(z)} m)",
+                (x, y),
+                textcoords="offset points",
+                xytext=(5, 4),
+                fontsize=7,
             )
 
     ax.set_aspect("equal", adjustable="datalim")
@@ -240,28 +253,52 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
         else f"t = {now:7.2f} s · {done}/{len(plan.task_order)} flights over, {dry} dry"
     )
     ax.set_title(title, fontsize=9)
-    handles = [
-        Line2D([], [], ls="--", color=_PLAN, label="planned carrier path"),
+    if legend:
+        ax.legend(handles=mission_handles(trace, time), fontsize=7, loc="best", framealpha=0.8)
+    return ax
+
+
+def mission_handles(trace: TraceData, time: float | None = None) -> list[Artist]:
+    """What each mark of :func:`plot_mission` is; "ran dry" only when a UAV ran dry, "in
+    flight" only when one flies at ``time``."""
+    now = math.inf if time is None else time
+    d_max = trace.scenario.uav.range
+    many = len(trace.plan.stops) > 60
+    handles: list[Artist] = [
+        Line2D([], [], ls=(0, (4, 3)), color=_PLAN, label="planned carrier path"),
         Line2D([], [], color=_CARRIER, label="carrier path (traced)"),
-        Line2D([], [], marker="s", ls="", color=_STOP, label="stop"),
+        Line2D([], [], marker="s", ls="", color=_CARRIER, label="carrier start"),
+        Line2D([], [], marker="s", ls="", color=_STOP, label="stop Sk"),
         Circle(
             (0, 0),
             1,
             facecolor="#4c8cff",
             alpha=0.15,
-            label=f"d_max = {d_max:.4g} m" + (" (discs not drawn)" if many else ""),
+            label=f"reach d_max = {format_number(d_max, 'm')}"
+            + (" (discs not drawn)" if many else ""),
         ),
-        Line2D([], [], color=_ARRIVED, marker="o", label="flight, task reached"),
-        Line2D([], [], color=_DEPLETED, marker="x", label="flight, ran dry"),
+        Line2D(
+            [],
+            [],
+            marker="o",
+            ls="",
+            color="#888888",
+            markeredgecolor="black",
+            label="task Tq (height z)" if not many else "task",
+        ),
+        Line2D([], [], color=_ARRIVED, label="flight, task reached"),
     ]
-    if scenario.mission == "collect":
+    if any(not f.arrived for f in trace.flights):
+        handles.append(Line2D([], [], color=_DEPLETED, marker="x", label="flight, ran dry"))
+    if any(f.end_time is None or f.end_time > now for f in trace.flights if f.launch <= now):
+        handles.append(Line2D([], [], color=_FLYING, marker="^", ls="", label="UAV in flight"))
+    if trace.scenario.mission == "collect":
         handles.append(Line2D([], [], color=_RETURN, label="flight back to the recovery stop"))
-    ax.legend(handles=handles, fontsize=7, loc="best", framealpha=0.8)
-    return ax
+    return handles
 
 
 #: Resolutions ``render_trace`` accepts (dots per inch): below, nothing is legible; above,
-#: a 7 × 6.4 inch picture needs gigabytes.
+#: an 8.6 × 6 inch picture needs gigabytes.
 DPI_RANGE: tuple[int, int] = (10, 1000)
 #: Most frames of a GIF.
 MAX_FRAMES = 1000
@@ -286,12 +323,15 @@ def render_trace(
             "dpi", f"must be {DPI_RANGE[0]}–{DPI_RANGE[1]} dots per inch, not {short_repr(dpi)}"
         )
     trace = load_trace(trace_path)
-    figure = Figure(figsize=(7.0, 6.4), layout="constrained")
+    figure = Figure(figsize=(8.6, 6.0), layout="constrained")
     FigureCanvasAgg(figure)
     ax = figure.add_subplot()
     with atomic_write(output, "wb", what="the picture") as stream:
+        figure.legend(
+            handles=mission_handles(trace), loc="outside right upper", fontsize=7, frameon=False
+        )
         if suffix == ".png":
-            plot_mission(trace, ax)
+            plot_mission(trace, ax, legend=False)
             figure.savefig(stream, dpi=dpi, format="png")
             return output
         from matplotlib.animation import PillowWriter
@@ -313,7 +353,7 @@ def render_trace(
         with writer.saving(figure, str(output), dpi):  # records the name; finish() writes
             for time in np.linspace(0.0, trace.end_time, frames):
                 ax.clear()
-                plot_mission(trace, ax, time=float(time))
+                plot_mission(trace, ax, time=float(time), legend=False)
                 _freeze_limits(ax, trace)
                 writer.grab_frame()
     return output

@@ -8,9 +8,17 @@ import pytest
 from matplotlib.figure import Figure
 
 from dessim.cli import main
+from dessim.display import format_number
 from dessim.errors import InputError
 from dessim.plan import load_plan
-from dessim.plots import plan_title, plot_plan, save_plan_figure
+from dessim.plots import (
+    legends_over_data,
+    plan_figure,
+    plan_title,
+    plot_plan,
+    save_plan_figure,
+    text_overlaps,
+)
 from dessim.scenario_file import load_scenario
 from planners import make_plan
 from tests.helpers import make_scenario
@@ -37,8 +45,8 @@ def test_plot_plan_draws_every_element_on_a_top_view(fig7_path: Path) -> None:
     flights = [line for line in ax.lines if line.get_linestyle() == "--"]
     assert len(flights) == scenario.task_count
     assert len(ax.texts) == len(plan.stops)  # w1, w2, ...
-    assert f"{result.prediction.makespan:.2f} s" in ax.get_title()
-    assert f"{result.prediction.carrier_distance:.2f} m" in ax.get_title()
+    assert format_number(result.prediction.makespan, "s") in ax.get_title()
+    assert format_number(result.prediction.carrier_distance, "m") in ax.get_title()
 
 
 def test_plot_plan_makes_a_3d_view_when_given_no_axes(fig7_path: Path) -> None:
@@ -81,3 +89,30 @@ def test_bad_plot_paths_are_input_errors(
     argv = ["plan", str(fig7_path), "-o", str(tmp_path / "p.json"), "--plot", str(tmp_path / name)]
     assert main(argv) == 2
     assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("d_max", [7.0, 15.0, 35.0])
+@pytest.mark.parametrize("planner", ["lee2016", "nearest", "tsp"])
+def test_a_plan_figure_has_no_overlapping_texts_and_one_legend_off_the_data(
+    fig7_path: Path, planner: str, d_max: float
+) -> None:
+    """Figure 7 at three ranges: stop labels, axis labels and ticks of both views clear
+    of each other (the 3D view's z label once sat on the top view's y label); the legend
+    names every mark (start, reach) and sits below the views."""
+    scenario = load_scenario(fig7_path).with_range(d_max)
+    plan = make_plan(scenario, planner).plan
+    figure = plan_figure(scenario, plan)
+    assert text_overlaps(figure) == []
+    assert legends_over_data(figure) == []
+    labels = [t.get_text() for t in figure.legends[0].get_texts()]
+    assert any("start" in label for label in labels)
+    assert f"reach of a stop: d_max = {format_number(d_max, 'm')}" in " ".join(labels)
+
+
+def test_the_overlap_check_finds_overlapping_texts() -> None:
+    figure = Figure()
+    ax = figure.add_subplot()
+    ax.annotate("w4", (0.5, 0.5))
+    ax.annotate("w5", (0.5, 0.5))
+    ax.annotate("far away", (0.05, 0.9))
+    assert text_overlaps(figure) == [("w4", "w5")]

@@ -13,9 +13,11 @@ from PIL import Image
 
 from dessim.errors import InputError
 from dessim.plan import Plan
+from dessim.plots import legends_over_data
 from dessim.scenario import Scenario
 from dessim.simulation import Outcome
 from dessim.trace import TOPIC_CARRIER_STATUS, load_trace, plot_mission, render_trace
+from dessim.trace.render import mission_handles
 from tests.trace.traces import Read, endurance_failure, write
 
 
@@ -51,6 +53,23 @@ def test_failed_mission_picture(tmp_path: Path) -> None:
         ax = figure.add_subplot()
         assert plot_mission(trace, ax, time=time) is ax
         figure.clear()
+    labels = [h.get_label() for h in mission_handles(trace)]
+    assert "flight, ran dry" in labels and "carrier start" in labels
+
+
+def test_the_legend_names_only_what_the_picture_shows(
+    fig7_trace: tuple[Path, Outcome, Read],
+) -> None:
+    """A successful mission's legend has no "ran dry" entry, marks the start, explains
+    the tasks' heights; and the legend is off the map."""
+    trace = load_trace(fig7_trace[0])
+    labels = [h.get_label() for h in mission_handles(trace)]
+    assert "flight, ran dry" not in labels
+    assert {"carrier start", "task Tq (height z)", "planned carrier path"} <= set(labels)
+    figure = Figure(figsize=(8.6, 6.0), layout="constrained")
+    plot_mission(trace, figure.add_subplot(), legend=False)
+    figure.legend(handles=mission_handles(trace), loc="outside right upper", fontsize=7)
+    assert legends_over_data(figure) == []
 
 
 @pytest.mark.slow
@@ -58,7 +77,7 @@ def test_pictures(fig7_trace: tuple[Path, Outcome, Read], tmp_path: Path) -> Non
     path = fig7_trace[0]
     png = render_trace(path, tmp_path / "m.png", dpi=50)
     with Image.open(png) as image:
-        assert image.format == "PNG" and image.size == (350, 320)
+        assert image.format == "PNG" and image.size == (430, 300)
     gif = render_trace(path, tmp_path / "m.gif", frames=3, dpi=40)
     with Image.open(gif) as image:
         assert image.format == "GIF" and image.n_frames == 3  # type: ignore[attr-defined]
