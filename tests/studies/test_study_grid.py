@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -63,6 +64,19 @@ def test_a_replication_draws_the_same_whatever_the_replication_count(tmp_path: P
     assert few["makespan"].nunique() > 1
 
 
+def test_no_time_left_is_shown_until_one_block_per_worker_has_finished() -> None:
+    stream = io.StringIO()
+    meter = Progress("demo", total=10_000, stream=stream, settle=512)
+    meter.update(256)
+    assert meter.left() is None and not meter.line().endswith(" left")
+    meter.update(256)  # settled: the rate is measured from here on
+    assert meter.left() is None
+    time.sleep(0.01)
+    meter.update(512)
+    left = meter.left()
+    assert left is not None and left > 0 and meter.line().endswith(" left")
+
+
 def test_plain_progress_lines_and_the_final_summary() -> None:
     stream = io.StringIO()  # not a terminal: plain lines
     meter = Progress("demo", total=400, done=100, stream=stream)
@@ -70,6 +84,6 @@ def test_plain_progress_lines_and_the_final_summary() -> None:
     meter.close(meter.summary("results/demo/report.md"))
     lines = stream.getvalue().splitlines()
     assert lines[0].startswith("demo: 400/400 runs (100%), ")
-    assert lines[0].endswith(" left")
+    assert lines[0].endswith(" runs/s")  # no estimate from a single update
     assert lines[-1].startswith("demo: 300 runs in ")
     assert lines[-1].endswith("(100 from an earlier run); results in results/demo/report.md")
