@@ -283,7 +283,7 @@ def _marker(style: dict[str, Any]) -> dict[str, Any]:
 def plan_figure(scenario: Scenario, plan: Plan) -> Figure:
     """The 3D view and the top view of ``plan`` side by side, one legend below."""
     figure = Figure(figsize=(13, 6.6), layout="constrained")
-    figure.get_layout_engine().set(wspace=0.08)  # type: ignore[union-attr]
+    figure.get_layout_engine().set(wspace=0.08)  # type: ignore[union-attr,call-arg]
     plot_plan(scenario, plan, figure.add_subplot(1, 2, 1, projection="3d")).set_title("3D view")
     top = plot_plan(scenario, plan, figure.add_subplot(1, 2, 2), labels=False)
     top.set_title("top view")
@@ -299,7 +299,7 @@ def plan_figure(scenario: Scenario, plan: Plan) -> Figure:
         f"{scenario.name} ({reach_text(scenario)}, {len(plan.stops)} stops) — "
         + plan_title(scenario, plan)
     )
-    FigureCanvasAgg(figure).draw()  # the final layout, then the labels where they fit
+    _draw(figure)  # the final layout, then the labels where they fit
     label_stops(top, scenario, plan)
     return figure
 
@@ -331,6 +331,13 @@ def save_plan_figure(scenario: Scenario, plan: Plan, path: str | Path, *more: st
             figure.savefig(stream, dpi=110, format=suffix)
 
 
+def _draw(figure: Figure) -> Any:
+    """Draw ``figure`` on an Agg canvas (its final layout); returns the renderer."""
+    canvas = FigureCanvasAgg(figure)
+    canvas.draw()  # type: ignore[no-untyped-call]
+    return canvas.get_renderer()  # type: ignore[no-untyped-call]
+
+
 def _shown_tick_labels(axis: Any) -> list[Text]:
     """The tick labels of ``axis`` that are drawn: those of ticks inside its view."""
     low, high = sorted(axis.get_view_interval())
@@ -351,15 +358,15 @@ def _figure_texts(figure: Figure) -> list[Text]:
     for ax in figure.axes:
         if not ax.get_visible():
             continue
-        texts += [ax.title, ax._left_title, ax._right_title]
+        texts += [ax.title, ax._left_title, ax._right_title]  # type: ignore[attr-defined]
         axes_list = [ax.xaxis, ax.yaxis] + ([ax.zaxis] if _is_3d(ax) else [])  # type: ignore[attr-defined]
         for axis in axes_list:
             texts.append(axis.label)
             texts += _shown_tick_labels(axis)
         texts += ax.texts
-        legend = ax.get_legend()
-        if legend is not None:
-            texts += legend.get_texts()
+        shown = ax.get_legend()
+        if shown is not None:
+            texts += shown.get_texts()
     return [t for t in texts if t.get_visible() and t.get_text().strip()]
 
 
@@ -379,9 +386,7 @@ def text_overlaps(figure: Figure, tolerance: float = 1.0) -> list[tuple[str, str
     tick labels, annotations and legend entries. Empty for a legible figure. The end
     tick labels of two axes of a 3D view, which meet at the box's corners, are exempt
     from each other."""
-    canvas = FigureCanvasAgg(figure)
-    canvas.draw()
-    renderer = canvas.get_renderer()
+    renderer = _draw(figure)
     texts = _figure_texts(figure)
     corner = {id(t) for ax in figure.axes if _is_3d(ax) for t in _corner_ticks(ax)}
     boxes = [(t.get_text(), t.get_window_extent(renderer), id(t) in corner) for t in texts]
@@ -400,12 +405,10 @@ def text_overlaps(figure: Figure, tolerance: float = 1.0) -> list[tuple[str, str
 def legends_over_data(figure: Figure) -> list[str]:
     """The legends of ``figure`` that lie over a visible axes' data area (by the
     first text of each legend): empty when every legend sits beside the panels."""
-    canvas = FigureCanvasAgg(figure)
-    canvas.draw()
-    renderer = canvas.get_renderer()
+    renderer = _draw(figure)
     found = []
     legends = list(figure.legends) + [
-        ax.get_legend() for ax in figure.axes if ax.get_legend() is not None
+        legend for ax in figure.axes if (legend := ax.get_legend()) is not None
     ]
     for legend in legends:
         box = legend.get_window_extent(renderer)

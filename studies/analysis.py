@@ -209,7 +209,8 @@ def _best_planner(summary: pd.DataFrame, comparisons: pd.DataFrame, reference: s
     means = _means(summary)
     cells = len(means)
     wins = _winners(means).sum()
-    best = str(max(means.columns, key=lambda p: (int(wins[p]), -float(means[p].mean()))))
+    average = means.mean()
+    best = str(max(means.columns, key=lambda p: (int(wins[p]), -float(average[p]))))
     ratio = means.div(means[reference], axis=0)
     geomean = {p: float(np.exp(np.log(ratio[p]).mean())) for p in means.columns}
     others = ", ".join(f"`{p}` {int(w)}" for p, w in wins.items() if p != best and w > 0)

@@ -60,7 +60,7 @@ SHADOW_RELATIVE = 1e-12
 RESULT_COLUMNS: tuple[str, ...] = (
     "planner",
     "replication",
-    "seed",
+    "study_seed",
     "makespan",
     "carrier_distance",
     "success",
@@ -545,7 +545,7 @@ def _run_chunk(task: ChunkTask) -> ChunkResult:
     columns: dict[str, np.ndarray[Any, Any]] = {
         "planner": np.repeat(np.arange(planners, dtype=np.int32), size),
         "replication": np.tile(replications, planners),
-        "seed": np.full(planners * size, job.seed, dtype=np.int64),
+        "study_seed": np.full(planners * size, job.seed, dtype=np.int64),
         "makespan": makespan.reshape(-1),
         "carrier_distance": distance.reshape(-1),
         "success": success.reshape(-1),

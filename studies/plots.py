@@ -119,7 +119,7 @@ def _dodge(x: np.ndarray, planner: str, coincide: Sequence[str], span: float) ->
     if planner not in coincide or len(coincide) < 2:
         return x
     k = list(coincide).index(planner)
-    return x + (k - (len(coincide) - 1) / 2) * DODGE * span
+    return np.asarray(x + (k - (len(coincide) - 1) / 2) * DODGE * span, dtype=float)
 
 
 def _value_ticks(ax: Axes, values: pd.Series) -> None:

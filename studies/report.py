@@ -192,7 +192,7 @@ def _facet_shape(summary: pd.DataFrame, others: Sequence[str]) -> tuple[int, int
 
 def _panel_figure(
     count: int, shape: tuple[int, int] | None, size: tuple[float, float], sharex: bool = True
-) -> Any:
+) -> tuple[Figure, Any]:
     rows, columns = plots.panel_grid(count, shape)
     extra = 0.0 if rows * columns > count else 1.6  # room for a legend beside the panels
     figure = Figure(figsize=(size[0] * columns + extra, size[1] * rows + 0.6), layout="constrained")

@@ -162,8 +162,8 @@ def plot_mission(
         route = np.vstack([route, route[:1]])
     # the plan dashed above the traced path, which mostly covers it
     ax.plot(route[:, 0], route[:, 1], ls=(0, (4, 3)), lw=1.0, color=_PLAN, zorder=6.5)
-    start = scenario.carrier.start
-    ax.scatter([start[0]], [start[1]], marker="s", s=50, color=_CARRIER, zorder=7)
+    origin = scenario.carrier.start
+    ax.scatter([origin[0]], [origin[1]], marker="s", s=50, color=_CARRIER, zorder=7)
     ax.scatter(stops[:, 0], stops[:, 1], marker="s", s=14 if many else 30, color=_STOP, zorder=4)
 
     shown = trace.carrier_t <= now

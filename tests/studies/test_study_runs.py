@@ -62,13 +62,13 @@ def test_runs_hold_one_row_per_cell_planner_replication(
     _, runs = reference
     spec = study()
     assert list(runs.columns[:-1]) == [
-        "cell", "uav.range", "planner", "replication", "seed", "makespan",
+        "cell", "uav.range", "planner", "replication", "study_seed", "makespan",
         "carrier_distance", "success", "failed_uavs", "planned_makespan",
     ]  # fmt: skip
     assert len(runs) == 2 * len(PLANNERS) * spec.replications
     assert not runs.duplicated(["cell", "planner", "replication"]).any()
     assert set(runs["replication"]) == set(range(spec.replications))
-    assert (runs["seed"] == 7).all()
+    assert (runs["study_seed"] == 7).all()
     assert runs.groupby("cell")["uav.range"].first().tolist() == [10, 15]
     csv = pd.read_csv(reference[0] / "runs.csv")
     pd.testing.assert_frame_equal(csv, runs.drop(columns="_run"), check_dtype=False)
