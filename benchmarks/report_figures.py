@@ -17,9 +17,8 @@ from pathlib import Path
 from dessim import load_scenario, make_plan
 from dessim.plots import plan_figure
 from studies import plots
-from studies.grid import cells
 from studies.report import analyse, build_figures
-from studies.spec import load_study
+from studies.spec import cells, load_study
 from studies.stats import compare, summarise
 from studies.store import ResultsStore
 

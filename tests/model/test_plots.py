@@ -19,7 +19,7 @@ from dessim.plots import (
     save_plan_figure,
     text_overlaps,
 )
-from dessim.scenario_file import load_scenario
+from dessim.scenario import load_scenario
 from planners import make_plan
 from tests.helpers import make_scenario
 

@@ -19,7 +19,6 @@ import yaml
 from dessim.plots import legends_over_data, plan_figure, text_overlaps
 from studies import analysis, plots
 from studies.findings import collect_findings, significant_change
-from studies.grid import cells
 from studies.report import (
     GENERATED_NAME,
     FigureChoice,
@@ -31,7 +30,7 @@ from studies.report import (
     instance_ratio_table,
 )
 from studies.runner import run_study
-from studies.spec import load_study
+from studies.spec import cells, load_study
 from studies.stats import compare, summarise
 from studies.store import ResultsStore
 from tests.helpers import ROOT
