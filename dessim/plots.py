@@ -19,6 +19,7 @@ the data; the tests run them on every figure dessim writes.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -47,7 +48,20 @@ SPHERE_COLOR = "tab:orange"
 #: fraction of the mission's ground extent; past it, only the top view shows the reach.
 SPHERE_FRACTION = 0.2
 #: Offsets (points) tried in turn for a stop's label in the top view.
-LABEL_OFFSETS = ((5, 5), (5, -11), (-16, 5), (-16, -11), (8, -3), (-20, -3), (-5, 9), (-5, -15))
+LABEL_OFFSETS = (
+    (5, 5),
+    (5, -11),
+    (-16, 5),
+    (-16, -11),
+    (8, -3),
+    (-20, -3),
+    (-5, 9),
+    (-5, -15),
+    (-36, 5),
+    (-36, -11),
+    (5, 14),
+    (5, -20),
+)
 
 
 def plan_title(scenario: Scenario, plan: Plan) -> str:
@@ -99,9 +113,8 @@ def _ground_extent(scenario: Scenario, plan: Plan) -> float:
 
 
 def label_stops(ax: Axes, scenario: Scenario, plan: Plan) -> None:
-    """Label the stops w1, w2, … in a top view, each where its box overlaps no other
-    label and neither the start nor a task marker (boxes estimated from the font size
-    in the axes' current display coordinates)."""
+    """Label the stops w1, w2, … in a top view (:func:`place_labels`), clear of each
+    other, of the start and of the task markers."""
     points = np.array([stop.position for stop in plan.stops], dtype=float).reshape(-1, 2)
     avoid = np.vstack(
         [
@@ -110,22 +123,37 @@ def label_stops(ax: Axes, scenario: Scenario, plan: Plan) -> None:
             points,
         ]
     )
+    texts = [f"w{number}" for number in range(1, len(points) + 1)]
+    place_labels(ax, points, texts, avoid)
+
+
+def place_labels(
+    ax: Axes,
+    points: np.ndarray,
+    texts: Sequence[str],
+    avoid: np.ndarray,
+    size: float = 8.0,
+    taken: list[tuple[float, float, float, float]] | None = None,
+    **style: Any,
+) -> list[tuple[float, float, float, float]]:
+    """Annotate ``points`` (data coordinates, one row each) with ``texts``, each at the
+    first of :data:`LABEL_OFFSETS` where its box overlaps no label placed before (and
+    none of ``taken``) and no point of ``avoid`` (boxes estimated from the font size in
+    the axes' current display coordinates). Returns every box placed, ``taken`` too."""
     figure = ax.get_figure()
     assert figure is not None
     transform = ax.transData
     scale = figure.dpi / 72.0
-    size = 8.0
-    taken: list[tuple[float, float, float, float]] = []
+    boxes = list(taken or [])
     marks = [transform.transform(p) for p in avoid]
-    for number, (x, y) in enumerate(points, start=1):
-        text = f"w{number}"
-        width, height = 0.65 * size * len(text) * scale + 2, size * scale + 2
+    for (x, y), text in zip(points, texts, strict=True):
+        width, height = 0.62 * size * len(text) * scale + 2, size * scale + 2
         anchor = transform.transform((x, y))
         chosen = LABEL_OFFSETS[0]
         for dx, dy in LABEL_OFFSETS:
             x0, y0 = anchor[0] + dx * scale, anchor[1] + dy * scale
             box = (x0, y0, x0 + width, y0 + height)
-            clear = all(not _boxes_meet(box, other) for other in taken) and all(
+            clear = all(not _boxes_meet(box, other) for other in boxes) and all(
                 not (box[0] - 4 < m[0] < box[2] + 4 and box[1] - 4 < m[1] < box[3] + 4)
                 for m in marks
             )
@@ -133,8 +161,9 @@ def label_stops(ax: Axes, scenario: Scenario, plan: Plan) -> None:
                 chosen = (dx, dy)
                 break
         x0, y0 = anchor[0] + chosen[0] * scale, anchor[1] + chosen[1] * scale
-        taken.append((x0, y0, x0 + width, y0 + height))
-        ax.annotate(text, (x, y), textcoords="offset points", xytext=chosen, fontsize=size)
+        boxes.append((x0, y0, x0 + width, y0 + height))
+        ax.annotate(text, (x, y), textcoords="offset points", xytext=chosen, fontsize=size, **style)
+    return boxes
 
 
 def _boxes_meet(a: tuple[float, float, float, float], b: tuple[float, float, float, float]) -> bool:

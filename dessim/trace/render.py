@@ -34,6 +34,7 @@ from dessim.errors import InputError, short_repr
 from dessim.events import Event
 from dessim.files import atomic_write
 from dessim.plan import Plan
+from dessim.plots import place_labels
 from dessim.scenario import Scenario
 from dessim.trace.reader import iter_messages, read_metadata, trace_scenario_plan
 from dessim.trace.replay import Flight, Replay, sampling_period_ns
@@ -143,18 +144,10 @@ def plot_mission(
     }
     many = len(plan.stops) > 60
 
-    for index, stop in enumerate(plan.stops):
+    for stop in plan.stops:
         if not many:  # past 60 stops the d_max discs and labels would hide everything
             ax.add_patch(
                 Circle(stop.position, d_max, facecolor="#4c8cff", edgecolor="#4c8cff", alpha=0.06)
-            )
-            ax.annotate(
-                f"S{index}",
-                stop.position,
-                textcoords="offset points",
-                xytext=(5, -10),
-                fontsize=7,
-                color=_STOP,
             )
     route = np.array([scenario.carrier.start] + [s.position for s in plan.stops], dtype=float)
     stops = route[1:]
@@ -226,16 +219,27 @@ def plot_mission(
         linewidths=0.4,
         zorder=7,
     )
-    if not many:
-        for q, (x, y, z) in enumerate(tasks):
-            ax.annotate(
-                f"T{q} ({format_number(z)} m)",
-                (x, y),
-                textcoords="offset points",
-                xytext=(5, 4),
-                fontsize=7,
-            )
-
+    if not many:  # labels clear of each other, of the stops and of the tasks
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.autoscale_view()
+        stop_points = np.array([s.position for s in plan.stops], dtype=float).reshape(-1, 2)
+        avoid = np.vstack([stop_points, tasks[:, :2], np.asarray(scenario.carrier.start)[None]])
+        taken = place_labels(
+            ax,
+            tasks[:, :2],
+            [f"T{q} ({format_number(z)} m)" for q, z in enumerate(tasks[:, 2])],
+            avoid,
+            size=7,
+        )
+        place_labels(
+            ax,
+            stop_points,
+            [f"S{k}" for k in range(len(stop_points))],
+            avoid,
+            size=7,
+            taken=taken,
+            color=_STOP,
+        )
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
@@ -324,6 +328,7 @@ def render_trace(
         )
     trace = load_trace(trace_path)
     figure = Figure(figsize=(8.6, 6.0), layout="constrained")
+    figure.get_layout_engine().set(w_pad=0.15)  # type: ignore[union-attr,call-arg]
     FigureCanvasAgg(figure)
     ax = figure.add_subplot()
     with atomic_write(output, "wb", what="the picture") as stream:
@@ -332,7 +337,11 @@ def render_trace(
         )
         if suffix == ".png":
             plot_mission(trace, ax, legend=False)
-            figure.savefig(stream, dpi=dpi, format="png")
+            figure.canvas.draw()
+            ax.clear()  # again, with the labels placed in the final layout
+            plot_mission(trace, ax, legend=False)
+            # tight: the constrained layout leaves the legend beside the map a few pixels short
+            figure.savefig(stream, dpi=dpi, format="png", bbox_inches="tight", pad_inches=0.08)
             return output
         from matplotlib.animation import PillowWriter
 

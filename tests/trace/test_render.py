@@ -77,7 +77,7 @@ def test_pictures(fig7_trace: tuple[Path, Outcome, Read], tmp_path: Path) -> Non
     path = fig7_trace[0]
     png = render_trace(path, tmp_path / "m.png", dpi=50)
     with Image.open(png) as image:
-        assert image.format == "PNG" and image.size == (430, 300)
+        assert image.format == "PNG" and 400 < image.size[0] < 460 and 270 < image.size[1] < 320
     gif = render_trace(path, tmp_path / "m.gif", frames=3, dpi=40)
     with Image.open(gif) as image:
         assert image.format == "GIF" and image.n_frames == 3  # type: ignore[attr-defined]
