@@ -25,7 +25,7 @@ The rules every figure follows (docs/studies.md, "Report and progress"):
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 
 import matplotlib as mpl
@@ -137,6 +137,31 @@ def _x_span(values: pd.Series) -> float:
     return float(numeric.max() - numeric.min()) if numeric.size else 0.0
 
 
+def _banded_lines(
+    ax: Axes, summary: pd.DataFrame, parameter: str, metric: str, styles: Mapping[str, Style]
+) -> Iterator[tuple[np.ndarray, pd.DataFrame, str]]:
+    """Per planner, ``metric``'s mean (``makespan_mean`` or ``success_rate``) against
+    ``parameter`` with its 95 % band, coinciding planners offset sideways; yields each
+    planner's x, rows and colour for what the caller adds."""
+    column = "makespan_mean" if metric == "makespan" else "success_rate"
+    coincide = coinciding_planners(summary, parameter, column)
+    span = _x_span(summary[parameter])
+    for planner, rows in summary.groupby("planner", sort=False):
+        colour, marker = styles[str(planner)]
+        rows = rows.sort_values(parameter)
+        x = _dodge(rows[parameter].to_numpy(dtype=float), str(planner), coincide, span)
+        ax.plot(x, rows[column], marker=marker, color=colour, label=str(planner), clip_on=False)
+        ax.fill_between(
+            x,
+            rows[f"{metric}_ci95_low"].to_numpy(dtype=float),
+            rows[f"{metric}_ci95_high"].to_numpy(dtype=float),
+            color=colour,
+            alpha=0.2,
+            linewidth=0,
+        )
+        yield x, rows, colour
+
+
 def plot_makespan_sweep(
     summary: pd.DataFrame,
     parameter: str,
@@ -148,21 +173,7 @@ def plot_makespan_sweep(
     planned (noise-free) makespan dashed. ``summary``: one panel's rows."""
     ax = _axes(ax)
     styles = _styles(summary, styles)
-    coincide = coinciding_planners(summary, parameter, "makespan_mean")
-    span = _x_span(summary[parameter])
-    for planner, rows in summary.groupby("planner", sort=False):
-        colour, marker = styles[str(planner)]
-        rows = rows.sort_values(parameter)
-        x = _dodge(rows[parameter].to_numpy(dtype=float), str(planner), coincide, span)
-        ax.plot(x, rows["makespan_mean"], marker=marker, color=colour, label=str(planner))
-        ax.fill_between(
-            x,
-            rows["makespan_ci95_low"].to_numpy(dtype=float),
-            rows["makespan_ci95_high"].to_numpy(dtype=float),
-            color=colour,
-            alpha=0.2,
-            linewidth=0,
-        )
+    for x, rows, colour in _banded_lines(ax, summary, parameter, "makespan", styles):
         ax.plot(x, rows["planned_makespan"], linestyle="--", color=colour, alpha=0.7)
     _value_ticks(ax, summary[parameter])
     ax.set_xlabel(axis_label(parameter))
@@ -213,23 +224,7 @@ def plot_success_sweep(
     the lowest value the shared axis must show)."""
     ax = _axes(ax)
     styles = _styles(summary, styles)
-    coincide = coinciding_planners(summary, parameter, "success_rate")
-    span = _x_span(summary[parameter])
-    for planner, rows in summary.groupby("planner", sort=False):
-        colour, marker = styles[str(planner)]
-        rows = rows.sort_values(parameter)
-        x = _dodge(rows[parameter].to_numpy(dtype=float), str(planner), coincide, span)
-        ax.plot(
-            x, rows["success_rate"], marker=marker, color=colour, label=str(planner), clip_on=False
-        )
-        ax.fill_between(
-            x,
-            rows["success_ci95_low"].to_numpy(dtype=float),
-            rows["success_ci95_high"].to_numpy(dtype=float),
-            color=colour,
-            alpha=0.2,
-            linewidth=0,
-        )
+    list(_banded_lines(ax, summary, parameter, "success", styles))
     _value_ticks(ax, summary[parameter])
     ax.set_xlabel(axis_label(parameter))
     ax.set_ylabel("success rate (fraction of runs)")
