@@ -116,7 +116,7 @@ QUANTITIES: dict[str, Quantity] = {
     "carrier.unload": Quantity("unloading"),
     "carrier.uavs": Quantity("UAVs carried"),
     "carrier.recover_time": Quantity("landing time", "", "s"),
-    "params.margin": Quantity("planning margin", "", note="fraction of d_max"),
+    "params.margin": Quantity("planning margin", "", note="fraction of the battery"),
     "instance": Quantity("instance"),
     "cell": Quantity("cell"),
     "planner": Quantity("planner"),

@@ -338,7 +338,9 @@ def findings(
                 f"{len(comparisons)} comparisons are significant at 95 %."
             )
     low = summary[summary["success_rate"] < SUCCESS_FLOOR].sort_values("success_rate")
-    if low.empty:
+    if (summary["success_rate"] == 1.0).all():
+        lines.append("Every run of every planner succeeded, in every cell.")
+    elif low.empty:
         lines.append(
             f"Success is at least {format_percent(SUCCESS_FLOOR)} for every planner in every cell."
         )

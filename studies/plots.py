@@ -357,11 +357,13 @@ def plot_design_scatter(
     ax: Axes | None = None,
     styles: Mapping[str, Style] | None = None,
     legend: bool = True,
+    log: bool = False,
 ) -> Axes:
     """Each cell's ``column`` against ``parameter`` (one dot per cell and planner) with a
     smoothed trend per planner (:func:`smoothed_trend`): for sampled designs, where
     every cell has its own value of every parameter. A choice axis of strings draws one
-    column of dots per choice, and each choice's mean as the trend."""
+    column of dots per choice, and each choice's mean as the trend. ``log``: a log x
+    axis (a parameter sampled on a log scale)."""
     ax = _axes(ax)
     styles = _styles(summary, styles)
     values = summary[parameter]
@@ -389,7 +391,11 @@ def plot_design_scatter(
         ax.plot(tx, ty, color=colour, linewidth=2, marker="" if numeric else "D")
     if not numeric:
         ax.set_xticks(range(len(categories)), categories)
-    ax.set_xlabel(axis_label(parameter))
+    ax.set_xlabel(axis_label(parameter) + (", log scale" if log and numeric else ""))
+    if log and numeric:
+        ax.set_xscale("log")
+        ax.xaxis.set_major_formatter(mpl.ticker.FuncFormatter(lambda v, _: format_number(v)))
+        ax.xaxis.set_minor_formatter(mpl.ticker.NullFormatter())
     if column == "success_rate":
         ax.set_ylabel("success rate (fraction of runs)")
         ax.set_ylim(*success_limits(float(summary[column].min())))

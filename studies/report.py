@@ -269,12 +269,18 @@ def _ecdf_figure(runs: Runs, study_cells: Sequence[Cell], styles: Any) -> Figure
 
 
 def _scatter_figure(
-    summary: pd.DataFrame, parameters: Sequence[str], column: str, styles: Any
+    summary: pd.DataFrame,
+    parameters: Sequence[str],
+    column: str,
+    styles: Any,
+    logs: frozenset[str] = frozenset(),
 ) -> Figure:
     shown = list(parameters)[:MAX_PANELS]
     figure, axes = _panel_figure(len(shown), None, (3.8, 3.0), sharex=False)
     for ax, parameter in zip(axes.flat, shown, strict=False):
-        plots.plot_design_scatter(summary, parameter, column, ax=ax, styles=styles, legend=False)
+        plots.plot_design_scatter(
+            summary, parameter, column, ax=ax, styles=styles, legend=False, log=parameter in logs
+        )
         ax.set_ylabel("")
     figure.supylabel(
         "mean makespan per cell (s)" if column == "makespan_mean" else "success rate",
@@ -441,7 +447,14 @@ def _figure(
                 "tenth of the cells (for choices: each choice's mean). A steep trend marks a "
                 "parameter that drives the result; the scatter around it is the effect of "
                 "the others.",
-                functools.partial(_scatter_figure, summary, numeric, column, styles),
+                functools.partial(
+                    _scatter_figure,
+                    summary,
+                    numeric,
+                    column,
+                    styles,
+                    frozenset(a.path for a in spec.sweep if a.range is not None and a.range.log),
+                ),
             )
         ]
     if choice.kind == "influence":
@@ -664,10 +677,8 @@ def _comparison_table(comparisons: pd.DataFrame, sweep: Sequence[str]) -> str:
 
 def _design_text(spec: StudySpec) -> str:
     if spec.design.sampled:
-        return (
-            f"{spec.design.kind} design of {spec.design.samples} points (design seed "
-            f"{spec.design.seed})"
-        )
+        kind = "Sobol" if spec.design.kind == "sobol" else spec.design.kind.upper()
+        return f"{kind} design of {spec.design.samples} points, design seed {spec.design.seed}"
     return "grid design"
 
 
@@ -716,9 +727,9 @@ def _precision_section(spec: StudySpec, table: pd.DataFrame) -> list[str]:
     assert spec.precision is not None
     p = spec.precision
     target = (
-        f"±{format_percent(p.halfwidth)} of the mean"
+        f"{format_percent(p.halfwidth)} of the mean"
         if p.relative
-        else f"±{format_number(p.halfwidth, 's')}"
+        else format_number(p.halfwidth, "s")
     )
     return [
         "## Replications until the precision target",

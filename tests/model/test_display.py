@@ -57,7 +57,7 @@ def test_display_names_carry_the_papers_symbols_and_units() -> None:
     assert axis_label("uav.range") == "UAV range d_max (m)"
     assert axis_label("carrier.unload_time") == "unload time τ (s)"
     assert axis_label("uav.speed") == "UAV speed v_R (m/s)"
-    assert axis_label("params.margin") == "planning margin (fraction of d_max)"
+    assert axis_label("params.margin") == "planning margin (fraction of the battery)"
     assert axis_label("uav.service_time") == "service time (s)"  # had no unit
     assert axis_label("noise.uav_speed.cv") == "cv of UAV speed noise (dimensionless)"
     assert axis_label("halfwidth") == "95 % half-width (s)"  # dmax_precision's column
