@@ -365,7 +365,7 @@ def findings(
             f"with {int(per_cell['n'].min())} to {int(per_cell['n'].max())} replications "
             f"per cell (at most {precision.maximum})."
         )
-    return lines
+    return [line[:1].upper() + line[1:] for line in lines]  # "service time moves …"
 
 
 def _describe(cell: int, described: Mapping[int, str]) -> str:
