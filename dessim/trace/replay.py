@@ -229,6 +229,7 @@ class Replay:
         self.leg_index = -1
         self.leg_start = 0.0
         self.phase = "idle"
+        self.collect = scenario.mission == "collect"
         self.carrier_pose = (scenario.carrier.start[0], scenario.carrier.start[1])
         self.carrier_heading = scenario.carrier.heading
         aboard = (scenario.carrier.start[0], scenario.carrier.start[1], 0.0)
@@ -258,6 +259,11 @@ class Replay:
     @property
     def carrier_moving(self) -> bool:
         return self.phase in MOVING_PHASES
+
+    @property
+    def aboard(self) -> int:
+        """UAVs on the carrier: those not unloaded yet and, in a collect mission, those stowed."""
+        return self.counts["carried"] + self.counts["stowed"]
 
     def flights(self) -> tuple[Flight, ...]:
         """Every flight launched so far, by UAV number."""
@@ -382,6 +388,9 @@ class Replay:
             self.carrier_heading = self.leg.heading
         elif kind in MOVING_PHASES:
             self.phase = kind
+        elif kind == "arrive" and self.collect:
+            # a collect carrier at a stop waits for its landings unless it unloads first
+            self.phase = "recovering"
         elif kind == "arrive" or kind == "depart" or kind == "home":
             self.phase = "stopped"
         elif kind == "unload":
@@ -408,6 +417,9 @@ class Replay:
             track.heading = math.atan2(dy, dx) if (dx or dy) else 0.0
             self.active[track.uav] = track
             self._set_state(track, "flying")
+            if self.collect and self.phase == "unloading":
+                # launched: the carrier now waits for the landings it is due (until it departs)
+                self.phase = "recovering"
         elif kind in ("arrival", "depleted", "lost"):
             track = self.uavs[uav_index(event.entity)]
             track.position = _xyz(d["position"])

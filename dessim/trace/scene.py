@@ -3,10 +3,12 @@
 Everything is drawn in metres: in the fixed frame ``world`` (x, y on the
 ground, z up) for the tasks, the plan and the finished flights; in the frame
 ``carrier`` for the carrier's body; in ``uav/N`` for a UAV being unloaded or
-flying. Marker sizes scale with the field (:func:`marker_scale`); colours are
-RGBA in [0, 1]. Poses turn by a heading in radians about +z. Timestamps are
-the simulation's nanoseconds from the mission start plus the fixed epoch
-(:mod:`dessim.trace.schema`).
+flying. Marker sizes scale with the field (:func:`marker_scale`), so that they
+keep their size on the screen at the layout's camera distance; line widths are in
+pixels (``scale_invariant``), so that a flight stays visible at any zoom. Colours
+are RGBA in [0, 1], each meaning one thing. Poses turn by a heading in radians
+about +z. Timestamps are the simulation's nanoseconds from the mission start
+plus the fixed epoch (:mod:`dessim.trace.schema`).
 
 Used by the trace writer only; the builders here make the messages, the writer
 decides when they are written.
@@ -45,15 +47,27 @@ from dessim.trace.schema import AIRBORNE_STATES, CARRIER_FRAME, WORLD, log_time_
 
 GREY = Color(r=0.6, g=0.6, b=0.6, a=1.0)
 WHITE = Color(r=0.95, g=0.95, b=0.95, a=1.0)
-PLAN = Color(r=0.9, g=0.9, b=0.3, a=0.8)
+PLAN = Color(r=1.0, g=0.35, b=0.85, a=0.9)  # magenta: nothing else is
 STOP = Color(r=0.9, g=0.6, b=0.1, a=1.0)
-RANGE = Color(r=0.3, g=0.6, b=1.0, a=0.08)
+RANGE = Color(r=0.55, g=0.75, b=1.0, a=0.45)  # the active stop's range circle, an outline
 CARRIER = Color(r=0.2, g=0.4, b=0.9, a=1.0)
 FLYING = Color(r=0.2, g=0.8, b=1.0, a=1.0)
 UNLOADING = Color(r=1.0, g=0.6, b=0.1, a=1.0)
 ARRIVED = Color(r=0.2, g=0.85, b=0.3, a=1.0)
 DEPLETED = Color(r=0.95, g=0.1, b=0.1, a=1.0)
 RETURN = Color(r=0.6, g=0.4, b=1.0, a=1.0)  # a collect UAV's flight back to its recovery stop
+SERVING = Color(r=0.75, g=1.0, b=0.3, a=1.0)  # a collect UAV serving its task (lime)
+HOVERING = Color(r=0.8, g=0.55, b=1.0, a=1.0)  # waiting to land or landing (light violet)
+
+#: Line widths in pixels (scale-invariant lines): the planned path, flights in
+#: progress, finished flights, range circles.
+PLAN_PX, FLYING_PX, FINISHED_PX, RANGE_PX = 3.0, 2.5, 2.0, 1.5
+#: Fleets up to this size get labels naming the UAV's destination ("3 → T5"); larger
+#: ones only its number, so that the labels of UAVs launched together stay readable.
+DETAILED_LABELS_UP_TO = 10
+#: Diameters (marker units) of a task's sphere and of the green one that covers it
+#: once the task is reached (deploy) or served (collect).
+TASK_SIZE, REACHED_SIZE = 1.2, 1.4
 
 
 def stamp(ns: int) -> Timestamp:
@@ -82,31 +96,46 @@ def point(p: Iterable[float]) -> Point3:
     return Point3(x=x, y=y, z=z)
 
 
+#: The marker size unit as a fraction of the mission's extent. The layout's camera
+#: frames the extent (× 1.2) in the 3D panel's height, about 660 px at 1600 × 1000, so a
+#: unit is about 660 / 1.2 / 40 ≈ 14 px there: a task sphere (0.8) about 11 px, the
+#: carrier (2 × 1.2) about 27 × 16 px.
+MARKER_FRACTION = 1.0 / 40.0
+
+
+def _cube(side: float) -> Vector3:
+    """The size of a marker ``side`` m along each axis."""
+    return Vector3(x=side, y=side, z=side)
+
+
 def marker_scale(scenario: Scenario) -> float:
-    """Marker size unit in m: 1 % of the larger side of the tasks' and start's box (≥ 0.2 m)."""
+    """Marker size unit in m: 2.5 % of the larger side of the tasks' and start's box (≥ 0.2 m)."""
     xs = [scenario.carrier.start[0]] + [t[0] for t in scenario.tasks]
     ys = [scenario.carrier.start[1]] + [t[1] for t in scenario.tasks]
     extent = max(max(xs) - min(xs), max(ys) - min(ys), 1.0)
-    return max(0.2, extent / 100.0)
+    return max(0.2, extent * MARKER_FRACTION)
 
 
 # --- static content --------------------------------------------------------------------------
 
 
 def static_scene(scenario: Scenario, stops: Sequence[Stop], scale: float, ns: int) -> SceneUpdate:
-    """The tasks, the planned carrier path and the stops with their d_max spheres."""
+    """The tasks, the start, the planned carrier path and the stops (their range circles are
+    :func:`range_scene`, the active stop's only)."""
     s = scale
     now = stamp(ns)
     tasks = SceneEntity(timestamp=now, frame_id=WORLD, id="tasks")
     for q, task in enumerate(scenario.tasks):
         tasks.spheres.append(
             SpherePrimitive(
-                pose=pose(*task), size=Vector3(x=0.8 * s, y=0.8 * s, z=0.8 * s), color=GREY
+                pose=pose(*task),
+                size=_cube(TASK_SIZE * s),
+                color=GREY,
             )
         )
         tasks.texts.append(
             TextPrimitive(
-                pose=pose(task[0], task[1], task[2] + 1.2 * s),
+                pose=pose(task[0], task[1], task[2] + 1.6 * s),
                 billboard=True,
                 font_size=14.0,
                 scale_invariant=True,
@@ -124,13 +153,26 @@ def static_scene(scenario: Scenario, stops: Sequence[Stop], scale: float, ns: in
         LinePrimitive(
             type=LinePrimitive.LINE_STRIP,
             pose=pose(0.0, 0.0, 0.0),
-            thickness=0.15 * s,
+            thickness=PLAN_PX,
+            scale_invariant=True,
             points=[point(p) for p in route],
             color=PLAN,
         )
     )
+    # the start: a white ring on the ground where the carrier sets out
+    start = SceneEntity(timestamp=now, frame_id=WORLD, id="start")
+    start.lines.append(circle(scenario.carrier.start, 1.2 * s, WHITE, PLAN_PX))
+    start.texts.append(
+        TextPrimitive(
+            pose=pose(scenario.carrier.start[0], scenario.carrier.start[1] - 2.0 * s, 0.0),
+            billboard=True,
+            font_size=12.0,
+            scale_invariant=True,
+            color=WHITE,
+            text="start",
+        )
+    )
     discs = SceneEntity(timestamp=now, frame_id=WORLD, id="stops")
-    reach = 2.0 * scenario.uav.range
     for index, stop in enumerate(stops):
         x, y = stop.position
         discs.cylinders.append(
@@ -142,14 +184,9 @@ def static_scene(scenario: Scenario, stops: Sequence[Stop], scale: float, ns: in
                 color=STOP,
             )
         )
-        discs.spheres.append(
-            SpherePrimitive(
-                pose=pose(x, y, 0.0), size=Vector3(x=reach, y=reach, z=reach), color=RANGE
-            )
-        )
         discs.texts.append(
             TextPrimitive(
-                pose=pose(x, y, 0.8 * s),
+                pose=pose(x, y - 1.4 * s, 0.0),
                 billboard=True,
                 font_size=12.0,
                 scale_invariant=True,
@@ -157,11 +194,45 @@ def static_scene(scenario: Scenario, stops: Sequence[Stop], scale: float, ns: in
                 text=f"S{index}",
             )
         )
-    return SceneUpdate(entities=[tasks, plan, discs])
+    return SceneUpdate(entities=[tasks, plan, start, discs])
+
+
+#: Segments of a circle drawn as a line loop.
+CIRCLE_SEGMENTS = 72
+
+
+def circle(centre: Sequence[float], radius: float, colour: Color, px: float) -> LinePrimitive:
+    """A circle of ``radius`` m on the ground around ``centre`` (x, y), ``px`` pixels wide."""
+    x, y = centre[0], centre[1]
+    points = [
+        Point3(
+            x=x + radius * math.cos(2.0 * math.pi * k / CIRCLE_SEGMENTS),
+            y=y + radius * math.sin(2.0 * math.pi * k / CIRCLE_SEGMENTS),
+            z=0.0,
+        )
+        for k in range(CIRCLE_SEGMENTS)
+    ]
+    return LinePrimitive(
+        type=LinePrimitive.LINE_LOOP,
+        pose=IDENTITY,
+        thickness=px,
+        scale_invariant=True,
+        points=points,
+        color=colour,
+    )
+
+
+def range_scene(position: Sequence[float] | None, radius: float, ns: int) -> SceneUpdate:
+    """The range circle (radius d_max, m) of the stop the carrier is at; none while it drives."""
+    entity = SceneEntity(timestamp=stamp(ns), frame_id=WORLD, id="range")
+    if position is not None:
+        entity.lines.append(circle(position, radius, RANGE, RANGE_PX))
+    return SceneUpdate(entities=[entity])
 
 
 def carrier_scene(aboard: int, scale: float, ns: int) -> SceneUpdate:
-    """The carrier's body in its own frame, with the stack of the ``aboard`` UAVs it carries."""
+    """The carrier's body in its own frame, with the stack of the ``aboard`` UAVs it carries
+    (not unloaded yet, or in a collect mission stowed again)."""
     s = scale
     body = SceneEntity(timestamp=stamp(ns), frame_id=CARRIER_FRAME, id="carrier", frame_locked=True)
     body.cubes.append(
@@ -198,7 +269,7 @@ def carrier_scene(aboard: int, scale: float, ns: int) -> SceneUpdate:
             font_size=13.0,
             scale_invariant=True,
             color=WHITE,
-            text=f"carrier ({aboard} UAVs aboard)",
+            text=f"carrier: {aboard} UAV{'' if aboard == 1 else 's'} aboard",
         )
     )
     return SceneUpdate(entities=[body])
@@ -207,13 +278,45 @@ def carrier_scene(aboard: int, scale: float, ns: int) -> SceneUpdate:
 # --- dynamic content -------------------------------------------------------------------------
 
 
-def uav_body(uav: int, task: int, state: str, scale: float) -> SceneEntity:
-    """A UAV's marker in its own frame: orange while unloaded, cyan and labelled in flight.
+#: A UAV's marker colour by state (unloaded: on the deck; then in the air).
+BODY_COLOURS = {
+    "unloading": UNLOADING,
+    "flying": FLYING,
+    "serving": SERVING,
+    "returning": RETURN,
+    "waiting": HOVERING,
+    "landing": HOVERING,
+}
+
+
+def uav_label(uav: int, task: int, state: str, stop: int | None, detailed: bool) -> str:
+    """A flying UAV's label: its number, and with ``detailed`` what it is doing
+    (``3 → T5`` out, ``3 serving T5``, ``3 → S2`` back to its recovery stop S2,
+    ``3 waits at S2``, ``3 lands at S2``)."""
+    if not detailed:
+        return str(uav)
+    where = f"S{stop}" if stop is not None else "its stop"
+    if state == "serving":
+        return f"{uav} serving T{task}"
+    if state == "returning":
+        return f"{uav} → {where}"
+    if state == "waiting":
+        return f"{uav} waits at {where}"
+    if state == "landing":
+        return f"{uav} lands at {where}"
+    return f"{uav} → T{task}"
+
+
+def uav_body(
+    uav: int, task: int, state: str, scale: float, *, stop: int | None = None, detailed: bool = True
+) -> SceneEntity:
+    """A UAV's marker in its own frame, coloured by its state, labelled in the air
+    (:func:`uav_label`; ``stop`` is its recovery stop in a collect mission).
 
     No timestamp (the writer stamps a copy).
     """
     s = scale
-    colour = FLYING if state in AIRBORNE_STATES else UNLOADING
+    colour = BODY_COLOURS.get(state, FLYING)
     frame = uav_frame(uav)
     body = SceneEntity(frame_id=frame, id=frame, frame_locked=True)
     body.cubes.append(
@@ -229,7 +332,7 @@ def uav_body(uav: int, task: int, state: str, scale: float) -> SceneEntity:
             font_size=12.0,
             scale_invariant=True,
             color=colour,
-            text=f"{frame} → T{task}",
+            text=uav_label(uav, task, state, stop, detailed),
         )
     )
     return body
@@ -255,7 +358,11 @@ def flying_paths(
     paths = SceneEntity(timestamp=now, frame_id=WORLD, id="flying")
     if flights:
         line = paths.lines.add(
-            type=LinePrimitive.LINE_LIST, pose=IDENTITY, thickness=0.08 * scale, color=FLYING
+            type=LinePrimitive.LINE_LIST,
+            pose=IDENTITY,
+            thickness=FLYING_PX,
+            scale_invariant=True,
+            color=FLYING,
         )
         points = line.points
         for start, (px, py, pz) in flights:
@@ -269,7 +376,7 @@ class Finished:
     """A UAV whose flight is over, as drawn: its straight path and its end marker."""
 
     uav: int
-    segment: tuple[Point3, Point3]
+    segment: tuple[Point3, ...]
     colour: Color
     spheres: tuple[SpherePrimitive, ...] = ()
     cubes: tuple[CubePrimitive, ...] = ()
@@ -283,9 +390,7 @@ def finished_flight(
     s = scale
     if arrived:
         # the task marker turns green once its UAV is there
-        sphere = SpherePrimitive(
-            pose=pose(*end), size=Vector3(x=1.0 * s, y=1.0 * s, z=1.0 * s), color=ARRIVED
-        )
+        sphere = SpherePrimitive(pose=pose(*end), size=_cube(REACHED_SIZE * s), color=ARRIVED)
         return Finished(uav, (start, point(end)), ARRIVED, (sphere,))
     # the UAV turns red where it ran dry
     cube = CubePrimitive(
@@ -300,6 +405,19 @@ def finished_flight(
         text=f"uav/{uav} ran dry (task {task})",
     )
     return Finished(uav, (start, point(end)), DEPLETED, (), (cube,), (text,))
+
+
+def outbound_leg(uav: int, start: Point3, end: Point3D) -> Finished:
+    """A collect UAV's flight out, over when it reaches its task (green, no marker: the task
+    turns green when it is served, :func:`served_task`)."""
+    return Finished(uav, (start, point(end)), ARRIVED)
+
+
+def served_task(uav: int, task: Point3D, scale: float) -> Finished:
+    """A collect task whose service is over: its marker turns green (no segment)."""
+    s = scale
+    sphere = SpherePrimitive(pose=pose(*task), size=_cube(REACHED_SIZE * s), color=ARRIVED)
+    return Finished(uav, (), ARRIVED, (sphere,))
 
 
 def return_leg(uav: int, start: Point3, end: Point3D) -> Finished:
@@ -410,7 +528,7 @@ def flying_paths_update(
     entity = SceneEntity(timestamp=now, frame_id=WORLD, id="flying").SerializeToString()
     if flights:
         head = LinePrimitive(
-            type=LinePrimitive.LINE_LIST, pose=IDENTITY, thickness=0.08 * scale
+            type=LinePrimitive.LINE_LIST, pose=IDENTITY, thickness=FLYING_PX, scale_invariant=True
         ).SerializeToString()
         tx, ty, tz = XYZ_TAGS
         pack, point_head = XYZ.pack, _POINT_HEAD
@@ -434,7 +552,7 @@ def finished_update(ns: int, entity_id: str, drawing: FinishedDrawing, scale: fl
     entity = SceneEntity(timestamp=stamp(ns), frame_id=WORLD, id=entity_id).SerializeToString()
     if drawing.count:
         line = LinePrimitive(
-            type=LinePrimitive.LINE_LIST, pose=IDENTITY, thickness=0.08 * scale
+            type=LinePrimitive.LINE_LIST, pose=IDENTITY, thickness=FINISHED_PX, scale_invariant=True
         ).SerializeToString()
         lines = length_field(_LINES_TAG, b"".join((line, drawing.points, drawing.colors)))
         entity = b"".join((entity, drawing.cubes, drawing.spheres, lines, drawing.texts))
@@ -448,7 +566,9 @@ def finished_entity(
     entity = SceneEntity(timestamp=stamp(ns), frame_id=WORLD, id=entity_id)
     if not items:
         return entity
-    line = entity.lines.add(type=LinePrimitive.LINE_LIST, pose=IDENTITY, thickness=0.08 * scale)
+    line = entity.lines.add(
+        type=LinePrimitive.LINE_LIST, pose=IDENTITY, thickness=FINISHED_PX, scale_invariant=True
+    )
     line.points.extend(p for item in items for p in item.segment)
     line.colors.extend(item.colour for item in items for _ in item.segment)
     entity.spheres.extend(sphere for item in items for sphere in item.spheres)

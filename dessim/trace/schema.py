@@ -31,6 +31,7 @@ TOPIC_UAV_SCENE = "/scene/uavs"
 TOPIC_PATH_SCENE = "/scene/paths"
 TOPIC_DONE_SCENE = "/scene/done"
 TOPIC_RECENT_SCENE = "/scene/recent"
+TOPIC_RANGE_SCENE = "/scene/range"
 TOPIC_TF = "/tf"
 TOPIC_CARRIER_STATUS = "/carrier/status"
 TOPIC_PROGRESS = "/mission/progress"
@@ -84,6 +85,31 @@ MOVING_STATES = frozenset({"flying", "returning"})
 #: States in which a UAV's flight is over.
 FINAL_STATES = frozenset({"arrived", "depleted", "stowed", "lost"})
 
+#: The carrier's phases (``CarrierStatus.phase``; ``phase_code`` is the index): at
+#: rest before its first leg (idle), turning and driving (turn, accelerate, cruise,
+#: decelerate), at a stop (stopped), unloading, in a collect mission waiting at a stop
+#: for its UAVs to land (recovering), and after the mission's end (done).
+CARRIER_PHASES: tuple[str, ...] = (
+    "idle",
+    "turn",
+    "accelerate",
+    "cruise",
+    "decelerate",
+    "stopped",
+    "unloading",
+    "recovering",
+    "done",
+)
+
+#: The enums of the ``dessim.*`` schemas: (message, enum name, value names), the code
+#: being the index. The state panels plot these fields: both viewers label an enum's
+#: value with its name, and Lichtblick colours a number by its value (a string by a
+#: hash of it, which gave different states one colour).
+SCHEMA_ENUMS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
+    ("UAVStatus", "State", UAV_STATES),
+    ("CarrierStatus", "Phase", CARRIER_PHASES),
+)
+
 
 def uav_frame(uav: int) -> str:
     """The transform frame of UAV ``uav`` (launch order, 0-based)."""
@@ -135,7 +161,8 @@ def clean_energy(energy: float) -> float:
 PROTO_FILE = "dessim/trace.proto"
 
 #: Field names and types of each ``dessim.*`` message, numbered from 1 in this order.
-#: A type ``repeated NAME`` is a repeated field of the message ``dessim.NAME``.
+#: A type ``repeated NAME`` is a repeated field of the message ``dessim.NAME``, a type
+#: ``enum NAME`` a field of the message's own enum ``NAME`` (:data:`SCHEMA_ENUMS`).
 SCHEMA_FIELDS: dict[str, tuple[tuple[str, str], ...]] = {
     "Event": (
         ("timestamp", "timestamp"),
@@ -149,7 +176,7 @@ SCHEMA_FIELDS: dict[str, tuple[tuple[str, str], ...]] = {
         ("uav", "uint32"),
         ("task", "uint32"),
         ("state", "string"),
-        ("state_code", "uint32"),
+        ("state_code", "enum State"),
         ("energy", "double"),
         ("x", "double"),
         ("y", "double"),
@@ -175,6 +202,7 @@ SCHEMA_FIELDS: dict[str, tuple[tuple[str, str], ...]] = {
         ("speed", "double"),
         ("phase", "string"),
         ("leg", "int32"),
+        ("phase_code", "enum Phase"),
     ),
     "MissionProgress": (
         ("timestamp", "timestamp"),
@@ -229,8 +257,14 @@ def message_classes() -> dict[str, Any]:
             syntax="proto3",
             dependency=[timestamp_pb2.DESCRIPTOR.name],
         )
+        enums = {message: (enum, values) for message, enum, values in SCHEMA_ENUMS}
         for name, schema_fields in SCHEMA_FIELDS.items():
             message = proto.message_type.add(name=name)
+            if name in enums:
+                enum, values = enums[name]
+                nested = message.enum_type.add(name=enum)
+                for code, value in enumerate(values):
+                    nested.value.add(name=value, number=code)
             for number, (field_name, kind) in enumerate(schema_fields, start=1):
                 entry = message.field.add(
                     name=field_name, number=number, label=field_type.LABEL_OPTIONAL
@@ -242,6 +276,9 @@ def message_classes() -> dict[str, Any]:
                     entry.label = field_type.LABEL_REPEATED
                     entry.type = field_type.TYPE_MESSAGE
                     entry.type_name = f".dessim.{kind.split()[1]}"
+                elif kind.startswith("enum "):
+                    entry.type = field_type.TYPE_ENUM
+                    entry.type_name = f".dessim.{name}.{kind.split()[1]}"
                 else:
                     entry.type = kinds[kind]
         pool.Add(proto)

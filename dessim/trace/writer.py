@@ -39,6 +39,7 @@ from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 from mcap_protobuf.schema import register_schema
 
+from dessim.collect import recovery_stops
 from dessim.errors import InputError
 from dessim.events import Event
 from dessim.files import atomic_write
@@ -64,6 +65,7 @@ from dessim.trace.schema import (
     ATTACHMENT_PLAN,
     ATTACHMENT_SCENARIO,
     CARRIER_FRAME,
+    CARRIER_PHASES,
     EPOCH,
     EPOCH_NS,
     TOPIC_CARRIER_SCENE,
@@ -74,6 +76,7 @@ from dessim.trace.schema import (
     TOPIC_LOG,
     TOPIC_PATH_SCENE,
     TOPIC_PROGRESS,
+    TOPIC_RANGE_SCENE,
     TOPIC_RECENT_SCENE,
     TOPIC_STATIC,
     TOPIC_TF,
@@ -89,6 +92,7 @@ from dessim.trace.schema import (
 
 _LEVELS = {"depleted": Log.WARNING, "lost": Log.WARNING, "end": Log.INFO}
 _STATE_CODES = {state: code for code, state in enumerate(UAV_STATES)}
+_PHASE_CODES = {phase: code for code, phase in enumerate(CARRIER_PHASES)}
 _DEBUG_KINDS = frozenset({"leg", "turn", "accelerate", "cruise", "decelerate", "depart"})
 
 
@@ -293,6 +297,12 @@ class TraceWriter:
             self._bodies: dict[int, tuple[str, SceneEntity]] = {}
             self._done = scene.FinishedDrawing()
             self._recent = scene.FinishedDrawing()
+            self._drawn = False  # something finished was drawn since the last event sample
+            # collect missions: the stop each task's UAV lands at (for its label)
+            self._recovery = recovery_stops(plan) if scenario.mission == "collect" else {}
+            self._detailed = len(uavs) <= scene.DETAILED_LABELS_UP_TO
+            self._last_progress_ns = -1
+            self._progress: Any = None  # the last progress message written
             self._keyframe_every = max(8, math.isqrt(max(1, len(uavs))))
             self._last_counts: tuple[int, ...] = ()
             self._scale = scene.marker_scale(scenario)
@@ -333,6 +343,7 @@ class TraceWriter:
             (TOPIC_PATH_SCENE, SceneUpdate),
             (TOPIC_DONE_SCENE, SceneUpdate),
             (TOPIC_RECENT_SCENE, SceneUpdate),
+            (TOPIC_RANGE_SCENE, SceneUpdate),
             (TOPIC_TF, FrameTransforms),
             (TOPIC_CARRIER_STATUS, self._carrier_status),
             (TOPIC_PROGRESS, self._mission_progress),
@@ -348,6 +359,7 @@ class TraceWriter:
         self._status = [
             self._uav_status(uav=track.uav, task=track.task) for track in self._replay.uavs
         ]
+        self._status_ns = [-1 for _ in self._replay.uavs]  # each UAV's last status, ns
         self._fleet = self._fleet_status()
         self._fleet_channel = self._channels[TOPIC_FLEET]
 
@@ -405,7 +417,7 @@ class TraceWriter:
     # --- messages ------------------------------------------------------------------------
 
     def _write_carrier_scene(self, ns: int) -> None:
-        aboard = self._replay.counts["carried"]
+        aboard = self._replay.aboard
         self._write(TOPIC_CARRIER_SCENE, scene.carrier_scene(aboard, self._scale, ns), ns)
 
     def _write_uav_status(self, ns: int, track: UAVTrack) -> None:
@@ -424,6 +436,7 @@ class TraceWriter:
         message.energy = track.energy
         message.x, message.y, message.z = track.position
         channel = self._status_channels[track.uav]
+        self._status_ns[track.uav] = ns
         sequence = self._sequence[channel]
         self._sequence[channel] = sequence + 1
         self._mcap.add_message(channel, time, message.SerializeToString(), time, sequence)
@@ -459,7 +472,14 @@ class TraceWriter:
         """The UAV's marker in its own frame, for its current state (built once per state)."""
         cached = self._bodies.get(track.uav)
         if cached is None or cached[0] != track.state:
-            body = scene.uav_body(track.uav, track.task, track.state, self._scale)
+            body = scene.uav_body(
+                track.uav,
+                track.task,
+                track.state,
+                self._scale,
+                stop=self._recovery.get(track.task),
+                detailed=self._detailed,
+            )
             cached = self._bodies[track.uav] = (track.state, body)
         return cached[1]
 
@@ -479,28 +499,45 @@ class TraceWriter:
         self._write_bytes(TOPIC_RECENT_SCENE, recent, ns)
 
     def _write_progress(self, ns: int) -> None:
+        """The counts of UAVs by state, when they change: as steps, not ramps.
+
+        A Plot joins its points by straight lines, and neither viewer's Plot has a step
+        option, so each change is preceded by the previous counts again 1 ns before it.
+        """
         c = self._replay.counts
         counts = tuple(c.values())
         if counts == self._last_counts:
             return
+        if self._last_counts and self._last_progress_ns < ns - 1:
+            self._write_bytes(TOPIC_PROGRESS, self._progress_bytes(ns - 1), ns - 1)
         self._last_counts = counts
-        self._write(
-            TOPIC_PROGRESS,
-            self._mission_progress(
-                timestamp=scene.stamp(ns),
-                carried=c["carried"],
-                unloading=c["unloading"],
-                flying=c["flying"],
-                arrived=c["arrived"],
-                depleted=c["depleted"],
-                serving=c["serving"],
-                returning=c["returning"],
-                waiting=c["waiting"],
-                landing=c["landing"],
-                stowed=c["stowed"],
-                lost=c["lost"],
-            ),
-            ns,
+        self._last_progress_ns = ns
+        self._progress = self._progress_message(ns)
+        self._write(TOPIC_PROGRESS, self._progress, ns)
+
+    def _progress_bytes(self, ns: int) -> bytes:
+        """The last progress message again, stamped ``ns``."""
+        message = self._progress
+        stamp = message.timestamp
+        stamp.seconds, stamp.nanos = divmod(log_time_ns(ns), 1_000_000_000)
+        data: bytes = message.SerializeToString()
+        return data
+
+    def _progress_message(self, ns: int) -> Any:
+        c = self._replay.counts
+        return self._mission_progress(
+            timestamp=scene.stamp(ns),
+            carried=c["carried"],
+            unloading=c["unloading"],
+            flying=c["flying"],
+            arrived=c["arrived"],
+            depleted=c["depleted"],
+            serving=c["serving"],
+            returning=c["returning"],
+            waiting=c["waiting"],
+            landing=c["landing"],
+            stowed=c["stowed"],
+            lost=c["lost"],
         )
 
     def _write_sample(self, sample: Sample) -> None:
@@ -519,6 +556,7 @@ class TraceWriter:
                     speed=speed,
                     phase=sample.phase,
                     leg=sample.leg,
+                    phase_code=_PHASE_CODES[sample.phase],
                 ),
                 ns,
             )
@@ -557,8 +595,9 @@ class TraceWriter:
                 bodies = (self._body(active[uav]) for uav in sorted(active))
                 self._write(TOPIC_UAV_SCENE, scene.uav_bodies(ns, bodies), ns)
             self._write_progress(ns)
-            if sample.finished:
+            if sample.finished or self._drawn:
                 self._write_finished(ns)
+                self._drawn = False
 
     # --- events ----------------------------------------------------------------------------
 
@@ -580,12 +619,18 @@ class TraceWriter:
             for uav in d["uavs"]:
                 self._set_frame(uavs[uav])
             self._write_carrier_scene(ns)
+        elif kind == "arrive":  # the range circle of the stop the carrier is at
+            update = scene.range_scene(d["position"], self.scenario.uav.range, ns)
+            self._write(TOPIC_RANGE_SCENE, update, ns)
+        elif kind == "depart":
+            self._write(TOPIC_RANGE_SCENE, scene.range_scene(None, 0.0, ns), ns)
         elif kind == "launch":
             track = uavs[uav_index(event.entity)]
             self._set_start(track)
             self._set_frame(track)
         elif kind in ("arrival", "depleted", "lost"):
             track = uavs[uav_index(event.entity)]
+            self._drawn = True
             self._recent.add(
                 scene.finished_flight(
                     track.uav,
@@ -596,25 +641,26 @@ class TraceWriter:
                     self._scale,
                 )
             )
-        elif kind == "returning":  # collect: the flight out is over, the way back starts
+        elif kind == "serving":  # collect: at the task, the flight out is over
             track = uavs[uav_index(event.entity)]
+            self._drawn = True
             self._recent.add(
-                scene.finished_flight(
-                    track.uav,
-                    track.task,
-                    self._start_points[track.uav],
-                    track.start,
-                    True,
-                    self._scale,
-                )
+                scene.outbound_leg(track.uav, self._start_points[track.uav], track.position)
             )
+        elif kind == "returning":  # collect: served (the task turns green), the way back starts
+            track = uavs[uav_index(event.entity)]
+            self._drawn = True
+            self._recent.add(scene.served_task(track.uav, track.start, self._scale))
             self._set_start(track)
             self._set_frame(track)
         elif kind == "waiting":  # collect: back over the recovery stop
             track = uavs[uav_index(event.entity)]
+            self._drawn = True
             self._recent.add(
                 scene.return_leg(track.uav, self._start_points[track.uav], track.position)
             )
+        elif kind == "stowed":  # collect: back aboard, the carrier's count goes up
+            self._write_carrier_scene(ns)
         stamp = scene.stamp(ns)
         level = _LEVELS.get(kind, Log.DEBUG if kind in _DEBUG_KINDS else Log.INFO)
         if kind == "end" and not d.get("success", True):
@@ -650,8 +696,16 @@ class TraceWriter:
         """Write the last sample, the outcome metadata and the MCAP summary; close the file."""
         if self._closed:
             return
+        last = -1
         for sample in self._replay.finish():
             self._write_sample(sample)
+            last = sample.ns
+        if last >= 0:
+            # every UAV's final state again at the end, so that the state rows draw it as
+            # a bar to the mission's end rather than a label at its last change
+            for track in self._replay.uavs:
+                if self._status_ns[track.uav] < last:
+                    self._write_uav_status(last, track)
         self._mcap.add_metadata(
             "outcome",
             {

@@ -21,18 +21,21 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from dessim.generate import random_scenario
+from dessim.scenario_file import load_scenario
 from dessim.simulation import Outcome
 from dessim.trace import TOPIC_EVENTS, TOPIC_FLEET, fleet_energy_path, uav_status_topic
 from dessim.trace.layout import (
-    SERIES_PER_PLOT,
     UAV_ROWS,
     grid_spacing,
     layout_text,
     mission_extent,
     mission_layout,
+    palette,
+    projects_inside,
+    three_d_aspect,
     trace_layout,
 )
-from dessim.trace.schema import EPOCH_NS, UAV_STATES, clean_energy
+from dessim.trace.schema import CARRIER_PHASES, EPOCH_NS, UAV_STATES, clean_energy
 from planners import make_plan
 from tests.helpers import FIG7
 from tests.trace.traces import Read, read_all, write
@@ -108,17 +111,23 @@ def test_a_25_uav_layout_names_every_uav(trace25: tuple[Path, Read]) -> None:
         # the battery series: the fleet topic filtered to the UAV
         assert series.count(fleet_energy_path(uav)) == 1
         # the state rows: once each, with the carrier's phase in every group
-        assert series.count(f"{uav_status_topic(uav)}.state") == 1
+        assert series.count(f"{uav_status_topic(uav)}.state_code") == 1
     config = layout["configById"]
-    # more than SERIES_PER_PLOT UAVs: battery plots in groups, one tab each
+    # more UAVs than legend rows fit: battery plots in groups, one tab each, every
+    # legend row visible in its panel (30 px a row, under a title bar and the tabs)
     plots = [p for p in config if p.startswith("Plot!batteries")]
-    assert len(plots) == math.ceil(25 / SERIES_PER_PLOT)
+    sizes = [len(config[p]["paths"]) for p in plots]
+    assert len(plots) > 1 and sum(sizes) == 25 and len(set(sizes[:-1])) == 1
+    right = layout["layout"]["second"]
+    battery_px = right["splitPercentage"] / 100 * 880
+    assert max(sizes) * 30 + 30 + 32 <= battery_px
     assert [t["layout"] for t in config["Tab!batteries"]["tabs"]] == plots
-    assert [t["title"] for t in config["Tab!batteries"]["tabs"]] == ["UAVs 0–19", "UAVs 20–24"]
+    titles = [t["title"] for t in config["Tab!batteries"]["tabs"]]
+    assert titles[0] == f"Energy 0–{sizes[0] - 1}" and titles[-1] == f"Energy {25 - sizes[-1]}–24"
     states = [p for p in config if p.startswith("StateTransitions!")]
     assert len(states) == math.ceil(25 / UAV_ROWS)
     assert all(len(config[p]["paths"]) <= UAV_ROWS + 1 for p in states)
-    assert series.count("/carrier/status.phase") == len(states)
+    assert series.count("/carrier/status.phase_code") == len(states)
 
 
 def test_the_figure_7_example_is_the_generators(
@@ -137,9 +146,7 @@ def test_the_figure_7_example_is_the_generators(
     ]
     assert len(config["StateTransitions!states0"]["paths"]) == 7
     right = layout["layout"]["second"]
-    states_share = (1 - right["splitPercentage"] / 100) * (
-        1 - right["second"]["splitPercentage"] / 100
-    )
+    states_share = 1 - right["splitPercentage"] / 100
     assert states_share * 880 >= 7 * 64 + 30
     assert config["3D!mission"]["scene"]["transforms"]["enablePreloading"] is True
 
@@ -162,9 +169,14 @@ def test_layout_is_fitted_to_the_extent(tmp_path: Path) -> None:
     camera = three_d["cameraState"]
     cx, cy, _ = camera["targetOffset"]
     assert (cx, cy) == pytest.approx((0.5 * (x0 + x1), 0.5 * (y0 + y1)), abs=1e-5)
-    # the whole extent is in the vertical field of view at the camera's distance
-    seen = 2 * camera["distance"] * math.tan(math.radians(camera["fovy"]) / 2)
-    assert seen >= max(x1 - x0, y1 - y0)
+    # the whole extent (its corners on the ground and at the highest task) is in view
+    # of the tilted camera, which frames it tightly (10 % nearer and it is not)
+    top = max(t[2] for t in scenario.tasks)
+    corners = [(x, y, z) for x in (x0, x1) for y in (y0, y1) for z in (0.0, top)]
+    aim = (cx, cy, 0.0)
+    distance, phi = camera["distance"], camera["phi"]
+    assert projects_inside(corners, aim, distance, phi, three_d_aspect())
+    assert not projects_inside(corners, aim, 0.9 * distance, phi, three_d_aspect())
     assert camera["far"] > camera["distance"] > camera["near"] > 0
     grid = three_d["layers"]["grid-world"]
     gx, gy, _ = grid["position"]
@@ -252,13 +264,18 @@ def test_fixed_epoch(fig7_trace: tuple[Path, Outcome, Read]) -> None:
 
 
 def test_per_uav_status_at_state_changes_only(fig7_trace: tuple[Path, Outcome, Read]) -> None:
-    """/uav/N/status: t = 0 and one message per state change; the samples are in /uav/fleet."""
+    """/uav/N/status: t = 0, one message per state change and the final state again at
+    the mission's end (so that the state row draws it as a bar); the samples are in
+    /uav/fleet."""
     _, outcome, read = fig7_trace
+    end = round(outcome.makespan * 1e9)
     for uav in outcome.uavs:
         rows = read.messages[uav_status_topic(uav.uav)]
         states = [m.state for _, _, m in rows]
         assert rows[0][0] == 0 and states[0] == "carried"
-        assert all(a != b for a, b in itertools.pairwise(states)), states
+        assert rows[-1][0] == end
+        changes = states[:-1] if states[-1] == states[-2] else states
+        assert all(a != b for a, b in itertools.pairwise(changes)), states
     fleet_times = read.times(TOPIC_FLEET)
     assert fleet_times == sorted(set(fleet_times)) and fleet_times[0] == 0
     assert len(read.messages[TOPIC_FLEET][0][2].uavs) == len(outcome.uavs)  # t = 0: all
@@ -274,3 +291,125 @@ def test_a_trace_without_the_fleet_topic_plots_the_uav_topics() -> None:
         assert old.count(f"{uav_status_topic(uav)}.energy") == 1
         assert new.count(fleet_energy_path(uav)) == 1
         assert f"{uav_status_topic(uav)}.energy" not in new
+
+
+# --- at a glance: colours, frames, sizes (issue 26) ------------------------------------------
+
+
+def _state_paths(layout: dict[str, Any]) -> list[dict[str, Any]]:
+    return [
+        path
+        for panel, settings in layout["configById"].items()
+        if panel.startswith("StateTransitions")
+        for path in settings["paths"]
+    ]
+
+
+def test_every_state_has_its_own_explicit_colour(trace25: tuple[Path, Read]) -> None:
+    """State rows plot the enums, and every value of a row has a colour of its own."""
+    path, read = trace25
+    layout = trace_layout(path)
+    rows = _state_paths(layout)
+    assert len(rows) == 25 + math.ceil(25 / UAV_ROWS)
+    for row in rows:
+        names = CARRIER_PHASES if row["label"] == "carrier" else UAV_STATES
+        custom = row["customStates"]
+        assert custom["type"] == "discrete"
+        states = custom["states"]
+        assert [s["label"] for s in states] == list(names)
+        assert [s["value"] for s in states] == [str(code) for code in range(len(names))]
+        colours = [s["color"].lower() for s in states]
+        assert len(set(colours)) == len(colours)
+        assert all(re.fullmatch(r"#[0-9a-f]{6}", c) for c in colours)
+    # the traced enums name the same states in the same order
+    status = read.messages[uav_status_topic(0)][0][2]
+    enum = status.DESCRIPTOR.fields_by_name["state_code"].enum_type
+    assert [v.name for v in enum.values] == list(UAV_STATES)
+    carrier = read.messages["/carrier/status"][0][2]
+    enum = carrier.DESCRIPTOR.fields_by_name["phase_code"].enum_type
+    assert [v.name for v in enum.values] == list(CARRIER_PHASES)
+    assert {CARRIER_PHASES[m.phase_code] for _, _, m in read.messages["/carrier/status"]} == {
+        m.phase for _, _, m in read.messages["/carrier/status"]
+    }
+
+
+def test_transform_frames_are_hidden(trace25: tuple[Path, Read]) -> None:
+    """No axes, no yellow line from each frame to its parent, no frame labels: every
+    frame the trace's /tf names is listed hidden."""
+    path, read = trace25
+    three_d = trace_layout(path)["configById"]["3D!mission"]
+    frames = {
+        name
+        for _, _, message in read.messages["/tf"]
+        for tf in message.transforms
+        for name in (tf.parent_frame_id, tf.child_frame_id)
+    }
+    assert frames <= {key.removeprefix("frame:") for key in three_d["transforms"]}
+    assert all(setting == {"visible": False} for setting in three_d["transforms"].values())
+    settings = three_d["scene"]["transforms"]
+    assert settings["showLabel"] is False and settings["lineColor"].lower() != "#ffff00"
+
+
+@given(st.integers(min_value=1, max_value=300))
+def test_palette_has_no_repeats(count: int) -> None:
+    colours = palette(count)
+    assert len(colours) == count == len({c.lower() for c in colours})
+
+
+def test_battery_colours_do_not_repeat_across_the_fleet(trace25: tuple[Path, Read]) -> None:
+    path, _ = trace25
+    config = trace_layout(path)["configById"]
+    colours = [
+        series["color"]
+        for panel, settings in config.items()
+        if panel.startswith("Plot!batteries")
+        for series in settings["paths"]
+    ]
+    assert len(colours) == 25 == len(set(colours))
+
+
+def _static_sizes(read: Read) -> tuple[float, float]:
+    """The task spheres' diameter and the stop discs' diameter of a trace (m)."""
+    entities = {e.id: e for e in read.messages["/scene/static"][0][2].entities}
+    (task,) = {s.size.x for s in entities["tasks"].spheres}
+    (stop,) = {c.size.x for c in entities["stops"].cylinders}
+    return task, stop
+
+
+def test_marker_sizes_scale_with_the_extent(
+    fig7_trace: tuple[Path, Outcome, Read], tmp_path: Path
+) -> None:
+    """Figure 7 and the same mission 10 times larger: the markers are 10 times larger
+    too, so that both keep their size on the screen at the layout's camera distance
+    (a task sphere at least 8 px of the 3D panel's height at 1600 × 1000); lines are
+    drawn in pixels whatever the extent."""
+    path, _, read = fig7_trace
+    base = load_scenario(FIG7, [])
+    large = dataclasses.replace(
+        base,
+        tasks=tuple((10 * x, 10 * y, 10 * z) for x, y, z in base.tasks),
+        carrier=dataclasses.replace(
+            base.carrier, start=(10 * base.carrier.start[0], 10 * base.carrier.start[1])
+        ),
+        uav=dataclasses.replace(base.uav, range=10 * base.uav.range),
+    )
+    plan = make_plan(large, "nearest", {}).plan
+    large_path = tmp_path / "large.mcap"
+    write(large_path, large, plan, rate=1.0)
+    large_read = read_all(large_path)
+    small_sizes, large_sizes = _static_sizes(read), _static_sizes(large_read)
+    assert large_sizes == pytest.approx(tuple(10 * s for s in small_sizes))
+    for trace, sizes in ((path, small_sizes), (large_path, large_sizes)):
+        camera = trace_layout(trace)["configById"]["3D!mission"]["cameraState"]
+        seen = 2 * camera["distance"] * math.tan(math.radians(camera["fovy"]) / 2)
+        panel_px = 880 * 0.7 - 30
+        assert sizes[0] / seen * panel_px >= 8
+    for message in (
+        m
+        for topic in read.messages
+        if topic.startswith("/scene/")
+        for _, _, m in read.messages[topic]
+    ):
+        for entity in message.entities:
+            for line in entity.lines:
+                assert line.scale_invariant and line.thickness >= 1.5

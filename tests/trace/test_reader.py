@@ -71,7 +71,8 @@ def test_event_table(fig7_trace: tuple[Path, Outcome, Read]) -> None:
 
 def _check_error(error: InputError, path: Path) -> None:
     assert error.source == str(path)
-    assert error.problem and "()" not in error.problem, error.problem
+    # a reason is given (protobuf's own may hold "()", as in "invalid name: empty part ()")
+    assert error.problem and not error.problem.endswith(" ()"), error.problem
 
 
 def test_not_mcap_files(tmp_path: Path) -> None:

@@ -102,9 +102,13 @@ def test_every_event_and_every_uav_appears(fig7_trace: tuple[Path, Outcome, Read
             "flying",
             "arrived",
         ]
-        final = read.messages[uav_status_topic(uav.uav)][-1]
+        rows = read.messages[uav_status_topic(uav.uav)]
+        # the arrival, and the same state again at the mission's end (a bar to the end)
+        final = next(row for row in rows if row[2].state == "arrived")
         assert final[0] == to_nanoseconds(uav.arrival or 0.0)
         assert final[2].energy == pytest.approx(uav.energy_left, abs=1e-9)
+        assert rows[-1][0] == to_nanoseconds(outcome.makespan)
+        assert rows[-1][2].state == "arrived" and rows[-1][2].energy == final[2].energy
     events = read_events(path)
     assert len(events) == len(outcome.events)
     assert list(events["kind"]) == [e.kind for e in outcome.events]
@@ -179,9 +183,11 @@ def test_failed_mission_is_traced_to_the_moment_of_failure(tmp_path: Path) -> No
     assert max(max(read.times(topic)) for topic in read.messages) == to_nanoseconds(last_failure)
     for uav in outcome.uavs:
         assert uav.failed_at is not None and uav.failure_position is not None
-        final_log, _, final = read.messages[uav_status_topic(uav.uav)][-1]
+        rows = read.messages[uav_status_topic(uav.uav)]
+        final_log, _, final = next(row for row in rows if row[2].state == "depleted")
         assert (final.state, final.energy) == ("depleted", 0.0)
         assert final_log == to_nanoseconds(uav.failed_at)
+        assert rows[-1][0] == to_nanoseconds(last_failure) and rows[-1][2].state == "depleted"
         assert (final.x, final.y, final.z) == pytest.approx(uav.failure_position, abs=1e-9)
     # the dry UAVs are drawn red where they stopped, in the newest finished-flights message
     finished = [read.messages[TOPIC_RECENT_SCENE][-1][2]]
