@@ -350,7 +350,7 @@ def _plot(title: str, paths: list[dict[str, Any]], *, energy: bool) -> dict[str,
         "showPlotValuesInLegend": True,
         "isSynced": True,
         "xAxisVal": "timestamp",
-        "sidebarDimension": 150 if energy else 190,
+        "sidebarDimension": 175 if energy else 190,
     }
     return _titled(title, config)
 
@@ -416,7 +416,7 @@ def state_panel(group: range) -> dict[str, Any]:
             "customStates": custom_states(CARRIER_PHASES, PHASE_COLOURS),
         }
     )
-    return _titled(f"States {_span(group)} and carrier", {"paths": paths, "isSynced": True})
+    return _titled(f"States {_span(group)} (and the carrier)", {"paths": paths, "isSynced": True})
 
 
 def _tabbed(

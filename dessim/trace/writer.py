@@ -309,6 +309,13 @@ class TraceWriter:
 
             self._write_metadata(seed, noise, rate, __version__, dict(run or {}))
             self._register_channels()
+            # the frames first: world → carrier at the start pose, before anything drawn
+            # in them, so that a viewer opening the trace finds the frame world at t = 0
+            first = FrameTransforms()
+            start_x, start_y = scenario.carrier.start
+            heading = scenario.carrier.heading
+            _add_transform(first, scene.stamp(0), CARRIER_FRAME, start_x, start_y, 0.0, heading)
+            self._write(TOPIC_TF, first, 0)
             self._write(TOPIC_STATIC, scene.static_scene(scenario, plan.stops, self._scale, 0), 0)
             self._write_carrier_scene(0)
             for track in uavs:
