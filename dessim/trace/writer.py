@@ -39,10 +39,10 @@ from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 from mcap_protobuf.schema import register_schema
 
-from dessim.collect import recovery_stops
 from dessim.errors import InputError
 from dessim.events import Event
 from dessim.files import atomic_write
+from dessim.mission import NO_RECOVERY, MissionModel
 from dessim.noise import NoiseSpec
 from dessim.plan import Plan, Prediction, plan_json_text
 from dessim.scenario import Point3 as Point3D
@@ -298,7 +298,11 @@ class TraceWriter:
             self._recent = scene.FinishedDrawing()
             self._drawn = False  # something finished was drawn since the last event sample
             # collect missions: the stop each task's UAV lands at (for its label)
-            self._recovery = recovery_stops(plan) if scenario.mission == "collect" else {}
+            self._recovery: dict[int, int] = {}
+            if scenario.mission == "collect":
+                model = MissionModel(scenario, plan)
+                pairs = zip(model.tasks, model.recover_stops, strict=True)
+                self._recovery = {task: stop for task, stop in pairs if stop != NO_RECOVERY}
             self._detailed = len(uavs) <= scene.DETAILED_LABELS_UP_TO
             self._last_progress_ns = -1
             self._progress: Any = None  # the last progress message written

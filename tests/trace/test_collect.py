@@ -17,8 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dessim.plan import Plan
-from dessim.scenario import Scenario
-from dessim.scenario_file import load_scenario
+from dessim.scenario import Scenario, load_scenario
 from dessim.trace import TOPIC_EVENTS, TOPIC_PROGRESS, uav_status_topic
 from dessim.trace.layout import trace_layout
 from dessim.trace.render import load_trace

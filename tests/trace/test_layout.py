@@ -21,7 +21,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from dessim.generate import random_scenario
-from dessim.scenario_file import load_scenario
+from dessim.scenario import load_scenario
 from dessim.simulation import Outcome
 from dessim.trace import TOPIC_EVENTS, TOPIC_FLEET, fleet_energy_path, uav_status_topic
 from dessim.trace.layout import (
