@@ -321,6 +321,10 @@ class TraceWriter:
             self._write(TOPIC_TF, first, 0)
             self._write(TOPIC_STATIC, scene.static_scene(scenario, plan.stops, self._scale, 0), 0)
             self._write_carrier_scene(0)
+            # the finished flights start empty: every scene topic has a message at t = 0
+            for topic, entity in ((TOPIC_DONE_SCENE, "done"), (TOPIC_RECENT_SCENE, "recent")):
+                empty = scene.finished_update(0, entity, self._done, self._scale)
+                self._write_bytes(topic, empty, 0)
             for track in uavs:
                 self._write_uav_status(0, track)
             self._write_fleet(0, uavs)

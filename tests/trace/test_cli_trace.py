@@ -141,8 +141,8 @@ def test_damaged_chunk_exit_2(
 ) -> None:
     """A corrupt zstd chunk in the middle of the file: exit 2, the file named, a reason given."""
     data = bytearray(fig7_trace[0].read_bytes())
-    middle = len(data) // 3
-    data[middle : middle + 64] = bytes(64)
+    for middle in (len(data) // 4, len(data) // 3, len(data) // 2):  # chunks of /events
+        data[middle : middle + 64] = bytes(64)
     bad = tmp_path / "bad-chunk.mcap"
     bad.write_bytes(bytes(data))
     for command in ("events", "render"):
