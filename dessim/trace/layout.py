@@ -85,6 +85,7 @@ PRELOAD_MAX_BYTES = 256 * 2**20
 #: a Plot legend's row (Lichtblick's PlotLegendRow: 30 px).
 WINDOW_WIDTH, WINDOW_HEIGHT = 1600, 1000
 _LAYOUT_HEIGHT = WINDOW_HEIGHT - 120  # app bar and playback controls
+_SIDEBAR_PX = 320  # the viewer's side bar (panel settings, topics), open by default
 _ROW_PX, _AXIS_PX, _PANEL_PX, _TAB_PX, _LEGEND_ROW_PX = 64, 30, 30, 32, 30
 #: The mosaic: the left column's share of the width and the 3D panel's share of its
 #: height (per cent); under the 3D panel the progress plot beside the log.
@@ -183,8 +184,9 @@ def _round(value: float) -> float:
 
 
 def three_d_aspect() -> float:
-    """Width over height of the 3D panel's drawing area at 1600 × 1000 px (the mosaic's)."""
-    width = WINDOW_WIDTH * _LEFT_PERCENT / 100.0
+    """Width over height of the 3D panel's drawing area at 1600 × 1000 px (the mosaic's),
+    with the viewer's side bar open (Lichtblick opens it with a file: 320 px)."""
+    width = (WINDOW_WIDTH - _SIDEBAR_PX) * _LEFT_PERCENT / 100.0
     height = _LAYOUT_HEIGHT * _THREE_D_PERCENT / 100.0 - _PANEL_PX
     return width / height
 
