@@ -289,6 +289,15 @@ BODY_COLOURS = {
 }
 
 
+#: A UAV's detailed label by state (:func:`uav_label`); any other airborne state: flying out.
+_LABELS = {
+    "serving": "{uav} serving T{task}",
+    "returning": "{uav} → {where}",
+    "waiting": "{uav} waits at {where}",
+    "landing": "{uav} lands at {where}",
+}
+
+
 def uav_label(uav: int, task: int, state: str, stop: int | None, detailed: bool) -> str:
     """A flying UAV's label: its number, and with ``detailed`` what it is doing
     (``3 → T5`` out, ``3 serving T5``, ``3 → S2`` back to its recovery stop S2,
@@ -296,15 +305,7 @@ def uav_label(uav: int, task: int, state: str, stop: int | None, detailed: bool)
     if not detailed:
         return str(uav)
     where = f"S{stop}" if stop is not None else "its stop"
-    if state == "serving":
-        return f"{uav} serving T{task}"
-    if state == "returning":
-        return f"{uav} → {where}"
-    if state == "waiting":
-        return f"{uav} waits at {where}"
-    if state == "landing":
-        return f"{uav} lands at {where}"
-    return f"{uav} → T{task}"
+    return _LABELS.get(state, "{uav} → T{task}").format(uav=uav, task=task, where=where)
 
 
 def uav_body(
