@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
 
 from dessim import __version__
 from dessim.errors import InputError
@@ -359,3 +361,16 @@ def test_flying_paths_in_wire_format_decode_as_built() -> None:
             0.7,
         )
         assert SceneUpdate.FromString(data) == SceneUpdate(entities=[built])
+
+
+def test_the_frames_come_first(fig7_trace: tuple[Path, Outcome, Read]) -> None:
+    """The file's first message is a transform from world at t = 0, before anything drawn
+    in a frame: a viewer opening the trace never lacks the frame world."""
+    path, _, _ = fig7_trace
+    with path.open("rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        _, channel, message, decoded = next(reader.iter_decoded_messages(log_time_order=False))
+    assert (channel.topic, message.log_time) == ("/tf", EPOCH_NS)
+    assert [(t.parent_frame_id, t.child_frame_id) for t in decoded.transforms] == [
+        ("world", "carrier")
+    ]
