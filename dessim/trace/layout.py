@@ -99,7 +99,7 @@ _PLAYBACK_SECONDS = 120.0
 #: share of the panel's half-height (and half-width) the extent may fill.
 _FOVY = 45.0
 _PHI = 35.0
-_FILL = 0.85
+_FILL = 0.8
 
 #: The first UAV colours (then :func:`palette` picks more, none repeated).
 _PALETTE = (

@@ -264,7 +264,7 @@ def carrier_scene(aboard: int, scale: float, ns: int) -> SceneUpdate:
         )
     body.texts.append(
         TextPrimitive(
-            pose=pose(0.0, 0.0, 1.6 * s),
+            pose=pose(0.0, 0.0, 3.0 * s),  # above the labels of UAVs landing on it
             billboard=True,
             font_size=13.0,
             scale_invariant=True,
