@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
 
 from dessim import __version__
 from dessim.errors import InputError
@@ -101,9 +103,13 @@ def test_every_event_and_every_uav_appears(fig7_trace: tuple[Path, Outcome, Read
             "flying",
             "arrived",
         ]
-        final = read.messages[uav_status_topic(uav.uav)][-1]
+        rows = read.messages[uav_status_topic(uav.uav)]
+        # the arrival, and the same state again at the mission's end (a bar to the end)
+        final = next(row for row in rows if row[2].state == "arrived")
         assert final[0] == to_nanoseconds(uav.arrival or 0.0)
         assert final[2].energy == pytest.approx(uav.energy_left, abs=1e-9)
+        assert rows[-1][0] == to_nanoseconds(outcome.makespan)
+        assert rows[-1][2].state == "arrived" and rows[-1][2].energy == final[2].energy
     events = read_events(path)
     assert len(events) == len(outcome.events)
     assert list(events["kind"]) == [e.kind for e in outcome.events]
@@ -178,9 +184,11 @@ def test_failed_mission_is_traced_to_the_moment_of_failure(tmp_path: Path) -> No
     assert max(max(read.times(topic)) for topic in read.messages) == to_nanoseconds(last_failure)
     for uav in outcome.uavs:
         assert uav.failed_at is not None and uav.failure_position is not None
-        final_log, _, final = read.messages[uav_status_topic(uav.uav)][-1]
+        rows = read.messages[uav_status_topic(uav.uav)]
+        final_log, _, final = next(row for row in rows if row[2].state == "depleted")
         assert (final.state, final.energy) == ("depleted", 0.0)
         assert final_log == to_nanoseconds(uav.failed_at)
+        assert rows[-1][0] == to_nanoseconds(last_failure) and rows[-1][2].state == "depleted"
         assert (final.x, final.y, final.z) == pytest.approx(uav.failure_position, abs=1e-9)
     # the dry UAVs are drawn red where they stopped, in the newest finished-flights message
     finished = [read.messages[TOPIC_RECENT_SCENE][-1][2]]
@@ -353,3 +361,16 @@ def test_flying_paths_in_wire_format_decode_as_built() -> None:
             0.7,
         )
         assert SceneUpdate.FromString(data) == SceneUpdate(entities=[built])
+
+
+def test_the_frames_come_first(fig7_trace: tuple[Path, Outcome, Read]) -> None:
+    """The file's first message is a transform from world at t = 0, before anything drawn
+    in a frame: a viewer opening the trace never lacks the frame world."""
+    path, _, _ = fig7_trace
+    with path.open("rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        _, channel, message, decoded = next(reader.iter_decoded_messages(log_time_order=False))
+    assert (channel.topic, message.log_time) == ("/tf", EPOCH_NS)
+    assert [(t.parent_frame_id, t.child_frame_id) for t in decoded.transforms] == [
+        ("world", "carrier")
+    ]
