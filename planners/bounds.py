@@ -61,12 +61,45 @@ makespan is at least the end of that landing:
 - the landing pad: all m landings take turns on one pad, none starts before the
   earliest return min_q (task bound + σ_q + z_q/v_R), so the last ends m·ρ later.
 
+**Stop structures** (:class:`StructureBounds`, missions of at most
+:data:`STRUCTURE_MAX_TASKS` tasks). Every plan has a structure: the ordered groups
+G_1 … G_k of the tasks its stops serve. For one structure and a time T, suppose a
+plan of it finished before T; that is refuted from lower bounds alone:
+
+- the carrier reaches stop i (at p_i) no earlier than a_i, the previous departure
+  bound plus drive_time of the least distance between the regions that can hold
+  p_{i−1} and p_i (each leg is driven rest to rest, eq. 3), plus the least turn
+  between the two legs' possible directions (each region lies in a circle; a leg
+  between circles of radii r, r' whose centres are D > r + r' apart points within
+  asin((r + r')/D) of the centres' bearing; a stop's heading is its arrival leg's);
+  a_i is also at least the stop's unloads so far plus drive_time of the straight
+  distance from the start (subadditivity, as above);
+- task q of G_i launches no earlier than a_i + τ and must arrive before T, so p_i
+  lies within sqrt((v_R·(T − a_i − τ))² − z_q²) of q′ on the ground (and within its
+  reach ρ_q): eq. (1)–(2) read backwards. The region of p_i is the intersection of
+  these shrunk discs; it is empty when two of them are apart or v_R·(T − a_i − τ) ≤
+  z_q. Shrinking the discs lengthens the gaps and turns, which raises a_i; the two
+  are alternated :data:`SHRINK_ROUNDS` times, every figure valid at each step;
+- per_uav: the stop's last UAV launches no earlier than a_i + |G_i|·τ;
+- every task r not yet placed is reached no earlier than the last departure bound
+  plus the drive to its (shrunk) disc, and no earlier than the unloads so far plus
+  its per-task bound.
+
+If any of these fails, no plan of that structure (or of any structure with that
+prefix) finishes before T. The structure's bound is the largest T refuted (found by
+bisection to :data:`BISECTION_TOLERANCE`); the mission's bound is the least
+structure bound over every ordered partition into groups whose reach discs pairwise
+meet, found by depth-first search that skips every prefix refuted at the best value
+so far (:func:`structure_lower_bound`). Merely refuting T at a prefix is also what
+``exact`` prunes with.
+
 The carrier's return to its start (``return_to_start``) only makes a makespan
 longer, so every bound holds with it too.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -186,7 +219,10 @@ def lower_bound(scenario: Scenario) -> float:
     """A makespan no plan of this scenario can beat (noiseless), in seconds."""
     if scenario.mission == "collect":
         return collect_lower_bound(scenario)
-    return max(float(task_lower_bounds(scenario).max()), separated_tasks_bound(scenario))
+    bound = max(float(task_lower_bounds(scenario).max()), separated_tasks_bound(scenario))
+    if scenario.task_count <= STRUCTURE_MAX_TASKS:
+        bound = structure_lower_bound(scenario, bound)
+    return bound
 
 
 def collect_lower_bound(scenario: Scenario) -> float:
@@ -201,3 +237,346 @@ def collect_lower_bound(scenario: Scenario) -> float:
     pad = float(returns.min()) + len(tasks) * rho
     separated = separated_tasks_bound(scenario, after) + rho
     return max(per_task, pad, separated)
+
+
+#: Missions of at most this many tasks get the stop-structure bound in :func:`lower_bound`.
+STRUCTURE_MAX_TASKS = 7
+#: Rounds of shrinking a stop's discs and raising its arrival bound (module docstring).
+SHRINK_ROUNDS = 3
+#: Width (s) of the bracket at which a structure bound's bisection stops; the lower end
+#: (a refuted time) is the bound.
+BISECTION_TOLERANCE = 1e-3
+#: Cells per side of a stop's square in :meth:`StructureBounds.cells_refuted`.
+CELLS = 10
+#: The time a bisection starts from above the per-task bound when no better is known.
+BISECTION_START = 2.0
+
+
+def _wrap(angle: float) -> float:
+    """|angle| reduced to [0, π]."""
+    return abs(math.remainder(angle, math.tau))
+
+
+def _bearing_cone(
+    x0: float, y0: float, r0: float, x1: float, y1: float, r1: float
+) -> tuple[float, float] | None:
+    """The bearing of every segment from the circle (x0, y0, r0) to the circle (x1, y1, r1),
+    as (centre bearing, half width), or None when the circles meet (any bearing)."""
+    distance = math.hypot(x1 - x0, y1 - y0)
+    if distance <= r0 + r1:
+        return None
+    return math.atan2(y1 - y0, x1 - x0), math.asin((r0 + r1) / distance)
+
+
+Disc = tuple[float, float, float]
+
+
+class Prefix(tuple[float, float, float, tuple[Disc, ...], tuple[float, float] | None]):
+    """What the bounds know after a prefix of stops: (arrival bound at the last stop,
+    its departure bound, the unloads so far, the shrunk discs of the last stop's tasks,
+    the bearing cone of the leg into it or None)."""
+
+    __slots__ = ()
+
+
+class Cells(tuple[FloatArray, FloatArray, float, FloatArray]):
+    """A stop's surviving cells: (centres x, centres y, half side, departure bounds)."""
+
+    __slots__ = ()
+
+
+class StructureBounds:
+    """Refutes "a plan with these stops in this order finishes before T" (module docstring).
+
+    Groups are bit masks of task indices. :meth:`root` is the state before the first
+    stop, :meth:`child` adds one stop (None: refuted), :meth:`rest_refuted` checks the
+    tasks not yet placed. Seconds and metres.
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
+        carrier, uav = scenario.carrier, scenario.uav
+        tasks = np.asarray(scenario.task_array, dtype=float)
+        checked = _checked_range(scenario)
+        self.m = len(tasks)
+        self.x = [float(v) for v in tasks[:, 0]]
+        self.y = [float(v) for v in tasks[:, 1]]
+        self.z = [float(v) for v in tasks[:, 2]]
+        self.reach = [float(v) for v in reach_radii(tasks[:, 2], checked, squared_range=checked**2)]
+        self.start = (float(carrier.start[0]), float(carrier.start[1]))
+        self.heading = float(carrier.heading)
+        self.max_speed, self.acceleration = carrier.max_speed, carrier.acceleration
+        self.turn_rate = carrier.turn_rate
+        self.tau = carrier.unload_time
+        self.per_uav = carrier.unload == "per_uav"
+        self.speed = uav.speed
+        self.task_bound = [float(v) for v in task_lower_bounds(scenario)]
+        self.members = {mask: _members(mask) for mask in range(1 << self.m)} if self.m <= 16 else {}
+
+    def groups(self) -> list[int]:
+        """Every group whose reach discs pairwise meet (a superset of the groups one ground
+        point reaches), largest first."""
+        found: list[int] = []
+        ok = set()
+        for mask in sorted(range(1, 1 << self.m), key=lambda s: (s.bit_count(), s)):
+            group = self.members[mask]
+            if len(group) > 1:
+                if any((mask & ~(1 << q)) not in ok for q in group):
+                    continue
+                last = group[-1]
+                if any(
+                    math.hypot(self.x[q] - self.x[last], self.y[q] - self.y[last])
+                    > self.reach[q] + self.reach[last]
+                    for q in group[:-1]
+                ):
+                    continue
+            ok.add(mask)
+            found.append(mask)
+        return sorted(found, key=lambda s: (-s.bit_count(), s))
+
+    def root(self) -> Prefix:
+        sx, sy = self.start
+        return Prefix((0.0, 0.0, 0.0, ((sx, sy, 0.0),), (self.heading, 0.0)))
+
+    def drive(self, distance: float) -> float:
+        return drive_time(distance, self.max_speed, self.acceleration)
+
+    def child(self, state: Prefix, mask: int, limit: float) -> Prefix | None:
+        """The state after a next stop serving ``mask``, or None if no plan with this prefix
+        finishes before ``limit``."""
+        _, depart, unloaded, previous, cone = state
+        group = self.members[mask]
+        x, y, z, speed, tau = self.x, self.y, self.z, self.speed, self.tau
+        radius = [self.reach[q] for q in group]
+        stay = tau * len(group) if self.per_uav else tau
+        if any(unloaded + self.task_bound[q] >= limit for q in group):
+            return None
+        sx, sy = self.start
+        arrive = 0.0
+        for _ in range(SHRINK_ROUNDS):
+            gap = 0.0
+            from_start = 0.0
+            for q, r in zip(group, radius, strict=True):
+                for px, py, pr in previous:
+                    gap = max(gap, math.hypot(x[q] - px, y[q] - py) - pr - r)
+                from_start = max(from_start, math.hypot(x[q] - sx, y[q] - sy) - r)
+            turn = 0.0
+            smallest = min(range(len(group)), key=radius.__getitem__)
+            cx, cy, cr = x[group[smallest]], y[group[smallest]], radius[smallest]
+            bx, by, br = min(previous, key=lambda disc: disc[2])
+            into = _bearing_cone(bx, by, br, cx, cy, cr)
+            if into is not None and cone is not None:
+                turn = max(0.0, _wrap(into[0] - cone[0]) - into[1] - cone[1]) / self.turn_rate
+            arrive = max(
+                arrive,
+                depart + self.drive(max(gap, 0.0)) + turn,
+                unloaded + self.drive(max(from_start, 0.0)),
+            )
+            flight = speed * (limit - arrive - tau)
+            for k, q in enumerate(group):
+                if flight <= z[q]:
+                    return None
+                radius[k] = min(radius[k], math.sqrt(flight * flight - z[q] * z[q]))
+            for k in range(1, len(group)):
+                for j in range(k):
+                    qk, qj = group[k], group[j]
+                    if math.hypot(x[qk] - x[qj], y[qk] - y[qj]) > radius[k] + radius[j]:
+                        return None
+        if self.per_uav and speed * (limit - arrive - stay) <= min(z[q] for q in group):
+            return None
+        discs = tuple((x[q], y[q], r) for q, r in zip(group, radius, strict=True))
+        smallest = min(range(len(group)), key=radius.__getitem__)
+        bx, by, br = min(previous, key=lambda disc: disc[2])
+        into = _bearing_cone(bx, by, br, x[group[smallest]], y[group[smallest]], radius[smallest])
+        return Prefix((arrive, arrive + stay, unloaded + stay, discs, into))
+
+    def rest_refuted(self, state: Prefix, remaining: int, limit: float) -> bool:
+        """True if some task of ``remaining`` cannot arrive before ``limit`` after the prefix."""
+        _, depart, unloaded, previous, _ = state
+        x, y, z, speed, tau = self.x, self.y, self.z, self.speed, self.tau
+        for r in self.members[remaining]:
+            if unloaded + self.task_bound[r] >= limit:
+                return True
+            radius = self.reach[r]
+            arrive = depart
+            for _ in range(2):
+                gap = max(math.hypot(x[r] - px, y[r] - py) - pr - radius for px, py, pr in previous)
+                arrive = max(arrive, depart + self.drive(max(gap, 0.0)))
+                flight = speed * (limit - arrive - tau)
+                if flight <= z[r]:
+                    return True
+                radius = min(radius, math.sqrt(flight * flight - z[r] * z[r]))
+        return False
+
+    def structure_refuted(self, structure: list[int], limit: float) -> bool:
+        """True if no plan with exactly these stops (in this order) finishes before ``limit``:
+        refuted stop by stop (:meth:`child`), else on the cell grids (:meth:`cells_refuted`)."""
+        state: Prefix | None = self.root()
+        states = []
+        for mask in structure:
+            assert state is not None
+            state = self.child(state, mask, limit)
+            if state is None:
+                return True
+            states.append(state)
+        return self.cells_refuted(structure, states, limit)
+
+    def cells_refuted(self, structure: list[int], states: list[Prefix], limit: float) -> bool:
+        """True if :meth:`cells_child` refutes some prefix of ``structure`` (its ``states``
+        from :meth:`child`)."""
+        cells: Cells | None = None
+        for mask, state in zip(structure, states, strict=True):
+            cells = self.cells_child(cells, mask, state, limit)
+            if cells is None:
+                return True
+        return False
+
+    def cells_child(
+        self, previous: Cells | None, mask: int, state: Prefix, limit: float
+    ) -> Cells | None:
+        """The next stop serving ``mask`` on a cell grid, or None if no plan of the prefix
+        finishes before ``limit``. ``previous``: the last stop's cells (None: the start);
+        ``state``: the next stop's state from :meth:`child`.
+
+        The stop's square covers the smallest of its shrunk discs, cut into :data:`CELLS`²
+        cells; a cell is dropped when it misses a shrunk disc. The carrier reaches a cell
+        no earlier than E(cell): the least over the previous stop's cells of their
+        departure bound + drive_time of the least distance between the two cells, and no
+        earlier than the unloads so far plus drive_time from the start plus the least turn
+        from the start heading (as for the per-task bound). A cell is dropped when a UAV
+        launched there (after τ; per_uav the last after |G|·τ) cannot reach its task before
+        ``limit`` even from the cell's nearest point. If every cell is dropped, no plan of
+        the prefix finishes before ``limit``: the cells cover every point the stop can
+        have, and every figure is a lower bound on it.
+        """
+        x, y, z = self.x, self.y, self.z
+        sx, sy = self.start
+        tau, speed = self.tau, self.speed
+        group = self.members[mask]
+        discs = state[3]
+        unloaded = state[2] - (tau * len(group) if self.per_uav else tau)
+        cx, cy, cr = min(discs, key=lambda disc: disc[2])
+        half = cr / CELLS
+        offsets = (np.arange(CELLS) * 2.0 + 1.0 - CELLS) * half
+        gx, gy = np.meshgrid(cx + offsets, cy + offsets)
+        px, py = gx.ravel(), gy.ravel()
+        flight_low = np.zeros(len(px))
+        flight_least = np.full(len(px), math.inf)
+        keep = np.ones(len(px), dtype=bool)
+        for q, (_, _, r) in zip(group, discs, strict=True):
+            ground = _square_gap(px, py, half, x[q], y[q], 0.0)
+            keep &= ground <= r
+            reach = np.hypot(ground, z[q]) / speed
+            flight_low = np.maximum(flight_low, reach)
+            flight_least = np.minimum(flight_least, reach)
+        px, py, flight_low, flight_least = px[keep], py[keep], flight_low[keep], flight_least[keep]
+        centre = np.hypot(px - sx, py - sy)
+        corner = half * math.sqrt(2.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slack = np.where(centre > corner, np.arcsin(np.clip(corner / centre, 0.0, 1.0)), math.pi)
+        theta = np.abs(turn_angles(np.asarray(self.heading), np.arctan2(py - sy, px - sx)))
+        turn = np.maximum(theta - slack, 0.0) / self.turn_rate
+        from_start = _square_gap(px, py, half, sx, sy, 0.0)
+        arrive = unloaded + drive_times(from_start, self.max_speed, self.acceleration) + turn
+        if previous is not None:
+            qx, qy, qhalf, depart = previous
+            legs = np.hypot(
+                np.maximum(np.abs(px[None, :] - qx[:, None]) - half - qhalf, 0.0),
+                np.maximum(np.abs(py[None, :] - qy[:, None]) - half - qhalf, 0.0),
+            )
+            driven = depart[:, None] + drive_times(legs, self.max_speed, self.acceleration)
+            arrive = np.maximum(arrive, driven.min(axis=0))
+        keep = arrive + tau + flight_low < limit
+        stay = tau * len(group) if self.per_uav else tau
+        if self.per_uav:
+            keep &= arrive + stay + flight_least < limit
+        if not keep.any():
+            return None
+        return Cells((px[keep], py[keep], half, arrive[keep] + stay))
+
+    def cells_rest_refuted(self, cells: Cells, state: Prefix, remaining: int, limit: float) -> bool:
+        """True if some task of ``remaining`` cannot arrive before ``limit`` after the
+        prefix whose last stop has ``cells``: the drive from the best cell to its reach
+        disc, one τ and its height."""
+        px, py, half, depart = cells
+        for r in self.members[remaining]:
+            gap = np.maximum(_square_gap(px, py, half, self.x[r], self.y[r], 0.0) - self.reach[r], 0.0)
+            arrive = float((depart + drive_times(gap, self.max_speed, self.acceleration)).min())
+            if arrive + self.tau + self.z[r] / self.speed >= limit:
+                return True
+        return False
+
+    def structure_bound(self, structure: list[int], low: float, high: float) -> float:
+        """The largest time refuted for ``structure`` between ``low`` (assumed refuted or
+        valid anyway) and ``high`` (found by bisection): no plan of it finishes earlier."""
+        if self.structure_refuted(structure, high):
+            return high
+        while high - low > BISECTION_TOLERANCE:
+            middle = 0.5 * (low + high)
+            if self.structure_refuted(structure, middle):
+                low = middle
+            else:
+                high = middle
+        return low
+
+    def mission_bound(self, floor: float) -> float:
+        """The least structure bound over every structure, at least ``floor`` (a valid
+        bound already known): no plan of the mission finishes earlier.
+
+        Depth first over ordered partitions into :meth:`groups`, largest groups first;
+        a prefix is skipped when it is refuted at the least structure bound so far (the
+        first complete structure sets it). Deterministic: the same scenario always
+        gives the same figure.
+        """
+        groups = self.groups()
+        best = math.inf
+        full = (1 << self.m) - 1
+        stack: list[tuple[Prefix, Cells | None, int, list[int]]] = [(self.root(), None, full, [])]
+        while stack:
+            state, cells, remaining, structure = stack.pop()
+            for mask in groups:
+                if mask & remaining != mask:
+                    continue
+                child = self.child(state, mask, best)
+                if child is None:
+                    continue
+                left = remaining & ~mask
+                if left and self.rest_refuted(child, left, best):
+                    continue
+                grid = self.cells_child(cells, mask, child, best)
+                if grid is None or (left and self.cells_rest_refuted(grid, child, left, best)):
+                    continue
+                if left:
+                    stack.append((child, grid, left, [*structure, mask]))
+                    continue
+                high = best
+                if not math.isfinite(high):  # the first structure: double until not refuted
+                    high = floor + BISECTION_START
+                    while self.structure_refuted([*structure, mask], high):
+                        high = floor + 2.0 * (high - floor)
+                best = self.structure_bound([*structure, mask], floor, high)
+                if best <= floor:
+                    return floor
+        return best if math.isfinite(best) else floor
+
+def _square_gap(
+    px: FloatArray, py: FloatArray, half: float, x: float, y: float, other_half: float
+) -> FloatArray:
+    """Least distance between the squares of half side ``half`` at (px, py) and the square
+    of half side ``other_half`` at (x, y) (0 where they overlap)."""
+    return np.asarray(
+        np.hypot(
+            np.maximum(np.abs(px - x) - half - other_half, 0.0),
+            np.maximum(np.abs(py - y) - half - other_half, 0.0),
+        )
+    )
+
+
+def _members(mask: int) -> tuple[int, ...]:
+    return tuple(q for q in range(mask.bit_length()) if mask >> q & 1)
+
+
+@functools.lru_cache(maxsize=64)
+def structure_lower_bound(scenario: Scenario, floor: float = 0.0) -> float:
+    """The stop-structure bound of a deploy mission (module docstring), at least ``floor``
+    (cached: ``exact`` and the plan's prediction ask for the same scenario's)."""
+    return StructureBounds(scenario).mission_bound(floor)

@@ -51,7 +51,7 @@ from dessim.plan import Stop
 from dessim.scenario import Scenario
 from planners.base import PlannerParams
 from planners.baselines import best_baseline, plan_makespan, stops_in_range
-from planners.bounds import task_lower_bound
+from planners.bounds import Cells, Prefix, StructureBounds, lower_bound
 from planners.refine import RefineParams, refine_route
 from planners.stop_positions import (
     FloatArray,
@@ -105,45 +105,30 @@ class ExactSearch:
     def __init__(self, scenario: Scenario, params: ExactParams, deadline: float = math.inf) -> None:
         self.scenario = scenario
         self.params = params
-        #: ``time.process_time()`` value (CPU s) after which no further structure is optimised.
+        #: ``time.process_time()`` value (CPU s) after which no further structure is tried.
         self.deadline = deadline
         self.complete = True
-        carrier, uav = scenario.carrier, scenario.uav
-        tasks = scenario.task_array
+        uav = scenario.uav
         m = scenario.task_count
         self.m = m
-        xy, z = tasks[:, :2], tasks[:, 2]
-        self.z = z
-        reach = reach_radii(z, uav.range, squared_range=uav.range**2)
-        centre_gap = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
-        # Least ground distance between any point that reaches task i and any that reaches j.
-        self.disc_gap = np.maximum(centre_gap - reach[:, None] - reach[None, :], 0.0)
-        start = np.asarray(carrier.start, dtype=float)
-        self.start_gap = np.maximum(np.hypot(*(xy - start).T) - reach, 0.0)
         self.anchor: dict[int, FloatArray] = {}
-        self.spread: dict[int, float] = {}
         for mask in sorted(range(1, 1 << m), key=lambda s: s.bit_count()):
             group = members(mask)
-            if len(group) > 1:
-                if any((mask & ~(1 << q)) not in self.anchor for q in group):
-                    continue  # a sub-group already cannot share a stop
-                if np.any(self.disc_gap[np.ix_(group, group)] > 0.0):
-                    continue
+            if len(group) > 1 and any((mask & ~(1 << q)) not in self.anchor for q in group):
+                continue  # a sub-group already cannot share a stop
             point, farthest = minimax_point(scenario, group)
             if farthest <= uav.range:
                 self.anchor[mask] = point
-                self.spread[mask] = farthest
-        self.groups_by_task: dict[int, list[int]] = {
-            q: sorted((s for s in self.anchor if s >> q & 1), key=lambda s: -s.bit_count())
-            for q in range(m)
-        }
-        # Earliest arrival of each task over every plan, less the unloads (planners.bounds).
-        self.task_bound = np.array([task_lower_bound(scenario, q) for q in range(m)])
+        #: Larger groups first: fewer stops tend to find good incumbents early.
+        self.masks = sorted(self.anchor, key=lambda s: (-s.bit_count(), s))
+        self.bounds = StructureBounds(scenario)
         self.incumbent = math.inf
         self.best: list[Stop] = []
         self.structures = 0
         self.optimised = 0
         self.pruned = 0
+        #: The complete structures that were position-optimised (not refuted).
+        self.tried: list[list[int]] = []
 
     def offer(self, stops: list[Stop]) -> None:
         if not stops_in_range(self.scenario, stops):
@@ -152,75 +137,51 @@ class ExactSearch:
         if value < self.incumbent:
             self.incumbent, self.best = value, stops
 
-    def stop_finish_bound(self, mask: int, arrive: float) -> float:
-        """Least latest-UAV-arrival of a stop serving ``mask`` that the carrier reaches at
-        ``arrive``: the first launch is τ after arrival, the longest flight is at least the
-        group's minimax flight, and (per_uav) the last UAV leaves after |group|·τ."""
-        carrier, speed = self.scenario.carrier, self.scenario.uav.speed
-        bound = arrive + carrier.unload_time + self.spread[mask] / speed
-        if carrier.unload == "per_uav":
-            group = members(mask)
-            bound = max(
-                bound,
-                arrive
-                + len(group) * carrier.unload_time
-                + float(self.z[list(group)].min()) / speed,
-            )
-        return bound
-
     def extend(
-        self, prefix: list[int], remaining: int, depart: float, finish: float, unloaded: float
+        self, states: list[Prefix], cells: Cells | None, prefix: list[int], remaining: int
     ) -> None:
-        """Try every feasible next stop after ``prefix`` (the carrier leaves its last stop
-        no earlier than ``depart``, after unloads totalling ``unloaded``; the prefix's UAVs
-        finish no earlier than ``finish``).
-
-        Lower bound for a child with next group S and tasks R left after it: the carrier
-        reaches S's stop no earlier than depart + drive_time(g), g the least distance
-        between the previous stop's and S's reach regions (drive time grows with distance,
-        and over several legs it is at least that of the straight run, by concavity);
-        every r in R is reached no earlier than S's departure plus the drive to r's reach
-        disc, one τ and its height z_r / v_R. Turns are bounded below by 0. Besides, a task
-        served after unloads totalling U cannot arrive before U plus its own earliest
-        arrival over all plans (:func:`planners.bounds.task_lower_bound`, which counts one
-        τ), since the unloads only delay the carrier.
-        """
-        carrier = self.scenario.carrier
-        v_max, accel = carrier.max_speed, carrier.acceleration
-        last = prefix[-1] if prefix else 0
-        last_tasks = members(last)
-        candidates = [s for s in self.anchor if s & remaining == s]
-        for mask in candidates:
+        """Try every feasible next stop after ``prefix`` (``state``: what the bounds know
+        after it). A child is cut when :class:`planners.bounds.StructureBounds` refutes
+        that any plan starting with it finishes before the incumbent (less
+        :data:`PRUNE_TOLERANCE`): its next stop, or a task left after it, cannot make it; a
+        complete structure is also tested on cell grids before its positions are optimised
+        (:meth:`planners.bounds.StructureBounds.cells_refuted`)."""
+        state = states[-1] if states else self.bounds.root()
+        for mask in self.masks:
+            if mask & remaining != mask:
+                continue
             if time.process_time() > self.deadline:
                 self.complete = False
                 return
-            group = members(mask)
-            if prefix:
-                gap = float(self.disc_gap[np.ix_(last_tasks, group)].max())
-            else:
-                gap = float(self.start_gap[list(group)].max())
-            arrive = depart + drive_time(gap, v_max, accel)
-            bound = max(finish, self.stop_finish_bound(mask, arrive))
-            bound = max(bound, unloaded + float(self.task_bound[list(group)].max()))
+            limit = self.incumbent - PRUNE_TOLERANCE
+            bounds = self.bounds
+            child = bounds.child(state, mask, limit)
             left = remaining & ~mask
-            stay = unload_duration(carrier.unload, carrier.unload_time, len(group))
-            leave = arrive + stay
-            if left:
-                rest = list(members(left))
-                bound = max(bound, unloaded + stay + float(self.task_bound[rest].max()))
-                gaps = self.disc_gap[np.ix_(group, rest)].max(axis=0)
-                for r, g in zip(rest, gaps, strict=True):
-                    reach_r = leave + drive_time(float(g), v_max, accel) + carrier.unload_time
-                    bound = max(bound, reach_r + float(self.z[r]) / self.scenario.uav.speed)
-            if bound >= self.incumbent - PRUNE_TOLERANCE:
+            if child is None or (left and bounds.rest_refuted(child, left, limit)):
+                self.pruned += 1
+                continue
+            grid = bounds.cells_child(cells, mask, child, limit)
+            if grid is None or (left and bounds.cells_rest_refuted(grid, child, left, limit)):
                 self.pruned += 1
                 continue
             structure = [*prefix, mask]
             if left:
-                self.extend(structure, left, leave, bound, unloaded + stay)
+                self.extend([*states, child], grid, structure, left)
             else:
                 self.structures += 1
+                self.tried.append(structure)
                 self.optimise(structure)
+
+    def certified_bound(self, floor: float) -> float:
+        """After a complete search: no plan beats this (s). Every structure not tried was
+        refuted at an incumbent ≥ the final one; a tried one has its own structure bound
+        (:meth:`planners.bounds.StructureBounds.structure_bound`); ``floor`` is valid anyway."""
+        bound = self.incumbent
+        for structure in self.tried:
+            if bound <= floor:
+                return floor
+            bound = min(bound, self.bounds.structure_bound(structure, floor, bound))
+        return max(bound, floor)
 
     def optimise(self, structure: list[int]) -> None:
         """Optimise the positions of one complete structure from two start layouts."""
@@ -257,7 +218,7 @@ class ExactSearch:
             positions, _ = optimise_route(scenario, groups, [positions], max_iterations=iterations)
 
     def run(self) -> list[Stop]:
-        self.extend([], (1 << self.m) - 1, 0.0, 0.0, 0.0)
+        self.extend([], None, [], (1 << self.m) - 1)
         return self.best
 
 
@@ -271,7 +232,8 @@ class ExactPlanner:
 
     def __init__(self) -> None:
         #: Statistics of the last :meth:`stops` call, added to the plan's ``stats``:
-        #: ``proven`` (1 if the enumeration finished within ``time_limit``, else 0),
+        #: ``proven`` (1 if the search finished within ``time_limit``, else 0),
+        #: ``bound`` (a makespan no plan beats, s), ``gap`` ((makespan − bound)/makespan),
         #: ``structures`` (complete structures reached), ``optimised``, ``pruned``.
         self.last_stats: dict[str, float] = {}
 
@@ -281,7 +243,11 @@ class ExactPlanner:
         if scenario.is_collect:
             from planners.exact_collect import plan_exact_collect
 
-            return plan_exact_collect(scenario, params).stops()
+            route = plan_exact_collect(scenario, params)
+            stops = route.stops()
+            # Nothing is proven on collect missions (module planners.exact_collect).
+            self.last_stats = gap_stats(scenario, stops, lower_bound(scenario), proven=False)
+            return stops
         if scenario.task_count > params.max_tasks:
             raise InputError(
                 "params",
@@ -292,12 +258,8 @@ class ExactPlanner:
             )
         with single_threaded():
             search = ExactSearch(scenario, params, started + params.time_limit)
-            _, start = best_baseline(scenario)
-            search.offer(start)
-            found, _ = refine_route(
-                scenario, start, RefineParams(max_iterations=params.incumbent_iterations)
-            )
-            search.offer(found)
+            for incumbent in other_plans(scenario, params):
+                search.offer(incumbent)
             best = search.run()
             # The position problem is non-convex: a local search from the best structure
             # (other seed) sometimes finds better positions through neighbouring structures.
@@ -305,10 +267,29 @@ class ExactPlanner:
                 scenario, best, RefineParams(max_iterations=params.incumbent_iterations, seed=1)
             )
             search.offer(polished)
+            floor = lower_bound(scenario)
+            bound = search.certified_bound(floor) if search.complete else floor
             self.last_stats = {
-                "proven": float(search.complete),
+                **gap_stats(scenario, search.best, bound, proven=search.complete),
                 "structures": float(search.structures),
                 "optimised": float(search.optimised),
                 "pruned": float(search.pruned),
             }
             return search.best
+
+
+def other_plans(scenario: Scenario, params: ExactParams) -> list[list[Stop]]:
+    """The incumbents exact starts from: the best of lee2016, tsp and nearest, and refine
+    from it with ``incumbent_iterations`` move attempts (reproducible on any load)."""
+    _, start = best_baseline(scenario)
+    found, _ = refine_route(
+        scenario, start, RefineParams(max_iterations=params.incumbent_iterations)
+    )
+    return [start, found]
+
+
+def gap_stats(scenario: Scenario, stops: list[Stop], bound: float, proven: bool) -> dict[str, float]:
+    """``proven``, ``bound`` and the relative ``gap`` (makespan − bound)/makespan of a plan."""
+    makespan = plan_makespan(scenario, stops)
+    gap = max(makespan - bound, 0.0) / makespan if makespan > 0.0 else 0.0
+    return {"proven": float(proven), "bound": bound, "gap": gap}
