@@ -472,7 +472,9 @@ class StructureBounds:
         centre = np.hypot(px - sx, py - sy)
         corner = half * math.sqrt(2.0)
         with np.errstate(divide="ignore", invalid="ignore"):
-            slack = np.where(centre > corner, np.arcsin(np.clip(corner / centre, 0.0, 1.0)), math.pi)
+            slack = np.where(
+                centre > corner, np.arcsin(np.clip(corner / centre, 0.0, 1.0)), math.pi
+            )
         theta = np.abs(turn_angles(np.asarray(self.heading), np.arctan2(py - sy, px - sx)))
         turn = np.maximum(theta - slack, 0.0) / self.turn_rate
         from_start = _square_gap(px, py, half, sx, sy, 0.0)
@@ -499,7 +501,9 @@ class StructureBounds:
         disc, one τ and its height."""
         px, py, half, depart = cells
         for r in self.members[remaining]:
-            gap = np.maximum(_square_gap(px, py, half, self.x[r], self.y[r], 0.0) - self.reach[r], 0.0)
+            gap = np.maximum(
+                _square_gap(px, py, half, self.x[r], self.y[r], 0.0) - self.reach[r], 0.0
+            )
             arrive = float((depart + drive_times(gap, self.max_speed, self.acceleration)).min())
             if arrive + self.tau + self.z[r] / self.speed >= limit:
                 return True
@@ -557,6 +561,7 @@ class StructureBounds:
                 if best <= floor:
                     return floor
         return best if math.isfinite(best) else floor
+
 
 def _square_gap(
     px: FloatArray, py: FloatArray, half: float, x: float, y: float, other_half: float

@@ -46,7 +46,6 @@ from typing import ClassVar
 import numpy as np
 
 from dessim.errors import InputError
-from dessim.kinematics import drive_time, reach_radii, unload_duration
 from dessim.plan import Stop
 from dessim.scenario import Scenario
 from planners.base import PlannerParams
@@ -288,7 +287,9 @@ def other_plans(scenario: Scenario, params: ExactParams) -> list[list[Stop]]:
     return [start, found]
 
 
-def gap_stats(scenario: Scenario, stops: list[Stop], bound: float, proven: bool) -> dict[str, float]:
+def gap_stats(
+    scenario: Scenario, stops: list[Stop], bound: float, proven: bool
+) -> dict[str, float]:
     """``proven``, ``bound`` and the relative ``gap`` (makespan − bound)/makespan of a plan."""
     makespan = plan_makespan(scenario, stops)
     gap = max(makespan - bound, 0.0) / makespan if makespan > 0.0 else 0.0

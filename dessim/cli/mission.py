@@ -10,6 +10,7 @@ import argparse
 import json
 import math
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -64,6 +65,18 @@ def _plot(scenario: Scenario, plan: Plan, path: str) -> None:
     save_plan_figure(scenario, plan, path)
 
 
+def _proof_note(stats: Mapping[str, float]) -> str:
+    """What a planner that reports a proof (``stats.proven``, e.g. exact) proved: its search
+    finished or not, and the gap to the best bound it found."""
+    if "proven" not in stats:
+        return ""
+    bound = stats.get("bound", float("nan"))
+    gap = f"gap {100.0 * stats.get('gap', float('nan')):.2f} % to bound {bound:.2f} s"
+    if stats["proven"] >= 1.0:
+        return f", search complete ({gap})"
+    return f", NOT PROVEN ({gap})"
+
+
 def run_plan(args: argparse.Namespace) -> int:
     from dessim.plan import save_plan
     from dessim.scenario_file import load_scenario
@@ -83,6 +96,7 @@ def run_plan(args: argparse.Namespace) -> int:
         f"carrier distance {predicted.carrier_distance:.2f} m, "
         f"lower bound {lower:.2f} s"
     )
+    summary += _proof_note(result.stats)
     if args.output:
         summary += f" -> {args.output}"
     print(summary, file=sys.stderr)

@@ -14,11 +14,14 @@ from dessim.kinematics import drive_time
 from dessim.plan import Plan, Stop, flights_out_of_range
 from dessim.scenario import Scenario
 from dessim.schedule import evaluate
+from planners import make_plan
 from planners.bounds import (
     GRID_CELLS,
+    StructureBounds,
     lower_bound,
     separated_tasks,
     separated_tasks_bound,
+    structure_lower_bound,
     task_lower_bound,
     task_lower_bounds,
 )
@@ -113,3 +116,53 @@ def test_bound_runs_on_ten_thousand_tasks() -> None:
     bounds = task_lower_bounds(scenario)
     assert bounds.shape == (10_000,) and np.isfinite(bounds).all()
     assert lower_bound(scenario) >= bounds.max()
+
+
+def test_the_structure_bound_is_below_a_plan_of_its_structure() -> None:
+    scenario = random_scenario(5, 3, size=40.0, range_=32.0)
+    result = make_plan(scenario, "refine", {"max_iterations": 30})
+    bounds = StructureBounds(scenario)
+    structure = [sum(1 << q for q in stop.tasks) for stop in result.plan.stops]
+    makespan = result.prediction.makespan
+    value = bounds.structure_bound(structure, 0.0, makespan)
+    assert value <= makespan
+    assert not bounds.structure_refuted(structure, makespan + 1e-6)
+    # Refuted just above the bound, not refuted at the makespan: bisection brackets it.
+    assert bounds.structure_refuted(structure, value)
+
+
+def test_the_structure_bound_raises_the_mission_bound() -> None:
+    scenario = random_scenario(6, 0)
+    old = max(float(task_lower_bounds(scenario).max()), separated_tasks_bound(scenario))
+    assert lower_bound(scenario) == structure_lower_bound(scenario, old)
+    assert lower_bound(scenario) > 1.05 * old
+
+
+def test_a_single_task_structure_bound_is_tight() -> None:
+    # One task ahead: the bound is within 1 % of the sampled optimum (test_exact's brute force).
+    scenario = make_scenario([(60.0, 0.0, 10.0)])
+    optimum = make_plan(scenario, "exact").prediction.makespan
+    assert optimum * 0.99 <= lower_bound(scenario) <= optimum + 1e-9
+
+
+def test_no_structure_with_too_far_a_group_survives() -> None:
+    # Two tasks 50 m apart, range 10 m: no stop reaches both, so no group holds both.
+    scenario = make_scenario([(0.0, 0.0, 1.0), (50.0, 0.0, 1.0)], range_=10.0)
+    assert StructureBounds(scenario).groups() == [1, 2]
+
+
+@pytest.mark.slow
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_every_planner_and_the_exact_optimum_respect_the_bound(data: st.DataObject) -> None:
+    """The validity property of issue 24: every planner's plan on a random mission, and
+    exact's optimum with its certified bound, are at or above the mission's bound."""
+    scenario = data.draw(scenarios(max_tasks=5))
+    bound = lower_bound(scenario)
+    slack = 1e-9 * max(1.0, bound)
+    for name in ("lee2016", "nearest", "tsp", "refine"):
+        params = {"max_iterations": 20} if name == "refine" else {}
+        assert make_plan(scenario, name, params).prediction.makespan >= bound - slack, name
+    exact = make_plan(scenario, "exact")
+    assert exact.prediction.makespan >= bound - slack
+    assert bound - slack <= exact.stats["bound"] <= exact.prediction.makespan + slack

@@ -3,8 +3,10 @@ a brute-force check of the continuous optimiser, and its refusal of large missio
 
 from __future__ import annotations
 
+import json
 import math
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -127,3 +129,29 @@ def test_exact_with_margin_keeps_every_flight_within_the_reduced_range() -> None
     for stop in plan.stops:
         for task in stop.tasks:
             assert within_range(flight_distance(stop.position, scenario.tasks[task]), reduced)
+
+
+def test_a_cut_search_says_not_proven(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    out = tmp_path / "plan.json"
+    status = main(
+        ["plan", str(FIG7), "--planner", "exact", "--param", "time_limit=0.001", "-o", str(out)]
+    )
+    err = capsys.readouterr().err
+    stats = json.loads(out.read_text())["stats"]
+    assert status == 0
+    assert stats["proven"] == 0.0
+    assert "NOT PROVEN" in err and f"gap {100 * stats['gap']:.2f} %" in err
+    predicted = json.loads(out.read_text())["predicted"]
+    assert stats["bound"] == predicted["lower_bound"]
+    assert stats["gap"] == pytest.approx(1 - stats["bound"] / predicted["makespan"], rel=1e-12)
+
+
+@pytest.mark.slow
+def test_a_finished_search_certifies_its_gap() -> None:
+    scenario = random_scenario(5, 0, size=60.0)
+    result = make_plan(scenario, "exact")
+    stats, predicted = result.stats, result.prediction
+    assert stats["proven"] == 1.0
+    assert predicted.lower_bound is not None
+    assert predicted.lower_bound - 1e-9 <= stats["bound"] <= predicted.makespan + 1e-9
+    assert stats["gap"] <= 0.15
