@@ -248,6 +248,10 @@ SHRINK_ROUNDS = 3
 BISECTION_TOLERANCE = 1e-3
 #: Cells per side of a stop's square in :meth:`StructureBounds.cells_refuted`.
 CELLS = 10
+#: How many times :meth:`StructureBounds.refined_refuted` halves the surviving cells.
+REFINE_LEVELS = 3
+#: Cells per side the refined test starts from.
+REFINE_START = 4
 #: The time a bisection starts from above the per-task bound when no better is known.
 BISECTION_START = 2.0
 
@@ -407,9 +411,10 @@ class StructureBounds:
                 radius = min(radius, math.sqrt(flight * flight - z[r] * z[r]))
         return False
 
-    def structure_refuted(self, structure: list[int], limit: float) -> bool:
+    def structure_refuted(self, structure: list[int], limit: float, refined: bool = False) -> bool:
         """True if no plan with exactly these stops (in this order) finishes before ``limit``:
-        refuted stop by stop (:meth:`child`), else on the cell grids (:meth:`cells_refuted`)."""
+        refuted stop by stop (:meth:`child`), else on the cell grids (:meth:`cells_refuted`;
+        ``refined``: then also :meth:`refined_refuted`, slower and tighter)."""
         state: Prefix | None = self.root()
         states = []
         for mask in structure:
@@ -418,7 +423,9 @@ class StructureBounds:
             if state is None:
                 return True
             states.append(state)
-        return self.cells_refuted(structure, states, limit)
+        if self.cells_refuted(structure, states, limit):
+            return True
+        return refined and self.refined_refuted(structure, states, limit)
 
     def cells_refuted(self, structure: list[int], states: list[Prefix], limit: float) -> bool:
         """True if :meth:`cells_child` refutes some prefix of ``structure`` (its ``states``
@@ -448,17 +455,42 @@ class StructureBounds:
         the prefix finishes before ``limit``: the cells cover every point the stop can
         have, and every figure is a lower bound on it.
         """
+        px, py, half = self._grid(state)
+        terms = self._cell_terms(px, py, half, mask, state)
+        if terms is None:
+            return None
+        px, py, arrive, deadline, stay = terms
+        if previous is not None:
+            arrive = np.maximum(arrive, self._reach_cells(previous, px, py, half))
+        keep = arrive < deadline + limit
+        if not keep.any():
+            return None
+        return Cells((px[keep], py[keep], half, arrive[keep] + stay))
+
+    def _grid(self, state: Prefix, cells: int = 0) -> tuple[FloatArray, FloatArray, float]:
+        """Cell centres covering the smallest shrunk disc of a stop (``cells`` per side,
+        :data:`CELLS` by default), and their half side."""
+        cells = cells or CELLS
+        cx, cy, cr = min(state[3], key=lambda disc: disc[2])
+        half = cr / cells
+        offsets = (np.arange(cells) * 2.0 + 1.0 - cells) * half
+        gx, gy = np.meshgrid(cx + offsets, cy + offsets)
+        return gx.ravel(), gy.ravel(), half
+
+    def _cell_terms(
+        self, px: FloatArray, py: FloatArray, half: float, mask: int, state: Prefix
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, float] | None:
+        """The cells of a stop that meet all its shrunk discs: (x, y, arrival bound from the
+        start, latest arrival that lets every UAV of the stop arrive before the state's
+        limit — given as the ``limit`` minus launch offsets and least flights — , stay).
+        None when no cell is left. ``state``: the stop's state from :meth:`child`."""
         x, y, z = self.x, self.y, self.z
         sx, sy = self.start
         tau, speed = self.tau, self.speed
         group = self.members[mask]
         discs = state[3]
-        unloaded = state[2] - (tau * len(group) if self.per_uav else tau)
-        cx, cy, cr = min(discs, key=lambda disc: disc[2])
-        half = cr / CELLS
-        offsets = (np.arange(CELLS) * 2.0 + 1.0 - CELLS) * half
-        gx, gy = np.meshgrid(cx + offsets, cy + offsets)
-        px, py = gx.ravel(), gy.ravel()
+        stay = tau * len(group) if self.per_uav else tau
+        unloaded = state[2] - stay
         flight_low = np.zeros(len(px))
         flight_least = np.full(len(px), math.inf)
         keep = np.ones(len(px), dtype=bool)
@@ -468,6 +500,8 @@ class StructureBounds:
             reach = np.hypot(ground, z[q]) / speed
             flight_low = np.maximum(flight_low, reach)
             flight_least = np.minimum(flight_least, reach)
+        if not keep.any():
+            return None
         px, py, flight_low, flight_least = px[keep], py[keep], flight_low[keep], flight_least[keep]
         centre = np.hypot(px - sx, py - sy)
         corner = half * math.sqrt(2.0)
@@ -479,21 +513,97 @@ class StructureBounds:
         turn = np.maximum(theta - slack, 0.0) / self.turn_rate
         from_start = _square_gap(px, py, half, sx, sy, 0.0)
         arrive = unloaded + drive_times(from_start, self.max_speed, self.acceleration) + turn
-        if previous is not None:
-            qx, qy, qhalf, depart = previous
-            legs = np.hypot(
-                np.maximum(np.abs(px[None, :] - qx[:, None]) - half - qhalf, 0.0),
-                np.maximum(np.abs(py[None, :] - qy[:, None]) - half - qhalf, 0.0),
-            )
-            driven = depart[:, None] + drive_times(legs, self.max_speed, self.acceleration)
-            arrive = np.maximum(arrive, driven.min(axis=0))
-        keep = arrive + tau + flight_low < limit
-        stay = tau * len(group) if self.per_uav else tau
+        deadline = -(tau + flight_low)
         if self.per_uav:
-            keep &= arrive + stay + flight_least < limit
-        if not keep.any():
-            return None
-        return Cells((px[keep], py[keep], half, arrive[keep] + stay))
+            deadline = np.minimum(deadline, -(stay + flight_least))
+        return px, py, arrive, deadline, stay
+
+    def _leg_times(
+        self,
+        fx: FloatArray,
+        fy: FloatArray,
+        fhalf: float,
+        tx: FloatArray,
+        ty: FloatArray,
+        thalf: float,
+    ) -> FloatArray:
+        """drive_time of the least distance between every cell (fx, fy) and every (tx, ty)."""
+        legs = np.hypot(
+            np.maximum(np.abs(tx[None, :] - fx[:, None]) - thalf - fhalf, 0.0),
+            np.maximum(np.abs(ty[None, :] - fy[:, None]) - thalf - fhalf, 0.0),
+        )
+        return drive_times(legs, self.max_speed, self.acceleration)
+
+    def _reach_cells(
+        self, previous: Cells, px: FloatArray, py: FloatArray, half: float
+    ) -> FloatArray:
+        """The earliest arrival at each cell (px, py) from the previous stop's cells."""
+        qx, qy, qhalf, depart = previous
+        return np.asarray(
+            (depart[:, None] + self._leg_times(qx, qy, qhalf, px, py, half)).min(axis=0)
+        )
+
+    def refined_refuted(self, structure: list[int], states: list[Prefix], limit: float) -> bool:
+        """The cell test of the whole structure with a backward pass and finer cells.
+
+        Forward, each surviving cell gets its earliest arrival E (as in :meth:`cells_child`);
+        backward, its latest arrival L: the least of its own UAVs' deadline and, for all
+        but the last stop, the latest over the next stop's cells of their L less the stay
+        and the drive between the cells (a plan that ends before ``limit`` arrives at its
+        next stop before that stop's L). A cell is kept while E < L. The survivors of every
+        stop are then halved :data:`REFINE_LEVELS` times and tested again; a stop with no
+        cell left refutes the structure.
+        """
+        grids = []
+        for mask, state in zip(structure, states, strict=True):
+            grids.append(self._grid(state, REFINE_START))
+        for level in range(REFINE_LEVELS + 1):
+            cells: list[tuple[FloatArray, FloatArray, float, FloatArray, FloatArray, float]] = []
+            previous: Cells | None = None
+            for mask, state, (px, py, half) in zip(structure, states, grids, strict=True):
+                terms = self._cell_terms(px, py, half, mask, state)
+                if terms is None:
+                    return True
+                px, py, arrive, deadline, stay = terms
+                deadline = deadline + limit
+                if previous is not None:
+                    arrive = np.maximum(arrive, self._reach_cells(previous, px, py, half))
+                keep = arrive < deadline
+                if not keep.any():
+                    return True
+                px, py, arrive, deadline = px[keep], py[keep], arrive[keep], deadline[keep]
+                cells.append((px, py, half, arrive, deadline, stay))
+                previous = Cells((px, py, half, arrive + stay))
+            latest: FloatArray | None = None
+            for k in range(len(cells) - 1, -1, -1):
+                px, py, half, arrive, deadline, stay = cells[k]
+                if latest is not None:
+                    nx, ny, nhalf = cells[k + 1][0], cells[k + 1][1], cells[k + 1][2]
+                    onward = (latest[None, :] - self._leg_times(px, py, half, nx, ny, nhalf)).max(
+                        axis=1
+                    ) - stay
+                    deadline = np.minimum(deadline, onward)
+                keep = arrive < deadline
+                if not keep.any():
+                    return True
+                cells[k] = (px[keep], py[keep], half, arrive[keep], deadline[keep], stay)
+                latest = deadline[keep]
+            if level < REFINE_LEVELS:
+                grids = []
+                for px, py, half, _, _, _ in cells:
+                    quarter = half / 2.0
+                    grids.append(
+                        (
+                            np.concatenate(
+                                [px - quarter, px - quarter, px + quarter, px + quarter]
+                            ),
+                            np.concatenate(
+                                [py - quarter, py + quarter, py - quarter, py + quarter]
+                            ),
+                            quarter,
+                        )
+                    )
+        return False
 
     def cells_rest_refuted(self, cells: Cells, state: Prefix, remaining: int, limit: float) -> bool:
         """True if some task of ``remaining`` cannot arrive before ``limit`` after the
@@ -509,14 +619,17 @@ class StructureBounds:
                 return True
         return False
 
-    def structure_bound(self, structure: list[int], low: float, high: float) -> float:
+    def structure_bound(
+        self, structure: list[int], low: float, high: float, refined: bool = False
+    ) -> float:
         """The largest time refuted for ``structure`` between ``low`` (assumed refuted or
-        valid anyway) and ``high`` (found by bisection): no plan of it finishes earlier."""
-        if self.structure_refuted(structure, high):
+        valid anyway) and ``high`` (found by bisection): no plan of it finishes earlier.
+        ``refined``: as in :meth:`structure_refuted`."""
+        if self.structure_refuted(structure, high, refined):
             return high
         while high - low > BISECTION_TOLERANCE:
             middle = 0.5 * (low + high)
-            if self.structure_refuted(structure, middle):
+            if self.structure_refuted(structure, middle, refined):
                 low = middle
             else:
                 high = middle

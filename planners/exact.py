@@ -166,6 +166,8 @@ class ExactSearch:
             structure = [*prefix, mask]
             if left:
                 self.extend([*states, child], grid, structure, left)
+            elif bounds.refined_refuted(structure, [*states, child], limit):
+                self.pruned += 1
             else:
                 self.structures += 1
                 self.tried.append(structure)
@@ -179,7 +181,7 @@ class ExactSearch:
         for structure in self.tried:
             if bound <= floor:
                 return floor
-            bound = min(bound, self.bounds.structure_bound(structure, floor, bound))
+            bound = min(bound, self.bounds.structure_bound(structure, floor, bound, True))
         return max(bound, floor)
 
     def optimise(self, structure: list[int]) -> None:
