@@ -525,6 +525,7 @@ def render_report(
     plan_figures: Sequence[tuple[str, str, str]],
     study_cells: Sequence[Cell],
     result: Analysis | None = None,
+    unproven: Sequence[str] = (),
 ) -> str:
     sweep = spec.sweep_paths
     result = result if result is not None else analyse(spec, summary, comparisons, study_cells)
@@ -567,6 +568,14 @@ def render_report(
     if result.influence is not None and not result.influence.empty:
         lines += _influence_section(spec, result)
     lines += ["## Summary", "", _summary_table(summary, sweep), ""]
+    if unproven:
+        lines += [
+            "Plans whose planner's search was cut by its time limit (`stats.proven` = 0 in "
+            "`plans/`):",
+            "",
+            *[f"- {line}" for line in unproven],
+            "",
+        ]
     if len(spec.planners) > 1:
         lines += [
             f"## Paired comparisons with `{spec.reference}`",
@@ -641,6 +650,7 @@ def write_report(
         store.write_csv(INSTANCES_FILE, result.instances)
     figures = draw_figures(store, spec, study_cells, summary, runs, result.influence)
     plan_figures = draw_plan_figures(store, spec, study_cells, workers)
+    unproven = proof_notes(store, spec, study_cells)
     study_text = (store.root / STUDY_FILE).read_text(encoding="utf-8")
     provenance = dict(yaml.safe_load(study_text).get("provenance") or {})
     text = render_report(
@@ -653,8 +663,32 @@ def write_report(
         plan_figures,
         study_cells,
         result,
+        unproven,
     )
     return store.write_text(REPORT_FILE, text)
+
+
+def proof_notes(store: ResultsStore, spec: StudySpec, study_cells: Sequence[Cell]) -> list[str]:
+    """One line per stored plan whose planner reports a proof (``stats.proven``, e.g.
+    exact) and did not prove it: the cell, and the gap to the best bound it found."""
+    from planners import get_planner
+
+    claims = [
+        entry.label
+        for entry in spec.planners
+        if hasattr(get_planner(entry.name), "last_stats")  # planners that report stats
+    ]
+    notes = []
+    for cell in study_cells:
+        for label in claims:
+            stats = store.load_plan(cell.label, label).stats
+            if "proven" in stats and stats["proven"] < 1.0:
+                notes.append(
+                    f"`{label}` at {cell.describe()}: NOT PROVEN, gap "
+                    f"{100.0 * stats.get('gap', math.nan):.2f} % to the bound "
+                    f"{stats.get('bound', math.nan):.2f} s"
+                )
+    return notes
 
 
 def rebuild_report(directory: str | Path, workers: int | None = None) -> Path:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -299,3 +300,19 @@ def test_the_batch_engine_agrees_with_simpy(
     np.testing.assert_allclose(batch["makespan"], simpy_runs["makespan"], atol=1e-9)
     assert (batch["success"] == simpy_runs["success"]).all()
     assert (batch["failed_uavs"] == simpy_runs["failed_uavs"]).all()
+
+
+@pytest.mark.slow
+def test_the_report_names_plans_that_are_not_proven(tmp_path: Path) -> None:
+    spec = study(
+        planners=["nearest", {"name": "exact", "params": {"time_limit": 0.001}}],
+        sweep={"uav.range": [15]},
+        noise=None,
+        replications=2,
+    )
+    run_study(spec, tmp_path, workers=1, report=True, progress=False)
+    text = (tmp_path / "report.md").read_text()
+    stats = json.loads(next((tmp_path / "plans").rglob("*exact*.json")).read_text())["stats"]
+    assert stats["proven"] == 0.0
+    assert "`exact` at " in text
+    assert f"NOT PROVEN, gap {100 * stats['gap']:.2f} %" in text
