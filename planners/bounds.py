@@ -554,9 +554,7 @@ class StructureBounds:
         stop are then halved :data:`REFINE_LEVELS` times and tested again; a stop with no
         cell left refutes the structure.
         """
-        grids = []
-        for mask, state in zip(structure, states, strict=True):
-            grids.append(self._grid(state, REFINE_START))
+        grids = [self._grid(state, REFINE_START) for state in states]
         for level in range(REFINE_LEVELS + 1):
             cells: list[tuple[FloatArray, FloatArray, float, FloatArray, FloatArray, float]] = []
             previous: Cells | None = None
