@@ -8,7 +8,8 @@ setting (v_C^max 10 m/s, a_C 5 m/s², ω_C 2 rad/s, τ 1 s, v_R 2 m/s, per-stop 
 over a wide spread of geometries: tasks uniform in a square whose side is drawn from
 :data:`SIDES`, heights up to 10 m, and a range between 1 m above the highest task and
 :data:`MAX_RANGE`. The time is the CPU time of the whole ``make_plan`` (bound and
-prediction included) in a forked child (one core).
+prediction included) in a forked child (one core); :data:`PARALLEL` missions run at
+once, each in its own child.
 
 Run alone: ``python -m benchmarks.exact_time`` rewrites its region of docs/benchmarks.md.
 """
@@ -16,6 +17,7 @@ Run alone: ``python -m benchmarks.exact_time`` rewrites its region of docs/bench
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -30,7 +32,11 @@ QUICK_MISSIONS = 2
 SEED = 13
 SIDES = (15.0, 80.0)
 MAX_RANGE = 20.0
-TIMEOUT = 120.0
+#: Wall seconds after which a mission's child is stopped (the goal is judged in CPU s; a
+#: loaded machine stretches the wall time many times over).
+TIMEOUT = 1800.0
+#: Missions planned at once, each in its own forked child (CPU times are per child).
+PARALLEL = 2
 GOAL_SECONDS = 10.0
 GOAL_RATIO = 1.15
 #: The other planners exact must never be worse than (their defaults).
@@ -84,8 +90,11 @@ def section_text(config: Config) -> tuple[str, list[Goal]]:
         ratios: list[float] = []
         gaps: list[float] = []
         unproven = worse = 0
-        for index in range(count):
-            outcome = guarded(_timed, (mission(m, index),), TIMEOUT)
+        with ThreadPoolExecutor(PARALLEL) as pool:
+            outcomes = list(
+                pool.map(lambda i: guarded(_timed, (mission(m, i),), TIMEOUT), range(count))
+            )
+        for index, outcome in enumerate(outcomes):
             if outcome.value is None:
                 failures.append(f"m = {m}, mission {index}: {outcome.error}")
                 times.append(TIMEOUT if outcome.timed_out else float("nan"))
