@@ -21,7 +21,17 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from benchmarks.common import ROOT, Config, Goal, Section, fmt, guarded, section_script, table
+from benchmarks.common import (
+    ROOT,
+    Config,
+    Goal,
+    Guarded,
+    Section,
+    fmt,
+    guarded,
+    section_script,
+    table,
+)
 from dessim.generate import random_scenario
 from dessim.scenario import Scenario
 from planners import make_plan
@@ -77,6 +87,10 @@ def _timed(scenario: Scenario) -> tuple[float, float, float, float, float, float
     return seconds, result.prediction.makespan, stats["proven"], stats["gap"], bound, others
 
 
+def _guarded_plan(scenario: Scenario) -> Guarded:
+    return guarded(_timed, (scenario,), TIMEOUT)
+
+
 def section_text(config: Config) -> tuple[str, list[Goal]]:
     """The region's markdown and its goals."""
     count = QUICK_MISSIONS if config.quick else MISSIONS
@@ -91,9 +105,8 @@ def section_text(config: Config) -> tuple[str, list[Goal]]:
         gaps: list[float] = []
         unproven = worse = 0
         with ThreadPoolExecutor(PARALLEL) as pool:
-            outcomes = list(
-                pool.map(lambda i: guarded(_timed, (mission(m, i),), TIMEOUT), range(count))
-            )
+            scenarios = [mission(m, index) for index in range(count)]
+            outcomes = list(pool.map(_guarded_plan, scenarios))
         for index, outcome in enumerate(outcomes):
             if outcome.value is None:
                 failures.append(f"m = {m}, mission {index}: {outcome.error}")
