@@ -1,7 +1,7 @@
 """``make bench``: run the benchmark suite and write docs/benchmarks.md from scratch.
 
 Runs, in this order and side by side on this machine: plan quality, planning
-time against m (and in six field shapes), exact's time at m = 4–6, SimPy
+time against m (and in six field shapes), exact's time, proof and bound at m = 6 and 7, SimPy
 simulation cost and profile, the batch engine against SimPy, study throughput, a
 study of ten million runs, traces at scale, and the start-up time of ``dessim
 --help``. Every table of the document is generated from this run's measurements.

@@ -241,6 +241,10 @@ def collect_lower_bound(scenario: Scenario) -> float:
 
 #: Missions of at most this many tasks get the stop-structure bound in :func:`lower_bound`.
 STRUCTURE_MAX_TASKS = 7
+#: Prefixes :meth:`StructureBounds.mission_bound` tests on cells before it gives up
+#: (a pathological mission — many tasks sharing stops at no unloading cost — would
+#: otherwise take minutes; the benchmark missions of m = 7 test at most about 6,000).
+STRUCTURE_NODE_LIMIT = 40_000
 #: Rounds of shrinking a stop's discs and raising its arrival bound (module docstring).
 SHRINK_ROUNDS = 3
 #: Width (s) of the bracket at which a structure bound's bisection stops; the lower end
@@ -640,10 +644,13 @@ class StructureBounds:
         Depth first over ordered partitions into :meth:`groups`, largest groups first;
         a prefix is skipped when it is refuted at the least structure bound so far (the
         first complete structure sets it). Deterministic: the same scenario always
-        gives the same figure.
+        gives the same figure. After :data:`STRUCTURE_NODE_LIMIT` prefixes tested on
+        cells the search gives up and returns ``floor`` (a count, not a clock, so the
+        figure does not depend on the machine).
         """
         groups = self.groups()
         best = math.inf
+        tested = 0
         full = (1 << self.m) - 1
         stack: list[tuple[Prefix, Cells | None, int, list[int]]] = [(self.root(), None, full, [])]
         while stack:
@@ -657,6 +664,9 @@ class StructureBounds:
                 left = remaining & ~mask
                 if left and self.rest_refuted(child, left, best):
                     continue
+                tested += 1
+                if tested > STRUCTURE_NODE_LIMIT:
+                    return floor
                 grid = self.cells_child(cells, mask, child, best)
                 if grid is None or (left and self.cells_rest_refuted(grid, child, left, best)):
                     continue
