@@ -127,6 +127,8 @@ def test_the_structure_bound_is_below_a_plan_of_its_structure() -> None:
     value = bounds.structure_bound(structure, 0.0, makespan)
     assert value <= makespan
     assert not bounds.structure_refuted(structure, makespan + 1e-6)
+    assert not bounds.structure_refuted(structure, makespan + 1e-6, refined=True)
+    assert value <= bounds.structure_bound(structure, 0.0, makespan, refined=True) <= makespan
     # Refuted just above the bound, not refuted at the makespan: bisection brackets it.
     assert bounds.structure_refuted(structure, value)
 
