@@ -8,10 +8,12 @@ latest UAV arrival (eq. 2). We solve the epigraph problem
 
     minimise t  subject to  arrival_q(w) ≤ t  and  ‖w_α(q) − v_q‖ ≤ d_max  for every task q,
 
-with SLSQP and analytic Jacobians. The drive time is smooth except at a
+by sequential quadratic programming with analytic Jacobians (:mod:`planners.sqp`,
+the method of Kraft's SLSQP in arithmetic of fixed rounding, so that a plan is the
+same on every CPU). The drive time is smooth except at a
 zero-length leg, but the turn term |wrap(bearing_k − bearing_{k−1})|/ω_C has a
 kink where a leg continues straight on; we lift it exactly with one variable
-per leg, s_k ≥ ±wrap(bearing_k − bearing_{k−1}), so SLSQP sees smooth
+per leg, s_k ≥ ±wrap(bearing_k − bearing_{k−1}), so the SQP sees smooth
 constraints around the kink (the only remaining non-smooth points are a U-turn,
 wrap = ±π, which the optimum avoids, and a zero-length leg, which we treat as a
 separate case: the first stop exactly at the carrier's start). The problem is
@@ -32,7 +34,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import minimize
 from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
 
 from dessim.kinematics import (
@@ -48,6 +49,8 @@ from dessim.kinematics import (
     unload_duration,
 )
 from dessim.scenario import Scenario
+from planners.linalg import arctan2, dot2
+from planners.sqp import minimise_linear
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -59,10 +62,11 @@ PIN_DISTANCE = 5.0
 
 @contextmanager
 def single_threaded() -> Iterator[None]:
-    """Run SLSQP's tiny linear algebra on one BLAS thread.
+    """Keep any BLAS call of the planners on one thread.
 
-    The matrices here are a few dozen rows; a multi-threaded BLAS spends far more on
-    waking threads than on the work (many times slower on a busy two-core machine).
+    The position problems no longer call BLAS (:mod:`planners.sqp`), but the matrices
+    of a planner are a few dozen rows at most, and a multi-threaded BLAS spends far more
+    on waking threads than on such work (many times slower on a busy two-core machine).
     """
     with threadpool_limits(limits=1, user_api="blas"):
         yield
@@ -164,7 +168,7 @@ def run_times(
     previous = np.vstack([origin, points[:-1]])
     delta = points - previous
     distance = np.hypot(delta[:, 0], delta[:, 1])
-    bearing = np.arctan2(delta[:, 1], delta[:, 0])
+    bearing = arctan2(delta[:, 1], delta[:, 0])
     moving = distance > 0.0
     # A zero-length leg keeps the heading: forward-fill the bearing of the last real leg.
     last_real = np.maximum.accumulate(np.where(moving, np.arange(count), -1))
@@ -196,14 +200,14 @@ def retreat(
     range_ = scenario.uav.range
     reach2 = squared_reach_radii(tasks[:, 2], range_, PLAN_SLACK, squared_range=range_**2)
     step = np.asarray(point, dtype=float) - anchor
-    span2 = float(step @ step)
+    span2 = float(step[0] * step[0] + step[1] * step[1])
     offset = anchor[None, :] - tasks[:, :2]
     if span2 == 0.0:
         return np.array(anchor, dtype=float)
     inside = np.einsum("ij,ij->i", offset, offset) - reach2
-    if np.all(inside + 2.0 * offset @ step + span2 <= 0.0):
+    half_b = dot2(offset, step)
+    if np.all(inside + 2.0 * half_b + span2 <= 0.0):
         return np.array(point, dtype=float)
-    half_b = offset @ step
     root = (-half_b + np.sqrt(np.maximum(half_b * half_b - span2 * inside, 0.0))) / span2
     scale = float(np.clip(np.min(root), 0.0, 1.0))
     return np.asarray(anchor + scale * step)
@@ -219,39 +223,106 @@ def reaches(
 def minimax_point(scenario: Scenario, group: Sequence[int]) -> tuple[FloatArray, float]:
     """The ground point minimising the longest flight to the group, and that flight (m).
 
-    A convex problem (min over w of max_q ‖w − v_q‖² on the ground plane), solved
-    by SLSQP in epigraph form; the group fits one stop iff the flight is ≤ d_max.
+    min over w of max_q f_q(w), f_q(w) = ‖w − v_q‖² + z_q² (v_q the task's projection,
+    z_q its height): the smallest ball centred on the ground that holds every task, a
+    problem of combinatorial dimension 3, solved exactly by Welzl's algorithm
+    (:func:`_minimax_welzl`) in the group's order. The group fits one stop iff the
+    flight is ≤ d_max.
     """
     tasks = scenario.task_array[list(group)]
     if len(group) == 1:
         return np.array(tasks[0, :2]), float(tasks[0, 2])
-    xy = tasks[:, :2]
+    points = [(float(x), float(y), float(z) * float(z)) for x, y, z in tasks]
+    wx, wy = _minimax_welzl(points)
+    best = np.array([wx, wy])
+    return best, float(math.sqrt(np.max(squared_flight_distances(best, tasks))))
 
-    def squared(w: FloatArray) -> FloatArray:
-        return squared_flight_distances(w[:2], tasks)
 
-    start = xy.mean(axis=0)
-    u0 = float(np.max(squared(start)))
-    result = minimize(
-        lambda v: v[2],
-        np.array([start[0], start[1], u0]),
-        jac=lambda v: np.array([0.0, 0.0, 1.0]),
-        constraints=[
-            {
-                "type": "ineq",
-                "fun": lambda v: v[2] - squared(v),
-                "jac": lambda v: np.column_stack(
-                    [2.0 * (xy[:, 0] - v[0]), 2.0 * (xy[:, 1] - v[1]), np.ones(len(xy))]
-                ),
-            }
-        ],
-        method="SLSQP",
-        options={"ftol": 1e-12, "maxiter": 200},
-    )
-    best = np.asarray(result.x[:2], dtype=float)
-    if float(np.max(squared(best))) > u0:
-        best = start
-    return best, float(math.sqrt(np.max(squared(best))))
+#: Relative slack of the covering test in :func:`_minimax_welzl`, so that rounding in a
+#: basis point does not make a task on the boundary "outside" (a geometric tolerance,
+#: like planners.geometry's for spheres, not a range slack).
+_COVER_SLACK = 1e-12
+
+_Power = tuple[float, float, float]  # (x, y, z²) of a task
+
+
+def _power(w: tuple[float, float], p: _Power) -> float:
+    return (w[0] - p[0]) ** 2 + (w[1] - p[1]) ** 2 + p[2]
+
+
+def _basis_point(support: list[_Power]) -> tuple[float, float] | None:
+    """The point where f is equal for 1–3 tasks, lowest on that set; None if degenerate.
+
+    One task: its projection. Two, a and b: the point a + λ(b − a) of the line f_a = f_b
+    (a line: the quadratic terms cancel) nearest to a, λ = ½ + (z_b² − z_a²)/(2|b − a|²).
+    Three: the crossing of two such lines, 2u·(b − a) = |b − a|² + z_b² − z_a² (and c),
+    by Cramer's rule; None when the projections are collinear.
+    """
+    a = support[0]
+    if len(support) == 1:
+        return a[0], a[1]
+    bx, by = support[1][0] - a[0], support[1][1] - a[1]
+    b2 = bx * bx + by * by
+    if len(support) == 2:
+        if b2 == 0.0:
+            return None
+        lam = 0.5 + (support[1][2] - a[2]) / (2.0 * b2)
+        return a[0] + lam * bx, a[1] + lam * by
+    cx, cy = support[2][0] - a[0], support[2][1] - a[1]
+    c2 = cx * cx + cy * cy
+    det = 2.0 * (bx * cy - by * cx)
+    if abs(det) <= 1e-12 * (b2 + c2) or det == 0.0:
+        return None
+    rb, rc = b2 + support[1][2] - a[2], c2 + support[2][2] - a[2]
+    return a[0] + (rb * cy - rc * by) / det, a[1] + (bx * rc - cx * rb) / det
+
+
+def _lowest_covering(support: list[_Power]) -> tuple[float, float]:
+    """The best basis point of any subset of ``support`` that covers all of it (the
+    degenerate case of three tasks with collinear projections)."""
+    best: tuple[float, float] | None = None
+    best_value = math.inf
+    n = len(support)
+    subsets = [[i] for i in range(n)] + [[i, j] for i in range(n) for j in range(i + 1, n)]
+    for subset in subsets:
+        w = _basis_point([support[i] for i in subset])
+        if w is None:
+            continue
+        value = max(_power(w, p) for p in support)
+        if value < best_value:
+            best, best_value = w, value
+    assert best is not None  # a single task always gives a point
+    return best
+
+
+def _minimax_welzl(points: list[_Power]) -> tuple[float, float]:
+    """min over w of max_q f_q(w) by the iterative, move-to-front-free form of Welzl's
+    algorithm (three nested loops: at most three tasks fix the optimum), in the given
+    order, so the result is reproducible; expected linear time for tasks in no special
+    order, O(n³) at worst, and n is one stop's group."""
+
+    def solve(support: list[_Power]) -> tuple[tuple[float, float], float]:
+        w = _basis_point(support)
+        if w is None:
+            w = _lowest_covering(support)
+        return w, max(_power(w, p) for p in support)
+
+    def covers(ball: tuple[tuple[float, float], float], p: _Power) -> bool:
+        return _power(ball[0], p) <= ball[1] * (1.0 + _COVER_SLACK)
+
+    ball = solve([points[0]])
+    for i in range(1, len(points)):
+        if covers(ball, points[i]):
+            continue
+        ball = solve([points[i]])
+        for j in range(i):
+            if covers(ball, points[j]):
+                continue
+            ball = solve([points[i], points[j]])
+            for k in range(j):
+                if not covers(ball, points[k]):
+                    ball = solve([points[i], points[j], points[k]])
+    return ball[0]
 
 
 @dataclass(frozen=True)
@@ -373,7 +444,7 @@ class _ChainProblem:
         previous[1:] = points[:-1]
         delta = points - previous
         length = np.maximum(np.sqrt(delta[:, 0] ** 2 + delta[:, 1] ** 2), 1e-9)
-        bearing = np.arctan2(delta[:, 1], delta[:, 0])
+        bearing = arctan2(delta[:, 1], delta[:, 0])
         before = np.where(self.has_reference, bearing[self.reference_safe], self.chain.heading)
         angle = turn_angles(before, bearing)
         angle[self.still] = 0.0
@@ -450,7 +521,7 @@ def optimise_chain(
 ) -> FloatArray:
     """Locally optimal positions (n, 2) of the chain's free stops, fixed ones unchanged.
 
-    The start positions of free stops must reach their tasks: a result that SLSQP
+    The start positions of free stops must reach their tasks: a result that the SQP
     leaves slightly out of range is pulled back towards them (:func:`retreat`).
     """
     problem = _ChainProblem(scenario, chain)
@@ -459,15 +530,10 @@ def optimise_chain(
     x0 = problem.pack(np.asarray(chain.positions, dtype=float))
     objective = np.zeros(problem.size)
     objective[-1] = 1.0
-    result = minimize(
-        lambda x: x[-1],
-        x0,
-        jac=lambda x: objective,
-        constraints=[{"type": "ineq", "fun": problem.constraints, "jac": problem.jacobian}],
-        method="SLSQP",
-        options={"ftol": tolerance, "maxiter": max_iterations},
+    x = minimise_linear(
+        objective, problem.constraints, problem.jacobian, x0, max_iterations, tolerance
     )
-    points = problem.positions(np.asarray(result.x, dtype=float))
+    points = problem.positions(x)
     if not np.all(np.isfinite(points)):
         return np.array(chain.positions, dtype=float)
     for k in problem.free_index:
@@ -486,7 +552,7 @@ def optimise_route(
     Each start is optimised with every stop free, and — when the first group can
     be served from the carrier's start and the first stop ends up within
     :data:`PIN_DISTANCE` of it — once more with the first stop pinned there (a
-    zero-length first leg, which SLSQP cannot reach by itself: the drive time
+    zero-length first leg, which the SQP cannot reach by itself: the drive time
     has an infinite slope at 0 and the bearing is undefined). The
     starts themselves are candidates too, so the result is never worse than the
     best start. Returns (positions, exact makespan).
