@@ -860,6 +860,7 @@ def render_report(
     result: Analysis | None = None,
     omitted: Sequence[str] = (),
     files: Sequence[str] = (),
+    unproven: Sequence[str] = (),
 ) -> str:
     sweep = spec.sweep_paths
     result = result if result is not None else analyse(spec, summary, comparisons, study_cells)
@@ -896,6 +897,14 @@ def render_report(
     if result.influence is not None and not result.influence.empty:
         lines += _influence_section(spec, result)
     lines += ["## Summary", "", _summary_table(summary, sweep), ""]
+    if unproven:
+        lines += [
+            "Plans whose planner's search was cut by its time limit (`stats.proven` = 0 in "
+            "`plans/`):",
+            "",
+            *[f"- {line}" for line in unproven],
+            "",
+        ]
     if len(spec.planners) > 1:
         lines += [
             f"## Paired comparisons with `{spec.reference}`",
@@ -975,6 +984,7 @@ def write_report(
         store.write_csv(INSTANCES_FILE, result.instances)
     figures, omitted = draw_figures(store, spec, study_cells, summary, runs, result.influence)
     plan_figures = draw_plan_figures(store, spec, study_cells, workers)
+    unproven = proof_notes(store, spec, study_cells)
     study_text = (store.root / STUDY_FILE).read_text(encoding="utf-8")
     provenance = dict(parse_yaml_mapping(study_text, str(store.study_file)).get("provenance") or {})
     text = render_report(
@@ -989,8 +999,32 @@ def write_report(
         result,
         omitted,
         present_files(store.root),
+        unproven,
     )
     return store.write_text(REPORT_FILE, text)
+
+
+def proof_notes(store: ResultsStore, spec: StudySpec, study_cells: Sequence[Cell]) -> list[str]:
+    """One line per stored plan whose planner reports a proof (``stats.proven``, e.g.
+    exact) and did not prove it: the cell, and the gap to the best bound it found."""
+    from planners import get_planner
+
+    claims = [
+        entry.label
+        for entry in spec.planners
+        if hasattr(get_planner(entry.name), "last_stats")  # planners that report stats
+    ]
+    notes = []
+    for cell in study_cells:
+        for label in claims:
+            stats = store.load_plan(cell.label, label).stats
+            if "proven" in stats and stats["proven"] < 1.0:
+                notes.append(
+                    f"`{label}` at {cell.describe()}: NOT PROVEN, gap "
+                    f"{100.0 * stats.get('gap', math.nan):.2f} % to the bound "
+                    f"{stats.get('bound', math.nan):.2f} s"
+                )
+    return notes
 
 
 def rebuild_report(directory: str | Path, workers: int | None = None) -> Path:
