@@ -24,139 +24,72 @@ is imported on the first truncated-normal draw, not with this module.
 
 from __future__ import annotations
 
-import difflib
-import math
+import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from dessim.boundary import load_yaml_mapping, validate_model
+from dessim.distributions import (
+    _PHI_TRUNCATION,
+    _TRUNC_STD,
+    DISTRIBUTIONS,
+    MAX_CV,
+    MAX_VALUE,
+    MIN_CV,
+    MIN_VALUE,
+    TRUNCATION,
+    TRUNCNORM_MAX_CV,
+    UNIFORM_MAX_CV,
+    Distribution,
+    FactorDistribution,
+    FloatArray,
+    distribution_problem,
+)
 from dessim.errors import InputError
+from dessim.faults import (
+    NO_FAULTS,
+    FaultBlock,
+    FaultDraws,
+    FaultSpec,
+    draw_faults,
+    faults_from_mapping,
+)
 
-Distribution = Literal["fixed", "truncnorm", "lognormal", "uniform", "gamma"]
-DISTRIBUTIONS: tuple[str, ...] = ("fixed", "truncnorm", "lognormal", "uniform", "gamma")
+__all__ = [
+    "DISTRIBUTIONS",
+    "MAX_CV",
+    "MAX_VALUE",
+    "MIN_CV",
+    "MIN_VALUE",
+    "NO_NOISE",
+    "SOURCES",
+    "TRUNCATION",
+    "TRUNCNORM_MAX_CV",
+    "UNIFORM_MAX_CV",
+    "_PHI_TRUNCATION",
+    "_TRUNC_STD",
+    "Distribution",
+    "FactorBlock",
+    "FactorDistribution",
+    "Factors",
+    "FaultSpec",
+    "FloatArray",
+    "NoiseSpec",
+    "distribution_problem",
+    "draw_block",
+    "draw_factors",
+    "load_noise",
+    "noise_from_mapping",
+]
+
 SOURCES: tuple[str, ...] = ("carrier_speed", "uav_speed", "unload_time", "service_time")
 #: Sources a noise specification always writes out; the later ones only when not fixed at 1.
 _FIRST_SOURCES = ("carrier_speed", "uav_speed", "unload_time")
-
-#: truncnorm is cut symmetrically at ±TRUNCATION standard deviations around 1,
-#: which keeps the mean at exactly 1; the underlying σ is widened so that the
-#: truncated factor has exactly the requested cv.
-TRUNCATION = 3.0
-#: Φ(TRUNCATION), the standard normal CDF, from ``math.erfc`` (bit-identical to
-#: ``scipy.special.ndtr(3.0)``, checked by tests/model/test_noise.py).
-_PHI_TRUNCATION = 0.5 * math.erfc(-TRUNCATION / math.sqrt(2.0))
-_TRUNC_STD = math.sqrt(
-    1.0
-    - 2.0
-    * TRUNCATION
-    * math.exp(-0.5 * TRUNCATION**2)
-    / math.sqrt(2.0 * math.pi)
-    / (2.0 * _PHI_TRUNCATION - 1.0)
-)
-#: Largest cv for which truncnorm stays positive: 1 - TRUNCATION·σ > 0.
-TRUNCNORM_MAX_CV = _TRUNC_STD / TRUNCATION
-#: Largest cv for which uniform stays positive: 1 - √3·cv > 0.
-UNIFORM_MAX_CV = 1.0 / math.sqrt(3.0)
-#: A non-zero cv lies in [MIN_CV, MAX_CV] (docs/formats.md): below, gamma's shape 1/cv²
-#: overflows; above, lognormal's draws overflow and no mission time means anything.
-MIN_CV = 1e-6
-MAX_CV = 10.0
-#: ``fixed``'s value lies in [MIN_VALUE, MAX_VALUE].
-MIN_VALUE = 1e-6
-MAX_VALUE = 1e6
-
-FloatArray = npt.NDArray[np.float64]
-
-
-def _is_number(value: object) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
-
-
-def distribution_problem(dist: object, cv: object, value: object) -> str | None:
-    """What is wrong with a factor distribution, or None: the one rule set for files and Python.
-
-    ``cv`` is the coefficient of variation (≥ 0, dimensionless); ``value`` is the
-    constant factor of ``fixed`` (> 0) and must stay 1 for the other distributions.
-    """
-    if not isinstance(dist, str) or dist not in DISTRIBUTIONS:
-        close = difflib.get_close_matches(str(dist), DISTRIBUTIONS, n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        return f"unknown distribution {dist!r} (one of {', '.join(DISTRIBUTIONS)}){hint}"
-    for name, number in (("cv", cv), ("value", value)):
-        if not _is_number(number):
-            return f"{name} must be a number, got {number!r}"
-        if isinstance(number, int) and abs(number) > 2**1023:
-            return f"{name} must be a finite number, got an integer too large for a float"
-        if not math.isfinite(float(number)):  # type: ignore[arg-type]
-            return f"{name} must be a finite number, got {number!r}"
-    cv_, value_ = float(cv), float(value)  # type: ignore[arg-type]
-    if cv_ < 0.0:
-        return f"cv must be ≥ 0, got {cv_}"
-    if cv_ != 0.0 and not MIN_CV <= cv_ <= MAX_CV:
-        return f"cv must be 0 or between {MIN_CV:g} and {MAX_CV:g}, got {cv_}"
-    if value_ <= 0.0:
-        return f"value must be > 0, got {value_}"
-    if not MIN_VALUE <= value_ <= MAX_VALUE:
-        return f"value must be between {MIN_VALUE:g} and {MAX_VALUE:g}, got {value_}"
-    if dist == "truncnorm" and cv_ >= TRUNCNORM_MAX_CV:
-        return f"truncnorm needs cv < {TRUNCNORM_MAX_CV:.3f} to stay positive; use lognormal"
-    if dist == "uniform" and cv_ >= UNIFORM_MAX_CV:
-        return f"uniform needs cv < {UNIFORM_MAX_CV:.3f} to stay positive"
-    if dist == "fixed" and cv_ != 0.0:
-        return "dist: fixed takes 'value', not 'cv'"
-    if dist != "fixed" and value_ != 1.0:
-        return "'value' is only for dist: fixed"
-    return None
-
-
-@dataclass(frozen=True)
-class FactorDistribution:
-    """One source's factor distribution (mean 1 except ``fixed`` with another value).
-
-    Built in Python it is checked like a noise file's entry: a bad combination
-    raises :class:`~dessim.errors.InputError` naming ``FactorDistribution``.
-    """
-
-    dist: Distribution = "fixed"
-    cv: float = 0.0
-    value: float = 1.0  # only for ``fixed``
-
-    def __post_init__(self) -> None:
-        problem = distribution_problem(self.dist, self.cv, self.value)
-        if problem is not None:
-            raise InputError("FactorDistribution", problem)
-
-    @property
-    def is_constant(self) -> bool:
-        return self.dist == "fixed" or self.cv == 0.0
-
-    def sample(self, rng: np.random.Generator, shape: tuple[int, ...]) -> FloatArray:
-        """Draw factors of the given shape (no draw is consumed for a constant)."""
-        if self.dist == "fixed":
-            return np.full(shape, self.value)
-        if self.cv == 0.0:
-            return np.ones(shape)
-        if self.dist == "truncnorm":
-            from scipy.special import ndtr, ndtri
-
-            sigma = self.cv / _TRUNC_STD
-            low = float(ndtr(-TRUNCATION))
-            u = rng.random(shape)
-            return np.asarray(1.0 + sigma * ndtri(low + u * (1.0 - 2.0 * low)), dtype=float)
-        if self.dist == "lognormal":
-            s2 = math.log1p(self.cv**2)
-            return rng.lognormal(mean=-0.5 * s2, sigma=math.sqrt(s2), size=shape)
-        if self.dist == "uniform":
-            half = math.sqrt(3.0) * self.cv
-            return rng.uniform(1.0 - half, 1.0 + half, size=shape)
-        shape_k = 1.0 / self.cv**2
-        return rng.gamma(shape_k, 1.0 / shape_k, size=shape)
 
 
 @dataclass(frozen=True)
@@ -171,8 +104,16 @@ class NoiseSpec:
     uav_speed: FactorDistribution = field(default_factory=FactorDistribution)
     unload_time: FactorDistribution = field(default_factory=FactorDistribution)
     service_time: FactorDistribution = field(default_factory=FactorDistribution)
+    #: The ``faults:`` section (:mod:`dessim.faults`); all off by default.
+    faults: FaultSpec = NO_FAULTS
 
     def __post_init__(self) -> None:
+        if not isinstance(self.faults, FaultSpec):
+            raise InputError(
+                "NoiseSpec",
+                f"must be a FaultSpec, got {type(self.faults).__name__}",
+                ["faults"],
+            )
         for name in SOURCES:
             if not isinstance(getattr(self, name), FactorDistribution):
                 raise InputError(
@@ -188,10 +129,11 @@ class NoiseSpec:
 
     @property
     def is_deterministic(self) -> bool:
-        return all(getattr(self, name).is_constant for name in SOURCES)
+        """No factor varies and no fault can happen."""
+        return all(getattr(self, name).is_constant for name in SOURCES) and not self.faults.active
 
-    def to_dict(self) -> dict[str, dict[str, Any]]:
-        out: dict[str, dict[str, Any]] = {}
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {}
         for name in SOURCES:
             d: FactorDistribution = getattr(self, name)
             if name not in _FIRST_SOURCES and d == FactorDistribution():
@@ -202,6 +144,8 @@ class NoiseSpec:
             else:
                 entry["cv"] = d.cv
             out[name] = entry
+        if self.faults.active:
+            out["faults"] = self.faults.to_dict()
         return out
 
 
@@ -225,6 +169,8 @@ class Factors:
     extra_leg: FloatArray | None = None
     #: Draws ``extra_leg`` on first use when it was not given (a row of a drawn block).
     lazy_extra_leg: Callable[[], FloatArray] | None = field(default=None, repr=False, compare=False)
+    #: The replication's faults (:mod:`dessim.faults`); None when every fault is off.
+    faults: FaultDraws | None = None
 
     @staticmethod
     def ones(task_count: int) -> Factors:
@@ -262,6 +208,8 @@ class FactorBlock:
     #: Draws ``extra_leg`` on first use (:func:`draw_block` defers it: only a collect
     #: plan with more stops than tasks needs those factors).
     lazy_extra_leg: Callable[[], FloatArray] | None = field(default=None, repr=False, compare=False)
+    #: The block's faults; None when every fault is off.
+    faults: FaultBlock | None = None
 
     @property
     def replications(self) -> int:
@@ -304,6 +252,7 @@ class FactorBlock:
             1.0 if self.return_leg is None else float(self.return_leg[index]),
             None if self.extra_leg is None else self.extra_leg[index],
             _row_of(self.lazy_extra_leg, index) if self.extra_leg is None else None,
+            None if self.faults is None else self.faults.row(index),
         )
 
     def rows(self, start: int, stop: int) -> FactorBlock:
@@ -315,6 +264,7 @@ class FactorBlock:
             None if self.return_leg is None else self.return_leg[start:stop],
             None if self.extra_leg is None else self.extra_leg[start:stop],
             _rows_of(self.lazy_extra_leg, start, stop) if self.extra_leg is None else None,
+            None if self.faults is None else self.faults.rows(start, stop),
         )
 
 
@@ -360,8 +310,11 @@ def draw_block(
     service factors (m) and the return leg's speed factor (one) come last, so that
     the draws of the first three sources are those of a generator that stops there;
     the v_max factors of legs m … 2m − 1 (collect plans only) are drawn last of all.
+    The faults come from a stream jumped ahead of ``rng`` (:func:`dessim.faults.draw_faults`),
+    which leaves every draw above as it was.
     """
     shape = (replications, task_count)
+    faults = draw_faults(noise.faults, rng, replications, task_count)
     return FactorBlock(
         leg=noise.carrier_speed.sample(rng, shape),
         flight=noise.uav_speed.sample(rng, shape),
@@ -376,6 +329,7 @@ def draw_block(
         extra_leg=noise.carrier_speed.sample(rng, shape)
         if noise.carrier_speed.is_constant
         else None,
+        faults=faults,
     )
 
 
@@ -442,7 +396,11 @@ def noise_from_mapping(
         return NO_NOISE
     if not isinstance(data, Mapping):
         raise InputError(source, "must be a mapping of noise sources to distributions", prefix)
-    return validate_model(NoiseModel, dict(data), source, prefix).to_spec()
+    sources = {key: value for key, value in data.items() if key != "faults"}
+    spec = validate_model(NoiseModel, sources, source, prefix).to_spec()
+    if "faults" not in data:
+        return spec
+    return dataclasses.replace(spec, faults=faults_from_mapping(data["faults"], source, prefix))
 
 
 def load_noise(path: str | Path) -> NoiseSpec:

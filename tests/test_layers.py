@@ -42,7 +42,7 @@ def _lint(tmp_path: Path) -> subprocess.CompletedProcess[str]:
 
 
 def test_a_forbidden_import_inside_a_function_breaks_the_lint(tmp_path: Path) -> None:
-    for package in ("dessim", "planners", "studies"):
+    for package in ("dessim", "planners", "policies", "studies"):
         shutil.copytree(ROOT / package, tmp_path / package, ignore=shutil.ignore_patterns("*.pyc"))
     shutil.copy(ROOT / "pyproject.toml", tmp_path / "pyproject.toml")
     clean = _lint(tmp_path)
@@ -69,7 +69,7 @@ def test_a_forbidden_import_inside_a_function_breaks_the_lint(tmp_path: Path) ->
 )
 def test_an_import_cycle_breaks_the_lint(tmp_path: Path, module: str, cycle: str) -> None:
     """The acyclic contract fails on a deliberately added cycle between two modules."""
-    for package in ("dessim", "planners", "studies"):
+    for package in ("dessim", "planners", "policies", "studies"):
         shutil.copytree(ROOT / package, tmp_path / package, ignore=shutil.ignore_patterns("*.pyc"))
     shutil.copy(ROOT / "pyproject.toml", tmp_path / "pyproject.toml")
     path = tmp_path / module
