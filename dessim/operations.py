@@ -154,11 +154,11 @@ class _UAV:
     """A launched UAV's flight, known at take-off (the model's, never a policy's)."""
 
     __slots__ = (
+        "capacity",
         "drain",
         "duration",
         "end_position",
         "ends",
-        "capacity",
         "energy_end",
         "launch",
         "length",
@@ -232,6 +232,7 @@ class _Operation:
         self.legs_driven = 0
         self.unloads = 0
         self.at_stop: int | None = None
+        self.departed = True
         self.carrier_distance = 0.0
         self.aboard = carrier.uavs
         #: Tasks a UAV was launched to (a second launch to one is a spare).
@@ -335,6 +336,9 @@ class _Operation:
                 continue
             target, tasks = self.route[0]
             if not self.arrived:
+                if not self.departed:  # a replan moved the carrier on from its stop
+                    self.emit("depart", CARRIER, stop=self.at_stop)
+                    self.departed = True
                 index = self.legs_driven
                 self.legs_driven += 1
                 factor = self.leg_factor(index)
@@ -353,11 +357,13 @@ class _Operation:
                 # A replan on the way may have changed the stop; the leg ends where it went.
                 self.arrived = bool(self.route) and self.route[0][0] == target
                 self.at_stop = 0 if self.at_stop is None else self.at_stop + 1
+                self.departed = False
                 self.emit("arrive", CARRIER, stop=self.at_stop, position=list(leg.end))
                 self.decide("arrive")
                 continue
             if not tasks:
                 self.emit("depart", CARRIER, stop=self.at_stop)
+                self.departed = True
                 self.route.pop(0)
                 self.arrived = False
                 continue
