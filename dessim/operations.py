@@ -56,7 +56,7 @@ from dessim.results import UAVResult
 from dessim.scenario import Scenario
 from dessim.simulation import PHASES, Outcome, RawEvent, unbind
 
-__all__ = ["OperationsOutcome", "Snapshot", "UAVView", "operate"]
+__all__ = ["OperationsOutcome", "Snapshot", "UAVView", "operate", "run"]
 
 Point2 = tuple[float, float]
 Point3 = tuple[float, float, float]
@@ -137,6 +137,14 @@ class OperationsOutcome(Outcome):
     @property
     def tasks_served_fraction(self) -> float:
         return self.tasks_served / self.task_count if self.task_count else 1.0
+
+    def operations_line(self) -> str:
+        """One line for the command line: tasks served, mission time, faults, actions."""
+        faults = ", ".join(f"{n} {k}" for k, n in self.faults.items() if n) or "no faults"
+        return (
+            f"tasks served {self.tasks_served}/{self.task_count}, mission time "
+            f"{self.mission_time:.3f} s, {faults}, {self.policy_actions} policy actions"
+        )
 
     def to_dict(self) -> dict[str, Any]:
         data = super().to_dict()
@@ -258,8 +266,13 @@ class _Operation:
             scenario=scenario.name,
             planner=plan.planner,
             stops=len(plan.stops),
-            uavs=scenario.task_count,
+            uavs=scenario.carrier.uavs,
         )
+        begin = getattr(policy, "begin", None)
+        if self._consult is not None and begin is not None:
+            begin()  # a policy that keeps state starts each replication afresh
+        #: More actions than this in one run is a policy caught in a loop (a bug).
+        self.action_limit = 20 * (scenario.task_count + carrier.uavs) + 100
         self.env.process(self.carrier())
 
     # The event log ----------------------------------------------------------------
@@ -572,6 +585,7 @@ class _Operation:
                 task=task,
                 position=list(uav.end_position),
             )
+            self.emit("lost", uav_entity(uav.uav), task=task, position=list(uav.end_position))
         self.decide("lost", (uav.uav,))
         self.wake()
 
@@ -591,6 +605,11 @@ class _Operation:
         if not isinstance(action, Action):
             raise ValueError(f"policy {self.policy!r} answered {action!r} at {kind}: not an Action")
         self.actions += 1
+        if self.actions > self.action_limit:
+            raise ValueError(
+                f"policy {self.policy!r} acted {self.actions} times in one run (at {kind}, "
+                f"t = {now:g} s): a policy caught in a loop"
+            )
         self.emit("action", CARRIER, action=action.kind, decision=kind)
         self.carry_out(action, kind)
 
@@ -769,3 +788,20 @@ def operate(
     mission and for an action the run cannot carry out.
     """
     return _Operation(scenario, plan, factors, observers, policy, noise).execute()
+
+
+def run(
+    scenario: Scenario,
+    plan: Plan,
+    factors: Factors | None = None,
+    policy: Policy = FOLLOW_PLAN,
+    observers: Iterable[Observer] = (),
+    noise: NoiseSpec = NO_NOISE,
+) -> Outcome:
+    """One replication under ``policy``: the open-loop model (:func:`dessim.simulation.simulate`,
+    bit for bit) when the policy follows the plan and no fault is drawn, else :func:`operate`."""
+    if policy is FOLLOW_PLAN and (factors is None or factors.faults is None):
+        from dessim.simulation import simulate
+
+        return simulate(scenario, plan, factors, observers)
+    return operate(scenario, plan, factors, policy, observers, noise)

@@ -82,9 +82,14 @@ class Guard:
         if not 0.0 < self.q < 1.0:
             from dessim.errors import InputError
 
-            raise InputError("params", f"q must lie in (0, 1), got {self.q:g}", ["q"])
+            raise InputError("policy_params", f"q must lie in (0, 1), got {self.q:g}", ["q"])
         self.noise = noise
         self._reach: dict[int, float] = {}
+        self.moved: set[int] = set()
+
+    def begin(self) -> None:
+        """A new replication: no task moved yet."""
+        self.moved = set()
 
     def decide(self, decision: Decision, state: MissionState) -> Action:
         ops = cast(OperationsState, state)
@@ -97,7 +102,10 @@ class Guard:
         reach = self._reach[key]
         here, tasks = ops.route[0]
         unsafe = [
-            t for t in tasks if not within_range(flight_distance(here, scenario.tasks[t]), reach)
+            t
+            for t in tasks
+            if t not in self.moved
+            and not within_range(flight_distance(here, scenario.tasks[t]), reach)
         ]
         if not unsafe:
             return Action.FOLLOW_PLAN
@@ -108,6 +116,7 @@ class Guard:
         for task in unsafe:
             position = closer_point(position, scenario.tasks[task], reach)
             stops.append((position, (task,)))
+            self.moved.add(task)  # moved once: launched from there, however short
         stops.extend(ops.route[1:])
         return Action.replan(stops)
 

@@ -97,7 +97,7 @@ def build_policy(
     :data:`dessim.policy.FOLLOW_PLAN`."""
     cls = policy_class(name, source)
     if params is not None and not isinstance(params, Mapping):
-        raise InputError("params", f"must be a mapping, got {params!r}")
+        raise InputError("policy_params", f"must be a mapping, got {params!r}")
     policy = cls(dict(params or {}), noise)
     return FOLLOW_PLAN if isinstance(policy, OpenLoopMarker) else policy
 
@@ -118,12 +118,12 @@ def check_params(
     for key, value in params.items():
         if key not in allowed:
             known = ", ".join(allowed) or "none"
-            raise InputError("params", f"unknown parameter {key!r} (known: {known})", [key])
+            raise InputError("policy_params", f"unknown parameter {key!r} (known: {known})", [key])
         kind = allowed[key]
         if isinstance(value, bool) and bool not in (kind if isinstance(kind, tuple) else (kind,)):
-            raise InputError("params", f"must be {_kind_name(kind)}, got {value!r}", [key])
+            raise InputError("policy_params", f"must be {_kind_name(kind)}, got {value!r}", [key])
         if not isinstance(value, kind):
-            raise InputError("params", f"must be {_kind_name(kind)}, got {value!r}", [key])
+            raise InputError("policy_params", f"must be {_kind_name(kind)}, got {value!r}", [key])
     return dict(params)
 
 

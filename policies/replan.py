@@ -72,18 +72,28 @@ class Replan:
         from planners.registry import planner_class
 
         self.planner = str(checked.get("planner", "tsp"))
-        planner_class(self.planner, "params")  # an unknown planner is refused now
+        planner_class(self.planner, "policy_params")  # an unknown planner is refused now
         self.margin = float(checked.get("margin", 0.0))
         if not 0.0 <= self.margin < 1.0:
             raise InputError(
-                "params", f"margin must lie in [0, 1), got {self.margin:g}", ["margin"]
+                "policy_params", f"margin must lie in [0, 1), got {self.margin:g}", ["margin"]
             )
         #: How many times it planned, and how many plans it adopted.
         self.replans = 0
         self.adopted = 0
+        self.just_adopted = False
+
+    def begin(self) -> None:
+        """A new replication."""
+        self.just_adopted = False
 
     def decide(self, decision: Decision, state: MissionState) -> Action:
         ops = cast(OperationsState, state)
+        if self.just_adopted and decision.kind == "arrive":
+            # The first stop of a plan just adopted is flown as planned (no chase of a
+            # moving optimum from stop to stop).
+            self.just_adopted = False
+            return Action.FOLLOW_PLAN
         if ops.carrier_moving or not ops.route or ops.route[0][0] != ops.carrier_position:
             return Action.FOLLOW_PLAN  # plans from a stop; a leg under way is finished first
         nominal = all(f == 1.0 for f in ops.realised_uav_factors.values()) and all(
@@ -120,6 +130,7 @@ class Replan:
         if not _fits(sub, new):
             return Action.FOLLOW_PLAN
         self.adopted += 1
+        self.just_adopted = True
         return Action.replan(
             [(stop.position, [pending[t] for t in stop.tasks]) for stop in new.stops]
         )

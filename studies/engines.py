@@ -40,7 +40,7 @@ from dessim.noise import FactorBlock, Factors, NoiseSpec
 from dessim.plan import Plan, PlanningResult
 from dessim.scenario import Scenario
 from dessim.simulation import Outcome, paused_gc, simulate
-from studies import collect_columns
+from studies import collect_columns, operations_columns
 from studies.grid import BLOCK_SIZE, block_factors, block_rows
 
 if TYPE_CHECKING:
@@ -96,6 +96,10 @@ class CellJob:
     shadow: int = 0
     trace_replications: tuple[int, ...] = ()
     trace_dir: str | None = None
+    #: Each entry's policy and parameters (policies/); with ``operated`` every replication
+    #: runs on the closed-loop model (dessim.operations), SimPy, whatever ``engine`` says.
+    policies: tuple[tuple[str, Mapping[str, Any]], ...] = ()
+    operated: bool = False
 
     def describe(self) -> str:
         where = ", ".join(f"{path}={value}" for path, value in self.values)
@@ -225,7 +229,10 @@ class ChunkResult:
         for path, value in self.values:
             arrays[path] = sweep_column(value, count)
         collect = "landed_uavs" in self.columns  # a collect study (studies.collect_columns)
-        for name in collect_columns.result_columns(RESULT_COLUMNS, collect):
+        names = collect_columns.result_columns(RESULT_COLUMNS, collect)
+        if "tasks_served" in self.columns:  # a study with policies or faults
+            names = (*names, *operations_columns.COLUMNS)
+        for name in names:
             if name == "planner":
                 codes = pa.array(self.columns["planner"].astype(np.int32))
                 labels = pa.array(list(self.labels), type=pa.string())
@@ -498,13 +505,15 @@ def _run_chunk(task: ChunkTask) -> ChunkResult:
     success = np.empty((planners, size), dtype=bool)
     failed = np.empty((planners, size), dtype=np.int64)
     extra = collect_columns.empty(planners, size) if job.scenario.is_collect else None
-    engine = ENGINE_FUNCTIONS[job.engine]
+    if job.operated:
+        extra = operations_columns.empty(planners, size)
+    engine = ENGINE_FUNCTIONS["simpy" if job.operated else job.engine]
     # Under auto, the first `shadow` replications of the cell and the traced ones run on
     # SimPy too (the traces themselves are TraceTasks, from the same factors).
     checked: set[int] = set()
-    if job.engine == "auto" and replications[0] < job.shadow:
+    if job.engine == "auto" and replications[0] < job.shadow and not job.operated:
         checked.update(range(int(replications[0]), min(job.shadow, job.replications)))
-    if job.engine == "auto":
+    if job.engine == "auto" and not job.operated:
         checked.update(task.traced())
     step = (
         1
@@ -519,7 +528,13 @@ def _run_chunk(task: ChunkTask) -> ChunkResult:
         stop = start + factors.replications
         here = replications[start:stop]
         for index, (label, result) in enumerate(zip(job.labels, job.plans, strict=True)):
-            runs = engine(job.scenario, result.plan, factors)
+            if job.operated:
+                name, params = job.policies[index] if job.policies else ("open_loop", {})
+                runs = operations_columns.operated_block(
+                    job.scenario, result.plan, factors, name, params, job.noise
+                )
+            else:
+                runs = engine(job.scenario, result.plan, factors)
             makespan[index, start:stop] = runs.makespan
             distance[index, start:stop] = runs.carrier_distance
             success[index, start:stop] = runs.success
@@ -555,5 +570,7 @@ def _run_chunk(task: ChunkTask) -> ChunkResult:
         ),
     }
     if extra is not None:
-        columns.update(collect_columns.flatten(extra))
+        columns.update(
+            operations_columns.flatten(extra) if job.operated else collect_columns.flatten(extra)
+        )
     return ChunkResult(job.cell, task.blocks, columns, job.labels, job.values, check)

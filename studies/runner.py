@@ -289,6 +289,8 @@ def cell_jobs(
             shadow=spec.shadow if spec.engine == "auto" else 0,
             trace_replications=spec.trace_replications,
             trace_dir=str(store.traces) if spec.trace_replications else None,
+            policies=spec.policies,
+            operated=spec.operated,
         )
         for cell in study_cells
     ]

@@ -19,7 +19,7 @@ import itertools
 import math
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -79,6 +79,16 @@ class _PlannerEntryModel(BaseModel):
     name: str = Field(min_length=1)
     params: dict[str, Any] = Field(default_factory=dict)
     label: str | None = Field(default=None, pattern=_NAME_PATTERN)
+    #: The policy the plan runs under (policies/; a study's ``policies:`` axis sets it).
+    policy: str = "open_loop"
+    policy_params: dict[str, Any] = Field(default_factory=dict)
+
+
+class _PolicyEntryModel(BaseModel):
+    model_config = _STRICT
+    name: str = Field(min_length=1)
+    params: dict[str, Any] = Field(default_factory=dict)
+    label: str | None = Field(default=None, pattern=_NAME_PATTERN)
 
 
 class _TracesModel(BaseModel):
@@ -118,6 +128,9 @@ class StudyModel(BaseModel):
     scenarios: Any = None
     set: dict[str, Any] = Field(default_factory=dict)
     planners: list[str | _PlannerEntryModel] = Field(min_length=1)
+    #: An axis like ``planners``: every planner entry runs under each policy, on the same
+    #: draws (docs/policies.md).
+    policies: list[str | _PolicyEntryModel] | None = Field(default=None, min_length=1)
     sweep: dict[str, Any] = Field(default_factory=dict)
     design: _DesignModel | None = None
     noise: dict[str, Any] | None = None
@@ -139,6 +152,9 @@ class PlannerEntry:
     label: str
     name: str
     params: Mapping[str, Any]
+    #: The policy its replications run under (``open_loop``: the plan as it is).
+    policy: str = "open_loop"
+    policy_params: Mapping[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -208,6 +224,19 @@ class StudySpec:
         return tuple(entry.label for entry in self.planners)
 
     @property
+    def policies(self) -> tuple[tuple[str, Mapping[str, Any]], ...]:
+        """Each entry's policy and its parameters."""
+        return tuple((entry.policy, entry.policy_params) for entry in self.planners)
+
+    @property
+    def operated(self) -> bool:
+        """Whether the study runs the closed-loop model (a policy or a fault somewhere)."""
+        if any(entry.policy != "open_loop" for entry in self.planners):
+            return True
+        faults = (self.noise_data or {}).get("faults")
+        return bool(faults) or any(path.startswith("noise.faults.") for path in self.sweep_paths)
+
+    @property
     def sweep_paths(self) -> tuple[str, ...]:
         return tuple(axis.path for axis in self.sweep)
 
@@ -229,7 +258,13 @@ class StudySpec:
         if self.overrides:
             data["set"] = {path: _plain(value) for path, value in self.overrides}
         data["planners"] = [
-            {"name": p.name, "params": _plain(p.params), "label": p.label} for p in self.planners
+            {"name": p.name, "params": _plain(p.params), "label": p.label}
+            | (
+                {"policy": p.policy, "policy_params": _plain(p.policy_params)}
+                if p.policy != "open_loop" or p.policy_params
+                else {}
+            )
+            for p in self.planners
         ]
         data["sweep"] = {
             axis.path: _axis_mapping(axis) for axis in self.sweep if axis.kind != "instance"
@@ -345,8 +380,47 @@ def _planner_entries(model: StudyModel, source: str) -> tuple[PlannerEntry, ...]
                 f"planner {short_repr(label)} is listed twice; give each entry a distinct 'label'",
                 where,
             )
-        entries.append(PlannerEntry(label, entry.name, dict(entry.params)))
-    return tuple(entries)
+        _check_policy(entry.policy, entry.policy_params, source, where)
+        entries.append(
+            PlannerEntry(
+                label, entry.name, dict(entry.params), entry.policy, dict(entry.policy_params)
+            )
+        )
+    if model.policies is None:
+        return tuple(entries)
+    expanded: list[PlannerEntry] = []
+    for entry in entries:
+        for index, raw in enumerate(model.policies):
+            policy = _PolicyEntryModel(name=raw) if isinstance(raw, str) else raw
+            _check_policy(policy.name, policy.params, source, ["policies", index])
+            expanded.append(
+                PlannerEntry(
+                    f"{entry.label}+{policy.label or policy.name}",
+                    entry.name,
+                    entry.params,
+                    policy.name,
+                    dict(policy.params),
+                )
+            )
+    labels = [e.label for e in expanded]
+    if len(set(labels)) != len(labels):
+        raise InputError(
+            source, "a policy is listed twice; give each a distinct 'label'", ["policies"]
+        )
+    return tuple(expanded)
+
+
+def _check_policy(
+    name: str, params: Mapping[str, Any], source: str, where: list[str | int]
+) -> None:
+    """The policy exists and takes these parameters (built once against no noise)."""
+    from policies import build_policy
+
+    try:
+        build_policy(name, params)
+    except InputError as error:
+        field = "name" if error.source == "policy" else "params"
+        raise _relocated(error, source, [*where, field]) from None
 
 
 def _number(value: Any, source: str, where: list[str | int]) -> float:
@@ -498,6 +572,17 @@ def _sweep_axes(
                     "must not also set it",
                     where,
                 )
+        elif path.startswith(NOISE_PREFIX + "faults."):
+            from dessim.faults import FAULT_TYPES
+
+            parts = path.split(".")
+            if len(parts) not in (3, 4) or parts[2] not in FAULT_TYPES:
+                raise InputError(
+                    source,
+                    f"a fault sweep path is noise.faults.FAULT[.FIELD] with FAULT one of "
+                    f"{', '.join(FAULT_TYPES)}",
+                    where,
+                )
         elif path.startswith(NOISE_PREFIX):
             parts = path.split(".")
             if len(parts) != 3 or parts[1] not in SOURCES or parts[2] not in NOISE_FIELDS:
@@ -630,6 +715,13 @@ def _bounded(model: StudyModel, source: str) -> None:
 
 
 def _check_runs(spec: StudySpec) -> None:
+    if spec.engine == "batch" and spec.operated:
+        raise InputError(
+            spec.source,
+            "the batch engine runs plans open loop without faults; policies other than "
+            "open_loop and faults need engine: simpy (or auto, which picks it)",
+            ["engine"],
+        )
     cell_count = spec.cell_count
     runs = cell_count * len(spec.planners) * spec.replications
     if runs > MAX_RUNS:
@@ -783,7 +875,18 @@ def assignments(spec: StudySpec) -> list[tuple[tuple[str, Scalar], ...]]:
 def _cell_noise(spec: StudySpec, values: tuple[tuple[str, Scalar], ...]) -> NoiseSpec:
     data: dict[str, Any] | None = copy.deepcopy(dict(spec.noise_data)) if spec.noise_data else None
     for path, value in values:
-        if path.startswith("noise."):
+        if path.startswith("noise.faults."):
+            data = data if data is not None else {}
+            faults = dict(data.get("faults") or {})
+            parts = path.split(".")[2:]
+            if len(parts) == 1:
+                faults[parts[0]] = value
+            else:
+                fault = dict(faults.get(parts[0]) or {})
+                fault[parts[1]] = value
+                faults[parts[0]] = fault
+            data["faults"] = faults
+        elif path.startswith("noise."):
             _, source_name, field = path.split(".")
             data = data if data is not None else {}
             entry = dict(data.get(source_name) or {})

@@ -35,7 +35,7 @@ import yaml
 from dessim.boundary import load_yaml_mapping
 from dessim.errors import InputError, short_repr
 from dessim.plan import PlanFile, PlanningResult, load_plan_file
-from studies import collect_columns
+from studies import collect_columns, operations_columns
 from studies.engines import RESULT_COLUMNS, ChunkResult
 from studies.grid import block_count
 from studies.manifest import (
@@ -306,6 +306,7 @@ class ResultsStore:
             "cell",
             *spec.sweep_paths,
             *collect_columns.result_columns(RESULT_COLUMNS, collect),
+            *(operations_columns.COLUMNS if spec.operated else ()),
         ]
 
         def slices() -> Iterator[Any]:

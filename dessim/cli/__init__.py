@@ -31,6 +31,8 @@ from dessim.errors import InputError
 FLAGS: dict[str, str] = {
     "overrides": "--set",
     "params": "--param",
+    "policy": "--policy",
+    "policy_params": "--policy-param",
     "planner": "--planner",
     "plan": "--plan",
     "rate": "--trace-rate",
@@ -114,6 +116,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "dessim.cli.trace",
     "dessim.cli.study",
     "dessim.cli.init",
+    "dessim.cli.policies",
 )
 
 

@@ -183,6 +183,9 @@ def _print_outcome(outcome: Outcome, plan: Plan) -> None:
         f"{plan.planner}: makespan {outcome.makespan:.3f} s, carrier distance "
         f"{outcome.carrier_distance:.2f} m, {len(plan.stops)} stops, {verdict}"
     )
+    operations = getattr(outcome, "operations_line", None)
+    if operations is not None:
+        print(operations())
     print(f"{'uav':>4} {'task':>5} {'stop':>5} {'launch s':>10} {'arrival s':>10} {'energy':>7}")
     for uav in outcome.uavs:
         arrival = (
@@ -199,11 +202,13 @@ def _print_outcome(outcome: Outcome, plan: Plan) -> None:
 def run_simulate(args: argparse.Namespace) -> int:
     from dessim.api import run_factors
     from dessim.noise import NO_NOISE, load_noise
+    from dessim.operations import run
     from dessim.scenario import load_scenario
-    from dessim.simulation import simulate
+    from policies import build_policy
 
     scenario = load_scenario(args.scenario, args.overrides)
     noise = load_noise(args.noise) if args.noise else NO_NOISE
+    policy = build_policy(args.policy, _planner_params(args.policy_params), noise)
     result = resolve_plan(args, scenario)
     plan = result.plan
     factors = run_factors(noise, args.seed, scenario.task_count)
@@ -223,7 +228,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         )
         observers.append(trace.observe)
     try:
-        outcome = simulate(scenario, plan, factors, observers)
+        outcome = run(scenario, plan, factors, policy, observers, noise)
         if trace is not None:
             trace.close(outcome)
             from dessim.trace.layout import write_layout
@@ -312,6 +317,20 @@ def register(subparsers: Any) -> None:
     )
     sim.add_argument(
         "--trace-rate", type=float, default=10.0, metavar="HZ", help="trace sampling rate (10)"
+    )
+    sim.add_argument(
+        "--policy",
+        default="open_loop",
+        metavar="NAME",
+        help="what the carrier does when things go wrong (see `dessim policies`; open_loop)",
+    )
+    sim.add_argument(
+        "--policy-param",
+        dest="policy_params",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="policy parameter, e.g. q=0.1 (repeatable)",
     )
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.set_defaults(handler=run_simulate)

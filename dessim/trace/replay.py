@@ -228,7 +228,10 @@ class Replay:
         self.leg: LegProfile | None = None
         self.leg_index = -1
         self.leg_start = 0.0
-        self.phase = "idle"
+        #: Seconds the carrier stood broken down on the current leg, and since when now.
+        self.leg_paused = 0.0
+        self.broken_since: float | None = None
+        self.phase = self.phase_before = "idle"
         self.carrier_pose = (scenario.carrier.start[0], scenario.carrier.start[1])
         self.carrier_heading = scenario.carrier.heading
         aboard = (scenario.carrier.start[0], scenario.carrier.start[1], 0.0)
@@ -247,10 +250,12 @@ class Replay:
     def carrier_state(self, t: float) -> tuple[float, float, float, float]:
         """Carrier x, y, heading and speed at time ``t`` (rebuilt from the current leg)."""
         leg = self.leg
-        if leg is None or t >= self.leg_start + leg.duration:
+        if leg is None or t >= self.leg_start + leg.duration + self.leg_paused:
             x, y = self.carrier_pose
             return x, y, self.carrier_heading, 0.0
-        local = t - self.leg_start
+        if self.broken_since is not None:  # broken down (dessim.operations): it stands
+            t = min(t, self.broken_since)
+        local = t - self.leg_start - self.leg_paused
         drive = local - leg.turn_time
         x, y = leg.position(drive)
         return x, y, leg.heading_at(local), leg.speed(drive)
@@ -378,6 +383,7 @@ class Replay:
             self.leg = leg_from_event(d)
             self.leg_index = int(d["leg"])
             self.leg_start = event.time
+            self.leg_paused = 0.0
             self.carrier_pose = self.leg.end
             self.carrier_heading = self.leg.heading
         elif kind in MOVING_PHASES:
@@ -388,6 +394,9 @@ class Replay:
             self.phase = "unloading"
             x, y, heading, _ = self.carrier_state(event.time)
             for uav in d["uavs"]:
+                while uav >= len(self.uavs):  # a spare UAV (dessim.operations)
+                    self.uavs.append(UAVTrack(len(self.uavs), -1, position=(x, y, 0.0)))
+                    self.counts["carried"] += 1
                 track = self.uavs[uav]
                 track.position = (x, y, 0.0)
                 track.heading = heading
@@ -395,6 +404,7 @@ class Replay:
                 self._set_state(track, "unloading")
         elif kind == "launch":
             track = self.uavs[uav_index(event.entity)]
+            track.task = int(d["task"])
             track.start = _xyz(d["position"])
             track.target = _xyz(d["target"])
             track.stop = int(d["stop"])
@@ -436,6 +446,22 @@ class Replay:
             track = self.uavs[uav_index(event.entity)]
             track.energy = clean_energy(float(d["energy_left"]))
             self._end(track, event.time, "stowed")
+        elif kind == "fault" and event.entity == "carrier":  # a breakdown: it stands
+            self.broken_since = event.time
+            self.phase_before, self.phase = self.phase, "stopped"
+        elif kind == "repaired":
+            if self.broken_since is not None:
+                self.leg_paused += event.time - self.broken_since
+                self.phase = self.phase_before
+            self.broken_since = None
+        elif kind == "fault" and d.get("fault") == "launch_failure":
+            track = self.uavs[uav_index(event.entity)]
+            track.energy = 0.0
+            self._end(track, event.time, "lost")
+        elif kind == "aborted":
+            track = self.uavs[uav_index(event.entity)]
+            track.position = _xyz(d["position"])
+            self._end(track, event.time, "lost")
         elif kind == "end":
             self.phase = "done"
         self._pending_ns = ns

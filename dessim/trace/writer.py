@@ -86,7 +86,7 @@ from dessim.trace.schema import (
     uav_status_topic,
 )
 
-_LEVELS = {"depleted": Log.WARNING, "lost": Log.WARNING, "end": Log.INFO}
+_LEVELS = {"depleted": Log.WARNING, "lost": Log.WARNING, "fault": Log.WARNING, "end": Log.INFO}
 _STATE_CODES = {state: code for code, state in enumerate(UAV_STATES)}
 _DEBUG_KINDS = frozenset({"leg", "turn", "accelerate", "cruise", "decelerate", "depart"})
 
@@ -147,6 +147,11 @@ def describe_event(event: Event) -> str:
     if kind == "lost":
         x, y, z = d["position"]
         return f"{event.entity} lost: ran dry at ({x:.2f}, {y:.2f}, {z:.2f}) (task {d['task']})"
+    if kind == "fault":  # dessim.operations: launch_failure, uav_failure, carrier_breakdown, …
+        x, y, z = d["position"]
+        return f"FAULT {d['fault']}: {event.entity} at ({x:.2f}, {y:.2f}, {z:.2f})"
+    if kind == "action":
+        return f"policy: {d['action']} (at {d['decision']})"
     if kind == "end":
         verdict = "success" if d.get("success") else f"FAILED, UAVs {d.get('failed')} ran dry"
         return f"mission end: makespan {d.get('makespan', event.time):.3f} s, {verdict}"
@@ -575,12 +580,22 @@ class TraceWriter:
         d = event.data
         kind = event.kind
         uavs = self._replay.uavs
+        while len(self._frames) < len(uavs):  # a spare UAV took the pad (dessim.operations)
+            track = uavs[len(self._frames)]
+            self._frames.append((b"", b""))
+            self._start_points.append(Point3())
+            self._start_fields.append(b"")
+            self._status_channels.append(
+                self._channel(uav_status_topic(track.uav), self._uav_status)
+            )
+            self._status.append(self._uav_status(uav=track.uav, task=max(track.task, 0)))
         if kind == "unload":
             for uav in d["uavs"]:
                 self._set_frame(uavs[uav])
             self._write_carrier_scene(ns)
         elif kind == "launch":
             track = uavs[uav_index(event.entity)]
+            self._status[track.uav].task = track.task  # a spare learns its task at launch
             self._set_start(track)
             self._set_frame(track)
         elif kind in ("arrival", "depleted", "lost"):

@@ -122,6 +122,7 @@ def test_a_uav_lost_mid_flight_with_spare() -> None:
             ("launch", "uav/0", 7.0),
             ("depart", "carrier", 7.0),
             ("fault", "uav/0", 8.5),
+            ("lost", "uav/0", 8.5),
             ("action", "carrier", 8.5),
             ("leg", "carrier", 8.5),
             ("arrive", "carrier", 8.5),
