@@ -91,8 +91,8 @@ class Snapshot:
 
     ``route`` is the rest of the plan, ``(position, tasks)`` per stop still to launch
     from (the current stop first when the carrier is at it); ``realised_uav_factors``
-    maps each task whose flight reached it to its UAV's speed factor (speed / v_R, known
-    once it arrived); ``realised_leg_factors`` are the speed factors of the legs driven
+    maps each task whose flight ended (reached it, ran dry or failed) to its UAV's speed
+    factor (speed / v_R, known from where and when the flight ended); ``realised_leg_factors`` are the speed factors of the legs driven
     to the end so far. ``noise`` is the noise *model* (distributions, never draws).
     """
 
@@ -558,6 +558,8 @@ class _Operation:
             self.wake()
             return
         self.given_up[task] = now
+        # Where it ran dry or failed, and when, tell its speed too.
+        self.realised_uav[task] = uav.speed / self.scenario.uav.speed
         if uav.ends == DEPLETED:
             uav.status = DEPLETED
             uav.end_position = self.site.outbound_position(uav.origin, target, uav.max_distance)

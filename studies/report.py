@@ -654,6 +654,12 @@ def write_report(
         study_cells,
         result,
     )
+    if spec.operated:  # policies or faults: their findings first, and a Policies section
+        from studies import operations_report
+
+        text = operations_report.insert(
+            text, operations_report.operated_runs(store), store.plots, spec.sweep_paths
+        )
     return store.write_text(REPORT_FILE, text)
 
 

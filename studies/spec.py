@@ -395,7 +395,7 @@ def _planner_entries(model: StudyModel, source: str) -> tuple[PlannerEntry, ...]
             _check_policy(policy.name, policy.params, source, ["policies", index])
             expanded.append(
                 PlannerEntry(
-                    f"{entry.label}+{policy.label or policy.name}",
+                    f"{entry.label}.{policy.label or policy.name}",
                     entry.name,
                     entry.params,
                     policy.name,
