@@ -92,8 +92,9 @@ class Snapshot:
     ``route`` is the rest of the plan, ``(position, tasks)`` per stop still to launch
     from (the current stop first when the carrier is at it); ``realised_uav_factors``
     maps each task whose flight ended (reached it, ran dry or failed) to its UAV's speed
-    factor (speed / v_R, known from where and when the flight ended); ``realised_leg_factors`` are the speed factors of the legs driven
-    to the end so far. ``noise`` is the noise *model* (distributions, never draws).
+    factor (speed / v_R, known from where and when the flight ended);
+    ``realised_leg_factors`` are the speed factors of the legs driven to the end so far.
+    ``noise`` is the noise *model* (distributions, never draws).
     """
 
     time: float

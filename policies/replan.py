@@ -4,9 +4,9 @@ At every stop (``arrive``) and after every fault or lost UAV, ``replan`` plans t
 not yet launched again, from the carrier's current position and heading, with a planner
 of :mod:`planners` (``params.planner``, default ``tsp``; ``params.margin`` is passed on),
 under speeds **re-estimated from the realised factors**: the estimator is the mean of the
-speed factors realised so far (UAV flights that ended: at their task, run dry or failed; carrier legs driven
-to the end), 1 before any, times the nominal v_R and v_C^max. For an ``endurance``
-battery the reach scales with the estimated UAV speed as well.
+speed factors realised so far (UAV flights that ended, at their task, run dry or
+failed; carrier legs driven to the end), 1 before any, times the nominal v_R and
+v_C^max. For an ``endurance`` battery the reach scales with the estimated UAV speed as well.
 
 It re-plans only once something differs from the plan's world (a realised factor ≠ 1 or
 a fault so far), and it adopts the new plan only if the closed form
