@@ -35,6 +35,7 @@ BENCHMARKS: tuple[str, ...] = (
     "benchmarks.planning_time",
     "benchmarks.exact_time",
     "benchmarks.simulation_cost",
+    "benchmarks.operations_cost",
     "benchmarks.batch_speed",
     "benchmarks.collect_cost",
     "benchmarks.study_throughput",

@@ -205,6 +205,7 @@ class _Operation:
         observers: Iterable[Observer],
         policy: Policy,
         noise: NoiseSpec,
+        record: bool = True,
     ) -> None:
         if scenario.mission != "deploy":
             raise ValueError(
@@ -224,6 +225,9 @@ class _Operation:
             else frozenset(("arrive", "launch", "lost", "fault"))
         )
         self.log: list[RawEvent] = []
+        #: Whether the run builds its event log (observers see every event regardless).
+        self.recording = record or bool(self.observers)
+        self.ended_views: list[UAVView | None] = []
         faults = None if factors is None else factors.faults
         self.faults = faults
         self.stream: FaultStream | None = None if faults is None else faults.stream()
@@ -279,6 +283,8 @@ class _Operation:
     # The event log ----------------------------------------------------------------
 
     def emit(self, kind: str, entity: str, **data: Any) -> None:
+        if not self.recording:
+            return
         raw = (self.env.now, kind, entity, data)
         self.log.append(raw)
         if self.observers:
@@ -383,12 +389,12 @@ class _Operation:
                 continue
             batch = list(tasks) if per_stop else [tasks[0]]
             del tasks[: len(batch)]
+            self.launching += len(batch)  # aboard, being unloaded: no longer spares
             duration = self.unload_time()
             first = len(self.uavs)
             ids = tuple(range(first, first + len(batch)))
             self.emit("unload", CARRIER, stop=self.at_stop, uavs=list(ids), duration=duration)
             yield env.timeout(duration)
-            self.launching = len(batch)  # aboard, unloaded, not yet in the air
             released = env.event()
             released.callbacks.append(self.launch)
             released.succeed((batch, cast(int, self.at_stop), self.position))
@@ -469,7 +475,6 @@ class _Operation:
 
     def launch(self, released: simpy.Event) -> None:
         batch, stop, origin = cast(tuple[list[int], int, Point2], released.value)
-        self.launching = 0
         for task in batch:
             self.take_off(task, stop, origin)
 
@@ -480,6 +485,7 @@ class _Operation:
         spare = task in self.launched_once
         self.launched_once.add(task)
         self.aboard -= 1
+        self.launching -= 1  # one of the batch unloaded, now off the pad
         faults = self.faults
         fails_at_launch, failure_after, capacity = False, math.inf, 1.0
         if faults is not None:
@@ -689,17 +695,23 @@ class _Operation:
 
     def snapshot(self) -> Snapshot:
         now = self.env.now
-        views = []
-        for uav in self.uavs:
-            if uav.status == FLYING:
-                elapsed = now - uav.launch
-                position = self.site.outbound_position(
-                    uav.origin, self.scenario.tasks[uav.task], uav.speed * elapsed
-                )
-                energy = max(0.0, 1.0 - uav.drain * elapsed)
-            else:
-                position, energy = cast(Point3, uav.end_position), uav.energy_end
-            views.append(UAVView(uav.uav, uav.task, uav.status, position, energy, uav.launch))
+        views = self.ended_views  # a UAV whose flight ended keeps its view
+        views.extend([None] * (len(self.uavs) - len(views)))
+        shown: list[UAVView] = []
+        for uav, view in zip(self.uavs, views, strict=True):
+            if view is None:
+                if uav.status == FLYING:
+                    elapsed = now - uav.launch
+                    position = self.site.outbound_position(
+                        uav.origin, self.scenario.tasks[uav.task], uav.speed * elapsed
+                    )
+                    energy = max(0.0, 1.0 - uav.drain * elapsed)
+                    view = UAVView(uav.uav, uav.task, FLYING, position, energy, uav.launch)
+                else:
+                    position, energy = cast(Point3, uav.end_position), uav.energy_end
+                    view = UAVView(uav.uav, uav.task, uav.status, position, energy, uav.launch)
+                    views[uav.uav] = view
+            shown.append(view)
         carrier = self.carrier_now()
         return Snapshot(
             time=now,
@@ -709,7 +721,7 @@ class _Operation:
             if not self.moving or self.leg is None
             else self.leg.heading,
             carrier_moving=self.moving,
-            uavs=tuple(views),
+            uavs=tuple(shown),
             aboard=self.aboard - self.launching,
             spares_aboard=self.spares_aboard(),
             route=tuple((p, tuple(tasks)) for p, tasks in self.route),
@@ -783,14 +795,17 @@ def operate(
     policy: Policy = FOLLOW_PLAN,
     observers: Iterable[Observer] = (),
     noise: NoiseSpec = NO_NOISE,
+    *,
+    record: bool = True,
 ) -> OperationsOutcome:
     """Run a deploy mission under ``policy`` with the faults of ``factors`` (if any).
 
     ``noise`` is the noise model the factors were drawn from; policies may read it (a
-    pessimistic quantile), never the factors. Raises :class:`ValueError` for a collect
-    mission and for an action the run cannot carry out.
+    pessimistic quantile), never the factors. ``record=False`` builds no event log (a
+    study reads none; observers still see every event). Raises :class:`ValueError` for
+    a collect mission and for an action the run cannot carry out.
     """
-    return _Operation(scenario, plan, factors, observers, policy, noise).execute()
+    return _Operation(scenario, plan, factors, observers, policy, noise, record).execute()
 
 
 def run(

@@ -64,7 +64,7 @@ def operated_block(
     policy = build_policy(policy_name, params, noise)
     with paused_gc():
         outcomes = [
-            operate(scenario, plan, block.row(i), policy, noise=noise)
+            operate(scenario, plan, block.row(i), policy, noise=noise, record=False)
             for i in range(block.replications)
         ]
     columns: dict[str, npt.NDArray[Any]] = {
