@@ -30,7 +30,7 @@ for missions of tens of tasks, and it keeps the environment a plain function of
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, ClassVar, cast
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -95,8 +95,6 @@ class _Replay:
 class DeployEnv(gym.Env[ObsType, np.int64]):
     """A deploy mission, one step per decision event (module docstring)."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
-
     def __init__(
         self,
         scenario: Scenario,
@@ -106,6 +104,7 @@ class DeployEnv(gym.Env[ObsType, np.int64]):
     ) -> None:
         if scenario.mission != "deploy":
             raise ValueError("dessim.gym runs deploy missions only")
+        self.metadata = {"render_modes": []}
         self.scenario, self.plan, self.noise = scenario, plan, noise
         self.given_up_penalty = float(given_up_penalty)
         self.action_space = spaces.Discrete(len(ACTIONS))

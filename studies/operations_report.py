@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pandas as pd
@@ -80,10 +80,10 @@ def findings(runs: pd.DataFrame, sweep: Sequence[str]) -> list[str]:
         success = mean_interval(group["d_success"])
         mission = mean_interval(group["d_mission_time"])
         significant = []
-        for _, cell in group.groupby("cell"):
-            gain = mean_interval(cell["d_tasks_served_fraction"])
+        for _, cell_runs in group.groupby("cell"):
+            gain = mean_interval(cell_runs["d_tasks_served_fraction"])
             if not np.isnan(gain.low) and gain.low > 0.0:
-                significant.append(_describe(cell.iloc[0], sweep))
+                significant.append(_describe(cell_runs.iloc[0], sweep))
         where = (
             f"; the gain is significant in {len(significant)} of {group['cell'].nunique()} cells"
             + (f" (e.g. {significant[0]})" if significant else "")
@@ -95,7 +95,8 @@ def findings(runs: pd.DataFrame, sweep: Sequence[str]) -> list[str]:
         )
     if not diffs.empty:
         by_cell = diffs.groupby(["cell", "planner"], sort=False)["d_tasks_served_fraction"].mean()
-        (cell, label), best = by_cell.idxmax(), by_cell.max()
+        cell, label = cast(tuple[int, str], by_cell.idxmax())
+        best = float(by_cell.max())
         row = diffs[diffs["cell"] == cell].iloc[0]
         if best > 0.0:
             lines.append(

@@ -389,15 +389,15 @@ def _planner_entries(model: StudyModel, source: str) -> tuple[PlannerEntry, ...]
     if model.policies is None:
         return tuple(entries)
     expanded: list[PlannerEntry] = []
-    for entry in entries:
-        for index, raw in enumerate(model.policies):
-            policy = _PolicyEntryModel(name=raw) if isinstance(raw, str) else raw
+    for planned in entries:
+        for index, item in enumerate(model.policies):
+            policy = _PolicyEntryModel(name=item) if isinstance(item, str) else item
             _check_policy(policy.name, policy.params, source, ["policies", index])
             expanded.append(
                 PlannerEntry(
-                    f"{entry.label}.{policy.label or policy.name}",
-                    entry.name,
-                    entry.params,
+                    f"{planned.label}.{policy.label or policy.name}",
+                    planned.name,
+                    planned.params,
                     policy.name,
                     dict(policy.params),
                 )

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,9 +18,11 @@ from dessim.cli import main  # noqa: E402
 from dessim.faults import FaultSpec  # noqa: E402
 from dessim.gym import ACTIONS, DeployEnv  # noqa: E402
 from dessim.noise import FactorDistribution, NoiseSpec, load_noise  # noqa: E402
-from dessim.plan import load_plan, save_plan  # noqa: E402
-from dessim.scenario import load_scenario  # noqa: E402
+from dessim.plan import Plan, load_plan, save_plan  # noqa: E402
+from dessim.scenario import Scenario, load_scenario  # noqa: E402
 from tests.helpers import FIG7  # noqa: E402
+
+Mission = tuple[Scenario, Plan]
 
 NOISE = NoiseSpec(
     uav_speed=FactorDistribution("lognormal", 0.2),
@@ -28,7 +31,7 @@ NOISE = NoiseSpec(
 
 
 @pytest.fixture(scope="module")
-def mission() -> tuple:  # type: ignore[type-arg]
+def mission() -> Mission:
     from planners import make_plan
 
     scenario = load_scenario(FIG7, ["carrier.uavs=9"])
@@ -40,8 +43,8 @@ def test_check_env_passes(mission: tuple) -> None:  # type: ignore[type-arg]
 
 
 def test_the_open_loop_agent_reproduces_dessim_simulate(
-    mission: tuple,  # type: ignore[type-arg]
-    tmp_path,  # type: ignore[no-untyped-def]
+    mission: Mission,
+    tmp_path: Path,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     scenario, plan = mission
