@@ -530,9 +530,10 @@ def _run_chunk(task: ChunkTask) -> ChunkResult:
         for index, (label, result) in enumerate(zip(job.labels, job.plans, strict=True)):
             if job.operated:
                 name, params = job.policies[index] if job.policies else ("open_loop", {})
-                runs = operations_columns.operated_block(
+                results, operated = operations_columns.operated_block(
                     job.scenario, result.plan, factors, name, params, job.noise
                 )
+                runs = BlockRuns(**results, collect=operated)
             else:
                 runs = engine(job.scenario, result.plan, factors)
             makespan[index, start:stop] = runs.makespan

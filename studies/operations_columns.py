@@ -24,7 +24,6 @@ if TYPE_CHECKING:
     from dessim.noise import FactorBlock, NoiseSpec
     from dessim.plan import Plan
     from dessim.scenario import Scenario
-    from studies.engines import BlockRuns
 
 #: The run columns an operated study adds after the result columns.
 COLUMNS: tuple[str, ...] = (
@@ -54,12 +53,12 @@ def operated_block(
     policy_name: str,
     params: Mapping[str, Any],
     noise: NoiseSpec,
-) -> BlockRuns:
-    """Every replication of ``block`` under the policy, on the closed-loop model."""
+) -> tuple[dict[str, npt.NDArray[Any]], dict[str, npt.NDArray[Any]]]:
+    """Every replication of ``block`` under the policy, on the closed-loop model: the
+    result columns (makespan, carrier_distance, success, failed_uavs) and these."""
     from dessim.operations import operate
     from dessim.simulation import paused_gc
     from policies import build_policy
-    from studies.engines import BlockRuns
 
     policy = build_policy(policy_name, params, noise)
     with paused_gc():
@@ -76,13 +75,13 @@ def operated_block(
     }
     for name in FAULT_TYPES:
         columns[f"faults_{name}"] = np.array([o.faults[name] for o in outcomes], dtype=np.int64)
-    return BlockRuns(
-        makespan=np.array([o.makespan for o in outcomes], dtype=float),
-        carrier_distance=np.array([o.carrier_distance for o in outcomes], dtype=float),
-        success=np.array([o.success for o in outcomes], dtype=bool),
-        failed_uavs=np.array([o.failed_uavs for o in outcomes], dtype=np.int64),
-        collect=columns,
-    )
+    results = {
+        "makespan": np.array([o.makespan for o in outcomes], dtype=float),
+        "carrier_distance": np.array([o.carrier_distance for o in outcomes], dtype=float),
+        "success": np.array([o.success for o in outcomes], dtype=bool),
+        "failed_uavs": np.array([o.failed_uavs for o in outcomes], dtype=np.int64),
+    }
+    return results, columns
 
 
 def flatten(arrays: Mapping[str, npt.NDArray[Any]]) -> dict[str, npt.NDArray[Any]]:

@@ -21,14 +21,14 @@ from tests.helpers import FIG7, assert_refused
         (
             "carrier_breakdown: {rate: -0.5, repair: {mean: 5, dist: fixed}}",
             ("faults.carrier_breakdown.rate", "≥ 0"),
-        ),  # fmt: skip
+        ),
         ("launch_failure: 1.5", ("faults.launch_failure", "[0, 1]")),
         ("launch_failure: {p: -0.1}", ("faults.launch_failure.p", "[0, 1]")),
         ("carrier_breakdown: {rate: 0.001}", ("faults.carrier_breakdown.repair", "repair")),
         (
             "carrier_breakdown: {rate: 0.001, repair: {dist: lognormal, cv: 0.2}}",
             ("faults.carrier_breakdown.repair.mean",),
-        ),  # fmt: skip
+        ),
         ("battery_capacity: {dist: lognormal, cv: -1}", ("faults.battery_capacity", "cv")),
         ("engine_fire: 0.1", ("faults.engine_fire", "unknown key")),
     ],
