@@ -33,6 +33,8 @@ from dessim.errors import InputError, StoppedWork, one_line
 FLAGS: dict[str, str] = {
     "overrides": "--set",
     "params": "--param",
+    "policy": "--policy",
+    "policy_params": "--policy-param",
     "planner": "--planner",
     "plan": "--plan",
     "rate": "--trace-rate",
@@ -120,6 +122,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "dessim.cli.trace",
     "dessim.cli.study",
     "dessim.cli.init",
+    "dessim.cli.policies",
 )
 
 
