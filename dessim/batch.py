@@ -23,8 +23,8 @@ import numpy.typing as npt
 
 from dessim.kinematics import (
     LegProfile,
-    drive_phases_array,
     flight_endurance_array,
+    leg_phases_array,
     within_range_array,
 )
 from dessim.mission import mission_model, return_leg_profile
@@ -115,8 +115,8 @@ def evaluate_block(scenario: Scenario, plan: Plan, block: FactorBlock) -> BlockO
     wait = np.zeros(replications)
     unload_index = 0
     for index, leg in enumerate(model.legs):
-        ramp, cruise = drive_phases_array(
-            leg.distance, carrier.max_speed * block.leg_column(index), carrier.acceleration
+        ramp, cruise = leg_phases_array(
+            leg, carrier.max_speed * block.leg_column(index), carrier.acceleration
         )
         # Same additions as schedule.evaluate: clock + turn + accelerate + cruise + decelerate.
         arrive = clock + leg.turn_time + ramp + cruise + ramp
@@ -210,8 +210,8 @@ def drive_home_block(
     home = return_leg_profile(scenario, legs[-1] if legs else None)
     if home is None:
         return makespan, carrier_distance
-    ramp, cruise = drive_phases_array(
-        home.distance, carrier.max_speed * block.return_leg_array(), carrier.acceleration
+    ramp, cruise = leg_phases_array(
+        home, carrier.max_speed * block.return_leg_array(), carrier.acceleration
     )
     makespan = np.maximum(makespan, clock + home.turn_time + ramp + cruise + ramp)
     return makespan, carrier_distance + home.distance

@@ -26,6 +26,7 @@ Units: metres, seconds, radians.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -223,6 +224,140 @@ def carrier_leg(
     return LegProfile(
         start, end, distance, heading, bearing, turning, ramp, cruise, ramp, peak, acceleration
     )
+
+
+@dataclass(frozen=True)
+class PolylineLeg(LegProfile):
+    """A leg of several straight segments (a path around obstacles, :mod:`dessim.site`).
+
+    Each segment is a rest-to-rest leg of its own (:func:`carrier_leg`): turn in place
+    at its corner to the segment's bearing, accelerate, cruise, decelerate. The inherited
+    fields are the totals over the segments, summed in order: ``distance`` the polyline's
+    length, ``turn_time`` every turn (the first from ``start_heading``), each drive phase
+    the sum of the segments' phases, ``heading`` the last segment's bearing, and
+    ``peak_speed`` the highest. So ``duration`` is the leg's time, and an engine that adds
+    the four totals gets the same float as one that adds :attr:`duration`'s terms. The
+    time-dependent methods walk the segments in leg time.
+    """
+
+    segments: tuple[LegProfile, ...] = ()
+
+    @property
+    def path(self) -> list[Point2]:
+        """The polyline's vertices, start to end."""
+        return [self.segments[0].start, *(segment.end for segment in self.segments)]
+
+    def _at(self, local: float) -> tuple[LegProfile, float]:
+        """The segment running ``local`` seconds into the leg, and the time into it."""
+        for segment in self.segments:
+            if local < segment.duration:
+                return segment, local
+            local -= segment.duration
+        last = self.segments[-1]
+        return last, last.duration
+
+    def distance_driven(self, t: float) -> float:
+        """Distance covered ``t`` s after :attr:`turn_time` into the leg (as for one
+        segment: callers pass the time since the turn would have ended)."""
+        local = t + self.turn_time
+        covered = 0.0
+        for segment in self.segments:
+            if local < segment.duration:
+                return covered + segment.distance_driven(local - segment.turn_time)
+            local -= segment.duration
+            covered += segment.distance
+        return self.distance
+
+    def speed(self, t: float) -> float:
+        segment, local = self._at(t + self.turn_time)
+        return segment.speed(local - segment.turn_time)
+
+    def position(self, t: float) -> Point2:
+        segment, local = self._at(t + self.turn_time)
+        return segment.position(local - segment.turn_time)
+
+    def heading_at(self, t: float) -> float:
+        """Heading ``t`` seconds after the leg began: turning at each corner in turn."""
+        segment, local = self._at(max(t, 0.0))
+        return segment.heading_at(local)
+
+
+def polyline_leg(
+    points: Sequence[Point2],
+    heading: float,
+    max_speed: float,
+    acceleration: float,
+    turn_rate: float,
+) -> LegProfile:
+    """The leg along ``points`` (start, corners, end): one :func:`carrier_leg` per
+    segment, each leaving with the previous one's heading. Two points give exactly
+    :func:`carrier_leg`'s profile; more give a :class:`PolylineLeg`."""
+    if len(points) <= 2:
+        return carrier_leg(points[0], points[-1], heading, max_speed, acceleration, turn_rate)
+    segments = []
+    for start, end in itertools.pairwise(points):
+        segment = carrier_leg(start, end, heading, max_speed, acceleration, turn_rate)
+        segments.append(segment)
+        heading = segment.heading
+    turn = ramp = cruise = 0.0
+    distance = 0.0
+    for segment in segments:
+        distance += segment.distance
+        turn += segment.turn_time
+        ramp += segment.accelerate_time
+        cruise += segment.cruise_time
+    return PolylineLeg(
+        points[0],
+        points[-1],
+        distance,
+        segments[0].start_heading,
+        segments[-1].heading,
+        turn,
+        ramp,
+        cruise,
+        ramp,
+        max(segment.peak_speed for segment in segments),
+        acceleration,
+        tuple(segments),
+    )
+
+
+def leg_phases_array(
+    leg: LegProfile, max_speed: FloatArray, acceleration: float
+) -> tuple[FloatArray, FloatArray]:
+    """Vectorised drive phases (ramp, cruise) of one leg over an array of v_max values:
+    :func:`drive_phases_array` of its distance, or for a :class:`PolylineLeg` the sums
+    over its segments in order (a leg's speed factor scales every segment's v_max), the
+    same floats as :func:`polyline_leg`'s totals."""
+    if not isinstance(leg, PolylineLeg):
+        return drive_phases_array(leg.distance, max_speed, acceleration)
+    speed = np.asarray(max_speed, dtype=float)
+    ramp, cruise = np.zeros_like(speed), np.zeros_like(speed)
+    for segment in leg.segments:
+        segment_ramp, segment_cruise = drive_phases_array(segment.distance, speed, acceleration)
+        ramp, cruise = ramp + segment_ramp, cruise + segment_cruise
+    return ramp, cruise
+
+
+def legs_phases_array(
+    legs: Sequence[LegProfile],
+    max_speed: FloatArray,
+    acceleration: float,
+    distances: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """Drive phases (ramp, cruise) of many legs, the i-th at v_max ``max_speed[i]``:
+    :func:`drive_phases_array` over all legs' ``distances`` at once when every leg is
+    one segment, else leg by leg (:func:`leg_phases_array`)."""
+    speed = np.asarray(max_speed, dtype=float)
+    if not any(isinstance(leg, PolylineLeg) for leg in legs):
+        if distances is None:
+            distances = np.array([leg.distance for leg in legs], dtype=float)
+        return drive_phases_array(distances, speed, acceleration)
+    ramp, cruise = np.zeros_like(speed), np.zeros_like(speed)
+    for index, leg in enumerate(legs):
+        leg_ramp, leg_cruise = leg_phases_array(leg, speed[index : index + 1], acceleration)
+        ramp[index], cruise[index] = leg_ramp[0], leg_cruise[0]
+    return ramp, cruise
 
 
 def flight_distance(stop: Point2, task: Point3) -> float:

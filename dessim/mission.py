@@ -19,10 +19,10 @@ model (:mod:`dessim.simulation`) — read the mission from it, and make the same
 point additions (:func:`launch_times`, :func:`round_trip`), so they agree to 1e-9 s.
 
 Where the carrier and the UAVs can go is the :class:`Site`'s to say: it gives each
-carrier leg's profile and each flight's length and points. Today every site is the
-:data:`FREE_PLANE` (straight legs and flights, the formulas of :mod:`dessim.kinematics`);
-a site with obstacles replaces those paths in this one place. Units: metres, seconds,
-radians.
+carrier leg's profile and each flight's length and points (:mod:`dessim.site`): the
+:data:`FREE_PLANE` (straight legs and flights, the formulas of :mod:`dessim.kinematics`)
+without obstacles, an :class:`~dessim.site.ObstacleSite` (polyline legs, flights around
+and over obstacles) with them. Units: metres, seconds, radians.
 """
 
 from __future__ import annotations
@@ -34,63 +34,18 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from dessim.kinematics import (
-    LegProfile,
-    carrier_leg,
-    flight_back_position,
-    flight_distance,
-    flight_position,
-)
+from dessim.kinematics import LegProfile
 from dessim.noise import Factors
 from dessim.plan import Plan
 from dessim.scenario import Point2, Point3, Scenario
+from dessim.site import FREE_PLANE as FREE_PLANE
+from dessim.site import Site as Site
+from dessim.site import site_of
 
 FloatArray = npt.NDArray[np.float64]
 
 #: The recovery stop of a UAV that is not recovered (a deploy mission's).
 NO_RECOVERY = -1
-
-
-class Site:
-    """Where the carrier drives and the UAVs fly: the paths of legs and flights.
-
-    The free plane: a leg is a turn in place and one straight rest-to-rest drive
-    (:func:`dessim.kinematics.carrier_leg`), a flight the straight segment between a
-    ground point and a task. A site with obstacles overrides these methods.
-    """
-
-    def carrier_leg(
-        self,
-        start: Point2,
-        end: Point2,
-        heading: float,
-        max_speed: float,
-        acceleration: float,
-        turn_rate: float,
-    ) -> LegProfile:
-        """The leg from ``start`` to ``end`` leaving with ``heading`` (rad)."""
-        return carrier_leg(start, end, heading, max_speed, acceleration, turn_rate)
-
-    def flight_length(self, ground: Point2, task: Point3) -> float:
-        """Metres flown between the ground point (x, y, 0) and the task, either way."""
-        return flight_distance(ground, task)
-
-    def outbound_position(self, ground: Point2, task: Point3, travelled: float) -> Point3:
-        """Where a UAV is ``travelled`` metres after leaving ``ground`` for ``task``."""
-        return flight_position(ground, task, travelled)
-
-    def inbound_position(self, task: Point3, ground: Point2, travelled: float) -> Point3:
-        """Where a UAV is ``travelled`` metres after leaving ``task`` for ``ground``."""
-        return flight_back_position(task, ground, travelled)
-
-
-#: The site of every scenario today: an empty plane.
-FREE_PLANE = Site()
-
-
-def site_of(scenario: Scenario) -> Site:
-    """The site a scenario's mission takes place on."""
-    return FREE_PLANE
 
 
 def leg_profiles(

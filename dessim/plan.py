@@ -26,8 +26,9 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from dessim.boundary import load_json_mapping, validate_model
 from dessim.files import write_text_atomic
-from dessim.kinematics import flight_distance, within_range
+from dessim.kinematics import within_range
 from dessim.scenario import MAX_COORDINATE, MAX_TASKS, Point2, Scenario
+from dessim.site import site_of
 
 
 @dataclass(frozen=True)
@@ -201,11 +202,13 @@ def save_plan(plan: Plan | PlanningResult, path: str | Path) -> None:
 
 
 def flights_out_of_range(plan: Plan, scenario: Scenario) -> list[tuple[int, float]]:
-    """(task, flight distance) for every flight longer than the UAV range."""
+    """(task, flight distance) for every flight longer than the UAV range (the length of
+    the site's flight path: :mod:`dessim.site`; inf where no path exists)."""
+    site = site_of(scenario)
     too_long = []
     for stop in plan.stops:
         for task in stop.tasks:
-            distance = flight_distance(stop.position, scenario.tasks[task])
+            distance = site.flight_length(stop.position, scenario.tasks[task])
             if not within_range(distance, scenario.uav.range):
                 too_long.append((task, distance))
     return too_long

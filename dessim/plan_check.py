@@ -13,9 +13,11 @@ import math
 from collections.abc import Mapping
 
 from dessim.errors import InputError
+from dessim.mission import leg_profiles
 from dessim.plan import Plan
 from dessim.scenario import Scenario
 from dessim.schedule import evaluate
+from dessim.site import UnreachableStop, site_of
 
 
 def check_plan(plan: Plan, scenario: Scenario, source: str = "<plan>") -> None:
@@ -58,8 +60,25 @@ def check_plan(plan: Plan, scenario: Scenario, source: str = "<plan>") -> None:
         raise InputError(source, f"tasks {missing} are not served by any stop", ["stops"])
     if scenario.carrier.uavs < scenario.task_count:
         raise InputError(source, "the carrier carries fewer UAVs than there are tasks")
+    if scenario.obstacles:
+        check_site(plan, scenario, source)
     if collect:
         check_recoveries(plan, scenario, seen, source)
+
+
+def check_site(plan: Plan, scenario: Scenario, source: str) -> None:
+    """With obstacles: every stop in the carrier's free space, and every leg drivable."""
+    site = site_of(scenario)
+    for stop_index, stop in enumerate(plan.stops):
+        problem = site.stop_problem(stop.position)
+        if problem is not None:
+            raise InputError(
+                source, f"stop {stop_index} at {problem}", ["stops", stop_index, "position"]
+            )
+    try:
+        leg_profiles(scenario, plan)
+    except UnreachableStop as error:
+        raise InputError(source, str(error), ["stops"]) from None
 
 
 def check_recoveries(

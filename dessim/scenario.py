@@ -41,11 +41,36 @@ from dessim.errors import InputError, short_repr
 from dessim.files import write_text_atomic
 
 UnloadMode = Literal["per_stop", "per_uav"]
+ObstacleKind = Literal["building", "no_fly", "no_drive"]
 BatteryModel = Literal["distance", "endurance"]
 MissionKind = Literal["deploy", "collect"]
 
 Point2 = tuple[float, float]
 Point3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A prism of the site (docs/formats.md "Obstacles"): a simple footprint polygon
+    (x, y in m, either orientation) with optional holes, extruded from the ground to
+    ``height`` m (``inf``: unbounded). ``kind``: ``building`` blocks the carrier and the
+    UAVs below its height, ``no_fly`` the UAVs up to its height, ``no_drive`` the
+    carrier only. The geometry is :mod:`dessim.obstacles`'."""
+
+    polygon: tuple[Point2, ...]
+    height: float
+    kind: ObstacleKind = "building"
+    holes: tuple[tuple[Point2, ...], ...] = ()
+
+
+@dataclass(frozen=True)
+class Frame:
+    """The geodetic frame of a site imported from a map: the local east-north frame's
+    origin (latitude, longitude in degrees) and the projection (a PROJ string), so that
+    positions can be turned back into latitude and longitude."""
+
+    origin: tuple[float, float]
+    crs: str
 
 
 @dataclass(frozen=True)
@@ -65,6 +90,8 @@ class CarrierSpec:
     return_to_start: bool = False
     #: Seconds to land and stow one UAV on the pad (collect missions).
     recover_time: float = 0.0
+    #: Metres the carrier keeps from every obstacle that blocks it (a mitred offset).
+    clearance: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -77,6 +104,8 @@ class UAVSpec:
     #: Seconds each UAV serves its task airborne (collect missions): one number for
     #: every task, or one per task (a tuple of the scenario's task count).
     service_time: float | tuple[float, ...] = 0.0
+    #: Metres a UAV keeps from every obstacle that blocks it, sideways and above.
+    clearance: float = 0.0
 
     @property
     def endurance(self) -> float:
@@ -95,6 +124,10 @@ class Scenario:
     #: ``deploy`` (the paper's mission: UAVs fly to their tasks and stay) or ``collect``
     #: (they serve their tasks and land on the carrier again at their recovery stops).
     mission: MissionKind = "deploy"
+    #: The site's obstacles (none: the free plane, every result as without this key).
+    obstacles: tuple[Obstacle, ...] = ()
+    #: The geodetic frame of an imported site, or None.
+    frame: Frame | None = None
 
     @classmethod
     def create(
@@ -104,6 +137,7 @@ class Scenario:
         uav: Mapping[str, Any],
         name: str | None = None,
         mission: str | None = None,
+        obstacles: Sequence[Mapping[str, Any]] | None = None,
     ) -> Scenario:
         """A validated scenario from the sections of a scenario file, given in Python.
 
@@ -124,6 +158,8 @@ class Scenario:
             data["name"] = name
         if mission is not None:
             data["mission"] = mission
+        if obstacles is not None:
+            data["obstacles"] = plain_data(obstacles)
         return scenario_from_mapping(data, "Scenario")
 
     @property
@@ -173,6 +209,9 @@ MAX_UNLOAD_TIME = 1e6  # τ (s)
 MAX_SERVICE_TIME = 1e6  # uav.service_time (s), each
 MAX_RECOVER_TIME = 1e6  # carrier.recover_time (s)
 MAX_HEADING = 1e4  # |heading| (rad)
+MAX_CLEARANCE = 1e4  # carrier.clearance, uav.clearance (m)
+MAX_OBSTACLES = 100_000  # obstacles in a scenario
+MAX_VERTICES = 100_000  # vertices of one footprint ring, and holes of one footprint
 #: Most tasks in a scenario, and most UAVs on the carrier.
 MAX_TASKS = 1_000_000
 MAX_UAVS = 10_000_000
@@ -214,6 +253,7 @@ class CarrierModel(BaseModel):
     uavs: int | None = Field(default=None, ge=1, le=MAX_UAVS)
     return_to_start: bool = False
     recover_time: float = Field(default=0.0, ge=0, le=MAX_RECOVER_TIME)
+    clearance: float = Field(default=0.0, ge=0, le=MAX_CLEARANCE)
 
 
 _ServiceTime = Annotated[float, Field(ge=0, le=MAX_SERVICE_TIME)]
@@ -226,6 +266,57 @@ class UAVModel(BaseModel):
     range: float = Field(ge=MIN_RATE, le=MAX_RANGE)
     battery: Literal["distance", "endurance"] = "distance"
     service_time: _ServiceTime | list[_ServiceTime] = 0.0
+    clearance: float = Field(default=0.0, ge=0, le=MAX_CLEARANCE)
+
+
+_Coordinate = Annotated[float, Field(ge=-MAX_COORDINATE, le=MAX_COORDINATE)]
+_Vertex = Annotated[list[_Coordinate], Field(min_length=2, max_length=2)]
+_Ring = Annotated[list[_Vertex], Field(min_length=3, max_length=MAX_VERTICES)]
+
+
+class ObstacleModel(BaseModel):
+    model_config = STRICT
+
+    polygon: _Ring
+    holes: list[_Ring] = Field(default=[], max_length=MAX_VERTICES)
+    height: float = Field(gt=0, allow_inf_nan=True)
+    kind: Literal["building", "no_fly", "no_drive"] = "building"
+
+    @field_validator("height", mode="before")
+    @classmethod
+    def _inf_spelled(cls, value: Any) -> Any:
+        if isinstance(value, str) and value.strip().lower() in INF_SPELLINGS:
+            return math.inf
+        return value
+
+    @field_validator("height")
+    @classmethod
+    def _finite_or_inf(cls, value: float) -> float:
+        if math.isnan(value) or (math.isfinite(value) and value > MAX_HEIGHT):
+            raise ValueError(f"must be at most {MAX_HEIGHT:g} m, or .inf (unbounded)")
+        return value
+
+    def to_obstacle(self) -> Obstacle:
+        def ring(points: list[list[float]]) -> tuple[Point2, ...]:
+            return tuple((float(x), float(y)) for x, y in points)
+
+        return Obstacle(
+            ring(self.polygon), float(self.height), self.kind, tuple(ring(h) for h in self.holes)
+        )
+
+
+class FrameModel(BaseModel):
+    model_config = STRICT
+
+    origin: list[float] = Field(min_length=2, max_length=2)
+    crs: str = Field(min_length=1, max_length=2000)
+
+    @field_validator("origin")
+    @classmethod
+    def _latitude_longitude(cls, value: list[float]) -> list[float]:
+        if not (-90.0 <= value[0] <= 90.0 and -180.0 <= value[1] <= 180.0):
+            raise ValueError(f"must be [latitude, longitude] in degrees, got {value}")
+        return value
 
 
 class ScenarioModel(BaseModel):
@@ -236,6 +327,8 @@ class ScenarioModel(BaseModel):
     carrier: CarrierModel
     uav: UAVModel
     tasks: Any = Field()
+    obstacles: list[ObstacleModel] = Field(default=[], max_length=MAX_OBSTACLES)
+    frame: FrameModel | None = None
 
     @field_validator("tasks", mode="plain")
     @classmethod
@@ -255,6 +348,7 @@ class ScenarioModel(BaseModel):
             uavs=c.uavs if c.uavs is not None else len(self.tasks),
             return_to_start=c.return_to_start,
             recover_time=float(c.recover_time),
+            clearance=float(c.clearance),
         )
         service = (
             tuple(float(v) for v in u.service_time)
@@ -262,10 +356,24 @@ class ScenarioModel(BaseModel):
             else float(u.service_time)
         )
         uav = UAVSpec(
-            speed=float(u.speed), range=float(u.range), battery=u.battery, service_time=service
+            speed=float(u.speed),
+            range=float(u.range),
+            battery=u.battery,
+            service_time=service,
+            clearance=float(u.clearance),
         )
+        frame = None
+        if self.frame is not None:
+            origin = (float(self.frame.origin[0]), float(self.frame.origin[1]))
+            frame = Frame(origin, self.frame.crs)
         return Scenario(
-            name=self.name, carrier=carrier, uav=uav, tasks=self.tasks, mission=self.mission
+            name=self.name,
+            carrier=carrier,
+            uav=uav,
+            tasks=self.tasks,
+            mission=self.mission,
+            obstacles=tuple(o.to_obstacle() for o in self.obstacles),
+            frame=frame,
         )
 
 
@@ -367,7 +475,33 @@ def scenario_from_mapping(
             source, f"{uavs} UAVs are fewer than the {len(model.tasks)} tasks", ["carrier", "uavs"]
         )
     _check_mission(model, source)
-    return model.to_scenario()
+    scenario = model.to_scenario()
+    if scenario.obstacles:
+        _check_site(scenario, source)
+    return scenario
+
+
+def _check_site(scenario: Scenario, source: str) -> None:
+    """Footprints that are simple polygons, a carrier start outside what blocks it, and
+    every task outside what blocks the UAVs and reachable from the carrier's free space
+    (:func:`dessim.obstacles.task_problems`)."""
+    from dessim.obstacles import footprint_problem, task_problems
+
+    for index, obstacle in enumerate(scenario.obstacles):
+        problem = footprint_problem(obstacle.polygon, obstacle.holes)
+        if problem is not None:
+            raise InputError(source, f"obstacle {index} {problem}", ["obstacles", index, "polygon"])
+    found = task_problems(
+        scenario.obstacles,
+        scenario.carrier.clearance,
+        scenario.uav.clearance,
+        scenario.carrier.start,
+        scenario.tasks,
+        scenario.uav.range,
+    )
+    if found is not None:
+        field, message = found
+        raise InputError(source, message, field)
 
 
 def _check_mission(model: ScenarioModel, source: str) -> None:
@@ -428,7 +562,8 @@ def scenario_to_mapping(scenario: Scenario) -> dict[str, Any]:
     """The scenario as the plain mapping of the file format.
 
     Keys added after the first release (``mission``, ``carrier.return_to_start``,
-    ``carrier.recover_time``, ``uav.service_time``) appear only when
+    ``carrier.recover_time``, ``uav.service_time``, the clearances, ``frame`` and
+    ``obstacles``) appear only when
     they differ from their defaults, so a scenario that does not use them is written
     exactly as before.
     """
@@ -447,7 +582,11 @@ def scenario_to_mapping(scenario: Scenario) -> dict[str, Any]:
         carrier["return_to_start"] = True
     if c.recover_time != 0.0:
         carrier["recover_time"] = c.recover_time
+    if c.clearance != 0.0:
+        carrier["clearance"] = c.clearance
     uav: dict[str, Any] = {"speed": u.speed, "range": u.range, "battery": u.battery}
+    if u.clearance != 0.0:
+        uav["clearance"] = u.clearance
     if isinstance(u.service_time, tuple):
         uav["service_time"] = list(u.service_time)
     elif u.service_time != 0.0:
@@ -456,6 +595,22 @@ def scenario_to_mapping(scenario: Scenario) -> dict[str, Any]:
     if scenario.mission != "deploy":
         data["mission"] = scenario.mission
     data.update({"carrier": carrier, "uav": uav, "tasks": [list(task) for task in scenario.tasks]})
+    if scenario.frame is not None:
+        data["frame"] = {"origin": list(scenario.frame.origin), "crs": scenario.frame.crs}
+    if scenario.obstacles:
+        data["obstacles"] = [obstacle_to_mapping(o) for o in scenario.obstacles]
+    return data
+
+
+def obstacle_to_mapping(obstacle: Obstacle) -> dict[str, Any]:
+    """One obstacle as the file's mapping (holes only when it has some)."""
+    data: dict[str, Any] = {
+        "kind": obstacle.kind,
+        "height": obstacle.height,
+        "polygon": [list(p) for p in obstacle.polygon],
+    }
+    if obstacle.holes:
+        data["holes"] = [[list(p) for p in hole] for hole in obstacle.holes]
     return data
 
 

@@ -62,8 +62,8 @@ from dessim.events import CARRIER, MISSION, Event, Observer, uav_entity
 from dessim.kinematics import (
     LegProfile,
     battery_drain_rate,
-    drive_phases_array,
     flight_endurance_array,
+    legs_phases_array,
     within_range_array,
 )
 from dessim.mission import (
@@ -210,7 +210,9 @@ def phases(model: MissionModel, factors: Factors | None) -> list[tuple[float, fl
     carrier = model.scenario.carrier
     speed = carrier.max_speed * leg_factors(factors, len(model.legs))
     with np.errstate(all="ignore"):
-        ramp, cruise = drive_phases_array(model.leg_distance, speed, carrier.acceleration)
+        ramp, cruise = legs_phases_array(
+            model.legs, speed, carrier.acceleration, model.leg_distance
+        )
     ramps = ramp.tolist()
     return list(zip(model.turn_time, ramps, cruise.tolist(), ramps, strict=True))
 
