@@ -48,6 +48,7 @@ import heapq
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Protocol
 
 import numpy as np
@@ -159,10 +160,11 @@ class CarrierField:
         self.eroded = [e for e in eroded if not e.is_empty]
         self.tree = shapely.STRtree(self.eroded)
         self.nodes = convex_vertices(self.parts)
-        self.visible = self._visibility(self.nodes)
-        difference = self.nodes[None, :, :] - self.nodes[:, None, :]
-        self.lengths = np.hypot(difference[..., 0], difference[..., 1])
-        self.bearings = np.arctan2(difference[..., 1], difference[..., 0])
+
+    @cached_property
+    def visible(self) -> npt.NDArray[np.bool_]:
+        """Which corners see each other (n, n): the visibility graph, built on first use."""
+        return self._visibility(self.nodes)
 
     def segments_free(self, starts: FloatArray, ends: FloatArray) -> npt.NDArray[np.bool_]:
         """Whether each segment starts[i]→ends[i] stays out of every obstacle's interior."""
@@ -502,6 +504,57 @@ def _ring(count: int) -> FloatArray:
     return np.stack([np.cos(angles), np.sin(angles)], axis=1)
 
 
+def free_component(carrier: CarrierField, start: Point2, span: float) -> Polygon:
+    """The part of the carrier's free space, within the square of half-side ``span`` (m)
+    around the origin, that its start lies in (prepared for fast point tests)."""
+    box = shapely.box(-span - 1.0, -span - 1.0, span + 1.0, span + 1.0)
+    free = box.difference(carrier.blocked) if carrier.parts else box
+    component = next(
+        (part for part in _parts(free) if part.intersects(Point(start).buffer(1e-6))), box
+    )
+    shapely.prepare(component)
+    return component
+
+
+def reach_witness(
+    carrier: CarrierField,
+    flights: FlightField,
+    component: Polygon,
+    task: Point3,
+    range_: float,
+) -> tuple[Point2 | None, int | None]:
+    """A ground point in ``component`` from which a UAV flies to ``task`` within
+    ``range_`` (m), nearest first among the candidates of :func:`task_problems`, or None;
+    and the first prism that blocked a straight flight (None if none did)."""
+    reach = math.sqrt(max(range_ * range_ - task[2] * task[2], 0.0))
+    centre = np.asarray(task[:2], dtype=float)
+    points = [centre[None, :]]
+    points += [centre + fraction * reach * _ring(48) for fraction in (0.3, 0.6, 0.9, 0.999)]
+    if len(carrier.nodes):
+        near = np.hypot(*(carrier.nodes - centre).T) <= reach
+        points.append(carrier.nodes[near])
+    candidates = np.vstack(points)
+    keep = shapely.intersects_xy(component, candidates[:, 0], candidates[:, 1])
+    if carrier.eroded:
+        keep &= ~carrier.inside_mask(candidates)
+    candidates = candidates[keep]
+    lengths = np.sqrt(((candidates - centre) ** 2).sum(axis=1) + task[2] ** 2)
+    order = np.argsort(lengths, kind="stable")
+    candidates, lengths = candidates[order], lengths[order]
+    blocker: int | None = None
+    for (x, y), length in zip(candidates.tolist(), lengths.tolist(), strict=True):
+        if length > range_:
+            break
+        hit = flights.blocking((x, y, 0.0), task)
+        if hit is None:
+            return (x, y), None
+        blocker = hit if blocker is None else blocker
+    for x, y in candidates[:8].tolist():
+        if flights.path((x, y), task, range_) is not None:
+            return (x, y), blocker
+    return None, blocker
+
+
 def task_problems(
     obstacles: Sequence[Obstacle],
     carrier_clearance: float,
@@ -536,43 +589,10 @@ def task_problems(
                 f"({obstacles[number].kind}, {obstacles[number].height} m high)"
             )
     span = float(np.abs(task_array[:, :2]).max()) + abs(start[0]) + abs(start[1]) + range_
-    box = shapely.box(-span - 1.0, -span - 1.0, span + 1.0, span + 1.0)
-    free = box.difference(carrier.blocked) if carrier.parts else box
-    component = next(
-        (part for part in _parts(free) if part.intersects(Point(start).buffer(1e-6))), box
-    )
-    shapely.prepare(component)
-    ring = _ring(48)
+    component = free_component(carrier, start, span)
     for index, task in enumerate(tasks):
-        reach = math.sqrt(max(range_ * range_ - task[2] * task[2], 0.0))
-        centre = np.asarray(task[:2], dtype=float)
-        points = [centre[None, :]]
-        points += [centre + fraction * reach * ring for fraction in (0.3, 0.6, 0.9, 0.999)]
-        if len(carrier.nodes):
-            near = np.hypot(*(carrier.nodes - centre).T) <= reach
-            points.append(carrier.nodes[near])
-        candidates = np.vstack(points)
-        keep = shapely.intersects_xy(component, candidates[:, 0], candidates[:, 1])
-        candidates = candidates[keep]
-        lengths = np.sqrt(((candidates - centre) ** 2).sum(axis=1) + task[2] ** 2)
-        order = np.argsort(lengths)
-        candidates, lengths = candidates[order], lengths[order]
-        reachable = False
-        blocker: int | None = None
-        for (x, y), length in zip(candidates.tolist(), lengths.tolist(), strict=True):
-            if length > range_:
-                break
-            hit = flights.blocking((x, y, 0.0), task)
-            if hit is None:
-                reachable = True
-                break
-            blocker = hit if blocker is None else blocker
-        if not reachable:
-            for x, y in candidates[:8].tolist():
-                if flights.path((x, y), task, range_) is not None:
-                    reachable = True
-                    break
-        if not reachable:
+        witness, blocker = reach_witness(carrier, flights, component, task, range_)
+        if witness is None:
             if blocker is None:
                 return ["tasks", index], (
                     f"task {index} {list(task)} is reachable from no point the carrier can "

@@ -28,6 +28,7 @@ import math
 import threading
 
 import numpy as np
+from shapely.geometry import Point
 
 from dessim.kinematics import (
     RANGE_TOLERANCE,
@@ -39,7 +40,14 @@ from dessim.kinematics import (
     flight_position,
     polyline_leg,
 )
-from dessim.obstacles import CarrierField, FlightField, carrier_field, path_length
+from dessim.obstacles import (
+    CarrierField,
+    FlightField,
+    carrier_field,
+    free_component,
+    path_length,
+    reach_witness,
+)
 from dessim.scenario import Point2, Point3, Scenario
 
 #: How far (a multiple of the UAV range) a flight path is searched for: a longer flight
@@ -120,6 +128,11 @@ class ObstacleSite(Site):
         self._legs: dict[tuple[Point2, Point2, float], list[Point2]] = {}
         self._flights: dict[tuple[Point2, Point3], list[Point3] | None] = {}
         self._lock = threading.Lock()
+        tasks = np.asarray(scenario.tasks, dtype=float).reshape(-1, 3)
+        span = float(np.abs(tasks[:, :2]).max(initial=0.0)) + abs(carrier.start[0])
+        span += abs(carrier.start[1]) + 2.0 * uav.range
+        #: The carrier's free space that its start lies in: where it can stop.
+        self.reachable_space = free_component(self.carrier_free, carrier.start, span)
 
     # The carrier -------------------------------------------------------------------
 
@@ -173,7 +186,17 @@ class ObstacleSite(Site):
     def stop_problem(self, position: Point2) -> str | None:
         if self.carrier_free.contains(position):
             return f"{list(position)} is inside an obstacle that blocks the carrier"
+        if not self.reachable_space.intersects(Point(position)):
+            return f"{list(position)} cannot be reached: obstacles cut it off from the start"
         return None
+
+    def witness(self, task: Point3) -> Point2 | None:
+        """A stop in the carrier's reach from which a UAV reaches ``task`` on one battery
+        (:func:`dessim.obstacles.reach_witness`), or None."""
+        found, _ = reach_witness(
+            self.carrier_free, self.flight_free, self.reachable_space, task, self.scenario.uav.range
+        )
+        return found
 
     # The UAVs -----------------------------------------------------------------------
 

@@ -43,6 +43,7 @@ from dessim.plan import (
 from dessim.plan_check import check_plan
 from dessim.scenario import Scenario
 from dessim.schedule import evaluate
+from dessim.site import site_of
 from planners.base import PlannerParams, build_params, collect_support, params_to_dict
 from planners.bounds import lower_bound
 from planners.collect import (
@@ -52,6 +53,7 @@ from planners.collect import (
     launch_and_wait,
     route_from_stops,
 )
+from planners.obstacles import check_planner, feasible_stops
 from planners.registry import collect_planners, get_planner
 
 
@@ -105,9 +107,14 @@ def unloading_order(scenario: Scenario, stops: tuple[Stop, ...]) -> tuple[Stop, 
     if scenario.carrier.unload == "per_stop":
         return stops
     ordered = []
+    site = site_of(scenario)
     for stop in stops:
         at = np.asarray(stop.position, dtype=float)
         flights = flight_distances(at, scenario.task_array[list(stop.tasks)])
+        if scenario.obstacles:  # the lengths of the flight paths around obstacles
+            flights = np.array(
+                [site.flight_length(stop.position, scenario.tasks[t]) for t in stop.tasks]
+            )
         ordered.append(Stop(stop.position, tuple(longest_flight_first(stop.tasks, flights))))
     return tuple(ordered)
 
@@ -164,11 +171,17 @@ def make_plan(
             )
     if collect:
         check_feasible(effective, typed.margin)
+    check_planner(scenario, planner)
     started = time.perf_counter()
     if support == "launch_and_wait":
         stops = launch_and_wait(effective, implementation, typed).stops()
     else:
         stops = implementation.stops(effective, typed)
+    if scenario.obstacles:  # planners place stops in the free plane: repair them
+        try:
+            stops = feasible_stops(effective, stops)
+        except ValueError as error:
+            raise InputError("params", str(error), ["margin"]) from None
     seconds = time.perf_counter() - started
     extra = getattr(implementation, "last_stats", None)
     return finish_plan(scenario, planner, typed, stops, seconds, extra)

@@ -11,6 +11,8 @@ that registering another planner under one of these names cannot change what
 
 from __future__ import annotations
 
+import math
+
 from dessim.kinematics import within_range
 from dessim.plan import Plan, Stop
 from dessim.scenario import Scenario
@@ -18,6 +20,7 @@ from dessim.schedule import evaluate
 from planners.base import Planner
 from planners.lee2016 import Lee2016Planner
 from planners.nearest import NearestPlanner
+from planners.obstacles import feasible_stops, site_feasible
 from planners.stop_positions import flights
 from planners.tsp import TSPPlanner
 
@@ -26,12 +29,19 @@ BASELINES: tuple[type[Planner], ...] = (Lee2016Planner, TSPPlanner, NearestPlann
 
 
 def plan_makespan(scenario: Scenario, stops: list[Stop]) -> float:
-    """The closed-form makespan (:func:`dessim.schedule.evaluate`), the one true score."""
+    """The closed-form makespan (:func:`dessim.schedule.evaluate`), the one true score;
+    on a site with obstacles inf for stops the site refuses
+    (:func:`planners.obstacles.site_feasible`), else with the legs' and flights' paths."""
+    if scenario.obstacles and not site_feasible(scenario, stops):
+        return math.inf
     return evaluate(scenario, Plan(scenario.name, "refine", tuple(stops))).makespan
 
 
 def stops_in_range(scenario: Scenario, stops: list[Stop]) -> bool:
-    """Whether every flight of ``stops`` passes the plan check (``within_range``)."""
+    """Whether every flight of ``stops`` passes the plan check (``within_range``; with
+    obstacles the site's flight paths, :func:`planners.obstacles.site_feasible`)."""
+    if scenario.obstacles:
+        return site_feasible(scenario, stops)
     return all(
         within_range(float(d), scenario.uav.range)
         for stop in stops
@@ -43,7 +53,7 @@ def best_baseline(scenario: Scenario) -> tuple[str, list[Stop]]:
     """The baseline with the lowest makespan on ``scenario`` (margin already applied)."""
     best: tuple[float, str, list[Stop]] | None = None
     for planner in BASELINES:
-        stops = planner().stops(scenario, planner.Params())
+        stops = feasible_stops(scenario, planner().stops(scenario, planner.Params()))
         if not stops_in_range(scenario, stops):
             continue
         value = plan_makespan(scenario, stops)
