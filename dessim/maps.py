@@ -155,7 +155,8 @@ def read_geojson(path: str | Path, height_property: str = "height") -> list[Foot
 
 def local_crs(origin: tuple[float, float]) -> str:
     """The PROJ string of the local east-north frame in metres around (lat, lon)."""
-    return f"+proj=aeqd +lat_0={float(origin[0])!r} +lon_0={float(origin[1])!r} +x_0=0 +y_0=0 +datum=WGS84 +units=m +no_defs"
+    lat, lon = float(origin[0]), float(origin[1])
+    return f"+proj=aeqd +lat_0={lat!r} +lon_0={lon!r} +x_0=0 +y_0=0 +datum=WGS84 +units=m +no_defs"
 
 
 def build_site(

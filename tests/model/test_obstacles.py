@@ -8,6 +8,7 @@ rest-to-rest drive with a turn of atan(2/8) at the start and at both corners.
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 
 import numpy as np
@@ -265,7 +266,7 @@ def test_carrier_paths_avoid_obstacles_and_equal_a_brute_force_graph(data: st.Da
         return
     assert path_length(found) == pytest.approx(expected, rel=1e-9)
     interior = union.buffer(-1e-6, join_style="mitre")
-    for a, b in zip(found[:-1], found[1:], strict=True):
+    for a, b in itertools.pairwise(found):
         assert not LineString([a, b]).intersects(interior)
     # With finite rates the least-time leg avoids the obstacles too, and costs no more
     # than the shortest path driven with its turns.
@@ -279,28 +280,16 @@ def test_carrier_paths_avoid_obstacles_and_equal_a_brute_force_graph(data: st.Da
     site = site_of(scenario)
     leg = site.carrier_leg(start, end, 0.0, 2.0, 1.0, 0.5)
     path = leg.path if isinstance(leg, PolylineLeg) else [leg.start, leg.end]
-    for a, b in zip(path[:-1], path[1:], strict=True):
+    for a, b in itertools.pairwise(path):
         assert not LineString([a, b]).intersects(interior)
     assert leg.duration <= polyline_leg(found, 0.0, 2.0, 1.0, 0.5).duration * (1 + 1e-12)
-    assert leg.duration == pytest.approx(
-        sum(
-            turn_time(h, math.atan2(b[1] - a[1], b[0] - a[0]), 0.5)
-            + drive_time(math.dist(a, b), 2.0, 1.0)
-            for a, b, h in zip(
-                path[:-1],
-                path[1:],
-                [
-                    0.0,
-                    *(
-                        math.atan2(q[1] - p[1], q[0] - p[0])
-                        for p, q in zip(path[:-2], path[1:-1], strict=True)
-                    ),
-                ],
-                strict=True,
-            )
-        ),
-        rel=1e-12,
-    )
+    # The leg time is the sum over its segments of the turn and the rest-to-rest drive.
+    expected, heading = 0.0, 0.0
+    for a, b in itertools.pairwise(path):
+        bearing = math.atan2(b[1] - a[1], b[0] - a[0])
+        expected += turn_time(heading, bearing, 0.5) + drive_time(math.dist(a, b), 2.0, 1.0)
+        heading = bearing
+    assert leg.duration == pytest.approx(expected, rel=1e-12)
 
 
 @settings(max_examples=40, deadline=None)
@@ -318,7 +307,7 @@ def test_flight_paths_enter_no_obstacle(data: st.DataObject) -> None:
         return
     assert path[0] == (ground[0], ground[1], 0.0) and path[-1] == task
     # Dense samples of every segment, against every grown prism eroded by 1 µm.
-    for a, b in zip(path[:-1], path[1:], strict=True):
+    for a, b in itertools.pairwise(path):
         s = np.linspace(0.0, 1.0, 2001)
         points = np.asarray(a)[None, :] + s[:, None] * (np.asarray(b) - np.asarray(a))[None, :]
         for prism in flights.prisms:
