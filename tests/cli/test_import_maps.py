@@ -62,12 +62,12 @@ def test_geojson_footprints(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
         {
             "type": "Feature",
             "properties": {"height": 12},
-            "geometry": {"type": "Polygon", "coordinates": [ring + [ring[0]]]},
+            "geometry": {"type": "Polygon", "coordinates": [[*ring, ring[0]]]},
         },
         {
             "type": "Feature",
             "properties": {},
-            "geometry": {"type": "Polygon", "coordinates": [other + [other[0]]]},
+            "geometry": {"type": "Polygon", "coordinates": [[*other, other[0]]]},
         },
     ]
     source = tmp_path / "blocks.geojson"
