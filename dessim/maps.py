@@ -110,7 +110,7 @@ def read_osm(path: str | Path) -> list[Footprint]:
             .with_filter(osmium.filter.KeyFilter("building", "building:part"))
         )
         for item in processor:
-            if not item.is_area():
+            if not isinstance(item, osmium.osm.Area):
                 continue
             tags = {tag.k: tag.v for tag in item.tags}
             if tags.get("building", tags.get("building:part")) == "no":
