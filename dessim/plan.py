@@ -86,6 +86,8 @@ class Prediction:
     makespan: float
     carrier_distance: float
     lower_bound: float | None = None
+    #: On a site with obstacles, each leg's polyline (written as ``stops[k].path``).
+    paths: tuple[tuple[Point2, ...], ...] = ()
 
     def to_dict(self) -> dict[str, float]:
         data = {"makespan": self.makespan, "carrier_distance": self.carrier_distance}
@@ -130,6 +132,9 @@ def _file_dict(
     plan: Plan, prediction: Prediction | None, stats: Mapping[str, float]
 ) -> dict[str, Any]:
     data = plan.to_dict()
+    if prediction is not None and prediction.paths:
+        for stop, path in zip(data["stops"], prediction.paths, strict=True):
+            stop["path"] = [list(point) for point in path]
     data["predicted"] = prediction.to_dict() if prediction is not None else {}
     data["stats"] = dict(stats)
     return data
@@ -146,6 +151,8 @@ class _StopModel(BaseModel):
     position: list[_Coordinate] = Field(min_length=2, max_length=2)
     tasks: list[Annotated[int, Field(ge=0, lt=MAX_STOPS)]]
     recover: list[Annotated[int, Field(ge=0, lt=MAX_STOPS)]] = Field(default_factory=list)
+    # Output only (the leg's polyline on a site with obstacles); recomputed, never trusted.
+    path: list[list[_Coordinate]] | None = None
 
 
 class _PlanModel(BaseModel):

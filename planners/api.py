@@ -40,6 +40,7 @@ from dessim.plan import (
     Stop,
     flights_out_of_range,
 )
+from dessim.paths import leg_paths
 from dessim.plan_check import check_plan
 from dessim.scenario import Scenario
 from dessim.schedule import evaluate
@@ -64,7 +65,12 @@ class PlannerError(RuntimeError):
 def predict(scenario: Scenario, plan: Plan) -> Prediction:
     """The closed-form makespan and carrier distance of ``plan``, and the lower bound."""
     schedule = evaluate(scenario, plan)
-    return Prediction(schedule.makespan, schedule.carrier_distance, lower_bound(scenario))
+    return Prediction(
+        schedule.makespan,
+        schedule.carrier_distance,
+        lower_bound(scenario),
+        leg_paths(scenario, plan),
+    )
 
 
 def finish_plan(

@@ -150,6 +150,10 @@ def outcome_json(
             "predicted_makespan": result.prediction.makespan,
         }
     )
+    if scenario.obstacles:  # the legs' and flights' polylines (dessim.paths)
+        from dessim.paths import mission_paths
+
+        data["paths"] = mission_paths(scenario, result.plan)
     return data
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import json
 import math
 
 import numpy as np
@@ -366,3 +367,32 @@ def test_engines_agree_on_obstacle_missions(data: st.DataObject, mission: str) -
         assert outcome.makespan == pytest.approx(schedule.makespan, abs=1e-9)
         assert outcome.carrier_distance == pytest.approx(schedule.carrier_distance, abs=1e-9)
         assert bool(result.success[row]) is schedule.success is outcome.success
+
+
+def test_paths_are_output(tmp_path: object, capsys: pytest.CaptureFixture[str]) -> None:
+    from pathlib import Path
+
+    from dessim.cli import main
+
+    folder = Path(str(tmp_path))
+    source = folder / "box.yaml"
+    source.write_text(
+        SITE_YAML.format(
+            tasks="[[20, 0, 5], [30, 0, 5]]",
+            obstacles="[{polygon: [[8, -2], [12, -2], [12, 3], [8, 3]], height: .inf}]",
+        ).replace("range: 60", "range: 6")
+    )
+    plan_file = folder / "plan.json"
+    assert main(["plan", str(source), "--planner", "tsp", "-o", str(plan_file)]) == 0
+    stops = json.loads(plan_file.read_text())["stops"]
+    scenario = parse("[[20, 0, 5], [30, 0, 5]]", "[]")
+    assert stops[0]["path"][0] == list(scenario.carrier.start)
+    interior = Polygon(BOX.polygon).buffer(-1e-6)
+    for stop in stops:
+        assert stop["path"][-1] == stop["position"]
+        assert not LineString(stop["path"]).intersects(interior)
+    capsys.readouterr()
+    assert main(["simulate", str(source), "--plan", str(plan_file), "--json"]) == 0
+    paths = json.loads(capsys.readouterr().out)["paths"]
+    assert [leg for leg in paths["legs"]] == [stop["path"] for stop in stops]
+    assert {flight["task"] for flight in paths["flights"]} == {0, 1}
