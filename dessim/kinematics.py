@@ -29,7 +29,8 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -280,6 +281,19 @@ class PolylineLeg(LegProfile):
         """Heading ``t`` seconds after the leg began: turning at each corner in turn."""
         segment, local = self._at(max(t, 0.0))
         return segment.heading_at(local)
+
+
+def leg_segments(leg: PolylineLeg) -> list[dict[str, Any]]:
+    """A polyline leg's segments as plain mappings (a ``leg`` event's ``segments``):
+    each the fields of its :class:`LegProfile`, points as lists."""
+    return [
+        {
+            f.name: list(value) if isinstance(value, tuple) else value
+            for f in fields(LegProfile)
+            for value in [getattr(segment, f.name)]
+        }
+        for segment in leg.segments
+    ]
 
 
 def polyline_leg(

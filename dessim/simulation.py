@@ -61,8 +61,10 @@ import simpy
 from dessim.events import CARRIER, MISSION, Event, Observer, uav_entity
 from dessim.kinematics import (
     LegProfile,
+    PolylineLeg,
     battery_drain_rate,
     flight_endurance_array,
+    leg_segments,
     legs_phases_array,
     within_range_array,
 )
@@ -326,10 +328,13 @@ class _Run:
                 observer(event)
 
     def emit_leg(self, index: int, leg: LegProfile) -> None:
-        """The ``leg`` event: the whole profile of leg ``index``."""
+        """The ``leg`` event: the whole profile of leg ``index`` (a polyline leg's around
+        obstacles also with ``segments``, each a profile: :func:`dessim.kinematics.leg_segments`)."""
+        extra = {} if not isinstance(leg, PolylineLeg) else {"segments": leg_segments(leg)}
         self.emit(
             "leg",
             CARRIER,
+            **extra,
             leg=index,
             start=list(leg.start),
             end=list(leg.end),

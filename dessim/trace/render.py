@@ -36,6 +36,7 @@ from dessim.scenario import Scenario
 from dessim.trace.reader import iter_messages, read_metadata, trace_scenario_plan
 from dessim.trace.replay import Flight, Replay, sampling_period_ns
 from dessim.trace.schema import TOPIC_EVENTS
+from dessim.trace.site import plot_site
 
 __all__ = ["RENDER_SUFFIXES", "Flight", "TraceData", "load_trace", "plot_mission", "render_trace"]
 
@@ -155,6 +156,7 @@ def plot_mission(trace: TraceData, ax: Axes, time: float | None = None) -> Axes:
     if scenario.carrier.return_to_start:  # the planned drive back to the start
         route = np.vstack([route, route[:1]])
     ax.plot(route[:, 0], route[:, 1], ls="--", lw=1.0, color=_PLAN, zorder=2)
+    plot_site(scenario, plan.stops, ax)  # obstacles and paths (dessim.trace.site)
     ax.scatter(stops[:, 0], stops[:, 1], marker="s", s=14 if many else 30, color=_STOP, zorder=4)
 
     shown = trace.carrier_t <= now

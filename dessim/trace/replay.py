@@ -31,7 +31,7 @@ from typing import Any
 
 from dessim.errors import InputError
 from dessim.events import Event
-from dessim.kinematics import LegProfile, flight_back_position, flight_position
+from dessim.kinematics import LegProfile, PolylineLeg, flight_back_position, flight_position
 from dessim.scenario import Point3 as Point3D
 from dessim.scenario import Scenario
 from dessim.trace.schema import (
@@ -68,6 +68,9 @@ def leg_from_event(data: Mapping[str, Any]) -> LegProfile:
     values = {f.name: data[f.name] for f in fields(LegProfile)}
     values["start"] = (float(data["start"][0]), float(data["start"][1]))
     values["end"] = (float(data["end"][0]), float(data["end"][1]))
+    if data.get("segments"):  # a polyline leg around obstacles (dessim.kinematics)
+        segments = tuple(leg_from_event(segment) for segment in data["segments"])
+        return PolylineLeg(**values, segments=segments)
     return LegProfile(**values)
 
 

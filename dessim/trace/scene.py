@@ -40,6 +40,7 @@ from dessim.plan import Stop
 from dessim.scenario import Point3 as Point3D
 from dessim.scenario import Scenario
 from dessim.trace.schema import AIRBORNE_STATES, CARRIER_FRAME, WORLD, log_time_ns, uav_frame
+from dessim.trace.site import site_entities
 
 # --- colours (RGBA in [0, 1]) ----------------------------------------------------------------
 
@@ -157,7 +158,8 @@ def static_scene(scenario: Scenario, stops: Sequence[Stop], scale: float, ns: in
                 text=f"S{index}",
             )
         )
-    return SceneUpdate(entities=[tasks, plan, discs])
+    # On a site with obstacles: the prisms, the legs' polylines, the flights' paths.
+    return SceneUpdate(entities=[tasks, plan, discs, *site_entities(scenario, stops, now)])
 
 
 def carrier_scene(aboard: int, scale: float, ns: int) -> SceneUpdate:
