@@ -131,22 +131,40 @@ def _parts(geometry: shapely.Geometry) -> list[Polygon]:
     return [part for part in getattr(geometry, "geoms", []) if isinstance(part, Polygon)]
 
 
-def convex_vertices(polygons: Sequence[Polygon]) -> FloatArray:
+def convex_vertices(polygons: Sequence[Polygon]) -> tuple[FloatArray, FloatArray, FloatArray]:
     """The vertices (n, 2) at which a polygon's boundary turns towards its outside — the
-    only corners a shortest path around the polygons can bend at."""
-    corners: list[tuple[float, float]] = []
+    only corners a shortest path around the polygons can bend at — with each one's
+    previous and next vertex on its ring (n, 2 each)."""
+    corners: dict[tuple[float, float], tuple[tuple[float, float], tuple[float, float]]] = {}
     for polygon in polygons:
         oriented = orient(polygon, 1.0)  # exterior counter-clockwise, holes clockwise
         for ring in [oriented.exterior, *oriented.interiors]:
             points = np.asarray(ring.coords)[:-1]
             if len(points) < 3:
                 continue
-            before = points - np.roll(points, 1, axis=0)
-            after = np.roll(points, -1, axis=0) - points
+            previous, following = np.roll(points, 1, axis=0), np.roll(points, -1, axis=0)
+            before, after = points - previous, following - points
             cross = before[:, 0] * after[:, 1] - before[:, 1] * after[:, 0]
-            corners.extend(map(tuple, points[cross > 0.0].tolist()))
-    unique = list(dict.fromkeys(corners))
-    return np.asarray(unique, dtype=float).reshape(-1, 2)
+            for k in np.flatnonzero(cross > 0.0).tolist():
+                key = (float(points[k, 0]), float(points[k, 1]))
+                corners.setdefault(key, (tuple(previous[k]), tuple(following[k])))
+    nodes = np.asarray(list(corners), dtype=float).reshape(-1, 2)
+    previous = np.asarray([a for a, _ in corners.values()], dtype=float).reshape(-1, 2)
+    following = np.asarray([b for _, b in corners.values()], dtype=float).reshape(-1, 2)
+    return nodes, previous, following
+
+
+def tangent_at(
+    nodes: FloatArray, previous: FloatArray, following: FloatArray, towards: FloatArray
+) -> npt.NDArray[np.bool_]:
+    """Whether the line from each corner towards a point leaves both of the corner's ring
+    neighbours on one side (or on it): only such segments can be on a shortest path
+    through the corner (a bitangent visibility graph)."""
+    direction = towards - nodes
+    a, b = previous - nodes, following - nodes
+    first = direction[:, 0] * a[:, 1] - direction[:, 1] * a[:, 0]
+    second = direction[:, 0] * b[:, 1] - direction[:, 1] * b[:, 0]
+    return np.asarray(first * second >= 0.0)
 
 
 class CarrierField:
@@ -159,7 +177,7 @@ class CarrierField:
         eroded = [p.buffer(-TOUCH_TOLERANCE, join_style="mitre") for p in self.parts]
         self.eroded = [e for e in eroded if not e.is_empty]
         self.tree = shapely.STRtree(self.eroded)
-        self.nodes = convex_vertices(self.parts)
+        self.nodes, self.previous, self.following = convex_vertices(self.parts)
 
     @cached_property
     def visible(self) -> npt.NDArray[np.bool_]:
@@ -183,6 +201,11 @@ class CarrierField:
         if n < 2:
             return visible
         i, j = np.triu_indices(n, 1)
+        p, f = self.previous, self.following
+        tangent = tangent_at(nodes[i], p[i], f[i], nodes[j]) & tangent_at(
+            nodes[j], p[j], f[j], nodes[i]
+        )
+        i, j = i[tangent], j[tangent]
         free = self.segments_free(nodes[i], nodes[j])
         visible[i[free], j[free]] = True
         visible[j[free], i[free]] = True
@@ -216,6 +239,8 @@ class CarrierField:
         cannot be reached. ``segment_cost`` maps segment lengths (m) to their costs,
         ``turn_cost`` absolute turn angles (rad) to theirs; the first segment pays the
         turn from ``heading``."""
+        if start == end:
+            return [start, end]
         nodes = self.nodes
         n = len(nodes)
         start_index, end_index = n, n + 1
@@ -224,6 +249,10 @@ class CarrierField:
         ends = np.vstack([nodes, np.asarray([end], dtype=float)])
         from_start = self.segments_free(np.broadcast_to(points[start_index], ends.shape), ends)
         to_end = self.segments_free(np.broadcast_to(points[end_index], nodes.shape), nodes)
+        # Only segments tangent at their corner (the bitangent graph of _visibility).
+        p, f = self.previous, self.following
+        from_start[:n] &= tangent_at(nodes, p, f, np.broadcast_to(points[start_index], nodes.shape))
+        to_end &= tangent_at(nodes, p, f, np.broadcast_to(points[end_index], nodes.shape))
 
         def neighbours(node: int) -> npt.NDArray[np.int64]:
             if node == start_index:

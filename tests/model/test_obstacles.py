@@ -258,6 +258,7 @@ def test_carrier_paths_avoid_obstacles_and_equal_a_brute_force_graph(data: st.Da
     obstacles = data.draw(fields())
     union = union_of(obstacles)
     start, end = free_point(data.draw, union), free_point(data.draw, union)
+    assume(start != end)
     # Instantaneous motion: least time is shortest length, comparable with the brute force.
     field = carrier_field(obstacles, 0.0)
     found = field.least_cost_path(start, end, 0.0, lambda d: d, lambda a: np.zeros_like(a))
