@@ -43,6 +43,7 @@ BENCHMARKS: tuple[str, ...] = (
     "benchmarks.study_designs",
     "benchmarks.startup",
     "benchmarks.refusal_speed",
+    "benchmarks.site_speed",
 )
 DEFAULT_OUT = ROOT / "docs" / "benchmarks.md"
 QUICK_OUT = Path("/tmp/dessim-benchmarks-quick.md")

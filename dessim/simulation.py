@@ -328,8 +328,8 @@ class _Run:
                 observer(event)
 
     def emit_leg(self, index: int, leg: LegProfile) -> None:
-        """The ``leg`` event: the whole profile of leg ``index`` (a polyline leg's around
-        obstacles also with ``segments``, each a profile: :func:`dessim.kinematics.leg_segments`)."""
+        """The ``leg`` event: the whole profile of leg ``index`` (a polyline leg around
+        obstacles also with its ``segments``: :func:`dessim.kinematics.leg_segments`)."""
         extra = {} if not isinstance(leg, PolylineLeg) else {"segments": leg_segments(leg)}
         self.emit(
             "leg",

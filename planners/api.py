@@ -33,6 +33,7 @@ import numpy as np
 
 from dessim.errors import InputError
 from dessim.kinematics import flight_distances, longest_flight_first
+from dessim.paths import leg_paths
 from dessim.plan import (
     Plan,
     PlanningResult,
@@ -40,7 +41,6 @@ from dessim.plan import (
     Stop,
     flights_out_of_range,
 )
-from dessim.paths import leg_paths
 from dessim.plan_check import check_plan
 from dessim.scenario import Scenario
 from dessim.schedule import evaluate

@@ -12,6 +12,7 @@ scenarios with obstacles get these entities, so traces without them are unchange
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -60,7 +61,7 @@ def prism_triangles(obstacle: Obstacle, height: float) -> list[tuple[float, floa
             triangles.extend((x, y, z) for x, y in corners)
     for ring in [footprint.exterior, *footprint.interiors]:
         coords = list(ring.coords)
-        for (ax, ay), (bx, by) in zip(coords[:-1], coords[1:], strict=True):
+        for (ax, ay), (bx, by) in itertools.pairwise(coords):
             triangles += [(ax, ay, 0.0), (bx, by, 0.0), (bx, by, height)]
             triangles += [(ax, ay, 0.0), (bx, by, height), (ax, ay, height)]
     return triangles
