@@ -180,6 +180,21 @@ class CarrierField:
         self.nodes, self.previous, self.following = convex_vertices(self.parts)
 
     @cached_property
+    def adjacency(
+        self,
+    ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], FloatArray, FloatArray]:
+        """The visibility graph in compressed rows: (indptr, targets, lengths, bearings)."""
+        rows, columns = np.nonzero(self.visible)
+        delta = self.nodes[columns] - self.nodes[rows]
+        indptr = np.searchsorted(rows, np.arange(len(self.nodes) + 1)).astype(np.int64)
+        return (
+            indptr,
+            columns.astype(np.int64),
+            np.hypot(delta[:, 0], delta[:, 1]),
+            np.arctan2(delta[:, 1], delta[:, 0]),
+        )
+
+    @cached_property
     def visible(self) -> npt.NDArray[np.bool_]:
         """Which corners see each other (n, n): the visibility graph, built on first use."""
         return self._visibility(self.nodes)
@@ -254,12 +269,33 @@ class CarrierField:
         from_start[:n] &= tangent_at(nodes, p, f, np.broadcast_to(points[start_index], nodes.shape))
         to_end &= tangent_at(nodes, p, f, np.broadcast_to(points[end_index], nodes.shape))
 
-        def neighbours(node: int) -> npt.NDArray[np.int64]:
+        indptr, indices, lengths_all, bearings_all = self.adjacency
+        costs_all = segment_cost(lengths_all)
+        # Edges out of the start (to corners and the end) and into the end.
+        start_targets = np.flatnonzero(from_start)
+        start_delta = ends[start_targets] - points[start_index]
+        start_lengths = np.hypot(start_delta[:, 0], start_delta[:, 1])
+        start_bearings = np.arctan2(start_delta[:, 1], start_delta[:, 0])
+        start_targets = np.where(start_targets == n, end_index, start_targets)
+        moving = start_lengths > 0.0
+        start_targets, start_lengths = start_targets[moving], start_lengths[moving]
+        start_bearings = start_bearings[moving]
+        end_delta = points[end_index] - nodes
+        end_lengths = np.hypot(end_delta[:, 0], end_delta[:, 1])
+        end_bearings = np.arctan2(end_delta[:, 1], end_delta[:, 0])
+        end_costs = segment_cost(end_lengths)
+
+        def edges(node: int) -> tuple[npt.NDArray[np.int64], FloatArray, FloatArray]:
+            """(targets, segment costs, bearings) out of ``node``."""
             if node == start_index:
-                found = np.flatnonzero(from_start)
-                return np.where(found == n, end_index, found)
-            row = np.flatnonzero(self.visible[node])
-            return np.append(row, end_index) if to_end[node] else row
+                return start_targets, segment_cost(start_lengths), start_bearings
+            span = slice(indptr[node], indptr[node + 1])
+            targets, costs, bearings = indices[span], costs_all[span], bearings_all[span]
+            if to_end[node] and end_lengths[node] > 0.0:
+                targets = np.append(targets, end_index)
+                costs = np.append(costs, end_costs[node])
+                bearings = np.append(bearings, end_bearings[node])
+            return targets, costs, bearings
 
         best: dict[tuple[int, int], float] = {}
         previous: dict[tuple[int, int], tuple[int, int] | None] = {}
@@ -280,17 +316,11 @@ class CarrierField:
                     path.append((float(points[walk[0], 0]), float(points[walk[0], 1])))
                     walk = previous[walk]
                 return path[::-1]
-            targets = neighbours(node)
-            targets = targets[targets != node]
+            targets, segment_costs, bearings = edges(node)
             if len(targets) == 0:
                 continue
-            delta = points[targets] - points[node]
-            lengths = np.hypot(delta[:, 0], delta[:, 1])
-            bearings = np.arctan2(delta[:, 1], delta[:, 0])
-            keep = lengths > 0.0
-            targets, lengths, bearings = targets[keep], lengths[keep], bearings[keep]
             angles = np.abs(np.remainder(bearings - bearing + math.pi, math.tau) - math.pi)
-            costs = cost + turn_cost(angles) + segment_cost(lengths)
+            costs = cost + turn_cost(angles) + segment_costs
             for target, total, out in zip(
                 targets.tolist(), costs.tolist(), bearings.tolist(), strict=True
             ):
