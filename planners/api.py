@@ -54,7 +54,7 @@ from planners.collect import (
     launch_and_wait,
     route_from_stops,
 )
-from planners.obstacles import check_planner, feasible_stops
+from planners.obstacles import REORDERED, check_planner, feasible_stops, reorder_on_leg_times
 from planners.registry import collect_planners, get_planner
 
 
@@ -186,6 +186,8 @@ def make_plan(
     if scenario.obstacles:  # planners place stops in the free plane: repair them
         try:
             stops = feasible_stops(effective, stops)
+            if planner in REORDERED:  # order on the site's leg times
+                stops = reorder_on_leg_times(effective, stops)
         except ValueError as error:
             raise InputError("params", str(error), ["margin"]) from None
     seconds = time.perf_counter() - started

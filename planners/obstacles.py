@@ -23,6 +23,8 @@ Units: metres.
 
 from __future__ import annotations
 
+import itertools
+import math
 from collections.abc import Sequence
 
 from dessim.errors import InputError
@@ -103,3 +105,85 @@ def _witness(site: ObstacleSite, scenario: Scenario, task: int) -> tuple[float, 
     if found is None:
         raise ValueError(f"no stop the carrier can reach serves task {task} within the range")
     return found
+
+
+#: Planners whose stop order is re-optimised on the site's leg times after the repair.
+REORDERED = frozenset({"tsp", "nearest"})
+#: The most stops whose order is re-optimised (the leg-time matrix costs n² queries).
+MAX_REORDERED_STOPS = 40
+
+
+def leg_time_matrix(scenario: Scenario, points: Sequence[tuple[float, float]]) -> list[list[float]]:
+    """T[i][j]: the least time (s) to drive from ``points[i]`` to ``points[j]`` around the
+    obstacles, leaving already facing the first segment (no turn at the start: the
+    heading on arrival depends on the order, so it is left out of the matrix)."""
+    from dessim.kinematics import polyline_leg
+
+    site = site_of(scenario)
+    assert isinstance(site, ObstacleSite)
+    carrier = scenario.carrier
+    count = len(points)
+    matrix = [[0.0] * count for _ in range(count)]
+    for i in range(count):
+        for j in range(count):
+            if i == j or points[i] == points[j]:
+                continue
+            a, b = points[i], points[j]
+            try:
+                path = site.carrier_path(a, b, _bearing(a, b))
+            except ValueError:
+                matrix[i][j] = math.inf
+                continue
+            leg = polyline_leg(
+                path,
+                _bearing(path[0], path[1]),
+                carrier.max_speed,
+                carrier.acceleration,
+                carrier.turn_rate,
+            )
+            matrix[i][j] = leg.duration
+    return matrix
+
+
+def _bearing(a: tuple[float, float], b: tuple[float, float]) -> float:
+    return math.atan2(b[1] - a[1], b[0] - a[0])
+
+
+def reorder_on_leg_times(scenario: Scenario, stops: Sequence[Stop]) -> list[Stop]:
+    """The stops in the order of least total leg time from the carrier's start (an open
+    path, closed with ``return_to_start``), by 2-opt and or-opt moves on
+    :func:`leg_time_matrix`; kept only if the closed-form makespan improves. A deploy
+    mission's stops only (collect stops recover in order), at most
+    :data:`MAX_REORDERED_STOPS`."""
+    from dessim.plan import Plan
+    from dessim.schedule import evaluate
+
+    if scenario.mission != "deploy" or not 2 < len(stops) <= MAX_REORDERED_STOPS:
+        return list(stops)
+    points = [scenario.carrier.start, *(stop.position for stop in stops)]
+    matrix = leg_time_matrix(scenario, points)
+    closed = scenario.carrier.return_to_start
+
+    def length(order: list[int]) -> float:
+        route = [0, *order, *([0] if closed else [])]
+        return sum(matrix[a][b] for a, b in itertools.pairwise(route))
+
+    order = list(range(1, len(points)))
+    best = length(order)
+    improved = True
+    while improved:
+        improved = False
+        for i in range(len(order)):
+            for j in range(i + 1, len(order)):
+                for candidate in (
+                    order[:i] + order[i : j + 1][::-1] + order[j + 1 :],  # 2-opt
+                    order[:i] + order[i + 1 : j + 1] + [order[i]] + order[j + 1 :],  # or-opt
+                    [*order[:i], order[j], *order[i:j], *order[j + 1 :]],
+                ):
+                    value = length(candidate)
+                    if value < best - 1e-9:
+                        order, best, improved = candidate, value, True
+    reordered = [stops[k - 1] for k in order]
+    before = evaluate(scenario, Plan(scenario.name, "reorder", tuple(stops))).makespan
+    after = evaluate(scenario, Plan(scenario.name, "reorder", tuple(reordered))).makespan
+    return reordered if after < before else list(stops)

@@ -397,3 +397,45 @@ def test_paths_are_output(tmp_path: object, capsys: pytest.CaptureFixture[str]) 
     paths = json.loads(capsys.readouterr().out)["paths"]
     assert [leg for leg in paths["legs"]] == [stop["path"] for stop in stops]
     assert {flight["task"] for flight in paths["flights"]} == {0, 1}
+
+
+FIELD = """
+name: field
+carrier: {start: [0, 0], heading: 0, max_speed: 2, acceleration: 1, turn_rate: 1, unload_time: 1}
+uav: {speed: 5, range: 25, clearance: 1}
+tasks: [[20, 0, 5], [10, 8, 10], [30, 30, 10], [45, 5, 12], [15, 40, 3], [40, 45, 8]]
+obstacles:
+  - {polygon: [[8, -2], [12, -2], [12, 3], [8, 3]], height: .inf, kind: building}
+  - {polygon: [[25, 20], [35, 20], [35, 28], [25, 28]], height: 20, kind: building}
+  - {polygon: [[38, 0], [50, 0], [50, 10], [38, 10]], height: 30, kind: no_drive}
+  - {polygon: [[10, 30], [20, 30], [20, 35], [10, 35]], height: 50, kind: no_fly}
+"""
+
+
+@pytest.mark.parametrize("planner", ["tsp", "nearest", "lee2016", "refine"])
+def test_planners_are_feasible_with_obstacles(planner: str) -> None:
+    from planners import make_plan
+
+    scenario = parse_scenario_text(FIELD, "field.yaml")
+    plan = make_plan(scenario, planner).plan
+    check_plan(plan, scenario, "plan")
+    site = site_of(scenario)
+    assert isinstance(site, ObstacleSite)
+    for stop in plan.stops:
+        assert site.stop_problem(stop.position) is None
+        assert all(site.reaches(stop.position, scenario.tasks[q]) for q in stop.tasks)
+    schedule = evaluate(scenario, plan)
+    assert schedule.success
+    # A straight plan of the same stops would drive through the first building.
+    assert schedule.carrier_distance >= sum(
+        math.dist(a, b)
+        for a, b in itertools.pairwise([scenario.carrier.start, *(s.position for s in plan.stops)])
+    )
+
+
+def test_exact_refuses_obstacles() -> None:
+    from planners import make_plan
+
+    scenario = parse_scenario_text(FIELD, "field.yaml")
+    with pytest.raises(InputError, match="exact does not plan around obstacles"):
+        make_plan(scenario, "exact")
