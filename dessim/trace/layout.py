@@ -111,11 +111,15 @@ def _titled(title: str, config: dict[str, Any]) -> dict[str, Any]:
 
 
 def mission_extent(scenario: Scenario, plan: Plan) -> tuple[float, float, float, float]:
-    """The ground box (x_min, y_min, x_max, y_max) in m of the tasks, the start and the stops."""
+    """The ground box (x_min, y_min, x_max, y_max) in m of the tasks, the start, the stops
+    and the site's obstacles (the whole site is framed)."""
     xs = [scenario.carrier.start[0], *(t[0] for t in scenario.tasks)]
     ys = [scenario.carrier.start[1], *(t[1] for t in scenario.tasks)]
     xs += [stop.position[0] for stop in plan.stops]
     ys += [stop.position[1] for stop in plan.stops]
+    for obstacle in scenario.obstacles:
+        xs += [x for x, _ in obstacle.polygon]
+        ys += [y for _, y in obstacle.polygon]
     return min(xs), min(ys), max(xs), max(ys)
 
 

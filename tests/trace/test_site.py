@@ -11,6 +11,7 @@ from shapely.geometry import Polygon
 
 from dessim.scenario import load_scenario
 from dessim.trace import load_trace, render_trace
+from dessim.trace.layout import mission_extent
 from dessim.trace.schema import TOPIC_STATIC
 from planners import make_plan
 from tests.trace.traces import read_all, write
@@ -40,6 +41,10 @@ def test_trace_of_the_shipped_site(tmp_path: Path) -> None:
         union.buffer(-1e-3), trace.carrier_xy[:, 0], trace.carrier_xy[:, 1]
     )
     assert not np.any(inside)
+    x0, y0, x1, y1 = mission_extent(scenario, plan)  # the layout frames the whole site
+    corners = np.array([p for o in scenario.obstacles for p in o.polygon])
+    assert x0 <= corners[:, 0].min() and y0 <= corners[:, 1].min()
+    assert x1 >= corners[:, 0].max() and y1 >= corners[:, 1].max()
     picture = tmp_path / "site.png"
     render_trace(path, picture)
     assert picture.stat().st_size > 0
