@@ -48,13 +48,13 @@ import simpy
 from dessim.events import CARRIER, MISSION, Observer, uav_entity
 from dessim.faults import FAULT_TYPES, FaultStream
 from dessim.kinematics import LegProfile, battery_drain_rate, flight_endurance, within_range
-from dessim.mission import site_of
 from dessim.noise import NO_NOISE, Factors, NoiseSpec
 from dessim.plan import Plan
 from dessim.policy import FOLLOW_PLAN, Action, Decision, Policy
 from dessim.results import UAVResult
 from dessim.scenario import Scenario
 from dessim.simulation import PHASES, Outcome, RawEvent, unbind
+from dessim.site import site_of
 
 __all__ = ["OperationsOutcome", "Snapshot", "UAVView", "operate", "run"]
 

@@ -26,8 +26,9 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from dessim.boundary import load_json_mapping, validate_model
 from dessim.files import write_text_atomic
-from dessim.kinematics import flight_distance, within_range
+from dessim.kinematics import within_range
 from dessim.scenario import MAX_COORDINATE, MAX_TASKS, Point2, Scenario
+from dessim.site import site_of
 
 
 @dataclass(frozen=True)
@@ -85,6 +86,8 @@ class Prediction:
     makespan: float
     carrier_distance: float
     lower_bound: float | None = None
+    #: On a site with obstacles, each leg's polyline (written as ``stops[k].path``).
+    paths: tuple[tuple[Point2, ...], ...] = ()
 
     def to_dict(self) -> dict[str, float]:
         data = {"makespan": self.makespan, "carrier_distance": self.carrier_distance}
@@ -129,6 +132,9 @@ def _file_dict(
     plan: Plan, prediction: Prediction | None, stats: Mapping[str, float]
 ) -> dict[str, Any]:
     data = plan.to_dict()
+    if prediction is not None and prediction.paths:
+        for stop, path in zip(data["stops"], prediction.paths, strict=True):
+            stop["path"] = [list(point) for point in path]
     data["predicted"] = prediction.to_dict() if prediction is not None else {}
     data["stats"] = dict(stats)
     return data
@@ -145,6 +151,8 @@ class _StopModel(BaseModel):
     position: list[_Coordinate] = Field(min_length=2, max_length=2)
     tasks: list[Annotated[int, Field(ge=0, lt=MAX_STOPS)]]
     recover: list[Annotated[int, Field(ge=0, lt=MAX_STOPS)]] = Field(default_factory=list)
+    # Output only (the leg's polyline on a site with obstacles); recomputed, never trusted.
+    path: list[list[_Coordinate]] | None = None
 
 
 class _PlanModel(BaseModel):
@@ -201,11 +209,13 @@ def save_plan(plan: Plan | PlanningResult, path: str | Path) -> None:
 
 
 def flights_out_of_range(plan: Plan, scenario: Scenario) -> list[tuple[int, float]]:
-    """(task, flight distance) for every flight longer than the UAV range."""
+    """(task, flight distance) for every flight longer than the UAV range (the length of
+    the site's flight path: :mod:`dessim.site`; inf where no path exists)."""
+    site = site_of(scenario)
     too_long = []
     for stop in plan.stops:
         for task in stop.tasks:
-            distance = flight_distance(stop.position, scenario.tasks[task])
+            distance = site.flight_length(stop.position, scenario.tasks[task])
             if not within_range(distance, scenario.uav.range):
                 too_long.append((task, distance))
     return too_long

@@ -61,9 +61,11 @@ import simpy
 from dessim.events import CARRIER, MISSION, Event, Observer, uav_entity
 from dessim.kinematics import (
     LegProfile,
+    PolylineLeg,
     battery_drain_rate,
-    drive_phases_array,
     flight_endurance_array,
+    leg_segments,
+    legs_phases_array,
     within_range_array,
 )
 from dessim.mission import (
@@ -210,7 +212,9 @@ def phases(model: MissionModel, factors: Factors | None) -> list[tuple[float, fl
     carrier = model.scenario.carrier
     speed = carrier.max_speed * leg_factors(factors, len(model.legs))
     with np.errstate(all="ignore"):
-        ramp, cruise = drive_phases_array(model.leg_distance, speed, carrier.acceleration)
+        ramp, cruise = legs_phases_array(
+            model.legs, speed, carrier.acceleration, model.leg_distance
+        )
     ramps = ramp.tolist()
     return list(zip(model.turn_time, ramps, cruise.tolist(), ramps, strict=True))
 
@@ -324,10 +328,13 @@ class _Run:
                 observer(event)
 
     def emit_leg(self, index: int, leg: LegProfile) -> None:
-        """The ``leg`` event: the whole profile of leg ``index``."""
+        """The ``leg`` event: the whole profile of leg ``index`` (a polyline leg around
+        obstacles also with its ``segments``: :func:`dessim.kinematics.leg_segments`)."""
+        extra = {} if not isinstance(leg, PolylineLeg) else {"segments": leg_segments(leg)}
         self.emit(
             "leg",
             CARRIER,
+            **extra,
             leg=index,
             start=list(leg.start),
             end=list(leg.end),
