@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-PACKAGES := dessim planners studies
+PACKAGES := dessim planners policies studies
 
 .PHONY: study test test-fast test-kernels lint bench clean
 
