@@ -5,7 +5,8 @@
 # instance axis. Swept: the UAV range d_max. Compare each planner's makespan on the two
 # instances in summary.csv: the difference is what driving around the buildings, and
 # flying around or over them, costs. (The UAV count is not swept: one UAV per task, and
-# more UAVs aboard change nothing in this model.)
+# more UAVs aboard change nothing in this model.) Result (docs/formats.md "What obstacles
+# cost"): the buildings cost 1.7-4.3x the open-plane makespan, mostly in driving.
 name: site_sweep
 scenarios:
   - ../data/scenarios/helsinki_centre.yaml
