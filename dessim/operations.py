@@ -45,6 +45,7 @@ from typing import Any, NamedTuple, cast
 
 import simpy
 
+from dessim.errors import InputError
 from dessim.events import CARRIER, MISSION, Observer, uav_entity
 from dessim.faults import FAULT_TYPES, FaultStream
 from dessim.kinematics import LegProfile, battery_drain_rate, flight_endurance, within_range
@@ -54,7 +55,7 @@ from dessim.plan import Plan
 from dessim.policy import FOLLOW_PLAN, Action, Decision, Policy
 from dessim.results import UAVResult
 from dessim.scenario import Scenario
-from dessim.simulation import PHASES, Outcome, RawEvent, unbind
+from dessim.simulation import PHASES, Outcome, RawEvent, leg_event, unbind
 
 __all__ = ["OperationsOutcome", "Snapshot", "UAVView", "operate", "run"]
 
@@ -208,9 +209,10 @@ class _Operation:
         record: bool = True,
     ) -> None:
         if scenario.mission != "deploy":
-            raise ValueError(
-                "closed-loop operations (policies other than open_loop, faults) model deploy "
-                "missions only"
+            raise InputError(
+                "policy",
+                "policies other than open_loop and faults are modelled for deploy missions "
+                "only (this is a collect mission)",
             )
         self.env = simpy.Environment()
         self.scenario, self.plan, self.factors, self.noise = scenario, plan, factors, noise
@@ -295,22 +297,8 @@ class _Operation:
                 observer(event)
 
     def emit_leg(self, index: int, leg: LegProfile) -> None:
-        self.emit(
-            "leg",
-            CARRIER,
-            leg=index,
-            start=list(leg.start),
-            end=list(leg.end),
-            distance=leg.distance,
-            start_heading=leg.start_heading,
-            heading=leg.heading,
-            turn_time=leg.turn_time,
-            accelerate_time=leg.accelerate_time,
-            cruise_time=leg.cruise_time,
-            decelerate_time=leg.decelerate_time,
-            peak_speed=leg.peak_speed,
-            acceleration=leg.acceleration,
-        )
+        if self.recording:
+            self.emit("leg", CARRIER, **leg_event(index, leg))
 
     # Factors ----------------------------------------------------------------------
 
@@ -802,8 +790,9 @@ def operate(
 
     ``noise`` is the noise model the factors were drawn from; policies may read it (a
     pessimistic quantile), never the factors. ``record=False`` builds no event log (a
-    study reads none; observers still see every event). Raises :class:`ValueError` for
-    a collect mission and for an action the run cannot carry out.
+    study reads none; observers still see every event). Raises
+    :class:`~dessim.errors.InputError` (``policy``) for a collect mission and
+    :class:`ValueError` for an action the run cannot carry out (a policy's bug).
     """
     return _Operation(scenario, plan, factors, observers, policy, noise, record).execute()
 

@@ -203,6 +203,25 @@ class Flights:
         ]
 
 
+def leg_event(index: int, leg: LegProfile) -> dict[str, Any]:
+    """The data of the ``leg`` event of leg ``index``: its whole profile (every model
+    that drives legs emits it so)."""
+    return {
+        "leg": index,
+        "start": list(leg.start),
+        "end": list(leg.end),
+        "distance": leg.distance,
+        "start_heading": leg.start_heading,
+        "heading": leg.heading,
+        "turn_time": leg.turn_time,
+        "accelerate_time": leg.accelerate_time,
+        "cruise_time": leg.cruise_time,
+        "decelerate_time": leg.decelerate_time,
+        "peak_speed": leg.peak_speed,
+        "acceleration": leg.acceleration,
+    }
+
+
 def phases(model: MissionModel, factors: Factors | None) -> list[tuple[float, float, float, float]]:
     """Per leg, its (turn, accelerate, cruise, decelerate) seconds under ``factors``
     (v_C^max scaled by the leg's factor): :func:`dessim.kinematics.carrier_leg`'s
@@ -325,22 +344,7 @@ class _Run:
 
     def emit_leg(self, index: int, leg: LegProfile) -> None:
         """The ``leg`` event: the whole profile of leg ``index``."""
-        self.emit(
-            "leg",
-            CARRIER,
-            leg=index,
-            start=list(leg.start),
-            end=list(leg.end),
-            distance=leg.distance,
-            start_heading=leg.start_heading,
-            heading=leg.heading,
-            turn_time=leg.turn_time,
-            accelerate_time=leg.accelerate_time,
-            cruise_time=leg.cruise_time,
-            decelerate_time=leg.decelerate_time,
-            peak_speed=leg.peak_speed,
-            acceleration=leg.acceleration,
-        )
+        self.emit("leg", CARRIER, **leg_event(index, leg))
 
     # Decisions -----------------------------------------------------------------------
 
