@@ -42,6 +42,7 @@ BENCHMARKS: tuple[str, ...] = (
     "benchmarks.trace_speed",
     "benchmarks.study_designs",
     "benchmarks.startup",
+    "benchmarks.large_files",
 )
 DEFAULT_OUT = ROOT / "docs" / "benchmarks.md"
 QUICK_OUT = Path("/tmp/dessim-benchmarks-quick.md")

@@ -329,8 +329,95 @@ def read_text(path: Path) -> str:
         ) from None
 
 
+class _NotFast(Exception):
+    """The fast paths of :func:`parse_yaml_mapping` do not apply: parse with PyYAML."""
+
+
+def _no_constant(name: str) -> Any:
+    raise _NotFast(name)  # NaN, Infinity: JSON's, not YAML's; YAML reads them as text
+
+
+def _json_mapping(text: str) -> dict[str, Any]:
+    """A JSON document (YAML 1.2 reads JSON to the same values) by the C decoder: a
+    million-task scenario in a second, where PyYAML takes half a minute. Anything the
+    decoder refuses, duplicate keys, NaN, or nesting past MAX_DEPTH goes to PyYAML, whose
+    messages (with line numbers) are the ones users see."""
+    try:
+        data = json.loads(text, object_pairs_hook=_refuse_duplicates, parse_constant=_no_constant)
+    except (ValueError, _Duplicate, RecursionError):
+        raise _NotFast from None
+    if not isinstance(data, dict):
+        raise _NotFast
+    stack: list[tuple[Any, int]] = [(data, 1)]
+    while stack:  # the depth limit, as for YAML
+        node, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise _NotFast
+        children = node.values() if isinstance(node, dict) else node
+        stack.extend((child, depth + 1) for child in children if isinstance(child, dict | list))
+    return data
+
+
+#: A plain YAML 1.2 decimal number (int without a dot or exponent, else float).
+_NUMBER = r"[-+]?(?:0|[1-9][0-9]*)(?:\.[0-9]*)?(?:[eE][-+]?[0-9]+)?"
+_TASK_LINES = re.compile(
+    rf"^( *)- \[ *({_NUMBER}) *, *({_NUMBER}) *, *({_NUMBER}) *\] *$", re.MULTILINE
+)
+#: Where a top-level block ends: a line that starts with neither a space nor ``-``.
+_BLOCK_END = re.compile(r"\n(?=[^ \n-])")
+
+
+def _numbers(texts: list[str]) -> list[int | float]:
+    """Plain decimals as YAML 1.2 reads them: int without a dot or exponent, else float."""
+    try:
+        return [int(text) for text in texts]  # all integers (rare in large files)
+    except ValueError:
+        pass
+    return [int(t) if "." not in t and "e" not in t and "E" not in t else float(t) for t in texts]
+
+
+def _task_block(text: str) -> tuple[list[list[int | float]], str] | None:
+    """The top-level ``tasks:`` block of a block-style YAML file when every item is a
+    plain ``- [x, y, z]`` line of decimal numbers (how dessim and most tools write it):
+    the tasks, read as YAML 1.2 reads them, and the text with those lines emptied (so
+    PyYAML parses the rest with its line numbers unchanged and ``tasks`` null). None
+    when the file has no such block: PyYAML then reads all of it."""
+    start = 0 if text.startswith("tasks:") else text.find("\ntasks:") + 1
+    if start == 0 and not text.startswith("tasks:"):
+        return None
+    head_end = text.find("\n", start)
+    if head_end < 0 or text[start:head_end].strip() != "tasks:":
+        return None
+    stop = _BLOCK_END.search(text, head_end)
+    end = stop.start() + 1 if stop is not None else len(text)
+    block = text[head_end + 1 : end]
+    found = _TASK_LINES.findall(block)
+    lines = sum(1 for line in block.split("\n") if line.strip())
+    if not found or len(found) != lines or len({row[0] for row in found}) != 1:
+        return None
+    values = _numbers([text for row in found for text in row[1:]])
+    tasks = [values[k : k + 3] for k in range(0, len(values), 3)]
+    return tasks, text[: head_end + 1] + "\n" * block.count("\n") + text[end:]
+
+
 def parse_yaml_mapping(text: str, source: str) -> dict[str, Any]:
-    """Parse YAML text whose top level must be a mapping (safe loader only)."""
+    """Parse YAML text whose top level must be a mapping (safe loader only).
+
+    Two fast paths give the same values as PyYAML with the YAML 1.2 core schema, for
+    the large files that make up scenarios: a JSON document, and a top-level ``tasks:``
+    block of plain ``- [x, y, z]`` lines (:func:`_task_block`)."""
+    if text.lstrip().startswith("{"):
+        try:
+            return _json_mapping(text)
+        except _NotFast:
+            pass
+    block = _task_block(text)
+    if block is not None:
+        tasks, rest = block
+        data = load_yaml_text(rest, source)
+        if isinstance(data, dict) and data.get("tasks", ...) is None:
+            data["tasks"] = tasks
+            return data
     data = load_yaml_text(text, source)
     if data is None:
         raise InputError(source, "the file is empty")

@@ -303,8 +303,9 @@ def _validate(path: Path, kind: str | None) -> str:
     from dessim.plan import load_plan
     from dessim.scenario_file import scenario_from_mapping
 
+    data = _read_mapping(path) if kind in (None, "scenario", "noise") else {}
     if kind is None:
-        kind = file_kind(_read_mapping(path), path)
+        kind = file_kind(data, path)
     if kind == "plan":
         plan = load_plan(path)
         return f"valid plan ({plan.planner}, {len(plan.stops)} stops, {len(plan.task_order)} tasks)"
@@ -313,7 +314,6 @@ def _validate(path: Path, kind: str | None) -> str:
 
         study = load_study(path)
         return f"valid study {study.name!r}"
-    data = _read_mapping(path)
     if kind == "scenario":
         scenario = scenario_from_mapping(data, str(path))
         return f"valid scenario {scenario.name!r} ({scenario.task_count} tasks)"

@@ -14,6 +14,8 @@ from typing import Any
 
 import pytest
 import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from dessim.cli import main
 from tests.helpers import FIG7, fig7_with
@@ -563,3 +565,40 @@ def test_an_empty_instance_list_says_so(tmp_path: Path, capsys: pytest.CaptureFi
     study = tmp_path / "g.yaml"
     study.write_text("name: g\nscenarios: []\nplanners: [nearest]\nreplications: 2\n")
     refused(["validate", str(study)], capsys, "scenarios: is an empty list")
+
+
+number_text = st.one_of(
+    st.integers(-(10**20), 10**20).map(str),
+    st.floats(allow_nan=False, allow_infinity=False).map(repr),
+    st.sampled_from(["1e3", "-2.5E-3", "0", "-0", "1.", "010", ".5", "1_0", "0x1", "nan", "-0.0"]),
+)
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(
+    tasks=st.lists(st.tuples(number_text, number_text, number_text), min_size=1, max_size=5),
+    indent=st.sampled_from(["", "  ", "    "]),
+    after=st.sampled_from(["", "mission: deliver\n", "tasks: []\n", "# end\n"]),
+)
+def test_the_fast_paths_read_what_pyyaml_reads(
+    tasks: list[tuple[str, str, str]], indent: str, after: str
+) -> None:
+    """Case 12: the task-block and JSON fast paths of parse_yaml_mapping give the values
+    (and types) PyYAML gives with the core schema, or the same refusal."""
+    from dessim.boundary import load_yaml_text, parse_yaml_mapping
+    from dessim.errors import InputError
+
+    lines = "".join(f"{indent}- [{x}, {y}, {z}]\n" for x, y, z in tasks)
+    text = f"name: fast\ntasks:\n{lines}{after}"
+    rows = ", ".join(f"[{x}, {y}, {z}]" for x, y, z in tasks)
+    as_json = f'{{"name": "fast", "tasks": [{rows}]}}'  # raw tokens: JSON or only YAML
+    for document in (text, as_json):
+        try:
+            expected: Any = load_yaml_text(document, "f")
+        except InputError as error:
+            expected = str(error)
+        try:
+            got: Any = parse_yaml_mapping(document, "f")
+        except InputError as error:
+            got = str(error)
+        assert repr(got) == repr(expected), document
