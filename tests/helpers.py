@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
+import os
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -76,3 +79,47 @@ def assert_refused(status: int, err: str, *fragments: str) -> None:
     assert len(lines) == 1, err
     for fragment in fragments:
         assert fragment in lines[0], (fragment, lines[0])
+
+
+def entries(top: Path, skip: Path | None = None) -> dict[str, tuple[int, str]]:
+    """Every entry below ``top`` (but the folder ``skip``), links not followed: its mode
+    and the SHA-256 of its bytes (of the link's text for a link; empty for others)."""
+    found: dict[str, tuple[int, str]] = {}
+    for folder, folders, names in os.walk(top, followlinks=False):
+        folders[:] = [f for f in folders if Path(folder, f) != skip]
+        for name in (*names, *folders):
+            path = Path(folder, name)
+            status = os.lstat(path)
+            if stat.S_ISLNK(status.st_mode):
+                content = os.readlink(path).encode()
+            elif stat.S_ISREG(status.st_mode):
+                content = path.read_bytes()
+            else:
+                content = b""
+            found[path.relative_to(top).as_posix()] = (
+                status.st_mode,
+                hashlib.sha256(content).hexdigest(),
+            )
+    return found
+
+
+def write_mcap(
+    path: Path,
+    attachments: tuple[tuple[str, bytes], ...] = (),
+    metadata: dict[str, dict[str, str]] | None = None,
+    library: str = "test",
+) -> Path:
+    """A minimal MCAP file with these attachments (name, bytes) and metadata records."""
+    from mcap.writer import Writer
+
+    with path.open("wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="", library=library)
+        for name, data in attachments:
+            writer.add_attachment(
+                create_time=0, log_time=0, name=name, media_type="text/yaml", data=data
+            )
+        for name, record in (metadata or {}).items():
+            writer.add_metadata(name, record)
+        writer.finish()
+    return path

@@ -37,7 +37,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from dessim.cli import main
-from tests.helpers import FIG7
+from tests.helpers import FIG7, entries
 
 EXAMPLES = int(os.environ.get("DESSIM_FUZZ_EXAMPLES", "30"))
 FUZZ = settings(
@@ -327,21 +327,6 @@ OUTPUTS = ["input", "input-link", "other-link", "dangling-link", "folder", "fifo
            "private", "missing-folder", "fresh"]  # fmt: skip
 
 
-def _entries(here: Path) -> dict[str, tuple[int, bytes]]:
-    """Every entry of ``here`` (not following links): its mode and bytes (or link text)."""
-    found = {}
-    for path in sorted(here.iterdir()):
-        status = os.lstat(path)
-        if stat.S_ISLNK(status.st_mode):
-            content = os.readlink(path).encode()
-        elif stat.S_ISREG(status.st_mode):
-            content = path.read_bytes()
-        else:
-            content = b""
-        found[path.name] = (status.st_mode, content)
-    return found
-
-
 def _drain(path: Path) -> Callable[[], None]:
     """Read a FIFO in a thread until the writer closes it; returns the stop function."""
     fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)  # a reader, so a writer's open returns
@@ -406,14 +391,14 @@ def test_outputs_never_destroy_inputs_or_special_files(
             os.chmod(out, 0o600)
         elif output == "missing-folder":
             out = here / "no" / "out"
-        before = _entries(here)
+        before = entries(here)
         argv = [word.format(out=out, **{k: str(v) for k, v in inputs.items()}) for word in words]
         try:
             check(argv)
         finally:
             if stop is not None:
                 stop()
-        after = _entries(here)
+        after = entries(here)
         changed = {
             name for name in before.keys() | after.keys() if before.get(name) != after.get(name)
         }

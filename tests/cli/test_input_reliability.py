@@ -18,7 +18,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dessim.cli import main
-from tests.helpers import FIG7, fig7_with
+from tests.helpers import FIG7, fig7_with, write_mcap
 
 
 def run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
@@ -478,18 +478,8 @@ def test_a_trace_with_two_scenario_attachments_is_refused(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """Case 15: extract used to write the last one silently."""
-    from mcap.writer import Writer
-
-    path = tmp_path / "two.mcap"
-    with path.open("wb") as stream:
-        writer = Writer(stream)
-        writer.start(profile="", library="test")
-        for text in (FIG7.read_text(), "name: other\n"):
-            writer.add_attachment(
-                create_time=0, log_time=0, name="scenario.yaml", media_type="text/yaml",
-                data=text.encode(),
-            )  # fmt: skip
-        writer.finish()
+    scenarios = (("scenario.yaml", FIG7.read_bytes()), ("scenario.yaml", b"name: other\n"))
+    path = write_mcap(tmp_path / "two.mcap", scenarios)
     out = tmp_path / "s.yaml"
     refused(
         ["trace", "extract", str(path), "--scenario", str(out)],
@@ -513,14 +503,8 @@ def test_no_raw_carriage_return_reaches_the_terminal(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """Case 17: trace metadata printed by trace info --full is sanitised, \\r included."""
-    from mcap.writer import Writer
-
-    path = tmp_path / "m.mcap"
-    with path.open("wb") as stream:
-        writer = Writer(stream)
-        writer.start(profile="", library="evil\rlibrary")
-        writer.add_metadata("run", {"note": "hidden\rshown", "other": "x\x1b[2Ky"})
-        writer.finish()
+    metadata = {"run": {"note": "hidden\rshown", "other": "x\x1b[2Ky"}}
+    path = write_mcap(tmp_path / "m.mcap", metadata=metadata, library="evil\rlibrary")
     status, out, err = run(["trace", "info", str(path), "--full"], capsys)
     assert status == 0, err
     assert "\r" not in out and "\x1b" not in out

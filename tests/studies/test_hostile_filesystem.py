@@ -13,10 +13,8 @@ FIFO is refused with exit 2 naming it; a read-only file is dessim's own to repla
 
 from __future__ import annotations
 
-import hashlib
 import os
 import shutil
-import stat
 import textwrap
 from pathlib import Path
 
@@ -24,7 +22,7 @@ import pytest
 
 from dessim.cli import main
 from studies.manifest import LOCK_FILE, MANIFEST_FILE
-from tests.helpers import FIG7
+from tests.helpers import FIG7, entries
 
 pytestmark = pytest.mark.slow
 
@@ -43,25 +41,6 @@ ENTRIES = (LOCK_FILE, MANIFEST_FILE, "parts", "plans", "traces", "plots")
 KINDS = ("symlink", "dangling", "fifo", "readonly")
 COMMANDS = ("study", "force", "resume", "report")
 FOLDERS = ("parts", "plans", "traces", "plots")
-
-
-def snapshot(top: Path, skip: Path) -> dict[str, tuple[int, str]]:
-    """Every entry below ``top`` but ``skip``: (mode, SHA-256 of the bytes or link text)."""
-    found: dict[str, tuple[int, str]] = {}
-    for folder, folders, names in os.walk(top, followlinks=False):
-        folders[:] = [f for f in folders if Path(folder, f) != skip]
-        for name in (*names, *folders):
-            path = Path(folder, name)
-            status = os.lstat(path)
-            if stat.S_ISLNK(status.st_mode):
-                content = os.readlink(path).encode()
-            elif stat.S_ISREG(status.st_mode):
-                content = path.read_bytes()
-            else:
-                content = b""
-            digest = hashlib.sha256(content).hexdigest()
-            found[path.relative_to(top).as_posix()] = (status.st_mode, digest)
-    return found
 
 
 def victim_tree(top: Path) -> Path:
@@ -145,11 +124,11 @@ def test_hostile_results_folder_changes_nothing_outside(
         else:
             shutil.copytree(template, results, symlinks=True)
         plant(results, entry, kind, victim)
-        before = snapshot(tmp_path, results)
+        before = entries(tmp_path, results)
         capsys.readouterr()
         status = main(argv(command, study, results))
         err = capsys.readouterr().err
-        after = snapshot(tmp_path, results)
+        after = entries(tmp_path, results)
         assert before == after, (command, set(before.items()) ^ set(after.items()))
         assert "Traceback" not in err and "internal error" not in err, err
         if kind == "readonly":
