@@ -45,6 +45,7 @@ BENCHMARKS: tuple[str, ...] = (
     "benchmarks.startup",
     "benchmarks.refusal_speed",
     "benchmarks.site_speed",
+    "benchmarks.large_files",
 )
 DEFAULT_OUT = ROOT / "docs" / "benchmarks.md"
 QUICK_OUT = Path("/tmp/dessim-benchmarks-quick.md")

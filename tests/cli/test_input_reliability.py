@@ -13,9 +13,11 @@ from typing import Any
 
 import pytest
 import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from dessim.cli import main
-from tests.helpers import FIG7, fig7_with
+from tests.helpers import FIG7, fig7_with, write_mcap
 
 
 def run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
@@ -469,18 +471,8 @@ def test_a_trace_with_two_scenario_attachments_is_refused(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """Case 15: extract used to write the last one silently."""
-    from mcap.writer import Writer
-
-    path = tmp_path / "two.mcap"
-    with path.open("wb") as stream:
-        writer = Writer(stream)
-        writer.start(profile="", library="test")
-        for text in (FIG7.read_text(), "name: other\n"):
-            writer.add_attachment(
-                create_time=0, log_time=0, name="scenario.yaml", media_type="text/yaml",
-                data=text.encode(),
-            )  # fmt: skip
-        writer.finish()
+    scenarios = (("scenario.yaml", FIG7.read_bytes()), ("scenario.yaml", b"name: other\n"))
+    path = write_mcap(tmp_path / "two.mcap", scenarios)
     out = tmp_path / "s.yaml"
     refused(
         ["trace", "extract", str(path), "--scenario", str(out)],
@@ -504,14 +496,8 @@ def test_no_raw_carriage_return_reaches_the_terminal(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """Case 17: trace metadata printed by trace info --full is sanitised, \\r included."""
-    from mcap.writer import Writer
-
-    path = tmp_path / "m.mcap"
-    with path.open("wb") as stream:
-        writer = Writer(stream)
-        writer.start(profile="", library="evil\rlibrary")
-        writer.add_metadata("run", {"note": "hidden\rshown", "other": "x\x1b[2Ky"})
-        writer.finish()
+    metadata = {"run": {"note": "hidden\rshown", "other": "x\x1b[2Ky"}}
+    path = write_mcap(tmp_path / "m.mcap", metadata=metadata, library="evil\rlibrary")
     status, out, err = run(["trace", "info", str(path), "--full"], capsys)
     assert status == 0, err
     assert "\r" not in out and "\x1b" not in out
@@ -556,3 +542,40 @@ def test_an_empty_instance_list_says_so(tmp_path: Path, capsys: pytest.CaptureFi
     study = tmp_path / "g.yaml"
     study.write_text("name: g\nscenarios: []\nplanners: [nearest]\nreplications: 2\n")
     refused(["validate", str(study)], capsys, "scenarios: is an empty list")
+
+
+number_text = st.one_of(
+    st.integers(-(10**20), 10**20).map(str),
+    st.floats(allow_nan=False, allow_infinity=False).map(repr),
+    st.sampled_from(["1e3", "-2.5E-3", "0", "-0", "1.", "010", ".5", "1_0", "0x1", "nan", "-0.0"]),
+)
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(
+    tasks=st.lists(st.tuples(number_text, number_text, number_text), min_size=1, max_size=5),
+    indent=st.sampled_from(["", "  ", "    "]),
+    after=st.sampled_from(["", "mission: deliver\n", "tasks: []\n", "# end\n"]),
+)
+def test_the_fast_paths_read_what_pyyaml_reads(
+    tasks: list[tuple[str, str, str]], indent: str, after: str
+) -> None:
+    """Case 12: the task-block and JSON fast paths of parse_yaml_mapping give the values
+    (and types) PyYAML gives with the core schema, or the same refusal."""
+    from dessim.boundary import load_yaml_text, parse_yaml_mapping
+    from dessim.errors import InputError
+
+    lines = "".join(f"{indent}- [{x}, {y}, {z}]\n" for x, y, z in tasks)
+    text = f"name: fast\ntasks:\n{lines}{after}"
+    rows = ", ".join(f"[{x}, {y}, {z}]" for x, y, z in tasks)
+    as_json = f'{{"name": "fast", "tasks": [{rows}]}}'  # raw tokens: JSON or only YAML
+    for document in (text, as_json):
+        try:
+            expected: Any = load_yaml_text(document, "f")
+        except InputError as error:
+            expected = str(error)
+        try:
+            got: Any = parse_yaml_mapping(document, "f")
+        except InputError as error:
+            got = str(error)
+        assert repr(got) == repr(expected), document
