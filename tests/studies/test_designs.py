@@ -364,7 +364,7 @@ engine: batch
     assert run.report is not None
     text = run.report.read_text(encoding="utf-8")
     assert text.index("## Findings") < text.index("## Summary")
-    assert "Lowest mean makespan, by planner (of 64 cells" in text
+    assert "is the fastest planner: lowest mean makespan in" in text and "of 64 cells" in text
     assert "(the first 60 of 128 rows; every row is in `summary.csv`)" in text
     figures = text.count("![")
     assert text.count("*Figure ") == figures - len(list((run.out / "plots" / "plans").glob("*")))

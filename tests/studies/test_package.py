@@ -98,7 +98,10 @@ def test_drawing_study_plots_leaves_the_callers_backend_alone(tmp_path: Path) ->
             ("risk", lambda: plots.plot_risk_tradeoff(summary, "uav.range")),
         ]:
             plots.save_figure(draw().figure, {str(tmp_path)!r} + f"/{{name}}.png")
-        report._sweep_figure(summary, "uav.range", [], "makespan", {str(tmp_path)!r} + "/f.png")
+        figure = report._sweep_figure(
+            summary, "uav.range", [], "makespan", plots.planner_styles(["a"])
+        )
+        plots.save_figure(figure, {str(tmp_path)!r} + "/f.png")
         print(matplotlib.get_backend(), "matplotlib.pyplot" in sys.modules)
         """
     )
