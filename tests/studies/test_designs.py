@@ -367,7 +367,9 @@ engine: batch
     assert "is the fastest planner: lowest mean makespan in" in text and "of 64 cells" in text
     assert "(the first 60 of 128 rows; every row is in `summary.csv`)" in text
     figures = text.count("![")
-    assert text.count("*Figure ") == figures - len(list((run.out / "plots" / "plans").glob("*")))
+    assert text.count("*Figure ") == figures - len(
+        list((run.out / "plots" / "plans").glob("*.png"))
+    )
     assert len(list((run.out / "plots" / "plans").glob("*.png"))) == 8 * 2  # 8 cells
     influence = pd.read_csv(run.out / "influence.csv")
     assert set(influence["parameter"]) == {"uav.range", "uav.speed"}  # strings left out
