@@ -19,7 +19,7 @@ import pytest
 from tests.helpers import ROOT
 
 SOURCES = ("pyproject.toml", "setup.py", "MANIFEST.in", "README.md", "LICENSE")
-PACKAGES = ("dessim", "planners", "studies", "configs", "data/scenarios")
+PACKAGES = ("dessim", "planners", "policies", "studies", "configs", "data/scenarios")
 
 SMALL_STUDY = """\
 name: small

@@ -291,7 +291,7 @@ def file_kind(data: dict[str, Any], path: Path) -> str:
     """What kind of file a mapping is, by its keys (never by the file's name): a plan has
     ``stops`` or ``planner``; a study ``planners``, ``scenarios``, a ``scenario`` without
     ``tasks``, …; a scenario ``tasks``, ``carrier`` or ``uav``; a noise file only noise
-    sources. Otherwise an InputError asking for ``--kind``."""
+    sources and ``faults``. Otherwise an InputError asking for ``--kind``."""
     from dessim.noise import SOURCES
 
     keys = set(data)
@@ -302,12 +302,12 @@ def file_kind(data: dict[str, Any], path: Path) -> str:
         return "study"
     if {"tasks", "carrier", "uav"} & keys:
         return "scenario"
-    if keys <= set(SOURCES):
+    if keys <= {*SOURCES, "faults"}:
         return "noise"
     raise InputError(
         str(path),
         "cannot tell what kind of file this is (a plan has stops:, a study planners:, a "
-        f"scenario tasks:, a noise file only {', '.join(SOURCES)}); give --kind "
+        f"scenario tasks:, a noise file only {', '.join(SOURCES)}, faults); give --kind "
         f"({' | '.join(FILE_KINDS)})",
     )
 
