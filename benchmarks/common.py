@@ -67,6 +67,12 @@ def replace_region(text: str, name: str, body: str, source: str = "the doc") -> 
     return f"{head}{begin}\n{body.strip()}\n{end}{tail}"
 
 
+def marked(name: str, body: str) -> str:
+    """``body`` between the markers of region ``name``, as a section of ``make bench`` holds
+    it, so that the region's own script can later rewrite it alone."""
+    return f"<!-- {name}:begin -->\n{body}\n<!-- {name}:end -->"
+
+
 def rewrite_region(path: Path, name: str, body: str) -> None:
     """:func:`replace_region` on a file, in place."""
     text = path.read_text(encoding="utf-8")

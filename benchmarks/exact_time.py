@@ -29,6 +29,7 @@ from benchmarks.common import (
     Section,
     fmt,
     guarded,
+    marked,
     section_script,
     table,
 )
@@ -219,9 +220,7 @@ def section_text(config: Config) -> tuple[str, list[Goal]]:
 
 def run(config: Config) -> Section:
     body, goals = section_text(config)
-    return Section(
-        "Exact planner time", f"<!-- {REGION}:begin -->\n{body}\n<!-- {REGION}:end -->", goals
-    )
+    return Section("Exact planner time", marked(REGION, body), goals)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -21,7 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.common import ROOT, Config, Goal, Section, section_script, table
+from benchmarks.common import ROOT, Config, Goal, Section, marked, section_script, table
 
 DOC = ROOT / "docs" / "benchmarks.md"
 REGION = "large_files"
@@ -107,7 +107,7 @@ def run(config: Config) -> Section:
     body = table(HEADERS, rows)
     return Section(
         "Large scenario files",
-        f"<!-- {REGION}:begin -->\n{body}\n<!-- {REGION}:end -->",
+        marked(REGION, body),
         goals=goals,
     )
 

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import yaml
 
-from benchmarks.common import ROOT, Config, Goal, Section, section_script, table
+from benchmarks.common import ROOT, Config, Goal, Section, marked, section_script, table
 
 DOC = ROOT / "docs" / "benchmarks.md"
 REGION = "refusal-speed"
@@ -135,7 +135,7 @@ def run(config: Config) -> Section:
     body = _table(rows)
     return Section(
         "Refusing hostile input",
-        f"<!-- {REGION}:begin -->\n{body}\n<!-- {REGION}:end -->",
+        marked(REGION, body),
         goals=goals,
     )
 

@@ -17,7 +17,7 @@ import sys
 import time
 from pathlib import Path
 
-from benchmarks.common import ROOT, Config, Goal, Section, section_script, table
+from benchmarks.common import ROOT, Config, Goal, Section, marked, section_script, table
 
 DOC = ROOT / "docs" / "benchmarks.md"
 REGION = "startup"
@@ -83,9 +83,7 @@ def run(config: Config) -> Section:
         f"{median:.3f} s (median)",
         median < GOAL_SECONDS,
     )
-    return Section(
-        "Start-up", f"<!-- {REGION}:begin -->\n{body}\n<!-- {REGION}:end -->", goals=[goal]
-    )
+    return Section("Start-up", marked(REGION, body), goals=[goal])
 
 
 def main(argv: list[str] | None = None) -> int:
