@@ -108,6 +108,7 @@ from scipy.spatial import cKDTree
 
 from dessim.kinematics import RANGE_TOLERANCE, drive_time, drive_times, reach_radii, turn_angles
 from dessim.scenario import Scenario
+from planners.linalg import arcsin, arctan2
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -138,7 +139,7 @@ def task_lower_bounds(scenario: Scenario) -> FloatArray:
         z = block[:, 2]
         radius = reach_radii(z, checked, squared_range=checked**2)
         reach = np.minimum(gap, radius)
-        bearing = np.arctan2(dy, dx)
+        bearing = arctan2(dy, dx)
         theta = np.abs(turn_angles(np.asarray(carrier.heading), bearing))
         theta = np.where(gap > 0.0, theta, 0.0)
         edges = reach[:, None] * fractions[None, :]
@@ -146,7 +147,7 @@ def task_lower_bounds(scenario: Scenario) -> FloatArray:
         drive = drive_times(gap[:, None] - high, carrier.max_speed, carrier.acceleration)
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(gap[:, None] > 0.0, high / gap[:, None], 1.0)
-        slack = np.where(ratio < 1.0, np.arcsin(np.clip(ratio, 0.0, 1.0)), math.pi)
+        slack = np.where(ratio < 1.0, arcsin(np.clip(ratio, 0.0, 1.0)), math.pi)
         turn = np.maximum(theta[:, None] - slack, 0.0) / carrier.turn_rate
         flight = np.hypot(low, z[:, None]) / uav.speed
         result[begin : begin + BLOCK] = (drive + turn + flight).min(axis=1) + carrier.unload_time
@@ -510,10 +511,8 @@ class StructureBounds:
         centre = np.hypot(px - sx, py - sy)
         corner = half * math.sqrt(2.0)
         with np.errstate(divide="ignore", invalid="ignore"):
-            slack = np.where(
-                centre > corner, np.arcsin(np.clip(corner / centre, 0.0, 1.0)), math.pi
-            )
-        theta = np.abs(turn_angles(np.asarray(self.heading), np.arctan2(py - sy, px - sx)))
+            slack = np.where(centre > corner, arcsin(np.clip(corner / centre, 0.0, 1.0)), math.pi)
+        theta = np.abs(turn_angles(np.asarray(self.heading), arctan2(py - sy, px - sx)))
         turn = np.maximum(theta - slack, 0.0) / self.turn_rate
         from_start = _square_gap(px, py, half, sx, sy, 0.0)
         arrive = unloaded + drive_times(from_start, self.max_speed, self.acceleration) + turn

@@ -161,6 +161,13 @@ def least_squares(x: FloatArray, y: FloatArray) -> FloatArray:
     return np.array(beta)
 
 
+def arcsin(values: FloatArray) -> FloatArray:
+    """``numpy.arcsin`` of an array of any shape by :func:`math.asin`, element by element
+    (NumPy's own loop is CPU-dispatched: AVX-512 and AVX2 round differently)."""
+    array = np.asarray(values, dtype=float)
+    return np.array([math.asin(v) for v in array.ravel().tolist()]).reshape(array.shape)
+
+
 def arctan2(y: FloatArray, x: FloatArray) -> FloatArray:
     """``numpy.arctan2`` of 1-D arrays by :func:`math.atan2`, element by element."""
     return np.array([math.atan2(a, b) for a, b in zip(y.tolist(), x.tolist(), strict=True)])
