@@ -10,6 +10,12 @@ not run here (``trace_speed.py`` also writes its own 1,000-task table into
 docs/traces.md when run alone).
 
 Usage: ``python -m benchmarks [--quick] [--only NAME ...] [--out PATH]``.
+
+``--only`` re-runs some sections and **splices** them into the existing document: every
+other section, and its rows of the goal table, stay as the last run wrote them. Each
+section's footer names the commit and date of the run that wrote it, and the machine
+table lists the sections re-run alone since the full run, so a reader can tell which
+numbers were measured together.
 """
 
 from __future__ import annotations
@@ -19,13 +25,15 @@ import datetime
 import importlib
 import os
 import platform
+import re
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-from benchmarks.common import ROOT, Config, Goal, Section, table
+from benchmarks.common import ROOT, Config, Section, table
 
 #: This suite's benchmark modules, in the order they run and appear.
 BENCHMARKS: tuple[str, ...] = (
@@ -80,9 +88,11 @@ CHOICES = """\
   adds at most radius × 1e-5 s, and the disc tour refine searches does not depend on it).
   The compared number is the closed tour through the plan's stop positions, recomputed in
   the benchmark with `math.fsum`, not the planner's or the model's figure; the published
-  values are BnB_CETSP's `Upper_Bounds/2D10.txt`. Each planning runs in a forked child
+  value is the lowest of `best_known_2D10.txt` (BnB_CETSP's `Upper_Bounds/2D10.txt`, out
+  of date), `best_known_lh2024.txt` (Lei & Hao 2024) and `best_known_bem26.txt` (Birgin,
+  Ertel & Matos), and the table names which. Each planning runs in a forked child
   capped at 900 s of wall time (the goal is judged in CPU s). A tour shorter than the
-  published one is saved under `docs/cetsp/`.
+  lowest published one is saved under `docs/cetsp/`.
 - **Load-robust measures.** The planning goal is judged on the smaller of the planner's
   wall time and the CPU time of `make_plan`; the profile uses a CPU-time clock with the
   garbage collector paused (GC is measured apart), so a descheduled process does not charge
@@ -113,6 +123,32 @@ CHOICES = """\
 """
 
 
+def commit() -> str:
+    """The short hash of HEAD, marked when the working tree has uncommitted changes."""
+    try:
+        head = subprocess.run(
+            ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=False,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            check=False,
+        ).stdout.strip()
+    except OSError:
+        return "unknown"
+    if head and dirty:
+        head += " (with uncommitted changes in the working tree)"
+    return head or "unknown"
+
+
+def now() -> str:
+    return datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+
+
 def machine(started: float, load: tuple[float, float, float]) -> str:
     """The machine and software this run measured, as markdown."""
     cpu = platform.processor() or "unknown"
@@ -133,27 +169,9 @@ def machine(started: float, load: tuple[float, float, float]) -> str:
             versions.append(f"{name} {version(name)}")
         except PackageNotFoundError:
             versions.append(f"{name} (not installed)")
-    try:
-        commit = subprocess.run(
-            ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
-            capture_output=True,
-            text=True,
-            check=False,
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
-            check=False,
-        ).stdout.strip()
-        if commit and dirty:
-            commit += " (with uncommitted changes in the working tree)"
-    except OSError:
-        commit = "unknown"
-    now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     rows = [
-        ["date", now],
-        ["git commit", commit or "unknown"],
+        ["date", now()],
+        ["git commit", commit()],
         ["platform", platform.platform()],
         ["CPU", f"{cpu}, {os.cpu_count()} logical cores ({cores} usable)"],
         ["Python", f"{platform.python_implementation()} {platform.python_version()}"],
@@ -164,30 +182,96 @@ def machine(started: float, load: tuple[float, float, float]) -> str:
     return table(["", ""], rows)
 
 
-def goal_table(goals: list[Goal]) -> str:
-    rows = [
-        [goal.name, goal.target, goal.measured, "met" if goal.met else "**missed**", goal.note]
-        for goal in goals
+GOAL_HEADERS = ["goal", "target", "measured", "", "note", "section"]
+CHOICES_TITLE = "Choices made for these benchmarks"
+RERUN_NOTE = "- Re-run alone since:"
+
+
+def goal_rows(section: Section) -> list[list[str]]:
+    """A section's rows of the goal table (cells with ``|`` escaped)."""
+    return [
+        [
+            cell.replace("|", "\\|")
+            for cell in (
+                goal.name,
+                goal.target,
+                goal.measured,
+                "met" if goal.met else "**missed**",
+                goal.note,
+                section.title,
+            )
+        ]
+        for goal in section.goals
     ]
-    return table(["goal", "target", "measured", "", "note"], rows)
 
 
-def render(sections: list[Section], goals: list[Goal], header: str, quick: bool) -> str:
+def section_text(section: Section, stamp: str) -> str:
+    """A section of the document: its heading, body and footer (time, commit, date)."""
+    return f"## {section.title}\n\n{section.body}\n\n*({section.seconds:.0f} s; {stamp})*\n"
+
+
+@dataclass
+class Document:
+    """docs/benchmarks.md as parts: the machine table (and the re-run notes under it),
+    the goal rows, and each section's text, in order."""
+
+    machine: str
+    goals: list[list[str]]
+    sections: dict[str, str]
+    quick: bool = False
+
+
+def render(document: Document) -> str:
     parts = [
         "# Benchmarks",
         "",
         "Generated by `make bench` (`python -m benchmarks`, see `benchmarks/__main__.py`); "
         "every number below comes from one run of that command on the machine described "
-        "here. Do not edit by hand: rerun it.",
+        "here (or, where a section's footer says so, from a later run of that section "
+        "alone). Do not edit by hand: rerun it.",
         "",
     ]
-    if quick:
+    if document.quick:
         parts += ["**QUICK RUN (`--quick`): reduced sizes, not the reference figures.**", ""]
-    parts += ["## Machine", "", header, "", "## Goals", "", goal_table(goals), ""]
-    for section in sections:
-        parts += [f"## {section.title}", "", section.body, "", f"*({section.seconds:.0f} s)*", ""]
-    parts += ["## Choices made for these benchmarks", "", CHOICES]
+    parts += ["## Machine", "", document.machine.strip(), "", "## Goals", ""]
+    parts += [table(GOAL_HEADERS, document.goals), ""]
+    parts += [text.rstrip("\n") + "\n" for text in document.sections.values()]
+    parts += [f"## {CHOICES_TITLE}", "", CHOICES]
     return "\n".join(parts)
+
+
+def parse(text: str, source: Path) -> Document:
+    """The parts of a document :func:`render` wrote (for ``--only`` to splice into)."""
+    chunks = re.split(r"^## ", text, flags=re.MULTILINE)
+    titled = {chunk.split("\n", 1)[0].strip(): chunk.split("\n", 1)[1] for chunk in chunks[1:]}
+    if "Machine" not in titled or "Goals" not in titled:
+        raise SystemExit(f"{source}: not a document of `make bench`; run it in full first")
+    lines = [line for line in titled["Goals"].strip().splitlines() if line.startswith("|")]
+    header = [cell.strip() for cell in re.split(r"(?<!\\)\|", lines[0])[1:-1]]
+    if header != GOAL_HEADERS:
+        raise SystemExit(f"{source}: its goal table has no section column; run it in full")
+    goals = [[cell.strip() for cell in re.split(r"(?<!\\)\|", line)[1:-1]] for line in lines[2:]]
+    sections = {
+        title: f"## {title}\n{body}"
+        for title, body in titled.items()
+        if title not in ("Machine", "Goals", CHOICES_TITLE)
+    }
+    return Document(titled["Machine"], goals, sections, quick="QUICK RUN" in chunks[0])
+
+
+def splice(document: Document, sections: list[Section], stamp: str) -> Document:
+    """``document`` with ``sections`` (re-run alone) in place of their old text and goal
+    rows; a section the document did not have goes last."""
+    texts = dict(document.sections)
+    titles = {section.title for section in sections}
+    for section in sections:
+        texts[section.title] = section_text(section, stamp)
+    goals: list[list[str]] = []
+    for title in texts:
+        fresh = [s for s in sections if s.title == title]
+        goals += goal_rows(fresh[0]) if fresh else [g for g in document.goals if g[-1] == title]
+    note = f"{RERUN_NOTE} {', '.join(sorted(titles))} ({stamp})."
+    return Document(document.machine.rstrip() + "\n\n" + note, goals, texts, document.quick)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -203,7 +287,6 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     load = os.getloadavg()
     sections: list[Section] = []
-    goals: list[Goal] = []
     for name in BENCHMARKS:
         short = name.rsplit(".", 1)[1]
         if args.only and short not in args.only:
@@ -214,8 +297,14 @@ def main(argv: list[str] | None = None) -> int:
         section.seconds = time.perf_counter() - section_started
         print(f"[bench] {short}: {section.seconds:.1f} s", file=sys.stderr, flush=True)
         sections.append(section)
-        goals += section.goals
-    text = render(sections, goals, machine(started, load), args.quick)
+    stamp = f"commit {commit()}, {now()}, load {load[0]:.2f} at start"
+    if args.only and out.is_file():
+        document = splice(parse(out.read_text(encoding="utf-8"), out), sections, stamp)
+    else:
+        goal_lines = [row for section in sections for row in goal_rows(section)]
+        texts = {section.title: section_text(section, stamp) for section in sections}
+        document = Document(machine(started, load), goal_lines, texts, args.quick)
+    text = render(document)
     out.parent.mkdir(parents=True, exist_ok=True)
     temporary = out.with_name(f".{out.name}.tmp")
     temporary.write_text(text, encoding="utf-8")

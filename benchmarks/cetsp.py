@@ -7,8 +7,11 @@ planner (``exact`` only where m ≤ 7: none here) with its default parameters, e
 forked child with a time cap. Each plan is checked (every task served once, every flight
 within range: the plan checker), and its closed tour length — start → every stop →
 start — is recomputed here from the stop positions with ``math.hypot``, independently of
-the planner and of the model. The gap is that length over the best known closed tour of
-``cetsp_2d/best_known_2D10.txt`` (BnB_CETSP's Upper_Bounds/2D10.txt), minus one, in %.
+the planner and of the model. The gap is that length over the best known closed tour,
+minus one, in %: the **lowest** value of the three published files in ``cetsp_2d/``
+(:data:`PUBLISHED`): BnB_CETSP's Upper_Bounds/2D10.txt (its starting upper bound, out of
+date), Lei & Hao's MA-CETSP (2024) and Birgin, Ertel & Matos's MA-CETSP-BCD; the table
+names the file that gave each value.
 
 Run as ``python -m benchmarks.cetsp`` (prints the section) or through ``make bench``.
 A tour shorter than the published value is written to ``docs/cetsp/`` with its plan.
@@ -33,7 +36,12 @@ from dessim.scenario import Scenario
 from planners import make_plan, registry
 
 SETS = ("cetsp_2d", "cetsp_rnd")
-BEST_KNOWN = INSTANCES / "cetsp_2d" / "best_known_2D10.txt"
+#: The published best known closed tours, by the short name the tables give them.
+PUBLISHED = {
+    "2D10": INSTANCES / "cetsp_2d" / "best_known_2D10.txt",
+    "lh2024": INSTANCES / "cetsp_2d" / "best_known_lh2024.txt",
+    "bem26": INSTANCES / "cetsp_2d" / "best_known_bem26.txt",
+}
 PLANS = ROOT / "docs" / "cetsp"
 #: Wall-clock cap of one planning (s). refine's budget is at most 50 CPU s (m ≥ 331),
 #: which a loaded machine can stretch several times over in wall time.
@@ -46,13 +54,25 @@ GOAL_MEAN = 0.5
 GOAL_WORST = 2.0
 
 
+def published() -> dict[str, tuple[float, str]]:
+    """Each instance's lowest published closed tour and the short name of the file that
+    gave it (:data:`PUBLISHED`; a file that is missing is left out)."""
+    lowest: dict[str, tuple[float, str]] = {}
+    for source, path in PUBLISHED.items():
+        if not path.is_file():
+            continue
+        for line in path.read_text(encoding="utf-8").splitlines():
+            parts = line.split()
+            if len(parts) == 2:
+                value = float(parts[1])
+                if parts[0] not in lowest or value < lowest[parts[0]][0]:
+                    lowest[parts[0]] = (value, source)
+    return lowest
+
+
 def best_known() -> dict[str, float]:
-    values: dict[str, float] = {}
-    for line in BEST_KNOWN.read_text(encoding="utf-8").splitlines():
-        parts = line.split()
-        if len(parts) == 2:
-            values[parts[0]] = float(parts[1])
-    return values
+    """Each instance's lowest published closed tour (m)."""
+    return {name: value for name, (value, _) in published().items()}
 
 
 def instance_files() -> list[Path]:
@@ -126,7 +146,8 @@ def _plan(path: Path, planner: str) -> dict[str, Any]:
 
 def run(config: Config) -> Section:
     files = instance_files()
-    if not files or not BEST_KNOWN.is_file():
+    lowest = published()
+    if not files or not lowest:
         return Section("CETSP best-known gaps", f"skipped: no instances under {INSTANCES}")
     known = best_known()
     planners = [name for name in registry() if name != "exact"]
@@ -144,7 +165,7 @@ def run(config: Config) -> Section:
         m = scenario.task_count
         if config.quick and m > QUICK_TASKS:
             continue
-        row: list[object] = [name, m, known[name]]
+        row: list[object] = [name, m, known[name], lowest[name][1]]
         for planner in planners:
             outcome = guarded(_plan, (path, planner), timeout)
             if outcome.value is None:
@@ -188,7 +209,7 @@ def run(config: Config) -> Section:
         for stale in PLANS.glob("*.refine.json"):
             if stale.name not in written:
                 stale.unlink()
-    headers = ["instance", "m", "best known (m)"]
+    headers = ["instance", "m", "best known (m)", "from"]
     for planner in planners:
         headers += [f"{planner} gap %", f"{planner} CPU s"]
     summary = [
@@ -202,8 +223,11 @@ def run(config: Config) -> Section:
     ]
     parts = [
         "Closed carrier tour of each planner's plan (recomputed from the stop positions) "
-        "against the best known CETSP tour (BnB_CETSP Upper_Bounds/2D10: radius × 1.0, z "
-        "dropped), on the instances imported with `--overlap 1 --flat --preset cetsp`. "
+        "against the best known CETSP tour: the lowest of three published sets (radius × "
+        "1.0, z dropped), `2D10` (BnB_CETSP's Upper_Bounds/2D10, its starting upper bound), "
+        "`lh2024` (Lei & Hao, MA-CETSP, 2024) and `bem26` (Birgin, Ertel & Matos, "
+        "MA-CETSP-BCD); the column `from` names the set that gave it. Instances imported "
+        "with `--overlap 1 --flat --preset cetsp`. "
         "Gap in %, planning time in CPU seconds of the planning process (`time.process_time` "
         "around `make_plan`: one core's work, whatever the machine's load; refine's budget "
         "is counted in the same CPU seconds). "
@@ -216,8 +240,9 @@ def run(config: Config) -> Section:
     if shorter:
         parts += [
             "",
-            "Tours shorter than the published value: the plan file, the closed tour recomputed "
-            "edge by edge with `math.fsum` from the scenario, again from the raw JSON and the "
+            "Tours shorter than the lowest published value: the plan file, the closed tour "
+            "recomputed edge by edge with `math.fsum` from the scenario, again from the raw "
+            "JSON and the "
             "raw instance file with no dessim code (`benchmarks.cetsp.independent_length`, "
             "which also checks that every target is served once and gives the longest flight "
             "over its radius), and the model's makespan × v_max:",
@@ -225,7 +250,7 @@ def run(config: Config) -> Section:
             table(
                 [
                     "instance",
-                    "published",
+                    "lowest published",
                     "ours (recomputed)",
                     "ours (raw files only)",
                     "max flight / radius",

@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import math
 import time
+from pathlib import Path
 
 import pytest
 
-from benchmarks.common import Config, fmt, growth_exponent, guarded, table
+from benchmarks.__main__ import Document, goal_rows, parse, render, section_text, splice
+from benchmarks.common import Config, Goal, Section, fmt, growth_exponent, guarded, table
 from dessim.errors import InputError
 
 
@@ -64,3 +66,29 @@ def test_batch_section_runs_and_engines_agree() -> None:
     [goal] = section.goals
     difference = float(goal.measured.split("largest makespan difference ")[1].split()[0])
     assert difference <= 1e-9
+
+
+def test_only_splices_sections_into_the_document() -> None:
+    """``--only`` replaces the re-run sections and their goal rows, and keeps the rest."""
+
+    def section(title: str, body: str, met: bool) -> Section:
+        return Section(title, body, [Goal(f"{title} goal", "< 1 s", body, met, "a | b")], 2.0)
+
+    old = [section("First", "one", True), section("Second", "two", False)]
+    document = Document(
+        "| date | then |",
+        [row for s in old for row in goal_rows(s)],
+        {s.title: section_text(s, "commit a") for s in old},
+    )
+    text = render(document)
+    again = parse(text, Path("doc.md"))
+    assert render(again) == text  # the round trip is exact (escaped pipe included)
+    fresh = section("Second", "TWO", True)
+    spliced = render(splice(again, [fresh], "commit b"))
+    assert "one" in spliced and "TWO" in spliced and "\n\ntwo\n" not in spliced
+    assert "| First goal | < 1 s | one | met | a \\| b | First |" in spliced
+    assert "| Second goal | < 1 s | TWO | met | a \\| b | Second |" in spliced
+    assert "Re-run alone since: Second (commit b)" in spliced
+    assert spliced.index("## First") < spliced.index("## Second")
+    with pytest.raises(SystemExit, match=r"doc\.md"):
+        parse("# nothing\n", Path("doc.md"))
