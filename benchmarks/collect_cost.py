@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import statistics
 import time
 
 import numpy as np
@@ -30,6 +31,8 @@ from planners import make_plan
 M = 50
 SEED = 13
 BLOCK = 1_000
+#: SimPy deploy and collect replications are timed in this many alternating rounds.
+ROUNDS = 5
 NOISE = NoiseSpec(
     carrier_speed=FactorDistribution("lognormal", 0.1),
     uav_speed=FactorDistribution("lognormal", 0.1),
@@ -67,6 +70,24 @@ def simpy_seconds(scenario: Scenario, plan: Plan, count: int) -> float:
     return (time.process_time() - started) / count
 
 
+def simpy_ratio(
+    first: tuple[Scenario, Plan], second: tuple[Scenario, Plan], count: int, rounds: int = ROUNDS
+) -> tuple[float, float, float]:
+    """(first's, second's CPU seconds per replication, median ratio second / first), timed
+    in alternating rounds of ``count // rounds`` replications each, so that a change of
+    the machine's load between them slows both alike."""
+    each = max(1, count // rounds)
+    times: list[tuple[float, float]] = [
+        (simpy_seconds(*first, each), simpy_seconds(*second, each)) for _ in range(rounds)
+    ]
+    ratio = statistics.median(b / a for a, b in times)
+    return (
+        statistics.fmean(a for a, _ in times),
+        statistics.fmean(b for _, b in times),
+        ratio,
+    )
+
+
 def batch_seconds(scenario: Scenario, plan: Plan, count: int) -> float:
     """CPU seconds per replication of the batch engine on a block of ``count``."""
     block = draw_block(NOISE, np.random.default_rng(SEED + 1), count, scenario.task_count)
@@ -83,11 +104,11 @@ def run(config: Config) -> Section:
     count = 20 if config.quick else 200
     block = 200 if config.quick else BLOCK
     deploy, deploy_plan, collect, collect_plan = missions()
-    deploy_rep = simpy_seconds(deploy, deploy_plan, count)
-    collect_rep = simpy_seconds(collect, collect_plan, count)
+    deploy_rep, collect_rep, over = simpy_ratio(
+        (deploy, deploy_plan), (collect, collect_plan), count
+    )
     deploy_batch = batch_seconds(deploy, deploy_plan, block)
     collect_batch = batch_seconds(collect, collect_plan, block)
-    over = collect_rep / deploy_rep
     speedup = collect_rep / collect_batch
     rows = [
         ["deploy", len(deploy_plan.stops), deploy_rep * 1e3, deploy_batch * 1e6,
@@ -115,7 +136,9 @@ def run(config: Config) -> Section:
             "`nearest` stops, simulated as the paper's deploy mission and as a collect "
             "mission in which every stop recovers its own UAVs (5 s of service, 1 s to land, "
             "an endurance battery of 1000 s). Lognormal noise cv 0.1 on every source. "
-            f"SimPy: mean of {count} replications; batch: best of 3 blocks of {block}. CPU "
+            f"SimPy: {ROUNDS} alternating rounds of {count // ROUNDS} deploy and "
+            f"{count // ROUNDS} collect replications (mean per replication; the ratio is the "
+            f"median of the rounds' ratios); batch: best of 3 blocks of {block}. CPU "
             "time of this process.",
             "",
             table(
