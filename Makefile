@@ -24,17 +24,17 @@ lint: $(STAMP)
 	$(BIN)/lint-imports --no-cache
 
 test: lint
-	$(BIN)/python -m pytest -q -n 2
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup
 
 # The inner loop: everything but the tests marked slow (under a minute on 2 cores).
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -n 2 -m 'not slow'
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup -m 'not slow'
 
 # The golden test under the machine's own BLAS kernel (the environment's choice unset),
 # under two kernels that every x86-64 CPU has, and with NumPy's AVX-512 loops turned off
 # (an AVX2-only CPU): no result may depend on the kernel or on NumPy's CPU dispatch
 # (docs/architecture.md). `make test` ran it under the environment as it is.
-GOLDEN := $(BIN)/python -m pytest -q -n 2 tests/test_golden.py
+GOLDEN := $(BIN)/python -m pytest -q tests/test_golden.py
 test-kernels: $(STAMP)
 	@echo "golden test under the machine's default BLAS kernel"
 	env -u OPENBLAS_CORETYPE $(GOLDEN)

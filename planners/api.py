@@ -62,13 +62,15 @@ class PlannerError(RuntimeError):
     """A planner broke its contract (a task missed, a flight out of range): a bug."""
 
 
-def predict(scenario: Scenario, plan: Plan) -> Prediction:
-    """The closed-form makespan and carrier distance of ``plan``, and the lower bound."""
+def predict(scenario: Scenario, plan: Plan, bound: bool = True) -> Prediction:
+    """The closed-form makespan and carrier distance of ``plan``, and the lower bound
+    (``bound=False``: none; the stop-structure bound of a mission of at most
+    :data:`~planners.bounds.STRUCTURE_MAX_TASKS` tasks costs a good part of a second)."""
     schedule = evaluate(scenario, plan)
     return Prediction(
         schedule.makespan,
         schedule.carrier_distance,
-        lower_bound(scenario),
+        lower_bound(scenario) if bound else None,
         leg_paths(scenario, plan),
     )
 
@@ -80,10 +82,12 @@ def finish_plan(
     stops: list[Stop],
     seconds: float,
     extra: Mapping[str, float] | None = None,
+    bound: bool = True,
 ) -> PlanningResult:
     """Check stops from a planner, put them in unloading order (:func:`unloading_order`)
-    and wrap them in a result with the plan's prediction; ``extra`` statistics (a
-    planner's ``last_stats``, e.g. ``exact``'s ``proven``) join ``planning_seconds``."""
+    and wrap them in a result with the plan's prediction (with the lower bound unless
+    ``bound`` is false); ``extra`` statistics (a planner's ``last_stats``, e.g.
+    ``exact``'s ``proven``) join ``planning_seconds``."""
     draft = Plan(scenario.name, planner, tuple(stops), params_to_dict(params))
     try:
         check_plan(draft, scenario, f"planner {planner}")
@@ -103,7 +107,7 @@ def finish_plan(
         check_flight_times(scenario, params, draft, planner)
     stats = {"planning_seconds": seconds, "stops": float(len(stops))}
     stats.update(extra or {})
-    return PlanningResult(draft, predict(scenario, draft), stats)
+    return PlanningResult(draft, predict(scenario, draft, bound), stats)
 
 
 def unloading_order(scenario: Scenario, stops: tuple[Stop, ...]) -> tuple[Stop, ...]:
@@ -149,9 +153,12 @@ def make_plan(
     scenario: Scenario,
     planner: str,
     params: Mapping[str, Any] | PlannerParams | None = None,
+    bound: bool = True,
 ) -> PlanningResult:
     """Plan ``scenario`` with the named planner and its parameters (a mapping of raw
-    values, or an instance of the planner's ``Params``).
+    values, or an instance of the planner's ``Params``). ``bound=False`` leaves the
+    prediction's lower bound out (studies: it costs more than planning with most
+    planners, and no study output uses it).
 
     Bad input is an :class:`~dessim.errors.InputError` naming the argument: ``planner``
     for an unknown name, ``params`` (with the field) for a bad parameter or a margin
@@ -192,4 +199,4 @@ def make_plan(
             raise InputError("params", str(error), ["margin"]) from None
     seconds = time.perf_counter() - started
     extra = getattr(implementation, "last_stats", None)
-    return finish_plan(scenario, planner, typed, stops, seconds, extra)
+    return finish_plan(scenario, planner, typed, stops, seconds, extra, bound)

@@ -295,7 +295,7 @@ def plan_cell(task: PlanTask) -> PlanResult:
     from planners import make_plan
 
     try:
-        result = make_plan(task.scenario, task.planner, task.params)
+        result = make_plan(task.scenario, task.planner, task.params, bound=False)
     except OverflowError as error:  # e.g. a range of 1e154 m, squared
         raise InputError("planner", out_of_range(error)) from None
     prediction = result.prediction

@@ -90,7 +90,7 @@ def _stored_result(stored: ResultsStore, cell: Cell, label: str) -> PlanningResu
     from planners import predict
 
     kept = stored.load_plan(cell.label, label)
-    return PlanningResult(kept.plan, predict(cell.scenario, kept.plan), kept.stats)
+    return PlanningResult(kept.plan, predict(cell.scenario, kept.plan, bound=False), kept.stats)
 
 
 def plan_cells(

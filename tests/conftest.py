@@ -29,7 +29,10 @@ def fig3() -> Scenario:
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """tests/test_golden.py is slow (it replays every golden output) and must stay unchanged,
-    so its marker is added here rather than in the file: ``make test-fast`` skips it."""
+    so its markers are added here rather than in the file: ``slow`` (``make test-fast``
+    skips it) and one xdist group, so that under ``-n 2 --dist loadgroup`` one worker
+    writes the golden outputs once instead of each worker writing them all."""
     for item in items:
         if item.path.name == "test_golden.py":
             item.add_marker(pytest.mark.slow)
+            item.add_marker(pytest.mark.xdist_group("golden"))

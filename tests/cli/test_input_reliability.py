@@ -364,7 +364,8 @@ def test_100k_tasks_validate(tmp_path: Path) -> None:
         tasks=[[rng.uniform(0, 1e4), rng.uniform(0, 1e4), 3.0] for _ in range(100_000)]
     )
     del data["carrier"]["uavs"]
-    path = write_yaml(tmp_path / "big.yaml", data)
+    path = tmp_path / "big.yaml"
+    path.write_text(json.dumps(data), encoding="utf-8")  # JSON is YAML, and quick to write
     scenario = load_scenario(path)
     assert scenario.task_count == 100_000
 

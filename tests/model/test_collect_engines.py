@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import Phase, given, settings
 from hypothesis import strategies as st
 
 from dessim.batch import evaluate_block
@@ -153,4 +153,9 @@ def test_the_random_missions_reach_the_hard_cases() -> None:
         )
 
     for predicate in (hovered_dry, met_later, queued):
-        find(collect_missions(), predicate, settings=settings(max_examples=2000, database=None))
+        # Generation only: the first mission found is enough, shrinking it is not needed
+        # (it cost ~15 s); derandomized, so the search is the same on every run.
+        quick = settings(
+            max_examples=2000, database=None, phases=[Phase.generate], derandomize=True
+        )
+        find(collect_missions(), predicate, settings=quick)

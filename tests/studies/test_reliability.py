@@ -468,8 +468,9 @@ def test_a_cell_whose_numbers_overflow_is_bad_input(
 
 
 def test_the_command_line_confirms_a_file_scheduler_with_allow_remote(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    monkeypatch.setattr("studies.executors.DASK_CONNECT_TIMEOUT", "1s")  # nothing listens there
     study = write(tmp_path, BASE + "executor: tcp://127.0.0.1:1\n")
     out = tmp_path / "out"
     args = ["study", str(study), "--out", str(out), "--allow-remote"]
