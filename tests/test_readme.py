@@ -59,14 +59,21 @@ def test_the_first_screen_says_what_dessim_is_shows_a_picture_and_both_commands(
         assert re.search(r"about \d+ min", line), line
 
 
-def commands() -> list[str]:
-    """Every command of every ``sh`` block, continuation lines joined, comments cut."""
+def blocks() -> list[list[str]]:
+    """The commands of each ``sh`` block, continuation lines joined, comments cut."""
     found = []
     for block in re.findall(r"```sh\n(.*?)```", README.read_text(encoding="utf-8"), re.S):
+        commands: list[str] = []
         for line in block.replace("\\\n", " ").splitlines():
             line = re.sub(r"\s+#.*$", "", line).strip()
-            found += [part.strip() for part in line.split("&&") if part.strip()]
+            commands += [part.strip() for part in line.split("&&") if part.strip()]
+        found.append(commands)
     return found
+
+
+def commands() -> list[str]:
+    """Every command of every ``sh`` block, in order."""
+    return [command for block in blocks() for command in block]
 
 
 def test_the_readme_shows_commands() -> None:
@@ -82,8 +89,17 @@ def _free_port() -> int:
         return int(sock.getsockname()[1])
 
 
-@pytest.mark.slow  # runs every README command, three full dmax_sweep studies among them (≈ 3 min)
-def test_every_readme_command_runs(tmp_path: Path) -> None:
+#: What a block's commands must leave behind (checked after the block ran).
+OUTPUTS = {"dessim study demo/configs/dmax_sweep.yaml": "results/dmax_sweep/report.md"}
+
+
+@pytest.mark.slow  # the README's studies among them: three whole studies (≈ 1 min each)
+@pytest.mark.parametrize(
+    "block", blocks(), ids=[f"block{i}-{b[0].split()[1]}" for i, b in enumerate(blocks())]
+)
+def test_every_readme_command_runs(tmp_path: Path, block: list[str]) -> None:
+    """Each ``sh`` block runs in order in a scratch folder of its own (the blocks are
+    independent, so they run on different test workers)."""
     work = tmp_path / "work"
     work.mkdir()
     subprocess.run(
@@ -97,7 +113,7 @@ def test_every_readme_command_runs(tmp_path: Path) -> None:
     bin_dir = Path(sys.executable).parent
     background: list[subprocess.Popen[bytes]] = []
     try:
-        for command in commands():
+        for command in block:
             argv = shlex.split(command.replace("HEAD:8786", f"127.0.0.1:{port}"))
             if argv[0] == "make":
                 result = subprocess.run(
@@ -128,10 +144,13 @@ def test_every_readme_command_runs(tmp_path: Path) -> None:
                 timeout=600,
             )
             assert result.returncode == 0, (command, result.stderr[-2000:])
+            if command in OUTPUTS:
+                assert (work / OUTPUTS[command]).is_file(), command
+            for flag in ("-o", "--out", "--csv", "--trace"):
+                if flag in argv and not argv[argv.index(flag) + 1].startswith("tcp:"):
+                    assert (work / argv[argv.index(flag) + 1]).exists(), (command, flag)
     finally:
         for process in reversed(background):
             process.terminate()
             process.wait(timeout=30)
-    assert (work / "results" / "dmax_sweep" / "report.md").is_file()
-    assert (work / "mission.png").is_file()
     shutil.rmtree(work / "results", ignore_errors=True)
