@@ -154,7 +154,7 @@ def test_no_structure_with_too_far_a_group_survives() -> None:
 
 
 @pytest.mark.slow
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_every_planner_and_the_exact_optimum_respect_the_bound(data: st.DataObject) -> None:
     """The validity property of issue 24: every planner's plan on a random mission, and

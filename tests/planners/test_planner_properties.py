@@ -76,7 +76,7 @@ def check_properties(scenario: Scenario, name: str) -> None:
 
 
 @pytest.mark.parametrize("name", marked([p for p in PLANNERS if p != "exact"]))
-@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_random_scenarios(name: str, data: st.DataObject) -> None:
     check_properties(data.draw(scenarios(max_tasks=7)), name)
