@@ -286,6 +286,7 @@ def main(argv: list[str] | None = None) -> int:
     config = Config(quick=args.quick)
     started = time.perf_counter()
     load = os.getloadavg()
+    stamp = f"commit {commit()}, {now()}, load {load[0]:.2f} at start"  # the code that ran
     sections: list[Section] = []
     for name in BENCHMARKS:
         short = name.rsplit(".", 1)[1]
@@ -297,7 +298,6 @@ def main(argv: list[str] | None = None) -> int:
         section.seconds = time.perf_counter() - section_started
         print(f"[bench] {short}: {section.seconds:.1f} s", file=sys.stderr, flush=True)
         sections.append(section)
-    stamp = f"commit {commit()}, {now()}, load {load[0]:.2f} at start"
     if args.only and out.is_file():
         document = splice(parse(out.read_text(encoding="utf-8"), out), sections, stamp)
     else:
