@@ -262,12 +262,15 @@ def reachable_tasks(
     site: MapSite, count: int, seed: int, range_: float, start: tuple[float, float]
 ) -> list[tuple[float, float, float]]:
     """:func:`site_tasks` drawn until ``count`` of them pass the scenario's reach check
-    (:func:`dessim.obstacles.task_problems`, with the importer's clearances)."""
-    from dessim.obstacles import task_problems
+    (:func:`dessim.obstacles.task_problems`, with the importer's clearances; the fields
+    built once)."""
+    from dessim.obstacles import SiteCheck, check_span
 
+    candidates = site_tasks(site.obstacles, 4 * count, seed, range_=range_)
+    check = SiteCheck(site.obstacles, 1.0, 2.0, start, check_span(start, candidates, range_))
     kept: list[tuple[float, float, float]] = []
-    for task in site_tasks(site.obstacles, 4 * count, seed, range_=range_):
-        if task_problems(site.obstacles, 1.0, 2.0, start, [task], range_) is None:
+    for task in candidates:
+        if check.inside_problem(0, task) is None and check.reach_problem(0, task, range_) is None:
             kept.append(task)
             if len(kept) == count:
                 return kept

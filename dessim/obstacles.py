@@ -167,9 +167,104 @@ def tangent_at(
     return np.asarray(first * second >= 0.0)
 
 
+#: Rows of the corner-to-corner tangency matrix computed at once (memory: 8·n bytes each).
+TANGENT_BLOCK = 256
+#: Segments tested against the obstacles in one vectorised call.
+SEGMENT_BLOCK = 200_000
+
+#: About how many cells the raster of :func:`_raster` has (it costs a byte each).
+RASTER_CELLS = 1_000_000
+#: Sample counts of the raster's rounds in :meth:`CarrierField._visibility`.
+RASTER_SAMPLES = (8, 32, 128)
+
+#: Marks the query's start and end among a leg query's states.
+_START, _END = -1, -2
+
+
+def _interior(parts: Sequence[Polygon]) -> shapely.Geometry:
+    """One prepared geometry of the (disjoint) eroded parts: a segment meets it exactly
+    when it meets one of them, tested in one vectorised call."""
+    pieces = [piece for part in parts for piece in _parts(part)]
+    interior = shapely.multipolygons(pieces) if pieces else Polygon()
+    shapely.prepare(interior)
+    return interior
+
+
+@dataclass(frozen=True)
+class _Raster:
+    """Square cells (``size`` m, from corner ``x0``, ``y0``) lying wholly inside the
+    obstacles: a segment with a point in one of them surely enters an obstacle."""
+
+    x0: float
+    y0: float
+    size: float
+    inside: npt.NDArray[np.bool_]  # (rows, columns)
+
+    def blocked(self, starts: FloatArray, ends: FloatArray, samples: int) -> npt.NDArray[np.bool_]:
+        """Whether one of ``samples`` evenly spread points of each segment lies in an
+        inside cell (False says nothing)."""
+        rows, columns = self.inside.shape
+        s = (np.arange(samples) + 0.5) / samples
+        x = starts[:, 0, None] + s[None, :] * (ends[:, 0] - starts[:, 0])[:, None]
+        y = starts[:, 1, None] + s[None, :] * (ends[:, 1] - starts[:, 1])[:, None]
+        i = np.floor((y - self.y0) / self.size).astype(np.int64)
+        j = np.floor((x - self.x0) / self.size).astype(np.int64)
+        valid = (i >= 0) & (i < rows) & (j >= 0) & (j < columns)
+        hit = np.zeros(i.shape, dtype=bool)
+        hit[valid] = self.inside[i[valid], j[valid]]
+        return np.asarray(hit.any(axis=1))
+
+
+def _raster(parts: Sequence[Polygon], cells: int = RASTER_CELLS) -> _Raster | None:
+    """The cells wholly inside ``parts`` on a grid of about ``cells`` cells over their
+    bounds: a cell's centre inside by the even-odd count of ring crossings along its row,
+    and every cell that a ring may touch left out (each ring sampled every half cell and
+    the cells around each sample dropped)."""
+    rings = [np.asarray(r.coords)[:, :2] for p in parts for r in [p.exterior, *p.interiors]]
+    if not rings:
+        return None
+    points = np.vstack(rings)
+    x0, y0 = points.min(axis=0)
+    x1, y1 = points.max(axis=0)
+    size = max(math.sqrt(max((x1 - x0) * (y1 - y0), 1e-12) / cells), 1e-9)
+    rows, columns = int((y1 - y0) / size) + 2, int((x1 - x0) / size) + 2
+    a = np.vstack([ring[:-1] for ring in rings])
+    b = np.vstack([ring[1:] for ring in rings])
+    # Crossings of each edge with the rows' centre lines y0 + (r + 0.5)·size.
+    low, high = np.minimum(a[:, 1], b[:, 1]), np.maximum(a[:, 1], b[:, 1])
+    first = np.ceil((low - y0) / size - 0.5).astype(np.int64)
+    last = np.ceil((high - y0) / size - 0.5).astype(np.int64) - 1  # half-open in y
+    count = np.maximum(last - first + 1, 0)
+    edge = np.repeat(np.arange(len(a)), count)
+    row = first[edge] + np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+    yc = y0 + (row + 0.5) * size
+    ea, eb = a[edge], b[edge]
+    xc = ea[:, 0] + (yc - ea[:, 1]) * (eb[:, 0] - ea[:, 0]) / (eb[:, 1] - ea[:, 1])
+    column = np.clip(np.ceil((xc - x0) / size - 0.5).astype(np.int64), 0, columns)
+    toggles = np.zeros((rows, columns + 1), dtype=np.int64)
+    np.add.at(toggles, (row, column), 1)
+    inside = (np.cumsum(toggles, axis=1)[:, :columns] % 2).astype(bool)
+    # Drop every cell a ring may touch.
+    length = np.hypot(*(b - a).T)
+    steps = np.maximum(np.ceil(length / (0.5 * size)).astype(np.int64), 1)
+    edge = np.repeat(np.arange(len(a)), steps + 1)
+    k = np.arange(int((steps + 1).sum())) - np.repeat(np.cumsum(steps + 1) - (steps + 1), steps + 1)
+    t = k / steps[edge]
+    sample = a[edge] + t[:, None] * (b[edge] - a[edge])
+    i = np.floor((sample[:, 1] - y0) / size).astype(np.int64)
+    j = np.floor((sample[:, 0] - x0) / size).astype(np.int64)
+    touched = np.zeros((rows + 2, columns + 2), dtype=bool)
+    for di in (0, 1, 2):
+        for dj in (0, 1, 2):
+            touched[np.clip(i + di, 0, rows + 1), np.clip(j + dj, 0, columns + 1)] = True
+    inside &= ~touched[1:-1, 1:-1]
+    return _Raster(float(x0), float(y0), float(size), inside)
+
+
 class CarrierField:
     """A free space in the plane: the plane minus the union of ``footprints`` (already
-    grown), with its visibility graph over their convex corners (built once)."""
+    grown), with its visibility graph over their convex corners (built once, on first
+    use, by :meth:`_visibility`)."""
 
     def __init__(self, footprints: Sequence[shapely.Geometry]) -> None:
         self.blocked = shapely.union_all(footprints) if footprints else Polygon()
@@ -177,7 +272,13 @@ class CarrierField:
         eroded = [p.buffer(-TOUCH_TOLERANCE, join_style="mitre") for p in self.parts]
         self.eroded = [e for e in eroded if not e.is_empty]
         self.tree = shapely.STRtree(self.eroded)
+        self.interior = _interior(self.eroded)
         self.nodes, self.previous, self.following = convex_vertices(self.parts)
+        self._edge_costs: dict[Callable[[FloatArray], FloatArray], FloatArray] = {}
+        self._move_cache: dict[
+            tuple[Callable[[FloatArray], FloatArray], float],
+            dict[tuple[int, int], list[tuple[int, float, float, float]]],
+        ] = {}
 
     @cached_property
     def adjacency(
@@ -205,22 +306,53 @@ class CarrierField:
         free = np.ones(count, dtype=bool)
         if count == 0 or not self.eroded:
             return free
-        lines = shapely.linestrings(np.stack([starts, ends], axis=1))
-        hits = self.tree.query(lines, predicate="intersects")
-        free[np.unique(hits[0])] = False
+        for first in range(0, count, SEGMENT_BLOCK):
+            span = slice(first, first + SEGMENT_BLOCK)
+            lines = shapely.linestrings(np.stack([starts[span], ends[span]], axis=1))
+            free[span] = ~shapely.intersects(self.interior, lines)
         return free
 
+    def segment_free(self, start: Point2, end: Point2) -> bool:
+        """Whether the segment start → end stays out of every obstacle's interior."""
+        if not self.eroded:
+            return True
+        return not bool(shapely.intersects(self.interior, shapely.linestrings([start, end])))
+
+    def _tangency(self) -> npt.NDArray[np.bool_]:
+        """T[i, j]: whether the line from corner i towards corner j is tangent at i
+        (:func:`tangent_at`, the same arithmetic), in blocks of rows."""
+        nodes, n = self.nodes, len(self.nodes)
+        x, y = nodes[:, 0], nodes[:, 1]
+        a, b = self.previous - nodes, self.following - nodes
+        tangent = np.empty((n, n), dtype=bool)
+        for first in range(0, n, TANGENT_BLOCK):
+            rows = slice(first, first + TANGENT_BLOCK)
+            dx = x[None, :] - x[rows, None]
+            dy = y[None, :] - y[rows, None]
+            one = dx * a[rows, 1, None] - dy * a[rows, 0, None]
+            two = dx * b[rows, 1, None] - dy * b[rows, 0, None]
+            tangent[rows] = one * two >= 0.0
+        return tangent
+
     def _visibility(self, nodes: FloatArray) -> npt.NDArray[np.bool_]:
+        """The reduced visibility graph: pairs of corners whose segment is tangent at both
+        ends (the only ones a shortest or least-time path bends on) and enters no obstacle,
+        tested in vectorised blocks against the prepared union of the eroded parts."""
         n = len(nodes)
         visible = np.zeros((n, n), dtype=bool)
         if n < 2:
             return visible
-        i, j = np.triu_indices(n, 1)
-        p, f = self.previous, self.following
-        tangent = tangent_at(nodes[i], p[i], f[i], nodes[j]) & tangent_at(
-            nodes[j], p[j], f[j], nodes[i]
-        )
-        i, j = i[tangent], j[tangent]
+        tangent = self._tangency()
+        tangent &= tangent.T
+        i, j = np.nonzero(np.triu(tangent, 1))
+        raster = _raster(self.eroded)
+        if raster is not None:
+            for samples in RASTER_SAMPLES:
+                maybe = np.ones(len(i), dtype=bool)
+                for first in range(0, len(i), SEGMENT_BLOCK // samples):
+                    span = slice(first, first + SEGMENT_BLOCK // samples)
+                    maybe[span] = ~raster.blocked(nodes[i[span]], nodes[j[span]], samples)
+                i, j = i[maybe], j[maybe]
         free = self.segments_free(nodes[i], nodes[j])
         visible[i[free], j[free]] = True
         visible[j[free], i[free]] = True
@@ -230,17 +362,22 @@ class CarrierField:
         """Whether ``point`` is inside an obstacle (its boundary counts as free)."""
         if not self.eroded:
             return False
-        hits = self.tree.query(Point(point), predicate="intersects")
-        return len(hits) > 0
+        return bool(shapely.intersects_xy(self.interior, point[0], point[1]))
 
     def inside_mask(self, points: FloatArray) -> npt.NDArray[np.bool_]:
         """Per point (n, 2), whether it lies inside an obstacle."""
-        inside = np.zeros(len(points), dtype=bool)
         if not self.eroded or len(points) == 0:
-            return inside
-        hits = self.tree.query(shapely.points(points), predicate="intersects")
-        inside[np.unique(hits[0])] = True
-        return inside
+            return np.zeros(len(points), dtype=bool)
+        return np.asarray(shapely.intersects_xy(self.interior, points[:, 0], points[:, 1]))
+
+    def edge_costs(self, segment_cost: Callable[[FloatArray], FloatArray]) -> FloatArray:
+        """``segment_cost`` of every edge of the visibility graph, computed once per cost
+        function (keep the function to reuse them)."""
+        costs = self._edge_costs.get(segment_cost)
+        if costs is None:
+            costs = segment_cost(self.adjacency[2])
+            self._edge_costs[segment_cost] = costs
+        return costs
 
     def least_cost_path(
         self,
@@ -248,88 +385,148 @@ class CarrierField:
         end: Point2,
         heading: float,
         segment_cost: Callable[[FloatArray], FloatArray],
-        turn_cost: Callable[[FloatArray], FloatArray],
+        turn_rate: float,
     ) -> list[Point2] | None:
         """The polyline start → corners → end of least total cost, or None if ``end``
-        cannot be reached. ``segment_cost`` maps segment lengths (m) to their costs,
-        ``turn_cost`` absolute turn angles (rad) to theirs; the first segment pays the
-        turn from ``heading``."""
+        cannot be reached. ``segment_cost`` maps segment lengths (m) to their costs; it
+        must be increasing, zero at zero and subadditive (a rest-to-rest drive time is).
+        A turn through an angle θ costs θ / ``turn_rate`` (rad/s; inf: nothing); the
+        first segment pays the turn from ``heading``.
+
+        Then the straight segment, when it is free, costs least of all (a polyline is no
+        shorter and turns no less), and ``segment_cost`` of the straight distance to the
+        end bounds the cost from any corner from below: the search is A* over (corner,
+        arriving segment) states with that consistent bound, so it returns a path of the
+        same least cost as Dijkstra would. The start's and end's segments are tested
+        only when the search takes them (each one's exact cost is known before its
+        test); a state's moves along the graph are computed once per field and cost."""
         if start == end:
             return [start, end]
+        if self.segment_free(start, end):
+            return [start, end]
         nodes = self.nodes
-        n = len(nodes)
-        start_index, end_index = n, n + 1
-        points = np.vstack([nodes, np.asarray([start, end], dtype=float)])
-        # Visibility of start and end to every node and to each other.
-        ends = np.vstack([nodes, np.asarray([end], dtype=float)])
-        from_start = self.segments_free(np.broadcast_to(points[start_index], ends.shape), ends)
-        to_end = self.segments_free(np.broadcast_to(points[end_index], nodes.shape), nodes)
-        # Only segments tangent at their corner (the bitangent graph of _visibility).
+        if len(nodes) == 0:
+            return None
+        rate = float(turn_rate)
+        turning = not math.isinf(rate)
         p, f = self.previous, self.following
-        from_start[:n] &= tangent_at(nodes, p, f, np.broadcast_to(points[start_index], nodes.shape))
-        to_end &= tangent_at(nodes, p, f, np.broadcast_to(points[end_index], nodes.shape))
-
-        indptr, indices, lengths_all, bearings_all = self.adjacency
-        costs_all = segment_cost(lengths_all)
-        # Edges out of the start (to corners and the end) and into the end.
-        start_targets = np.flatnonzero(from_start)
-        start_delta = ends[start_targets] - points[start_index]
-        start_lengths = np.hypot(start_delta[:, 0], start_delta[:, 1])
-        start_bearings = np.arctan2(start_delta[:, 1], start_delta[:, 0])
-        start_targets = np.where(start_targets == n, end_index, start_targets)
-        moving = start_lengths > 0.0
-        start_targets, start_lengths = start_targets[moving], start_lengths[moving]
-        start_bearings = start_bearings[moving]
-        end_delta = points[end_index] - nodes
+        origin, goal = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+        # Edges into the end (tested when taken, once per corner).
+        end_delta = goal - nodes
         end_lengths = np.hypot(end_delta[:, 0], end_delta[:, 1])
-        end_bearings = np.arctan2(end_delta[:, 1], end_delta[:, 0])
         end_costs = segment_cost(end_lengths)
-
-        def edges(node: int) -> tuple[npt.NDArray[np.int64], FloatArray, FloatArray]:
-            """(targets, segment costs, bearings) out of ``node``."""
-            if node == start_index:
-                return start_targets, segment_cost(start_lengths), start_bearings
-            span = slice(indptr[node], indptr[node + 1])
-            targets, costs, bearings = indices[span], costs_all[span], bearings_all[span]
-            if to_end[node] and end_lengths[node] > 0.0:
-                targets = np.append(targets, end_index)
-                costs = np.append(costs, end_costs[node])
-                bearings = np.append(bearings, end_bearings[node])
-            return targets, costs, bearings
-
+        to_end = tangent_at(nodes, p, f, np.broadcast_to(goal, nodes.shape)) & (end_lengths > 0.0)
+        end_bearings = np.arctan2(end_delta[:, 1], end_delta[:, 0]).tolist()
+        end_cost_list, to_end_list, bound = end_costs.tolist(), to_end.tolist(), end_costs.tolist()
+        # Edges out of the start, in the order of their A* keys (tested when taken).
+        delta = nodes - origin
+        lengths = np.hypot(delta[:, 0], delta[:, 1])
+        leaving = np.flatnonzero(
+            tangent_at(nodes, p, f, np.broadcast_to(origin, nodes.shape)) & (lengths > 0.0)
+        )
+        bearings = np.arctan2(delta[leaving, 1], delta[leaving, 0])
+        turns = np.abs(np.remainder(bearings - heading + math.pi, math.tau) - math.pi)
+        costs = 0.0 + (turns / rate if turning else np.zeros_like(turns))
+        costs = costs + segment_cost(lengths[leaving])
+        keys = costs + end_costs[leaving]
+        order = np.argsort(keys, kind="stable")
+        stream_keys = keys[order].tolist()
+        stream = list(
+            zip(
+                leaving[order].tolist(),
+                costs[order].tolist(),
+                bearings[order].tolist(),
+                strict=True,
+            )
+        )
+        moves = self._moves_of(segment_cost, rate)
+        end_free: dict[int, bool] = {}
         best: dict[tuple[int, int], float] = {}
-        previous: dict[tuple[int, int], tuple[int, int] | None] = {}
-        queue: list[tuple[float, int, int, float]] = [(0.0, start_index, -1, heading)]
-        best[(start_index, -1)] = 0.0
-        previous[(start_index, -1)] = None
+        parent: dict[tuple[int, int], tuple[int, int]] = {}
         done: set[tuple[int, int]] = set()
-        while queue:
-            cost, node, came_from, bearing = heapq.heappop(queue)
+        queue: list[tuple[float, float, int, int, float]] = []
+        taken = 0
+        while True:
+            if taken < len(stream) and (not queue or stream_keys[taken] <= queue[0][0]):
+                node, cost, bearing = stream[taken]
+                taken += 1
+                came_from = _START
+                if not self.segment_free(start, (float(nodes[node, 0]), float(nodes[node, 1]))):
+                    continue
+            elif queue:
+                _, cost, node, came_from, bearing = heapq.heappop(queue)
+                if (node, came_from) in done:
+                    continue
+                if node == _END:
+                    if came_from not in end_free:
+                        corner = (float(nodes[came_from, 0]), float(nodes[came_from, 1]))
+                        end_free[came_from] = self.segment_free(corner, end)
+                    if not end_free[came_from]:
+                        continue
+                    path = [end]
+                    walk = (node, came_from)
+                    while walk[1] != _START:
+                        walk = parent[walk]
+                        path.append((float(nodes[walk[0], 0]), float(nodes[walk[0], 1])))
+                    path.append(start)
+                    return path[::-1]
+            else:
+                return None
             state = (node, came_from)
-            if state in done:
-                continue
             done.add(state)
-            if node == end_index:
-                path: list[Point2] = []
-                walk: tuple[int, int] | None = state
-                while walk is not None:
-                    path.append((float(points[walk[0], 0]), float(points[walk[0], 1])))
-                    walk = previous[walk]
-                return path[::-1]
-            targets, segment_costs, bearings = edges(node)
-            if len(targets) == 0:
-                continue
-            angles = np.abs(np.remainder(bearings - bearing + math.pi, math.tau) - math.pi)
-            costs = cost + turn_cost(angles) + segment_costs
-            for target, total, out in zip(
-                targets.tolist(), costs.tolist(), bearings.tolist(), strict=True
-            ):
+            cached = moves.get(state) if came_from != _START else None
+            if cached is None:
+                options = self._moves(node, bearing, segment_cost, rate)
+                if came_from != _START:
+                    moves[state] = options
+            else:
+                options = cached
+            for target, turn, segment, out in options:
+                total = cost + turn + segment
                 key = (target, node)
                 if total < best.get(key, math.inf):
                     best[key] = total
-                    previous[key] = state
-                    heapq.heappush(queue, (total, target, node, out))
-        return None
+                    parent[key] = state
+                    heapq.heappush(queue, (total + bound[target], total, target, node, out))
+            if to_end_list[node] and end_free.get(node, True):
+                out = end_bearings[node]
+                angle = abs((out - bearing + math.pi) % math.tau - math.pi)
+                total = cost + (angle / rate if turning else 0.0) + end_cost_list[node]
+                key = (_END, node)
+                if total < best.get(key, math.inf):
+                    best[key] = total
+                    parent[key] = state
+                    heapq.heappush(queue, (total, total, _END, node, out))
+
+    def _moves_of(
+        self, segment_cost: Callable[[FloatArray], FloatArray], rate: float
+    ) -> dict[tuple[int, int], list[tuple[int, float, float, float]]]:
+        """The cache of :meth:`_moves` for one cost (per arriving state)."""
+        return self._move_cache.setdefault((segment_cost, rate), {})
+
+    def _moves(
+        self,
+        node: int,
+        bearing: float,
+        segment_cost: Callable[[FloatArray], FloatArray],
+        rate: float,
+    ) -> list[tuple[int, float, float, float]]:
+        """(target, turn cost, segment cost, bearing) of every graph edge out of ``node``
+        for a carrier arriving with ``bearing``."""
+        indptr, indices, _, bearings_all = self.adjacency
+        span = slice(indptr[node], indptr[node + 1])
+        bearings = bearings_all[span]
+        turns = np.abs(np.remainder(bearings - bearing + math.pi, math.tau) - math.pi)
+        turn_costs = np.zeros_like(turns) if math.isinf(rate) else turns / rate
+        return list(
+            zip(
+                indices[span].tolist(),
+                turn_costs.tolist(),
+                self.edge_costs(segment_cost)[span].tolist(),
+                bearings.tolist(),
+                strict=True,
+            )
+        )
 
 
 def carrier_field(obstacles: Sequence[Obstacle], clearance: float) -> CarrierField:
@@ -370,6 +567,14 @@ class FlightField:
         self.prisms = prisms
         self.tree = shapely.STRtree([p.eroded for p in prisms])
         self.footprints = shapely.STRtree([p.footprint for p in prisms])
+        self.tops = np.asarray([p.top for p in prisms], dtype=float)
+        self._eroded = np.asarray([p.eroded for p in prisms], dtype=object)
+        shapely.prepare(self._eroded)
+
+    @cached_property
+    def ground(self) -> CarrierField:
+        """Every prism's footprint as if unbounded: the plane of the *around* flights."""
+        return CarrierField([p.footprint for p in self.prisms])
 
     def inside(self, point: Point3) -> int | None:
         """The index of a prism containing ``point`` (below its top), or None."""
@@ -397,34 +602,63 @@ class FlightField:
             int(i) for i, a, b in zip(candidates.tolist(), d1, d2, strict=True) if a + b <= limit
         ]
 
+    def hits(
+        self, starts: FloatArray, ends: FloatArray, among: Sequence[int] | None = None
+    ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+        """Every (segment, prism) pair, segment i from starts[i] to ends[i] (k, 3 each),
+        where the segment enters the prism (``among``: of those): where its part below
+        the prism's top meets the eroded footprint. In the order of the segments, and for
+        one segment in the spatial index's order."""
+        empty = np.zeros(0, dtype=np.int64)
+        if not self.prisms or len(starts) == 0:
+            return empty, empty
+        flat = np.all(starts[:, :2] == ends[:, :2], axis=1)
+        shapes = shapely.linestrings(np.stack([starts[:, :2], ends[:, :2]], axis=1))
+        if flat.any():
+            shapes[flat] = shapely.points(starts[flat, :2])
+        segment, prism = self.tree.query(shapes)
+        if among is not None:
+            allowed = np.zeros(len(self.prisms), dtype=bool)
+            allowed[np.asarray(among, dtype=np.int64)] = True
+            keep = allowed[prism]
+            segment, prism = segment[keep], prism[keep]
+        z0, z1 = starts[segment, 2], ends[segment, 2]
+        top = self.tops[prism]
+        keep = np.minimum(z0, z1) < top
+        segment, prism, z0, z1, top = segment[keep], prism[keep], z0[keep], z1[keep], top[keep]
+        # The part below the top: all of it, or up to (from) where it crosses the top.
+        a, b = starts[segment, :2].copy(), ends[segment, :2].copy()
+        rising, falling = z1 >= top, z0 >= top
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            s = (top - z0) / (z1 - z0)
+            a_end = a + s[:, None] * (b - a)
+        cut_b = rising & ~flat[segment]
+        cut_a = falling & ~flat[segment]
+        b_new = np.where(cut_b[:, None], a_end, b)
+        a_new = np.where(cut_a[:, None], a_end, a)
+        pieces = shapely.linestrings(np.stack([a_new, b_new], axis=1))
+        point_like = flat[segment] | np.all(a_new == b_new, axis=1)
+        if point_like.any():
+            pieces[point_like] = shapely.points(a_new[point_like])
+        entered = shapely.intersects(self._eroded[prism], pieces)
+        return segment[entered], prism[entered]
+
+    def segments_free(
+        self, starts: FloatArray, ends: FloatArray, among: Sequence[int] | None = None
+    ) -> npt.NDArray[np.bool_]:
+        """Per 3D segment (k, 3 each), whether it enters no prism (``among``: of those)."""
+        free = np.ones(len(starts), dtype=bool)
+        free[self.hits(starts, ends, among)[0]] = False
+        return free
+
     def segment_free(self, p: Point3, q: Point3, among: Sequence[int] | None = None) -> bool:
         """Whether the 3D segment p → q enters no prism (``among``: only those)."""
         return self.blocking(p, q, among) is None
 
     def blocking(self, p: Point3, q: Point3, among: Sequence[int] | None = None) -> int | None:
         """The first prism the 3D segment p → q enters (``among``: of those), or None."""
-        line = (
-            LineString([(p[0], p[1]), (q[0], q[1])])
-            if (p[0], p[1]) != (q[0], q[1])
-            else Point(p[0], p[1])
-        )
-        candidates = self.tree.query(line, predicate="intersects").tolist()
-        if among is not None:
-            allowed = set(among)
-            candidates = [c for c in candidates if c in allowed]
-        low = min(p[2], q[2])
-        for index in candidates:
-            prism = self.prisms[index]
-            if low >= prism.top:
-                continue
-            if isinstance(line, Point):
-                return int(index)
-            pieces = line.intersection(prism.eroded)
-            for piece in _line_pieces(pieces):
-                for s in (line.project(Point(c)) / line.length for c in piece.coords):
-                    if p[2] + s * (q[2] - p[2]) < prism.top:
-                        return int(index)
-        return None
+        entered = self.hits(np.asarray([p], dtype=float), np.asarray([q], dtype=float), among)[1]
+        return int(entered[0]) if len(entered) else None
 
     def path(self, ground: Point2, task: Point3, limit: float) -> list[Point3] | None:
         """The shortest collision-free flight found from ``ground`` (z = 0) to ``task``
@@ -435,20 +669,21 @@ class FlightField:
         if self.segment_free(start, task):
             return [start, task]
         near = self.near(ground, task, limit)
-        candidates = [
-            c for c in (self._around(start, task, near), self._over(start, task, near)) if c
-        ]
+        candidates = [c for c in (self._around(start, task), self._over(start, task, near)) if c]
         if not candidates:
             return None
         best = min(candidates, key=path_length)
         return best if path_length(best) <= limit * (1.0 + 1e-9) else None
 
-    def _around(self, start: Point3, task: Point3, near: Sequence[int]) -> list[Point3] | None:
-        field = CarrierField([self.prisms[i].footprint for i in near])
+    def _around(self, start: Point3, task: Point3) -> list[Point3] | None:
+        """The shortest path whose ground track avoids every footprint (the plane of
+        :attr:`ground`; a track longer than the range stays inside the ellipse of
+        :meth:`near`, so the footprints beyond it change nothing), climbing evenly."""
+        field = self.ground
         if field.contains((start[0], start[1])) or field.contains((task[0], task[1])):
             return None
         track = field.least_cost_path(
-            (start[0], start[1]), (task[0], task[1]), 0.0, lambda d: d, lambda a: np.zeros_like(a)
+            (start[0], start[1]), (task[0], task[1]), 0.0, _lengths, math.inf
         )
         if track is None:
             return None
@@ -462,52 +697,91 @@ class FlightField:
         return path
 
     def _over(self, start: Point3, task: Point3, near: Sequence[int]) -> list[Point3] | None:
-        nodes: list[Point3] = [start, task]
-        edges: list[tuple[Point3, Point3] | None] = [None, None]
+        """The *over* construction (module docstring): A* over the 3D visibility graph
+        with the straight distance to the task as its bound; each node's edges are
+        sorted by their key and tested only when the search takes them."""
+        corners: list[FloatArray] = []
+        follows: list[FloatArray] = []
+        tops: list[FloatArray] = []
         for index in near:
             prism = self.prisms[index]
             if not math.isfinite(prism.top):
                 continue
             for ring in [prism.footprint.exterior, *prism.footprint.interiors]:
-                coords = list(ring.coords)[:-1]
-                for a, b in zip(coords, coords[1:] + coords[:1], strict=True):
-                    corner = (a[0], a[1], prism.top)
-                    nodes.append(corner)
-                    edges.append(None)
-                    edge = ((a[0], a[1], prism.top), (b[0], b[1], prism.top))
-                    nodes.append(_bend(edge, start, task))
-                    edges.append(edge)
-        count = len(nodes)
-        array = np.asarray(nodes)
-        best = [math.inf] * count
-        previous = [-1] * count
+                coords = np.asarray(ring.coords)[:-1, :2]
+                corners.append(coords)
+                follows.append(np.roll(coords, -1, axis=0))
+                tops.append(np.full(len(coords), prism.top))
+        if corners:
+            top = np.concatenate(tops)
+            a = np.column_stack([np.concatenate(corners), top])
+            b = np.column_stack([np.concatenate(follows), top])
+            bends = _bends(a, b, np.asarray(start), np.asarray(task))
+            roof = np.empty((2 * len(a), 3))
+            roof[0::2], roof[1::2] = a, bends
+        else:
+            a = b = roof = np.zeros((0, 3))
+        array = np.vstack([np.asarray([start, task], dtype=float), roof])
+        count = len(array)
+
+        def edge(k: int) -> tuple[Point3, Point3] | None:
+            if k < 2 or k % 2 == 0:
+                return None
+            e = (k - 2) // 2
+            return (_point(a[e]), _point(b[e]))
+
+        bound = np.sqrt(((array - array[1]) ** 2).sum(axis=1))
+        best = np.full(count, math.inf)
+        previous = np.full(count, -1, dtype=np.int64)
+        done = np.zeros(count, dtype=bool)
+        streams: list[tuple[list[int], list[float]]] = []
+        positions: list[int] = []
+        queue: list[tuple[float, int]] = []
+
+        def expand(node: int, cost: float) -> None:
+            open_ = np.flatnonzero(~done)
+            lengths = np.sqrt(((array[open_] - array[node]) ** 2).sum(axis=1))
+            totals = cost + lengths
+            keys = totals + bound[open_]
+            order = np.argsort(keys, kind="stable")
+            streams.append((open_[order].tolist(), totals[order].tolist()))
+            positions.append(0)
+            if len(order):
+                heapq.heappush(queue, (float(keys[order[0]]), len(streams) - 1))
+
+        origins: list[int] = []
         best[0] = 0.0
-        done = [False] * count
-        queue = [(0.0, 0)]
+        done[0] = True
+        expand(0, 0.0)
+        origins.append(0)
         while queue:
-            cost, node = heapq.heappop(queue)
-            if done[node]:
+            _, number = heapq.heappop(queue)
+            targets, totals = streams[number]
+            k = positions[number]
+            positions[number] = k + 1
+            if k + 1 < len(targets):
+                nxt = targets[k + 1]
+                key = totals[k + 1] + float(bound[nxt])
+                heapq.heappush(queue, (key, number))
+            target, total = targets[k], totals[k]
+            if done[target]:
                 continue
-            done[node] = True
-            if node == 1:
+            source = origins[number]
+            if not self.segment_free(_point(array[source]), _point(array[target]), near):
+                continue
+            best[target], previous[target], done[target] = total, source, True
+            if target == 1:
                 break
-            lengths = np.sqrt(((array - array[node]) ** 2).sum(axis=1))
-            for target in np.argsort(lengths).tolist():
-                if done[target] or target == node:
-                    continue
-                total = cost + float(lengths[target])
-                if total < best[target] and self.segment_free(nodes[node], nodes[target], near):
-                    best[target] = total
-                    previous[target] = node
-                    heapq.heappush(queue, (total, target))
+            expand(target, total)
+            origins.append(target)
         if not done[1]:
             return None
         order = [1]
         while order[-1] != 0:
-            order.append(previous[order[-1]])
+            order.append(int(previous[order[-1]]))
         order.reverse()
-        path = [nodes[i] for i in order]
-        on_edge = [edges[i] for i in order]
+        path = [_point(array[i]) for i in order]
+        on_edge = [edge(i) for i in order]
         for _ in range(100):  # slide the bends along their roof edges (unfolding)
             moved = 0.0
             for k in range(1, len(path) - 1):
@@ -527,6 +801,30 @@ class FlightField:
         return path
 
 
+def _lengths(lengths: FloatArray) -> FloatArray:
+    """A segment's cost is its length (the around flights' ground track)."""
+    return lengths
+
+
+def _point(row: FloatArray) -> Point3:
+    return (float(row[0]), float(row[1]), float(row[2]))
+
+
+def _bends(a: FloatArray, b: FloatArray, p: FloatArray, q: FloatArray) -> FloatArray:
+    """:func:`_bend` of every edge a[i] → b[i] (k, 3 each) for the same p and q."""
+    span = np.sqrt(((b - a) ** 2).sum(axis=1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        unit = (b - a) / span[:, None]
+        tp = ((p - a) * unit).sum(axis=1)
+        tq = ((q - a) * unit).sum(axis=1)
+        rp = np.sqrt(((p - a - tp[:, None] * unit) ** 2).sum(axis=1))
+        rq = np.sqrt(((q - a - tq[:, None] * unit) ** 2).sum(axis=1))
+        s = np.where(rp + rq == 0.0, tp, tp + (tq - tp) * rp / (rp + rq))
+    s = np.minimum(np.maximum(s, 0.0), span)
+    point = a + s[:, None] * unit
+    return np.where((span == 0.0)[:, None], a, point)
+
+
 def _bend(edge: tuple[Point3, Point3], p: Point3, q: Point3) -> Point3:
     """The point x of the segment ``edge`` minimising |p − x| + |x − q| (unfolding the
     plane of p and the edge's line onto that of q: the bend divides the edge's
@@ -543,19 +841,6 @@ def _bend(edge: tuple[Point3, Point3], p: Point3, q: Point3) -> Point3:
     s = min(max(s, 0.0), span)
     point = a + s * unit
     return (float(point[0]), float(point[1]), float(point[2]))
-
-
-def _line_pieces(geometry: shapely.Geometry) -> list[LineString]:
-    if geometry.is_empty:
-        return []
-    if isinstance(geometry, LineString):
-        return [geometry]
-    if isinstance(geometry, Point):  # touches at one point only
-        return []
-    pieces: list[LineString] = []
-    for part in getattr(geometry, "geoms", []):
-        pieces.extend(_line_pieces(part))
-    return pieces
 
 
 def _ring(count: int) -> FloatArray:
@@ -600,18 +885,93 @@ def reach_witness(
     lengths = np.sqrt(((candidates - centre) ** 2).sum(axis=1) + task[2] ** 2)
     order = np.argsort(lengths, kind="stable")
     candidates, lengths = candidates[order], lengths[order]
+    within = candidates[lengths <= range_]
     blocker: int | None = None
-    for (x, y), length in zip(candidates.tolist(), lengths.tolist(), strict=True):
-        if length > range_:
-            break
-        hit = flights.blocking((x, y, 0.0), task)
-        if hit is None:
+    if len(within):
+        starts = np.column_stack([within, np.zeros(len(within))])
+        segment, prism = flights.hits(starts, np.broadcast_to(np.asarray(task), starts.shape))
+        free = np.ones(len(within), dtype=bool)
+        free[segment] = False
+        if free.any():
+            x, y = within[int(np.argmax(free))].tolist()
             return (x, y), None
-        blocker = hit if blocker is None else blocker
+        blocker = int(prism[np.argsort(segment, kind="stable")[0]])
     for x, y in candidates[:8].tolist():
         if flights.path((x, y), task, range_) is not None:
             return (x, y), blocker
     return None, blocker
+
+
+class SiteCheck:
+    """A site's fields built once, to check its carrier's start and any number of tasks
+    (:func:`task_problems`): the carrier's free space within ``span`` m of the origin
+    and the UAVs' prisms."""
+
+    def __init__(
+        self,
+        obstacles: Sequence[Obstacle],
+        carrier_clearance: float,
+        uav_clearance: float,
+        start: Point2,
+        span: float,
+    ) -> None:
+        self.obstacles = obstacles
+        self.start = start
+        self.span = span
+        self.carrier = carrier_field(obstacles, carrier_clearance)
+        self.flights = FlightField(obstacles, uav_clearance)
+
+    @cached_property
+    def component(self) -> Polygon:
+        """The carrier's free space that its start lies in (:func:`free_component`)."""
+        return free_component(self.carrier, self.start, self.span)
+
+    def start_problem(self) -> str | None:
+        """Why the carrier cannot start where it does (None: it can)."""
+        if self.carrier.contains(self.start):
+            return (
+                f"the carrier starts at {list(self.start)}, inside an obstacle it cannot "
+                "drive through"
+            )
+        return None
+
+    def inside_problem(self, index: int, task: Point3) -> str | None:
+        """Why task ``index`` is inside a UAV-blocking obstacle (None: it is not)."""
+        inside = self.flights.inside(task)
+        if inside is None:
+            return None
+        number = self.flights.prisms[inside].obstacle
+        obstacle = self.obstacles[number]
+        return (
+            f"task {index} {list(task)} is inside obstacle {number} "
+            f"({obstacle.kind}, {obstacle.height} m high)"
+        )
+
+    def reach_problem(self, index: int, task: Point3, range_: float) -> str | None:
+        """Why no UAV reaches task ``index`` within ``range_`` m from any point the carrier
+        can drive to (None: one does, :func:`reach_witness`)."""
+        witness, blocker = reach_witness(self.carrier, self.flights, self.component, task, range_)
+        if witness is not None:
+            return None
+        message = (
+            f"task {index} {list(task)} is reachable from no point the carrier can drive "
+            f"to within the range {range_} m"
+        )
+        if blocker is None:
+            return message
+        number = self.flights.prisms[blocker].obstacle
+        obstacle = self.obstacles[number]
+        what = f"({obstacle.kind}, {obstacle.height} m high)"
+        return f"{message}: obstacle {number} {what} is in the way"
+
+
+def check_span(start: Point2, tasks: Sequence[Point3], range_: float) -> float:
+    """Half-side (m) of the square around the origin within which the carrier's free
+    space is searched: every task's reach and the start fit inside."""
+    task_array = np.asarray(tasks, dtype=float).reshape(-1, 3)
+    return (
+        float(np.abs(task_array[:, :2]).max(initial=0.0)) + abs(start[0]) + abs(start[1]) + range_
+    )
 
 
 def task_problems(
@@ -632,35 +992,18 @@ def task_problems(
     connected to its start; a straight clear flight of at most ``range_`` from one of
     them, or a path (:meth:`FlightField.path`) from one of the 8 nearest, is a witness.
     """
-    carrier = carrier_field(obstacles, carrier_clearance)
-    if carrier.contains(start):
-        return ["carrier", "start"], (
-            f"the carrier starts at {list(start)}, inside an obstacle it cannot drive through"
-        )
-    flights = FlightField(obstacles, uav_clearance)
-    task_array = np.asarray(tasks, dtype=float).reshape(-1, 3)
+    check = SiteCheck(
+        obstacles, carrier_clearance, uav_clearance, start, check_span(start, tasks, range_)
+    )
+    problem = check.start_problem()
+    if problem is not None:
+        return ["carrier", "start"], problem
     for index, task in enumerate(tasks):
-        inside = flights.inside(task)
-        if inside is not None:
-            number = flights.prisms[inside].obstacle
-            return ["tasks", index], (
-                f"task {index} {list(task)} is inside obstacle {number} "
-                f"({obstacles[number].kind}, {obstacles[number].height} m high)"
-            )
-    span = float(np.abs(task_array[:, :2]).max()) + abs(start[0]) + abs(start[1]) + range_
-    component = free_component(carrier, start, span)
+        problem = check.inside_problem(index, task)
+        if problem is not None:
+            return ["tasks", index], problem
     for index, task in enumerate(tasks):
-        witness, blocker = reach_witness(carrier, flights, component, task, range_)
-        if witness is None:
-            if blocker is None:
-                return ["tasks", index], (
-                    f"task {index} {list(task)} is reachable from no point the carrier can "
-                    f"drive to within the range {range_} m"
-                )
-            number = flights.prisms[blocker].obstacle
-            return ["tasks", index], (
-                f"task {index} {list(task)} is reachable from no point the carrier can drive "
-                f"to within the range {range_} m: obstacle {number} "
-                f"({obstacles[number].kind}, {obstacles[number].height} m high) is in the way"
-            )
+        problem = check.reach_problem(index, task, range_)
+        if problem is not None:
+            return ["tasks", index], problem
     return None

@@ -128,6 +128,13 @@ class ObstacleSite(Site):
         self._legs: dict[tuple[Point2, Point2, float], list[Point2]] = {}
         self._flights: dict[tuple[Point2, Point3], list[Point3] | None] = {}
         self._lock = threading.Lock()
+        speed, acceleration, rate = carrier.max_speed, carrier.acceleration, carrier.turn_rate
+
+        def drive_cost(lengths: np.typing.NDArray[np.float64]) -> np.typing.NDArray[np.float64]:
+            return drive_times(lengths, speed, acceleration)
+
+        # Kept, so that the visibility graph's edge costs are computed once.
+        self._drive_cost, self._turn_rate = drive_cost, rate
         tasks = np.asarray(scenario.tasks, dtype=float).reshape(-1, 3)
         span = float(np.abs(tasks[:, :2]).max(initial=0.0)) + abs(carrier.start[0])
         span += abs(carrier.start[1]) + 2.0 * uav.range
@@ -146,18 +153,8 @@ class ObstacleSite(Site):
         if start == end:
             path = [start, end]
         else:
-            carrier = self.scenario.carrier
-            speed, acceleration, rate = carrier.max_speed, carrier.acceleration, carrier.turn_rate
-
-            def turn_cost(angles: np.typing.NDArray[np.float64]) -> np.typing.NDArray[np.float64]:
-                return np.zeros_like(angles) if math.isinf(rate) else angles / rate
-
             found = self.carrier_free.least_cost_path(
-                start,
-                end,
-                heading,
-                lambda lengths: drive_times(lengths, speed, acceleration),
-                turn_cost,
+                start, end, heading, self._drive_cost, self._turn_rate
             )
             if found is None:
                 raise UnreachableStop(

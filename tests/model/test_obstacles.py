@@ -261,7 +261,7 @@ def test_carrier_paths_avoid_obstacles_and_equal_a_brute_force_graph(data: st.Da
     assume(start != end)
     # Instantaneous motion: least time is shortest length, comparable with the brute force.
     field = carrier_field(obstacles, 0.0)
-    found = field.least_cost_path(start, end, 0.0, lambda d: d, lambda a: np.zeros_like(a))
+    found = field.least_cost_path(start, end, 0.0, lambda d: d, math.inf)
     expected = brute_force_shortest(union, start, end)
     if found is None:
         assert expected == math.inf
