@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import heapq
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Protocol
@@ -54,6 +54,7 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 import shapely
+from scipy.spatial import cKDTree
 from shapely.geometry import LineString, MultiPolygon, Point, Polygon
 from shapely.geometry.polygon import orient
 
@@ -177,6 +178,10 @@ RASTER_CELLS = 1_000_000
 #: Sample counts of the raster's rounds in :meth:`CarrierField._visibility`.
 RASTER_SAMPLES = (8, 32, 128)
 
+#: The first ellipse of a leg query's start segments exceeds the straight distance by a
+#: quarter of it or by this many metres, whichever is more (then the excess doubles).
+ELLIPSE_MARGIN = 20.0
+
 #: Marks the query's start and end among a leg query's states.
 _START, _END = -1, -2
 
@@ -274,9 +279,9 @@ class CarrierField:
         self.tree = shapely.STRtree(self.eroded)
         self.interior = _interior(self.eroded)
         self.nodes, self.previous, self.following = convex_vertices(self.parts)
-        self._edge_costs: dict[Callable[[FloatArray], FloatArray], FloatArray] = {}
+        self._edge_costs: dict[SegmentCost, FloatArray] = {}
         self._move_cache: dict[
-            tuple[Callable[[FloatArray], FloatArray], float],
+            tuple[SegmentCost, float],
             dict[tuple[int, int], list[tuple[int, float, float, float]]],
         ] = {}
 
@@ -370,36 +375,62 @@ class CarrierField:
             return np.zeros(len(points), dtype=bool)
         return np.asarray(shapely.intersects_xy(self.interior, points[:, 0], points[:, 1]))
 
-    def edge_costs(self, segment_cost: Callable[[FloatArray], FloatArray]) -> FloatArray:
-        """``segment_cost`` of every edge of the visibility graph, computed once per cost
-        function (keep the function to reuse them)."""
-        costs = self._edge_costs.get(segment_cost)
+    def edge_costs(self, cost: SegmentCost) -> FloatArray:
+        """The cost of every edge of the visibility graph, computed once per cost object
+        (keep the object to reuse them)."""
+        costs = self._edge_costs.get(cost)
         if costs is None:
-            costs = segment_cost(self.adjacency[2])
-            self._edge_costs[segment_cost] = costs
+            costs = cost.many(self.adjacency[2])
+            self._edge_costs[cost] = costs
         return costs
+
+    @cached_property
+    def _index(self) -> cKDTree:
+        """The corners in a k-d tree (the start's candidate corners, ellipse by ellipse)."""
+        return cKDTree(self.nodes)
+
+    @cached_property
+    def _bounds(self) -> tuple[FloatArray, FloatArray]:
+        """The corners' lower-left and upper-right bounds."""
+        return self.nodes.min(axis=0), self.nodes.max(axis=0)
+
+    @cached_property
+    def _corner_lists(self) -> tuple[list[float], ...]:
+        """x, y of each corner and of its previous and next ring vertex, as lists."""
+        return (
+            self.nodes[:, 0].tolist(),
+            self.nodes[:, 1].tolist(),
+            self.previous[:, 0].tolist(),
+            self.previous[:, 1].tolist(),
+            self.following[:, 0].tolist(),
+            self.following[:, 1].tolist(),
+        )
 
     def least_cost_path(
         self,
         start: Point2,
         end: Point2,
         heading: float,
-        segment_cost: Callable[[FloatArray], FloatArray],
+        cost: SegmentCost,
         turn_rate: float,
     ) -> list[Point2] | None:
         """The polyline start → corners → end of least total cost, or None if ``end``
-        cannot be reached. ``segment_cost`` maps segment lengths (m) to their costs; it
-        must be increasing, zero at zero and subadditive (a rest-to-rest drive time is).
-        A turn through an angle θ costs θ / ``turn_rate`` (rad/s; inf: nothing); the
-        first segment pays the turn from ``heading``.
+        cannot be reached. ``cost`` prices a segment by its length (m); it must be
+        increasing, zero at zero and subadditive (a rest-to-rest drive time is). A turn
+        through an angle θ costs θ / ``turn_rate`` (rad/s; inf: nothing); the first
+        segment pays the turn from ``heading``.
 
         Then the straight segment, when it is free, costs least of all (a polyline is no
-        shorter and turns no less), and ``segment_cost`` of the straight distance to the
-        end bounds the cost from any corner from below: the search is A* over (corner,
-        arriving segment) states with that consistent bound, so it returns a path of the
-        same least cost as Dijkstra would. The start's and end's segments are tested
-        only when the search takes them (each one's exact cost is known before its
-        test); a state's moves along the graph are computed once per field and cost."""
+        shorter and turns no less), and from a corner v entered with bearing b the rest
+        costs at least ``cost(|v − end|)`` plus the turn from b to the bearing of
+        v → end (a polyline whose headings stay within a smaller arc cannot move in a
+        direction outside it). The search is A* over (corner, arriving segment) states
+        with that consistent bound, so it returns a path of the same least cost as
+        Dijkstra would. Its first segments are to the corners tangent to the start,
+        taken ellipse by ellipse (a corner v with |start − v| + |v − end| > D costs at
+        least cost(D)); they and the segments into the end are tested only when the
+        search takes them (each one's exact cost is known before its test). A state's
+        moves along the graph are computed once per field and cost."""
         if start == end:
             return [start, end]
         if self.segment_free(start, end):
@@ -409,65 +440,96 @@ class CarrierField:
             return None
         rate = float(turn_rate)
         turning = not math.isinf(rate)
-        p, f = self.previous, self.following
+        xs, ys, pxs, pys, fxs, fys = self._corner_lists
+        (sx, sy), (ex, ey) = start, end
+        one = cost.one
+        ends: dict[int, tuple[float, float, bool]] = {}
+
+        def toward_end(v: int) -> tuple[float, float, bool]:
+            """(cost of the segment v → end, its bearing, whether it is tangent at v)."""
+            found = ends.get(v)
+            if found is None:
+                x, y = xs[v], ys[v]
+                dx, dy = ex - x, ey - y
+                ax, ay, bx, by = pxs[v] - x, pys[v] - y, fxs[v] - x, fys[v] - y
+                length = math.hypot(dx, dy)
+                tangent = (dx * ay - dy * ax) * (dx * by - dy * bx) >= 0.0
+                found = (one(length), math.atan2(dy, dx), tangent and length > 0.0)
+                ends[v] = found
+            return found
+
+        # The start's segments, generated ellipse by ellipse.
         origin, goal = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
-        # Edges into the end (tested when taken, once per corner).
-        end_delta = goal - nodes
-        end_lengths = np.hypot(end_delta[:, 0], end_delta[:, 1])
-        end_costs = segment_cost(end_lengths)
-        to_end = tangent_at(nodes, p, f, np.broadcast_to(goal, nodes.shape)) & (end_lengths > 0.0)
-        end_bearings = np.arctan2(end_delta[:, 1], end_delta[:, 0]).tolist()
-        end_cost_list, to_end_list, bound = end_costs.tolist(), to_end.tolist(), end_costs.tolist()
-        # Edges out of the start, in the order of their A* keys (tested when taken).
-        delta = nodes - origin
-        lengths = np.hypot(delta[:, 0], delta[:, 1])
-        leaving = np.flatnonzero(
-            tangent_at(nodes, p, f, np.broadcast_to(origin, nodes.shape)) & (lengths > 0.0)
-        )
-        bearings = np.arctan2(delta[leaving, 1], delta[leaving, 0])
-        turns = np.abs(np.remainder(bearings - heading + math.pi, math.tau) - math.pi)
-        costs = 0.0 + (turns / rate if turning else np.zeros_like(turns))
-        costs = costs + segment_cost(lengths[leaving])
-        keys = costs + end_costs[leaving]
-        order = np.argsort(keys, kind="stable")
-        stream_keys = keys[order].tolist()
-        stream = list(
-            zip(
-                leaving[order].tolist(),
-                costs[order].tolist(),
-                bearings[order].tolist(),
-                strict=True,
+        middle = (origin + goal) / 2.0
+        direct = math.hypot(ex - sx, ey - sy)
+        low, high = self._bounds
+        farthest = float(np.hypot(*np.maximum(np.abs(high - middle), np.abs(low - middle))))
+        excess = max(0.25 * direct, ELLIPSE_MARGIN)
+        reached = -math.inf  # the ellipse already generated
+        frontier = -math.inf  # cost below which no ungenerated start segment lies
+        exhausted = False
+        leaving: list[tuple[float, float, int, float]] = []
+
+        def generate(size: float) -> None:
+            found = np.asarray(self._index.query_ball_point(middle, size / 2.0 + 1e-9), dtype=int)
+            if len(found) == 0:
+                return
+            corners = nodes[found]
+            delta = corners - origin
+            lengths = np.hypot(delta[:, 0], delta[:, 1])
+            away = np.hypot(*(goal - corners).T)
+            total = lengths + away
+            keep = (total <= size) & (total > reached) & (lengths > 0.0)
+            keep &= tangent_at(
+                corners,
+                self.previous[found],
+                self.following[found],
+                np.broadcast_to(origin, corners.shape),
             )
-        )
-        moves = self._moves_of(segment_cost, rate)
+            found, delta, lengths = found[keep], delta[keep], lengths[keep]
+            bearings = np.arctan2(delta[:, 1], delta[:, 0])
+            turns = np.abs(np.remainder(bearings - heading + math.pi, math.tau) - math.pi)
+            costs = 0.0 + (turns / rate if turning else np.zeros_like(turns))
+            costs = costs + cost.many(lengths)
+            for v, c, b in zip(found.tolist(), costs.tolist(), bearings.tolist(), strict=True):
+                key = c + _estimate(toward_end(v), b, rate, turning)
+                heapq.heappush(leaving, (key, c, v, b))
+
+        moves = self._moves_of(cost, rate)
         end_free: dict[int, bool] = {}
         best: dict[tuple[int, int], float] = {}
         parent: dict[tuple[int, int], tuple[int, int]] = {}
         done: set[tuple[int, int]] = set()
         queue: list[tuple[float, float, int, int, float]] = []
-        taken = 0
         while True:
-            if taken < len(stream) and (not queue or stream_keys[taken] <= queue[0][0]):
-                node, cost, bearing = stream[taken]
-                taken += 1
+            first = queue[0][0] if queue else math.inf
+            second = leaving[0][0] if leaving else math.inf
+            if not exhausted and min(first, second) >= frontier:
+                size = direct + excess
+                generate(size)
+                reached, excess = size, 2.0 * excess
+                exhausted = size / 2.0 >= farthest
+                frontier = math.inf if exhausted else one(size) * (1.0 - 1e-12)
+                continue
+            if second <= first and leaving:
+                _, cost_so_far, node, bearing = heapq.heappop(leaving)
                 came_from = _START
-                if not self.segment_free(start, (float(nodes[node, 0]), float(nodes[node, 1]))):
+                if not self.segment_free(start, (xs[node], ys[node])):
                     continue
             elif queue:
-                _, cost, node, came_from, bearing = heapq.heappop(queue)
+                _, cost_so_far, node, came_from, bearing = heapq.heappop(queue)
                 if (node, came_from) in done:
                     continue
                 if node == _END:
                     if came_from not in end_free:
-                        corner = (float(nodes[came_from, 0]), float(nodes[came_from, 1]))
-                        end_free[came_from] = self.segment_free(corner, end)
+                        end_free[came_from] = self.segment_free((xs[came_from], ys[came_from]), end)
                     if not end_free[came_from]:
                         continue
                     path = [end]
                     walk = (node, came_from)
                     while walk[1] != _START:
                         walk = parent[walk]
-                        path.append((float(nodes[walk[0], 0]), float(nodes[walk[0], 1])))
+                        path.append((xs[walk[0]], ys[walk[0]]))
                     path.append(start)
                     return path[::-1]
             else:
@@ -476,22 +538,23 @@ class CarrierField:
             done.add(state)
             cached = moves.get(state) if came_from != _START else None
             if cached is None:
-                options = self._moves(node, bearing, segment_cost, rate)
+                options = self._moves(node, bearing, cost, rate)
                 if came_from != _START:
                     moves[state] = options
             else:
                 options = cached
             for target, turn, segment, out in options:
-                total = cost + turn + segment
+                total = cost_so_far + turn + segment
                 key = (target, node)
                 if total < best.get(key, math.inf):
                     best[key] = total
                     parent[key] = state
-                    heapq.heappush(queue, (total + bound[target], total, target, node, out))
-            if to_end_list[node] and end_free.get(node, True):
-                out = end_bearings[node]
+                    estimate = total + _estimate(toward_end(target), out, rate, turning)
+                    heapq.heappush(queue, (estimate, total, target, node, out))
+            end_cost, out, tangent = toward_end(node)
+            if tangent and end_free.get(node, True):
                 angle = abs((out - bearing + math.pi) % math.tau - math.pi)
-                total = cost + (angle / rate if turning else 0.0) + end_cost_list[node]
+                total = cost_so_far + (angle / rate if turning else 0.0) + end_cost
                 key = (_END, node)
                 if total < best.get(key, math.inf):
                     best[key] = total
@@ -499,16 +562,16 @@ class CarrierField:
                     heapq.heappush(queue, (total, total, _END, node, out))
 
     def _moves_of(
-        self, segment_cost: Callable[[FloatArray], FloatArray], rate: float
+        self, cost: SegmentCost, rate: float
     ) -> dict[tuple[int, int], list[tuple[int, float, float, float]]]:
         """The cache of :meth:`_moves` for one cost (per arriving state)."""
-        return self._move_cache.setdefault((segment_cost, rate), {})
+        return self._move_cache.setdefault((cost, rate), {})
 
     def _moves(
         self,
         node: int,
         bearing: float,
-        segment_cost: Callable[[FloatArray], FloatArray],
+        cost: SegmentCost,
         rate: float,
     ) -> list[tuple[int, float, float, float]]:
         """(target, turn cost, segment cost, bearing) of every graph edge out of ``node``
@@ -522,11 +585,43 @@ class CarrierField:
             zip(
                 indices[span].tolist(),
                 turn_costs.tolist(),
-                self.edge_costs(segment_cost)[span].tolist(),
+                self.edge_costs(cost)[span].tolist(),
                 bearings.tolist(),
                 strict=True,
             )
         )
+
+
+def _estimate(
+    toward: tuple[float, float, bool], bearing: float, rate: float, turning: bool
+) -> float:
+    """The A* bound from a corner entered with ``bearing``: the straight segment's cost
+    to the end and the turn towards it."""
+    if not turning:
+        return toward[0]
+    return toward[0] + abs((toward[1] - bearing + math.pi) % math.tau - math.pi) / rate
+
+
+class SegmentCost(Protocol):
+    """The cost of a straight segment by its length (m): increasing, zero at zero and
+    subadditive; ``many`` over an array and ``one`` for a float, to the same bits."""
+
+    def many(self, lengths: FloatArray) -> FloatArray: ...
+    def one(self, length: float) -> float: ...
+
+
+class LengthCost:
+    """A segment costs its length (a UAV's ground track)."""
+
+    def many(self, lengths: FloatArray) -> FloatArray:
+        return lengths
+
+    def one(self, length: float) -> float:
+        return length
+
+
+#: The one :class:`LengthCost` (its edge costs are cached by identity).
+LENGTH = LengthCost()
 
 
 def carrier_field(obstacles: Sequence[Obstacle], clearance: float) -> CarrierField:
@@ -683,7 +778,7 @@ class FlightField:
         if field.contains((start[0], start[1])) or field.contains((task[0], task[1])):
             return None
         track = field.least_cost_path(
-            (start[0], start[1]), (task[0], task[1]), 0.0, _lengths, math.inf
+            (start[0], start[1]), (task[0], task[1]), 0.0, LENGTH, math.inf
         )
         if track is None:
             return None
@@ -799,11 +894,6 @@ class FlightField:
             if moved < 1e-12:
                 break
         return path
-
-
-def _lengths(lengths: FloatArray) -> FloatArray:
-    """A segment's cost is its length (the around flights' ground track)."""
-    return lengths
 
 
 def _point(row: FloatArray) -> Point3:

@@ -26,6 +26,7 @@ from __future__ import annotations
 import itertools
 import math
 import threading
+from dataclasses import dataclass
 
 import numpy as np
 from shapely.geometry import Point
@@ -34,6 +35,7 @@ from dessim.kinematics import (
     RANGE_TOLERANCE,
     LegProfile,
     carrier_leg,
+    drive_time,
     drive_times,
     flight_back_position,
     flight_distance,
@@ -54,6 +56,21 @@ from dessim.scenario import Point2, Point3, Scenario
 #: cannot be flown on one battery (the endurance battery at a speed factor of at most
 #: this multiple), and its length counts as infinite.
 FLIGHT_SEARCH_RANGE = 2.0
+
+
+@dataclass(frozen=True)
+class DriveCost:
+    """A carrier segment's cost: its rest-to-rest drive time (s) at ``max_speed`` (m/s)
+    and ``acceleration`` (m/s²), eq. (3) (:class:`dessim.obstacles.SegmentCost`)."""
+
+    max_speed: float
+    acceleration: float
+
+    def many(self, lengths: np.typing.NDArray[np.float64]) -> np.typing.NDArray[np.float64]:
+        return drive_times(lengths, self.max_speed, self.acceleration)
+
+    def one(self, length: float) -> float:
+        return drive_time(length, self.max_speed, self.acceleration)
 
 
 class UnreachableStop(ValueError):
@@ -130,11 +147,8 @@ class ObstacleSite(Site):
         self._lock = threading.Lock()
         speed, acceleration, rate = carrier.max_speed, carrier.acceleration, carrier.turn_rate
 
-        def drive_cost(lengths: np.typing.NDArray[np.float64]) -> np.typing.NDArray[np.float64]:
-            return drive_times(lengths, speed, acceleration)
-
         # Kept, so that the visibility graph's edge costs are computed once.
-        self._drive_cost, self._turn_rate = drive_cost, rate
+        self._drive_cost, self._turn_rate = DriveCost(speed, acceleration), rate
         tasks = np.asarray(scenario.tasks, dtype=float).reshape(-1, 3)
         span = float(np.abs(tasks[:, :2]).max(initial=0.0)) + abs(carrier.start[0])
         span += abs(carrier.start[1]) + 2.0 * uav.range

@@ -23,7 +23,7 @@ from dessim.batch import evaluate_block
 from dessim.errors import InputError
 from dessim.kinematics import PolylineLeg, drive_time, polyline_leg, turn_time
 from dessim.noise import FactorBlock
-from dessim.obstacles import FlightField, carrier_field, path_length
+from dessim.obstacles import LENGTH, FlightField, carrier_field, path_length
 from dessim.plan import Plan, Stop
 from dessim.plan_check import check_plan
 from dessim.scenario import CarrierSpec, Obstacle, Scenario, UAVSpec, parse_scenario_text
@@ -261,7 +261,7 @@ def test_carrier_paths_avoid_obstacles_and_equal_a_brute_force_graph(data: st.Da
     assume(start != end)
     # Instantaneous motion: least time is shortest length, comparable with the brute force.
     field = carrier_field(obstacles, 0.0)
-    found = field.least_cost_path(start, end, 0.0, lambda d: d, math.inf)
+    found = field.least_cost_path(start, end, 0.0, LENGTH, math.inf)
     expected = brute_force_shortest(union, start, end)
     if found is None:
         assert expected == math.inf
