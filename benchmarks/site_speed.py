@@ -26,6 +26,7 @@ Usage: ``python -m benchmarks.site_speed [--print]``.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 import time
@@ -87,10 +88,8 @@ def leg_query_micros(site: Any, pairs: list[Any]) -> float:
     unreachable pair counts its time too)."""
     started = time.perf_counter()
     for a, b, heading in pairs:
-        try:
+        with contextlib.suppress(ValueError):
             site.carrier_path(a, b, heading)
-        except ValueError:
-            pass
     return (time.perf_counter() - started) / len(pairs) * 1e6
 
 
