@@ -13,7 +13,10 @@ move is kept when it lowers the makespan, or leaves it unchanged and lowers the
 sum of the stops' finishing times (which keeps the search moving on plateaus
 where one early, long flight sets the makespan). After a run of failed moves the
 search restarts from a fresh greedy construction, the best route reversed, or
-a random kick of the best route (iterated local search). All random choices come from one
+a random kick of the best route (iterated local search). On a site with obstacles the
+search is :mod:`planners.site_search` instead (same start and budget): its moves keep
+stops in the carrier's free space with geodesic reach, and it scores the true makespan
+with the site's paths. All random choices come from one
 ``numpy`` generator seeded with ``seed``. Times in seconds, positions in metres.
 On long routes a greedy reinsertion is local (:class:`Splice`): only the stops near
 the task are tried, each scored by re-timing only the stops it changes, so one move
@@ -45,6 +48,7 @@ from dessim.scenario import Scenario
 from planners.base import PlannerParams
 from planners.baselines import best_baseline, plan_makespan, stops_in_range
 from planners.geometry import nearest_reachable_point
+from planners.site_search import search_site
 from planners.stop_positions import (
     Chain,
     FloatArray,
@@ -1003,6 +1007,10 @@ class RefinePlanner:
         budget = search_budget(params.time_limit, scenario.task_count)
         with single_threaded():
             _, start = best_baseline(scenario)
+            if scenario.obstacles:  # paths around obstacles: planners.site_search
+                return search_site(
+                    scenario, start, params.seed, budget, params.max_iterations, started
+                )
             if free_stops(scenario):
                 share = RefineParams(
                     params.margin, TOURING_SHARE * budget, params.max_iterations, params.seed

@@ -433,9 +433,35 @@ def test_planners_are_feasible_with_obstacles(planner: str) -> None:
     )
 
 
-def test_exact_refuses_obstacles() -> None:
+def test_refine_lowers_the_true_makespan_with_paths() -> None:
     from planners import make_plan
+
+    scenario = parse_scenario_text(FIELD, "field.yaml")
+    baseline = min(
+        make_plan(scenario, p).prediction.makespan for p in ("lee2016", "tsp", "nearest")
+    )
+    result = make_plan(scenario, "refine", {"max_iterations": 60})
+    # The prediction is the closed form with the site's legs and flights: what refine scores.
+    assert result.prediction.makespan == evaluate(scenario, result.plan).makespan
+    assert result.prediction.makespan < baseline
+    site = site_of(scenario)
+    assert isinstance(site, ObstacleSite)
+    for stop in result.plan.stops:
+        assert site.stop_problem(stop.position) is None
+        assert all(site.reaches(stop.position, scenario.tasks[q]) for q in stop.tasks)
+
+
+def test_exact_refuses_obstacles(tmp_path: object, capsys: pytest.CaptureFixture[str]) -> None:
+    from pathlib import Path
+
+    from dessim.cli import main
+    from planners import make_plan
+    from tests.helpers import assert_refused
 
     scenario = parse_scenario_text(FIELD, "field.yaml")
     with pytest.raises(InputError, match="exact does not plan around obstacles"):
         make_plan(scenario, "exact")
+    source = Path(str(tmp_path)) / "field.yaml"
+    source.write_text(FIELD)
+    status = main(["plan", str(source), "--planner", "exact"])
+    assert_refused(status, capsys.readouterr().err, "exact does not plan around obstacles")
