@@ -2,16 +2,16 @@
 # Helsinki OpenStreetMap extract (data/scenarios/helsinki_centre.yaml; map data
 # © OpenStreetMap contributors, ODbL 1.0) with 12 rooftop tasks, against the very same
 # start, rates and tasks with the buildings removed (helsinki_centre_open.yaml): the
-# instance axis. Swept: the UAV range d_max. Compare each planner's makespan on the two
-# instances in summary.csv: the difference is what driving around the buildings, and
-# flying around or over them, costs. (The UAV count is not swept: one UAV per task, and
-# more UAVs aboard change nothing in this model.) Result (docs/formats.md "What obstacles
-# cost"): the buildings cost 1.7-4.3x the open-plane makespan, mostly in driving.
+# instance axis. Swept: the UAV range d_max. The report's section "What obstacles cost"
+# (studies/site_cost.py) pairs each cell on the site with the cell of the open twin and
+# gives, per planner, both mean makespans, their ratio and both carrier distances: what
+# driving around the buildings, and flying around or over them, costs. (The UAV count is
+# not swept: one UAV per task, and more UAVs aboard change nothing in this model.)
 name: site_sweep
 scenarios:
   - ../data/scenarios/helsinki_centre.yaml
   - ../data/scenarios/helsinki_centre_open.yaml
-planners: [lee2016, tsp, nearest]
+planners: [lee2016, tsp, nearest, refine]
 sweep:
   uav.range: [60, 80, 120]
 noise:

@@ -39,6 +39,7 @@ from studies import analysis, plots
 from studies.executors import LocalPoolExecutor, available_cores, check_workers
 from studies.instances import INSTANCE_AXIS
 from studies.manifest import MANIFEST_FILE, ResultsLock
+from studies.site_cost import COLUMNS, site_cost_finding, site_cost_section, site_cost_table
 from studies.spec import Cell, StudySpec, cells, load_study
 from studies.stats import Runs, cell_frames, compare, summarise
 from studies.store import (
@@ -873,12 +874,16 @@ def render_report(
         )
     else:
         replication_text = f"{format_number(spec.replications)} replications"
+    obstacle_cost = site_cost_table(summary, study_cells)
+    findings = list(result.findings)
+    if obstacle_cost is not None:
+        findings.append(site_cost_finding(obstacle_cost))
     lines = [
         f"# Study `{spec.name}`",
         "",
         "## Findings",
         "",
-        *[f"- {line}" for line in result.findings],
+        *[f"- {line}" for line in findings],
         "",
         f"Written by dessim {provenance.get('dessim', '?')} from "
         f"`{provenance.get('source', spec.source)}` (created {provenance.get('created', '?')}).",
@@ -894,6 +899,9 @@ def render_report(
         lines += _precision_section(spec, result.precision)
     if result.instances is not None:
         lines += _instances_section(spec, result.instances)
+    if obstacle_cost is not None:
+        shown = markdown_table(obstacle_cost, COLUMNS, MAX_TABLE_ROWS, "summary.csv")
+        lines += site_cost_section(obstacle_cost, shown)
     if result.influence is not None and not result.influence.empty:
         lines += _influence_section(spec, result)
     lines += ["## Summary", "", _summary_table(summary, sweep), ""]
