@@ -43,6 +43,9 @@ from dessim.scenario import Frame, Obstacle
 STOREY_HEIGHT = 3.0
 #: Metres of a building with neither ``height`` nor ``building:levels``.
 DEFAULT_HEIGHT = 10.0
+#: The clearances (m) an imported scenario gives the carrier and the UAVs.
+CARRIER_CLEARANCE = 1.0
+UAV_CLEARANCE = 2.0
 #: The licence line every scenario made from OpenStreetMap data carries.
 ODBL_CREDIT = (
     "Map data © OpenStreetMap contributors, under the ODbL 1.0 (openstreetmap.org/copyright)"
@@ -212,7 +215,15 @@ def build_site(
         polygons = [
             p for p in getattr(local, "geoms", [local]) if isinstance(p, Polygon) and p.area > 1e-6
         ]
-        if not polygons:
+        # Millimetres: no sliver edges; a part with no area left at that precision goes.
+        snapped = [shapely.set_precision(polygon, 1e-3) for polygon in polygons]
+        parts = [
+            part
+            for polygon in snapped
+            for part in getattr(polygon, "geoms", [polygon])
+            if isinstance(part, Polygon) and part.area > 1e-6
+        ]
+        if not parts:
             raise InputError(
                 source, f"{footprint.ident}: the footprint cannot be repaired (it has no area)"
             )
@@ -223,17 +234,13 @@ def build_site(
         counts[origin_of] += 1
         if "building:part" in footprint.tags and "building" not in footprint.tags:
             counts["parts"] += 1
-        for polygon in polygons:
-            polygon = shapely.set_precision(polygon, 1e-3)  # millimetres: no sliver edges
-            for part in getattr(polygon, "geoms", [polygon]):
-                if not isinstance(part, Polygon) or part.area <= 1e-6:
-                    continue
-                shell = tuple((float(x), float(y)) for x, y in list(part.exterior.coords)[:-1])
-                holes = tuple(
-                    tuple((float(x), float(y)) for x, y in list(ring.coords)[:-1])
-                    for ring in part.interiors
-                )
-                obstacles.append(Obstacle(shell, float(value), "building", holes))
+        for part in parts:
+            shell = tuple((float(x), float(y)) for x, y in list(part.exterior.coords)[:-1])
+            holes = tuple(
+                tuple((float(x), float(y)) for x, y in list(ring.coords)[:-1])
+                for ring in part.interiors
+            )
+            obstacles.append(Obstacle(shell, float(value), "building", holes))
     if not obstacles:
         raise InputError(source, f"has no building within {within:g} m of the origin")
     counts["buildings"] = sum(counts[k] for k in ("height", "levels", "default", "override"))
@@ -267,7 +274,8 @@ def reachable_tasks(
     from dessim.obstacles import SiteCheck, check_span
 
     candidates = site_tasks(site.obstacles, 4 * count, seed, range_=range_)
-    check = SiteCheck(site.obstacles, 1.0, 2.0, start, check_span(start, candidates, range_))
+    span = check_span(start, candidates, range_)
+    check = SiteCheck(site.obstacles, CARRIER_CLEARANCE, UAV_CLEARANCE, start, span)
     kept: list[tuple[float, float, float]] = []
     for task in candidates:
         if check.inside_problem(0, task) is None and check.reach_problem(0, task, range_) is None:
@@ -277,18 +285,21 @@ def reachable_tasks(
     raise InputError("tasks", f"found only {len(kept)} reachable rooftop tasks of {count}")
 
 
-def free_start(obstacles: Sequence[Obstacle]) -> tuple[float, float]:
-    """The point nearest the origin outside every building (the carrier's start)."""
+def free_start(obstacles: Sequence[Obstacle], clearance: float = 0.0) -> tuple[float, float]:
+    """The point nearest the origin farther than ``clearance`` (m, the carrier's) and a
+    tenth of a metre from every building (the carrier's start)."""
     union = shapely.union_all([Polygon(o.polygon, o.holes) for o in obstacles])
     origin = shapely.Point(0.0, 0.0)
-    if not union.covers(origin):
+    margin = clearance + 0.1
+    if union.distance(origin) > margin:
         return (0.0, 0.0)
     boundary = union.boundary
     nearest = boundary.interpolate(boundary.project(origin))
     for step in (0.5, 1.0, 2.0, 5.0):
         for angle in np.linspace(0.0, math.tau, 16, endpoint=False):
-            x, y = nearest.x + step * math.cos(angle), nearest.y + step * math.sin(angle)
-            if union.distance(shapely.Point(x, y)) > 0.1:
+            x = nearest.x + (margin + step) * math.cos(angle)
+            y = nearest.y + (margin + step) * math.sin(angle)
+            if union.distance(shapely.Point(x, y)) > margin:
                 return (round(x, 3), round(y, 3))
     raise InputError("origin", "found no free ground near the origin for the carrier")
 
@@ -296,7 +307,7 @@ def free_start(obstacles: Sequence[Obstacle]) -> tuple[float, float]:
 def scenario_data(site: MapSite, name: str, tasks: int, seed: int, range_: float) -> dict[str, Any]:
     """A scenario mapping on the site: the carrier at the free point nearest the origin,
     ``tasks`` rooftop tasks the carrier's UAVs can reach, the paper's Fig. 7 rates."""
-    start = free_start(site.obstacles)
+    start = free_start(site.obstacles, CARRIER_CLEARANCE)
     return {
         "name": name,
         "frame": {"origin": list(site.frame.origin), "crs": site.frame.crs},
@@ -307,9 +318,9 @@ def scenario_data(site: MapSite, name: str, tasks: int, seed: int, range_: float
             "acceleration": 1.0,
             "turn_rate": 1.0,
             "unload_time": 4.0,
-            "clearance": 1.0,
+            "clearance": CARRIER_CLEARANCE,
         },
-        "uav": {"speed": 10.0, "range": range_, "clearance": 2.0},
+        "uav": {"speed": 10.0, "range": range_, "clearance": UAV_CLEARANCE},
         "tasks": [list(t) for t in reachable_tasks(site, tasks, seed, range_, start)],
         "obstacles": [
             {

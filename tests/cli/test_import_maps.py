@@ -87,3 +87,21 @@ def test_geojson_footprints(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
         "blocks.geojson",
         "GeoJSON",
     )
+
+
+def test_a_footprint_that_cannot_be_repaired_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Three points on one parallel, 22 m long: no area left at millimetre precision.
+    ring = [[24.9400, 60.1700], [24.9402, 60.1700], [24.9402, 60.1701], [24.9400, 60.1701]]
+    flat = [[24.9410, 60.1705], [24.9412, 60.1705], [24.9414, 60.1705]]
+    features = [
+        {"type": "Feature", "properties": {}, "geometry": {"type": "Polygon", "coordinates": [r]}}
+        for r in ([*ring, ring[0]], [*flat, flat[0]])
+    ]
+    source = tmp_path / "blocks.geojson"
+    source.write_text(json.dumps({"type": "FeatureCollection", "features": features}))
+    status = main(["import", "geojson", str(source), "-o", str(tmp_path / "site.yaml")])
+    assert_refused(
+        status, capsys.readouterr().err, "blocks.geojson", "features[1]", "cannot be repaired"
+    )
