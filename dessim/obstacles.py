@@ -16,20 +16,22 @@ a polygon, so shortest paths stay polylines. A UAV's clearance also raises each 
 c.
 
 **Carrier paths** (:class:`CarrierField`). The carrier drives polylines whose corners
-are convex vertices of the grown union of the carrier-blocking footprints (a visibility
-graph, built once per site). A leg is the polyline of least *time* under a cost given
-by the caller — in dessim the rest-to-rest segment time plus the turn at each corner
-(:mod:`dessim.site`) — found by Dijkstra over (vertex, arriving segment) states, so the
-turn at a corner is known when it is paid. A path may touch obstacles (run along an
-edge, pass through a vertex) but never enters one: a segment is free when it does not
-meet the footprint eroded by :data:`TOUCH_TOLERANCE`.
+are convex vertices of the grown union of the carrier-blocking footprints: a reduced
+visibility graph (only segments tangent at both corners), built once per site with
+vectorised tests (:meth:`CarrierField._visibility`). A leg is the polyline of least
+*time* under a cost given by the caller — in dessim the rest-to-rest segment time plus
+the turn at each corner (:mod:`dessim.site`) — found by A* over (vertex, arriving
+segment) states, so the turn at a corner is known when it is paid
+(:meth:`CarrierField.least_cost_path`). A path may touch obstacles (run along an edge,
+pass through a vertex) but never enters one: a segment is free when it does not meet
+the footprint eroded by :data:`TOUCH_TOLERANCE`.
 
 **UAV flights** (:class:`FlightField`). A flight from a ground point (x, y, 0) to a task
 (x, y, z) is straight if that segment enters no UAV-blocking prism (grown). Otherwise it
 is the shorter of two collision-free constructions:
 
-- *around*: the 2D shortest path around every blocking footprint near the flight (as if
-  all were unbounded), climbing at a constant slope along it: length √(L² + z²), the
+- *around*: the 2D shortest path around every blocking footprint (as if all were
+  unbounded; one graph per site), climbing at a constant slope along it: length √(L² + z²), the
   exact shortest path among those whose ground track avoids every footprint (unfold
   the vertical walls);
 - *over*: a shortest path in the 3D visibility graph whose nodes are the ground point,
@@ -38,8 +40,10 @@ is the shorter of two collision-free constructions:
   roof edges are then slid along their edges to the unfolding optimum until nothing
   moves (each move kept only if the path stays free).
 
-Obstacles farther from the flight than the range allows are left out
-(:meth:`FlightField.near`). Units: metres.
+Obstacles farther from the flight than the range allows are left out of *over*
+(:meth:`FlightField.near`); *around* needs no such cut, since a track short enough to
+fly stays inside that ellipse. A segment enters a prism when its part below the top
+meets the eroded footprint (:meth:`FlightField.hits`, vectorised). Units: metres.
 """
 
 from __future__ import annotations
