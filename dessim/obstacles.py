@@ -182,9 +182,13 @@ RASTER_CELLS = 1_000_000
 #: Sample counts of the raster's rounds in :meth:`CarrierField._visibility`.
 RASTER_SAMPLES = (8, 32, 128)
 
-#: The first ellipse of a leg query's start segments exceeds the straight distance by a
-#: quarter of it or by this many metres, whichever is more (then the excess doubles).
+#: The first ellipse of a leg query's start segments exceeds the straight distance by
+#: this share of it or by ELLIPSE_MARGIN metres, whichever is more (then the excess
+#: doubles).
+ELLIPSE_EXCESS = 0.05
 ELLIPSE_MARGIN = 20.0
+#: The start's segments are tested this many at a time (in the order of their keys).
+START_CHUNK = 8
 
 #: Marks the query's start and end among a leg query's states.
 _START, _END = -1, -2
@@ -462,17 +466,21 @@ class CarrierField:
                 ends[v] = found
             return found
 
-        # The start's segments, generated ellipse by ellipse.
+        # The start's segments, generated ellipse by ellipse: each batch sorted by its
+        # A* keys, the batches merged through a heap of their heads.
         origin, goal = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
         middle = (origin + goal) / 2.0
         direct = math.hypot(ex - sx, ey - sy)
         low, high = self._bounds
         farthest = float(np.hypot(*np.maximum(np.abs(high - middle), np.abs(low - middle))))
-        excess = max(0.25 * direct, ELLIPSE_MARGIN)
+        excess = max(ELLIPSE_EXCESS * direct, ELLIPSE_MARGIN)
         reached = -math.inf  # the ellipse already generated
         frontier = -math.inf  # cost below which no ungenerated start segment lies
         exhausted = False
-        leaving: list[tuple[float, float, int, float]] = []
+        batches: list[tuple[list[float], list[float], list[int], list[float]]] = []
+        cursors: list[int] = []
+        heads: list[tuple[float, int]] = []
+        leaves: dict[int, bool] = {}  # whether the start's segment to a corner is free
 
         def generate(size: float) -> None:
             found = np.asarray(self._index.query_ball_point(middle, size / 2.0 + 1e-9), dtype=int)
@@ -481,7 +489,8 @@ class CarrierField:
             corners = nodes[found]
             delta = corners - origin
             lengths = np.hypot(delta[:, 0], delta[:, 1])
-            away = np.hypot(*(goal - corners).T)
+            ahead = goal - corners
+            away = np.hypot(ahead[:, 0], ahead[:, 1])
             total = lengths + away
             keep = (total <= size) & (total > reached) & (lengths > 0.0)
             keep &= tangent_at(
@@ -491,13 +500,39 @@ class CarrierField:
                 np.broadcast_to(origin, corners.shape),
             )
             found, delta, lengths = found[keep], delta[keep], lengths[keep]
+            ahead, away = ahead[keep], away[keep]
             bearings = np.arctan2(delta[:, 1], delta[:, 0])
             turns = np.abs(np.remainder(bearings - heading + math.pi, math.tau) - math.pi)
             costs = 0.0 + (turns / rate if turning else np.zeros_like(turns))
             costs = costs + cost.many(lengths)
-            for v, c, b in zip(found.tolist(), costs.tolist(), bearings.tolist(), strict=True):
-                key = c + _estimate(toward_end(v), b, rate, turning)
-                heapq.heappush(leaving, (key, c, v, b))
+            keys = costs + cost.many(away)
+            if turning:  # and the turn towards the end (the bound of _estimate)
+                aim = np.arctan2(ahead[:, 1], ahead[:, 0]) - bearings
+                keys = keys + np.abs(np.remainder(aim + math.pi, math.tau) - math.pi) / rate
+            order = np.argsort(keys, kind="stable")
+            if len(order) == 0:
+                return
+            batches.append(
+                (
+                    keys[order].tolist(),
+                    costs[order].tolist(),
+                    found[order].tolist(),
+                    bearings[order].tolist(),
+                )
+            )
+            cursors.append(0)
+            heapq.heappush(heads, (float(keys[order[0]]), len(batches) - 1))
+
+        def leaves_freely(batch: int, k: int) -> bool:
+            """Whether the start's segment to the batch's k-th corner is free (tested
+            with the next untested ones of the batch, :data:`START_CHUNK` at a time)."""
+            corners = batches[batch][2]
+            node = corners[k]
+            if node not in leaves:
+                chunk = [v for v in corners[k : k + START_CHUNK] if v not in leaves]
+                free = self.segments_free(np.broadcast_to(origin, (len(chunk), 2)), nodes[chunk])
+                leaves.update(zip(chunk, free.tolist(), strict=True))
+            return leaves[node]
 
         moves = self._moves_of(cost, rate)
         end_free: dict[int, bool] = {}
@@ -507,7 +542,7 @@ class CarrierField:
         queue: list[tuple[float, float, int, int, float]] = []
         while True:
             first = queue[0][0] if queue else math.inf
-            second = leaving[0][0] if leaving else math.inf
+            second = heads[0][0] if heads else math.inf
             if not exhausted and min(first, second) >= frontier:
                 size = direct + excess
                 generate(size)
@@ -515,10 +550,16 @@ class CarrierField:
                 exhausted = size / 2.0 >= farthest
                 frontier = math.inf if exhausted else one(size) * (1.0 - 1e-12)
                 continue
-            if second <= first and leaving:
-                _, cost_so_far, node, bearing = heapq.heappop(leaving)
+            if second <= first and heads:
+                _, batch = heapq.heappop(heads)
+                keys, costs, corners, bearings = batches[batch]
+                k = cursors[batch]
+                cursors[batch] = k + 1
+                if k + 1 < len(keys):
+                    heapq.heappush(heads, (keys[k + 1], batch))
+                node, cost_so_far, bearing = corners[k], costs[k], bearings[k]
                 came_from = _START
-                if not self.segment_free(start, (xs[node], ys[node])):
+                if not leaves_freely(batch, k):
                     continue
             elif queue:
                 _, cost_so_far, node, came_from, bearing = heapq.heappop(queue)
