@@ -539,6 +539,7 @@ class CarrierField:
         best: dict[tuple[int, int], float] = {}
         parent: dict[tuple[int, int], tuple[int, int]] = {}
         done: set[tuple[int, int]] = set()
+        expanded: dict[int, list[tuple[float, float]]] = {}  # per corner: (cost, bearing)
         queue: list[tuple[float, float, int, int, float]] = []
         while True:
             first = queue[0][0] if queue else math.inf
@@ -581,6 +582,13 @@ class CarrierField:
                 return None
             state = (node, came_from)
             done.add(state)
+            # A corner already left at cost g with bearing b makes this state useless
+            # when g plus the turn from b to this bearing costs no more: whatever this
+            # state goes on to, that one reaches for no more.
+            left = expanded.setdefault(node, [])
+            if left and _dominated(left, cost_so_far, bearing, rate, turning):
+                continue
+            left.append((cost_so_far, bearing))
             cached = moves.get(state) if came_from != _START else None
             if cached is None:
                 options = self._moves(node, bearing, cost, rate)
@@ -591,11 +599,18 @@ class CarrierField:
             for target, turn, segment, out in options:
                 total = cost_so_far + turn + segment
                 key = (target, node)
-                if total < best.get(key, math.inf):
-                    best[key] = total
-                    parent[key] = state
-                    estimate = total + _estimate(toward_end(target), out, rate, turning)
-                    heapq.heappush(queue, (estimate, total, target, node, out))
+                if total >= best.get(key, math.inf):
+                    continue
+                there = expanded.get(target)
+                if there and _dominated(there, total, out, rate, turning):
+                    continue
+                best[key] = total
+                parent[key] = state
+                toward = ends.get(target) or toward_end(target)
+                estimate = total + toward[0]
+                if turning:
+                    estimate += abs((toward[1] - out + math.pi) % math.tau - math.pi) / rate
+                heapq.heappush(queue, (estimate, total, target, node, out))
             end_cost, out, tangent = toward_end(node)
             if tangent and end_free.get(node, True):
                 angle = abs((out - bearing + math.pi) % math.tau - math.pi)
@@ -635,6 +650,18 @@ class CarrierField:
                 strict=True,
             )
         )
+
+
+def _dominated(
+    left: list[tuple[float, float]], cost: float, bearing: float, rate: float, turning: bool
+) -> bool:
+    """Whether a corner already left at some (cost g, bearing b) makes arriving there at
+    ``cost`` with ``bearing`` useless: g plus the turn from b to ``bearing`` is no more."""
+    for g, b in left:
+        extra = abs((bearing - b + math.pi) % math.tau - math.pi) / rate if turning else 0.0
+        if g + extra <= cost:
+            return True
+    return False
 
 
 def _estimate(
