@@ -19,6 +19,9 @@ issue's site of about 600 buildings):
 - the batch engine against the SimPy model on that scenario's lee2016 plan with noise
   on both speeds (goal ≥ 20×).
 
+Leg queries and planning are judged on the smaller of wall and CPU time (the suite's
+load-robust measure); the rest is wall time.
+
 The table goes into docs/benchmarks.md between the ``site-speed`` markers.
 
 Usage: ``python -m benchmarks.site_speed [--print]``.
@@ -30,6 +33,7 @@ import contextlib
 import math
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -83,14 +87,25 @@ def free_pairs(
     return pairs
 
 
+def timed(work: Callable[[], Any]) -> tuple[float, Any]:
+    """(seconds, result) of ``work``: the smaller of its wall time and its CPU time (the
+    suite's load-robust measure: a descheduled process does not charge its wait)."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    result = work()
+    return min(time.perf_counter() - wall, time.process_time() - cpu), result
+
+
 def leg_query_micros(site: Any, pairs: list[Any]) -> float:
     """Mean µs of :meth:`dessim.site.ObstacleSite.carrier_path` over distinct pairs (an
     unreachable pair counts its time too)."""
-    started = time.perf_counter()
-    for a, b, heading in pairs:
-        with contextlib.suppress(ValueError):
-            site.carrier_path(a, b, heading)
-    return (time.perf_counter() - started) / len(pairs) * 1e6
+
+    def queries() -> None:
+        for a, b, heading in pairs:
+            with contextlib.suppress(ValueError):
+                site.carrier_path(a, b, heading)
+
+    seconds, _ = timed(queries)
+    return seconds / len(pairs) * 1e6
 
 
 def fresh_site(scenario: Any) -> Any:
@@ -155,9 +170,8 @@ def measure(quick: bool = False) -> list[Row]:
         if quick and planner == "refine":
             continue
         fresh_site(scenario)
-        started = time.perf_counter()
-        plans[planner] = make_plan(scenario, planner).plan
-        seconds = time.perf_counter() - started
+        seconds, result = timed(lambda name=planner: make_plan(scenario, name))
+        plans[planner] = result.plan
         what = f"plan {TASKS} tasks on the Moscow map with {planner}, s"
         rows.append((what, seconds, f"< {limit:g} s", seconds < limit))
 
