@@ -9,7 +9,9 @@ issue's site of about 600 buildings):
   clearance 1 m, as the importer sets it: the grown union, its convex corners and the
   corner-to-corner graph; goal < 5 s), and, without a goal, that of all of Queens;
 - the mean time of a leg query once the graph is built (goal < 200 µs), over distinct
-  random pairs of free points with random headings, none asked twice: pairs at most
+  random pairs of free points with random headings, none asked twice in a round (the
+  fastest of three rounds counts, each with the site's caches of paths and moves
+  emptied first): pairs at most
   160 m apart (twice the UAV range: the legs between neighbouring stops that planners
   ask for) and pairs anywhere on the map (kilometres apart, many corners);
 - planning 100 random reachable rooftop tasks on the map (``dessim.maps.scenario_data``,
@@ -47,6 +49,8 @@ MAPS = ROOT.parent / "shared" / "maps"
 TASKS, SEED, RANGE = 100, 0, 80.0
 #: The near leg queries' largest distance (m): twice the UAV range.
 NEAR = 2.0 * RANGE
+#: Rounds of the leg queries (the fastest counts).
+ROUNDS = 3
 
 Row = tuple[str, float, str, bool | None]
 
@@ -97,15 +101,21 @@ def timed(work: Callable[[], Any]) -> tuple[float, Any]:
 
 def leg_query_micros(site: Any, pairs: list[Any]) -> float:
     """Mean µs of :meth:`dessim.site.ObstacleSite.carrier_path` over distinct pairs (an
-    unreachable pair counts its time too)."""
+    unreachable pair counts its time too): the fastest of :data:`ROUNDS` rounds, each
+    with every cache of paths and moves emptied first, so every query is a first one."""
 
     def queries() -> None:
         for a, b, heading in pairs:
             with contextlib.suppress(ValueError):
                 site.carrier_path(a, b, heading)
 
-    seconds, _ = timed(queries)
-    return seconds / len(pairs) * 1e6
+    best = math.inf
+    for _ in range(ROUNDS):
+        site._legs.clear()
+        site.carrier_free._move_cache.clear()
+        seconds, _ = timed(queries)
+        best = min(best, seconds)
+    return best / len(pairs) * 1e6
 
 
 def fresh_site(scenario: Any) -> Any:

@@ -186,7 +186,7 @@ RASTER_SAMPLES = (8, 32, 128)
 #: this share of it or by ELLIPSE_MARGIN metres, whichever is more (then the excess
 #: doubles).
 ELLIPSE_EXCESS = 0.05
-ELLIPSE_MARGIN = 20.0
+ELLIPSE_MARGIN = 100.0
 #: The start's segments are tested this many at a time (in the order of their keys).
 START_CHUNK = 8
 
