@@ -15,6 +15,7 @@ import math
 import numpy as np
 import pytest
 import shapely
+import shapely.affinity
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Polygon
@@ -23,7 +24,7 @@ from dessim.batch import evaluate_block
 from dessim.errors import InputError
 from dessim.kinematics import PolylineLeg, drive_time, polyline_leg, turn_time
 from dessim.noise import FactorBlock
-from dessim.obstacles import LENGTH, FlightField, carrier_field, path_length
+from dessim.obstacles import LENGTH, CarrierField, FlightField, carrier_field, path_length
 from dessim.plan import Plan, Stop
 from dessim.plan_check import check_plan
 from dessim.scenario import CarrierSpec, Obstacle, Scenario, UAVSpec, parse_scenario_text
@@ -292,6 +293,32 @@ def test_carrier_paths_avoid_obstacles_and_equal_a_brute_force_graph(data: st.Da
         expected += turn_time(heading, bearing, 0.5) + drive_time(math.dist(a, b), 2.0, 1.0)
         heading = bearing
     assert leg.duration == pytest.approx(expected, rel=1e-12)
+
+
+def test_the_raster_discards_no_free_segment() -> None:
+    # Rings with holes, rotated, grown: the graph with the raster's pre-filter is the
+    # graph of every tangent pair tested exactly.
+    rng = np.random.default_rng(3)
+    discarded = 0
+    for _ in range(10):
+        shapes = []
+        for _ in range(int(rng.integers(2, 7))):
+            x, y = rng.uniform(0, 100, 2)
+            w, h = rng.uniform(7, 30, 2)
+            shape = shapely.box(x, y, x + w, y + h)
+            if rng.random() < 0.5:
+                shape = shape.difference(shapely.box(x + 2, y + 2, x + w - 2, y + h - 2))
+            shape = shapely.affinity.rotate(shape, float(rng.uniform(0, 90)))
+            shapes.append(shape.buffer(float(rng.choice([0.0, 1.0])), join_style="mitre"))
+        field = CarrierField(shapes)
+        tangent = field._tangency()
+        i, j = np.nonzero(np.triu(tangent & tangent.T, 1))
+        free = field.segments_free(field.nodes[i], field.nodes[j])
+        expected = np.zeros_like(field.visible)
+        expected[i[free], j[free]] = expected[j[free], i[free]] = True
+        assert (field.visible == expected).all()
+        discarded += len(i) - len(field._unsure(i, j, field.nodes[i], field.nodes[j])[0])
+    assert discarded > 0  # the raster did prove segments blocked
 
 
 @settings(max_examples=40, deadline=None)
