@@ -63,6 +63,7 @@ from shapely.geometry import LineString, MultiPolygon, Point, Polygon
 from shapely.geometry.polygon import orient
 
 FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
 Point2 = tuple[float, float]
 Point3 = tuple[float, float, float]
 
@@ -358,18 +359,28 @@ class CarrierField:
         tangent = self._tangency()
         tangent &= tangent.T
         i, j = np.nonzero(np.triu(tangent, 1))
-        raster = _raster(self.eroded)
-        if raster is not None:
-            for samples in RASTER_SAMPLES:
-                maybe = np.ones(len(i), dtype=bool)
-                for first in range(0, len(i), SEGMENT_BLOCK // samples):
-                    span = slice(first, first + SEGMENT_BLOCK // samples)
-                    maybe[span] = ~raster.blocked(nodes[i[span]], nodes[j[span]], samples)
-                i, j = i[maybe], j[maybe]
+        i, j = self._unsure(i, j, nodes[i], nodes[j])
         free = self.segments_free(nodes[i], nodes[j])
         visible[i[free], j[free]] = True
         visible[j[free], i[free]] = True
         return visible
+
+    def _unsure(
+        self, i: IntArray, j: IntArray, starts: FloatArray, ends: FloatArray
+    ) -> tuple[IntArray, IntArray]:
+        """The (i, j) of the segments starts → ends that the raster of cells wholly
+        inside the obstacles (:func:`_raster`) does not prove blocked, in rounds of
+        :data:`RASTER_SAMPLES` samples per segment (vectorised blocks)."""
+        raster = _raster(self.eroded)
+        if raster is None:
+            return i, j
+        for samples in RASTER_SAMPLES:
+            maybe = np.ones(len(i), dtype=bool)
+            for first in range(0, len(i), SEGMENT_BLOCK // samples):
+                span = slice(first, first + SEGMENT_BLOCK // samples)
+                maybe[span] = ~raster.blocked(starts[span], ends[span], samples)
+            i, j, starts, ends = i[maybe], j[maybe], starts[maybe], ends[maybe]
+        return i, j
 
     def contains(self, point: Point2) -> bool:
         """Whether ``point`` is inside an obstacle (its boundary counts as free)."""
