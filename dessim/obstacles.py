@@ -448,8 +448,12 @@ class CarrierField:
         Dijkstra would. Its first segments are to the corners tangent to the start,
         taken ellipse by ellipse (a corner v with |start − v| + |v − end| > D costs at
         least cost(D)); they and the segments into the end are tested only when the
-        search takes them (each one's exact cost is known before its test). A state's
-        moves along the graph are computed once per field and cost."""
+        search takes them (each one's exact cost is known before its test). A state
+        is dropped when its corner was already left at a cost g with a bearing b such
+        that g plus the turn from b to the state's bearing is no more than its cost
+        (whatever it goes on to, that one reaches for no more: turns obey the triangle
+        inequality). A state's moves along the graph are computed once per field and
+        cost."""
         if start == end:
             return [start, end]
         if self.segment_free(start, end):
