@@ -122,8 +122,10 @@ def fresh_site(scenario: Any) -> Any:
     """A new :class:`dessim.site.ObstacleSite` for ``scenario`` (no cached path), its
     graph built, installed as the scenario's site."""
     from dessim import site as sites
+    from dessim.obstacles import forget_fields
 
     sites._SITES.clear()
+    forget_fields()
     built = sites.site_of(scenario)
     _ = built.carrier_free.adjacency
     return built
@@ -134,7 +136,7 @@ def measure(quick: bool = False) -> list[Row]:
     from dessim.batch import evaluate_block
     from dessim.maps import build_site, read_osm
     from dessim.noise import FactorDistribution, NoiseSpec, draw_block
-    from dessim.obstacles import carrier_field
+    from dessim.obstacles import carrier_field, forget_fields
     from dessim.simulation import simulate
     from planners import make_plan
 
@@ -146,6 +148,7 @@ def measure(quick: bool = False) -> list[Row]:
     seconds = time.perf_counter() - started
     areas = moscow.counts["buildings"]
     rows.append((f"import moscow.osm ({areas} areas), s", seconds, "< 10 s", seconds < 10))
+    forget_fields()
     started = time.perf_counter()
     field = carrier_field(moscow.obstacles, 1.0)
     _ = field.adjacency

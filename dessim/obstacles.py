@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -711,11 +712,35 @@ class LengthCost:
 LENGTH = LengthCost()
 
 
+_FIELDS: dict[tuple[int, float], tuple[Sequence[Obstacle], CarrierField]] = {}
+_FIELDS_LOCK = threading.Lock()
+#: How many carrier fields :func:`carrier_field` keeps built.
+FIELD_CACHE_SIZE = 8
+
+
 def carrier_field(obstacles: Sequence[Obstacle], clearance: float) -> CarrierField:
-    """The carrier's free space: the plane minus its grown blocking obstacles."""
-    return CarrierField(
+    """The carrier's free space: the plane minus its grown blocking obstacles. Built once
+    per obstacle list and clearance (the validation, and a planner's margin-reduced copy
+    of a scenario, share its visibility graph; the entry holds the list, so its id
+    cannot be reused while the entry lives)."""
+    key = (id(obstacles), float(clearance))
+    entry = _FIELDS.get(key)
+    if entry is not None and entry[0] is obstacles:
+        return entry[1]
+    field = CarrierField(
         [grown(footprint(o), clearance) for o in obstacles if o.kind in CARRIER_BLOCKING]
     )
+    with _FIELDS_LOCK:
+        while len(_FIELDS) >= FIELD_CACHE_SIZE:
+            del _FIELDS[next(iter(_FIELDS))]
+        _FIELDS[key] = (obstacles, field)
+    return field
+
+
+def forget_fields() -> None:
+    """Empty :func:`carrier_field`'s cache (benchmarks time a fresh build)."""
+    with _FIELDS_LOCK:
+        _FIELDS.clear()
 
 
 def path_length(points: Sequence[Sequence[float]]) -> float:
