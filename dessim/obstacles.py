@@ -286,7 +286,6 @@ class CarrierField:
         self.parts = _parts(self.blocked)
         eroded = [p.buffer(-TOUCH_TOLERANCE, join_style="mitre") for p in self.parts]
         self.eroded = [e for e in eroded if not e.is_empty]
-        self.tree = shapely.STRtree(self.eroded)
         self.interior = _interior(self.eroded)
         self.nodes, self.previous, self.following = convex_vertices(self.parts)
         self._edge_costs: dict[SegmentCost, FloatArray] = {}
