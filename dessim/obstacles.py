@@ -49,6 +49,7 @@ meets the eroded footprint (:meth:`FlightField.hits`, vectorised). Units: metres
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 import threading
 from collections.abc import Sequence
@@ -289,6 +290,7 @@ class CarrierField:
         self.interior = _interior(self.eroded)
         self.nodes, self.previous, self.following = convex_vertices(self.parts)
         self._edge_costs: dict[SegmentCost, FloatArray] = {}
+        self._lists: dict[SegmentCost, list[tuple[list[int], list[float], list[float]]]] = {}
         self._move_cache: dict[
             tuple[SegmentCost, float],
             dict[tuple[int, int], list[tuple[int, float, float, float]]],
@@ -651,20 +653,27 @@ class CarrierField:
     ) -> list[tuple[int, float, float, float]]:
         """(target, turn cost, segment cost, bearing) of every graph edge out of ``node``
         for a carrier arriving with ``bearing``."""
-        indptr, indices, _, bearings_all = self.adjacency
-        span = slice(indptr[node], indptr[node + 1])
-        bearings = bearings_all[span]
-        turns = np.abs(np.remainder(bearings - bearing + math.pi, math.tau) - math.pi)
-        turn_costs = np.zeros_like(turns) if math.isinf(rate) else turns / rate
-        return list(
-            zip(
-                indices[span].tolist(),
-                turn_costs.tolist(),
-                self.edge_costs(cost)[span].tolist(),
-                bearings.tolist(),
-                strict=True,
-            )
-        )
+        targets, costs, bearings = self._edge_lists(cost)[node]
+        if math.isinf(rate):
+            turns = [0.0] * len(bearings)
+        else:
+            turns = [abs((b - bearing + math.pi) % math.tau - math.pi) / rate for b in bearings]
+        return list(zip(targets, turns, costs, bearings, strict=True))
+
+    def _edge_lists(self, cost: SegmentCost) -> list[tuple[list[int], list[float], list[float]]]:
+        """Per corner, its graph edges' targets, costs and bearings as lists (once per
+        cost)."""
+        lists = self._lists.get(cost)
+        if lists is None:
+            indptr, indices, _, bearings_all = self.adjacency
+            costs_all = self.edge_costs(cost)
+            bounds = indptr.tolist()
+            targets, costs, bearings = indices.tolist(), costs_all.tolist(), bearings_all.tolist()
+            lists = [
+                (targets[a:b], costs[a:b], bearings[a:b]) for a, b in itertools.pairwise(bounds)
+            ]
+            self._lists[cost] = lists
+        return lists
 
 
 def _dominated(
