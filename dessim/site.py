@@ -26,6 +26,7 @@ from __future__ import annotations
 import itertools
 import math
 import threading
+from dataclasses import dataclass
 
 import numpy as np
 from shapely.geometry import Point
@@ -34,6 +35,7 @@ from dessim.kinematics import (
     RANGE_TOLERANCE,
     LegProfile,
     carrier_leg,
+    drive_time,
     drive_times,
     flight_back_position,
     flight_distance,
@@ -54,6 +56,21 @@ from dessim.scenario import Point2, Point3, Scenario
 #: cannot be flown on one battery (the endurance battery at a speed factor of at most
 #: this multiple), and its length counts as infinite.
 FLIGHT_SEARCH_RANGE = 2.0
+
+
+@dataclass(frozen=True)
+class DriveCost:
+    """A carrier segment's cost: its rest-to-rest drive time (s) at ``max_speed`` (m/s)
+    and ``acceleration`` (m/s²), eq. (3) (:class:`dessim.obstacles.SegmentCost`)."""
+
+    max_speed: float
+    acceleration: float
+
+    def many(self, lengths: np.typing.NDArray[np.float64]) -> np.typing.NDArray[np.float64]:
+        return drive_times(lengths, self.max_speed, self.acceleration)
+
+    def one(self, length: float) -> float:
+        return drive_time(length, self.max_speed, self.acceleration)
 
 
 class UnreachableStop(ValueError):
@@ -128,6 +145,10 @@ class ObstacleSite(Site):
         self._legs: dict[tuple[Point2, Point2, float], list[Point2]] = {}
         self._flights: dict[tuple[Point2, Point3], list[Point3] | None] = {}
         self._lock = threading.Lock()
+        speed, acceleration, rate = carrier.max_speed, carrier.acceleration, carrier.turn_rate
+
+        # Kept, so that the visibility graph's edge costs are computed once.
+        self._drive_cost, self._turn_rate = DriveCost(speed, acceleration), rate
         tasks = np.asarray(scenario.tasks, dtype=float).reshape(-1, 3)
         span = float(np.abs(tasks[:, :2]).max(initial=0.0)) + abs(carrier.start[0])
         span += abs(carrier.start[1]) + 2.0 * uav.range
@@ -146,18 +167,8 @@ class ObstacleSite(Site):
         if start == end:
             path = [start, end]
         else:
-            carrier = self.scenario.carrier
-            speed, acceleration, rate = carrier.max_speed, carrier.acceleration, carrier.turn_rate
-
-            def turn_cost(angles: np.typing.NDArray[np.float64]) -> np.typing.NDArray[np.float64]:
-                return np.zeros_like(angles) if math.isinf(rate) else angles / rate
-
             found = self.carrier_free.least_cost_path(
-                start,
-                end,
-                heading,
-                lambda lengths: drive_times(lengths, speed, acceleration),
-                turn_cost,
+                start, end, heading, self._drive_cost, self._turn_rate
             )
             if found is None:
                 raise UnreachableStop(
