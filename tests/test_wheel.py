@@ -61,7 +61,8 @@ def test_wheel_installs_and_runs_outside_the_repository(tmp_path: Path) -> None:
     env_dir = tmp_path / "venv"
     _ok(_run([sys.executable, "-m", "venv", str(env_dir)], tmp_path))  # no system site-packages
     bin_dir = env_dir / "bin"
-    _ok(_run([str(bin_dir / "python"), "-m", "pip", "install", "--quiet", "--no-compile", str(wheel)], tmp_path))
+    install = [str(bin_dir / "python"), "-m", "pip", "install", "--quiet", "--no-compile"]
+    _ok(_run([*install, str(wheel)], tmp_path))
 
     work = tmp_path / "work"
     work.mkdir()
