@@ -28,8 +28,7 @@ from benchmarks.simulation_cost import mission
 from dessim.faults import FaultSpec
 from dessim.mission import mission_model
 from dessim.noise import FactorDistribution, NoiseSpec, draw_block
-from dessim.operations import operate
-from dessim.simulation import run_mission, simulate
+from dessim.simulation import operate, run_mission, simulate
 from policies import build_policy
 
 M = 50

@@ -1,6 +1,6 @@
 """A mission as a Gymnasium environment whose agent is the policy (extra ``gym``).
 
-``DeployEnv(scenario, plan, noise)`` runs the closed-loop model (:mod:`dessim.operations`)
+``DeployEnv(scenario, plan, noise)`` runs the SimPy model (:mod:`dessim.simulation`) operated
 and stops at each of its decision events (``arrive``, ``launch``, ``lost``, ``fault``):
 one :meth:`~DeployEnv.step` per decision. ``reset(seed=s)`` draws the replication's
 factors and faults exactly as ``dessim simulate --seed s`` does
@@ -39,10 +39,10 @@ from gymnasium import spaces
 
 from dessim.api import run_factors
 from dessim.noise import NO_NOISE, Factors, NoiseSpec
-from dessim.operations import OperationsOutcome, Snapshot, operate
 from dessim.plan import Plan
 from dessim.policy import DECISION_KINDS, Action, Decision, MissionState
 from dessim.scenario import Scenario
+from dessim.simulation import OperationsOutcome, Snapshot, operate
 
 #: The actions, by index.
 ACTIONS = ("follow_plan", "spare", "wait", "abort")

@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 
 #: The decision events, in the order they can occur at a stop; ``fault`` is a launch
 #: failure or a carrier breakdown (a UAV failure in flight is ``lost``), asked by the
-#: closed-loop model (:mod:`dessim.operations`) only.
+#: SimPy model (:mod:`dessim.simulation`) in an operated deploy run only.
 DECISION_KINDS = ("arrive", "launch", "landing", "lost", "fault")
 
 
@@ -138,7 +138,7 @@ class UAVState(Protocol):
 
 
 class OperationsState(MissionState, Protocol):
-    """What the closed-loop model (:mod:`dessim.operations`) shows a policy: the carrier's
+    """What the SimPy model (:mod:`dessim.simulation`) shows a policy of a deploy run: the carrier's
     pose, every launched UAV (status, position, energy left), the tasks done, in flight,
     given up and still to launch (``route``, the rest of the plan), the spares aboard,
     the speed factors realised so far, the scenario and the noise *model* (its

@@ -1,38 +1,66 @@
 """The SimPy discrete-event mission model: one carrier process, flights as timeouts.
 
-One model runs every kind of mission (:mod:`dessim.mission`):
+This is the one discrete-event model of a mission, open loop and closed loop alike.
+It runs every kind of mission (:mod:`dessim.mission`):
 
-- the **carrier** process turns, accelerates, cruises and decelerates as separate timed
-  phases, arrives, unloads (τ once per stop, or τ per UAV) and after each unload
-  *releases* the UAVs it unloaded (one SimPy event), which take off at once. Then it
-  lands the UAVs the stop recovers, one at a time on its landing pad (the one shared
-  resource), in the order they reached the stop's ground point (ties by task index),
-  waiting while none is hovering; it leaves when every UAV assigned to the stop is
-  stowed or lost. With ``carrier.return_to_start`` it then drives back to its start.
+- the **carrier** process drives its route stop by stop: it turns, accelerates, cruises
+  and decelerates as separate timed phases, arrives, unloads (τ once per stop, or τ per
+  UAV) and after each unload *releases* the UAVs it unloaded (one SimPy event), which
+  take off at once. Then it lands the UAVs the stop recovers, one at a time on its
+  landing pad (the one shared resource), in the order they reached the stop's ground
+  point (ties by task index), waiting while none is hovering; it leaves when every UAV
+  assigned to the stop is stowed or lost. With ``carrier.return_to_start`` it then
+  drives back to its start. Its route is the plan's stops, kept as data that a policy
+  may change (below); while nothing changed, each leg and flight is the one prepared
+  once per scenario and plan.
 - each UAV's **flight** is a chain of timeouts. A UAV that is not recovered (a deploy
-  mission's) flies one timeout of its duration, after which it has arrived at its task
-  or run its battery dry (carried → flying → arrived | depleted); the duration, the
-  verdict and the charge left come from :mod:`dessim.kinematics` before it starts
-  (:class:`Flights`), since nothing can change them in flight. A recovered UAV flies
-  out, serves its task and flies back (one timeout each), then hovers until the carrier
-  lands it; its battery is an event at launch + endurance that finds it lost if it is
-  still flying or hovering then.
+  mission's) flies one timeout of its duration, after which it has arrived at its task,
+  run its battery dry or failed (carried → flying → arrived | depleted | lost); the
+  duration, the verdict and the charge left come from :mod:`dessim.kinematics` before it
+  starts (:class:`Flights`), since nothing can change them in flight but an abort. A
+  recovered UAV flies out, serves its task and flies back (one timeout each), then
+  hovers until the carrier lands it; its battery is an event at launch + endurance that
+  finds it lost if it is still flying or hovering then.
 
 Same-instant ordering is made explicit so that the result does not depend on the order
 SimPy happens to process simultaneous events: a UAV's arrival at a ground point fires at
 a priority between :data:`SETTLE` and :data:`BATTERY` growing with its task index (after
 every ordinary event of that instant, such as the carrier finishing a landing, and in
 task order among arrivals of one instant), and a battery runs dry at :data:`BATTERY`,
-after all that, so a landing that ends at that very instant ends first.
+after all that, so a landing that ends at that very instant ends first. The UAVs of a
+release take off after the carrier's own events of that instant (it departs first).
 
-**Decision points.** At each decision event (arrival at a stop, a launch, a landing, a
-UAV lost) the carrier asks its policy (:mod:`dessim.policy`) what to do next; the default,
-:data:`dessim.policy.FOLLOW_PLAN`, follows the plan and is not even asked.
+**Decisions and faults.** At each decision event (arrival at a stop, a launch, a landing,
+a UAV lost, a fault) the carrier asks its policy (:mod:`dessim.policy`) what to do
+next; the default, :data:`dessim.policy.FOLLOW_PLAN`, follows the plan and is not even
+asked, so the open-loop run pays nothing for the hook. A policy sees a
+:class:`Snapshot`: the run so far, each field computed when it is read, never a draw
+still to come. Its answer (:class:`dessim.policy.Action`) changes the route: a replan
+or a moved stop takes effect from the carrier's next stop (a leg under way is
+finished); a spare flies from the current stop at once, or from the next one; after its
+last stop an idle carrier sets out again for a stop a policy adds. The faults of
+:mod:`dessim.faults` play in the same model: a launch that fails (the UAV stays aboard,
+unusable), a UAV lost in flight (its failure time cuts its flight short), a weak
+battery (range or endurance scaled by its factor) and carrier breakdowns (a Poisson
+process over its cumulative driving seconds, turning included: it stops where it is for
+the repair time). Policies other than following the plan and faults are modelled on
+deploy missions; a collect mission asks its policy but can only follow the plan.
+
+An operated run (a policy asked, or faults drawn) reports, beside the open-loop outputs
+(:class:`OperationsOutcome`): ``tasks_served``, ``mission_time`` (when the last task
+was served or given up), fault counts by type and the number of policy actions other
+than following the plan. ``makespan`` stays the time the last thing happened (the last
+flight ended, or the carrier got home); a task given up does not stop the clock before
+that, and ``success`` stays "every task served". Speed factors belong to the flight to
+a task (a spare to the same task meets the same factor) and to the i-th leg driven
+(legs past those drawn reuse them cyclically), unload factors to the j-th unload
+(cyclically too).
 
 Times are seconds, positions metres. All motion comes from :mod:`dessim.kinematics` through
 the mission's site, and the random factors are given up front
 (:class:`dessim.noise.Factors`), so with the same factors this model, the closed form of
-:mod:`dessim.schedule` and the batch engine agree to 1e-9 s (in fact to the bit).
+:mod:`dessim.schedule` and the batch engine agree to 1e-9 s (in fact to the bit) on
+every open-loop run.
 
 The model pays only for what is read. Events (:mod:`dessim.events`) are built only when
 observers are attached; an outcome's :attr:`Outcome.events` of a run without observers
@@ -48,24 +76,29 @@ from __future__ import annotations
 
 import gc
 import heapq
+import math
 from collections.abc import Generator, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import cached_property
 from types import MethodType
-from typing import Any, cast
+from typing import Any, NamedTuple, cast
 
 import numpy as np
 import simpy
 
+from dessim.errors import InputError
 from dessim.events import CARRIER, MISSION, Event, Observer, uav_entity
+from dessim.faults import FAULT_TYPES, FaultStream
 from dessim.kinematics import (
     LegProfile,
     PolylineLeg,
     battery_drain_rate,
+    flight_endurance,
     flight_endurance_array,
     leg_segments,
     legs_phases_array,
+    within_range,
     within_range_array,
 )
 from dessim.mission import (
@@ -77,17 +110,22 @@ from dessim.mission import (
     mission_model,
     return_leg_profile,
 )
-from dessim.noise import Factors
+from dessim.noise import NO_NOISE, Factors, NoiseSpec
 from dessim.plan import Plan
-from dessim.policy import FOLLOW_PLAN, Action, Decision, Policy
+from dessim.policy import DECISION_KINDS, FOLLOW_PLAN, Action, Decision, Policy
 from dessim.results import CollectSummary, CollectUAV, UAVResult
-from dessim.scenario import Point3, Scenario
+from dessim.scenario import Point2, Point3, Scenario
 
 __all__ = [
     "MODEL_CACHE_SIZE",
+    "OperationsOutcome",
     "Outcome",
+    "Snapshot",
+    "UAVView",
     "mission_model",
+    "operate",
     "paused_gc",
+    "run",
     "simulate",
 ]
 
@@ -104,6 +142,8 @@ PHASES = ("turn", "accelerate", "cruise", "decelerate")
 # A UAV's status, as a policy sees it (dessim.policy.MissionState.uav_status).
 CARRIED, FLYING, ARRIVED, DEPLETED = "carried", "flying", "arrived", "depleted"
 HOVERING, LANDING, STOWED, LOST = "hovering", "landing", "stowed", "lost"
+#: A deploy UAV whose launch failed (it stays aboard, unusable), or that was aborted.
+FAILED, ABORTED = "failed", "aborted"
 #: A hovering UAV whose turn came too late to land before its battery runs out.
 DOOMED = "doomed"
 #: The three timed phases of a recovered UAV's round trip, by the event each ends with.
@@ -142,6 +182,53 @@ class Outcome:
         if self.collect is not None:  # only then: a deploy outcome stays as it was
             data.update(self.collect.to_dict())
         return data
+
+
+@dataclass(frozen=True)
+class OperationsOutcome(Outcome):
+    """An operated mission (a policy asked, or faults drawn): the open-loop outcome plus
+    what reacting and faults add."""
+
+    tasks_served: int = 0
+    task_count: int = 0
+    mission_time: float = 0.0
+    faults: dict[str, int] = field(default_factory=dict)
+    policy_actions: int = 0
+
+    @property
+    def tasks_served_fraction(self) -> float:
+        return self.tasks_served / self.task_count if self.task_count else 1.0
+
+    def operations_line(self) -> str:
+        """One line for the command line: tasks served, mission time, faults, actions."""
+        faults = ", ".join(f"{n} {k}" for k, n in self.faults.items() if n) or "no faults"
+        return (
+            f"tasks served {self.tasks_served}/{self.task_count}, mission time "
+            f"{self.mission_time:.3f} s, {faults}, {self.policy_actions} policy actions"
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        data = super().to_dict()
+        data.update(
+            tasks_served=self.tasks_served,
+            tasks_served_fraction=self.tasks_served_fraction,
+            mission_time=self.mission_time,
+            faults=dict(self.faults),
+            policy_actions=self.policy_actions,
+        )
+        return data
+
+
+class UAVView(NamedTuple):
+    """One launched (or failed at launch) UAV as a policy sees it: status, where it is
+    (m) and the fraction of its battery left."""
+
+    uav: int
+    task: int
+    status: str
+    position: Point3
+    energy: float
+    launch: float
 
 
 class _Late(simpy.Event):
@@ -265,13 +352,65 @@ def unbind(env: simpy.Environment) -> None:
     env._queue.clear()
 
 
+class _Stop:
+    """A stop still to come on the carrier's route: where it is, the tasks still to launch
+    from it, and its index in the plan while it is the plan's own (its leg and flights are
+    then the prepared ones; a stop a policy made or moved has none)."""
+
+    __slots__ = ("planned", "position", "tasks")
+
+    def __init__(self, position: Point2, tasks: list[int], planned: int | None = None) -> None:
+        self.position, self.tasks, self.planned = position, tasks, planned
+
+
+class _UAV:
+    """A deploy UAV that left the carrier (or failed at launch) in an operated run: its
+    flight, known at take-off, and how it ends (``ends``: arrived, depleted or lost at
+    launch + duration). ``status`` is ``flying`` until the flight is cut short (aborted)
+    or never began (failed); what it is at a given time is :meth:`status_at`. The
+    model's record, never a policy's: a policy sees a :class:`UAVView` of the past."""
+
+    __slots__ = (
+        "capacity",
+        "drain",
+        "duration",
+        "ended_at",
+        "ends",
+        "launch",
+        "length",
+        "max_distance",
+        "origin",
+        "speed",
+        "status",
+        "stop",
+        "task",
+        "uav",
+    )
+
+    def __init__(self, uav: int, task: int, stop: int, origin: Point2, launch: float) -> None:
+        self.uav, self.task, self.stop, self.origin, self.launch = uav, task, stop, origin, launch
+        self.status, self.ends = FLYING, ARRIVED
+        self.speed = self.duration = self.length = self.max_distance = self.drain = 0.0
+        self.capacity = 1.0
+        #: When an aborted flight ended (s).
+        self.ended_at = 0.0
+
+    def status_at(self, now: float) -> str:
+        """``flying`` until its flight ends, then how it ended (or ``failed``, ``aborted``)."""
+        if self.status != FLYING:
+            return self.status
+        return self.ends if self.launch + self.duration <= now else FLYING
+
+
 class _Run:
     """One replication of a :class:`~dessim.mission.MissionModel`: the carrier process,
-    the flights, the landing queues and the event log.
+    its route, the flights, the landing queues, the faults and the event log.
 
-    With ``recording`` False no event is built (the model tests it before it emits); a
-    run with observers or a policy to ask always records. A policy sees it through
-    :class:`_State`.
+    With ``recording`` False no event is built (the model tests it before it emits).
+    ``operating`` (a deploy mission with a policy to ask or faults to play) keeps a
+    record of every UAV that leaves the carrier (:class:`_UAV`) for the policy's
+    :class:`Snapshot` and the :class:`OperationsOutcome`; otherwise a one-way flight is a
+    bare timeout and the outcome the open-loop :class:`Outcome`.
     """
 
     def __init__(
@@ -281,15 +420,26 @@ class _Run:
         observers: Iterable[Observer],
         recording: bool,
         policy: Policy,
+        noise: NoiseSpec = NO_NOISE,
+        operating: bool = False,
     ) -> None:
         scenario, plan = model.scenario, model.plan
         self.env = simpy.Environment()
         self.model, self.scenario, self.plan, self.factors = model, scenario, plan, factors
+        self.noise = noise
+        self.site = model.site
         self.observers = tuple(observers)
         self.policy = policy
         self._consult = None if policy is FOLLOW_PLAN else policy.decide
-        # A run that asks a policy records as it goes: replaying it would ask again.
-        self.recording = recording or bool(self.observers) or self._consult is not None
+        kinds = getattr(policy, "decision_kinds", None)
+        self.asks = frozenset(DECISION_KINDS if kinds is None else kinds)
+        self.faults = None if factors is None else factors.faults
+        if model.collect and self.faults is not None:
+            raise InputError("policy", COLLECT_REFUSAL)
+        self.operating = not model.collect and (
+            operating or self._consult is not None or self.faults is not None
+        )
+        self.recording = recording or bool(self.observers)
         self.log: list[RawEvent] = []
         self.flights = Flights(model, factors)
         self.phases = phases(model, factors)
@@ -301,12 +451,34 @@ class _Run:
             model.legs[-1] if model.legs else None,
             1.0 if factors is None else factors.return_leg,
         )
+        #: The rest of the route: the plan's stops until a policy changes them.
+        self.route = [
+            _Stop(stop.position, list(stop.tasks), index) for index, stop in enumerate(plan.stops)
+        ]
+        self.position: Point2 = scenario.carrier.start
+        self.heading = scenario.carrier.heading
+        self.arrived = False  # whether the carrier is at route[0] (its leg is driven)
+        self.departed = True
+        self.moving = False
+        self.running = True  # whether the carrier process runs (it ends after its route)
+        self.homebound = False
+        self.leg: LegProfile | None = None
+        self.leg_index = 0
+        self.leg_started = 0.0
+        self.legs_driven = 0
+        self.unloads = 0
+        self.launched = 0
+        self.waiting = 0.0
+        self.carrier_distance = 0.0
+        self.broken: Point2 | None = None  # where the carrier stands broken down
         #: Each release so far: its UAVs and when they took off (s).
         self.released: list[tuple[range, float]] = []
         #: The stop the carrier is at or last left.
         self.at_stop: int | None = None
         self.done = self.env.event()
         self._collect_setup()
+        if self.operating:
+            self._operations_setup()
         if self.recording:
             self.emit(
                 "start",
@@ -316,6 +488,9 @@ class _Run:
                 stops=len(plan.stops),
                 uavs=scenario.task_count,
             )
+        begin = getattr(policy, "begin", None)
+        if self._consult is not None and begin is not None:
+            begin()  # a policy that keeps state starts each replication afresh
         self.carrier_process = self.env.process(self.carrier())
 
     def _collect_setup(self) -> None:
@@ -339,6 +514,34 @@ class _Run:
         #: Whether one-way flights report their end (to the log, a policy or the count).
         self.follow_flights = self.recording or self.until_done
 
+    def _operations_setup(self) -> None:
+        """What an operated run keeps: every UAV that left, the tasks given up, the
+        aboard count, the faults still to come and the realised leg factors."""
+        scenario, flights, faults = self.scenario, self.flights, self.faults
+        #: Per UAV that left the carrier (launch order), its record.
+        self.uavs: list[_UAV] = []
+        #: When each task not (yet) served by a UAV was given up (s).
+        self.given_up: dict[int, float] = {}
+        #: Tasks a UAV was launched to (a second launch to one is a spare).
+        self.launched_once: set[int] = set()
+        self.aboard = scenario.carrier.uavs
+        self.launching = 0  # aboard and being unloaded: no longer spares
+        self.realised_legs: list[float] = []
+        self.fault_counts = dict.fromkeys(FAULT_TYPES, 0)
+        self.actions = 0
+        #: More actions than this in one run is a policy caught in a loop (a bug).
+        self.action_limit = 20 * (scenario.task_count + scenario.carrier.uavs) + 100
+        self.stream: FaultStream | None = None if faults is None else faults.stream()
+        self.driven = 0.0
+        self.next_breakdown, self.repair = (
+            (math.inf, 0.0) if self.stream is None else self.stream.next_breakdown()
+        )
+        #: The prepared flights as lists (one index per planned UAV).
+        self.planned_speed: list[float] = flights.speed.tolist()
+        self.planned_reach: list[float] = flights.max_distance.tolist()
+        self.planned_arrives: list[bool] = flights.arrives.tolist()
+        self.planned_length: list[float] = self.model.out_length.tolist()
+
     # The event log ----------------------------------------------------------------
 
     def emit(self, kind: str, entity: str, **data: Any) -> None:
@@ -356,66 +559,339 @@ class _Run:
     # Decisions -----------------------------------------------------------------------
 
     def decide(self, kind: str, uavs: tuple[int, ...] = ()) -> None:
-        """A decision event: ask the policy (the default follows the plan unasked)."""
-        if self._consult is None:
+        """A decision event: ask the policy (the default follows the plan unasked) and
+        carry out its answer."""
+        consult = self._consult
+        if consult is None or kind not in self.asks:
             return
-        action = self._consult(Decision(kind, self.env.now, self.at_stop, uavs), _State(self))
-        if action is not Action.FOLLOW_PLAN:
+        now = self.env.now
+        state = Snapshot(self) if self.operating else _State(self)
+        action = consult(Decision(kind, now, self.at_stop, uavs), state)
+        if action is Action.FOLLOW_PLAN or action == Action.FOLLOW_PLAN:
+            return
+        if not isinstance(action, Action):
             raise ValueError(
-                f"policy {self.policy!r} answered {action!r} at {kind} (t = {self.env.now:g} s); "
-                "this model can only follow the plan"
+                f"policy {self.policy!r} answered {action!r} at {kind} (t = {now:g} s): "
+                "not an Action (dessim.policy.Action)"
             )
+        if not self.operating:
+            raise ValueError(
+                f"policy {self.policy!r} answered {action!r} at {kind} (t = {now:g} s); "
+                "a collect mission can only follow the plan"
+            )
+        self.actions += 1
+        if self.actions > self.action_limit:
+            raise ValueError(
+                f"policy {self.policy!r} acted {self.actions} times in one run (at {kind}, "
+                f"t = {now:g} s): a policy caught in a loop"
+            )
+        if self.recording:
+            self.emit("action", CARRIER, action=action.kind, decision=kind)
+        self.carry_out(action)
+
+    def carry_out(self, action: Action) -> None:
+        """Carry out a policy's action (a refusal is the policy's bug: ValueError)."""
+        at_stop = self.arrived and not self.moving
+        kind = action.kind
+        if kind == "replan":
+            pending = set(self.pending_tasks())
+            planned = [t for _, tasks in action.stops for t in tasks]
+            again = set(self.given_up) - pending
+            if len(set(planned)) != len(planned) or not pending <= set(planned) <= pending | again:
+                raise ValueError(
+                    f"a replan must cover each task not yet launched {sorted(pending)} once, "
+                    f"and may add tasks given up {sorted(again)} (spares); got {planned}"
+                )
+            if self.aboard - self.launching < len(planned):
+                raise ValueError(f"{len(planned)} launches planned, but no spare UAV aboard")
+            self.route = [_Stop(p, list(tasks)) for p, tasks in action.stops]
+            self.arrived = at_stop and bool(self.route) and self.route[0].position == self.position
+        elif kind == "wait":
+            if action.seconds < 0.0:
+                raise ValueError(f"cannot wait {action.seconds} s")
+            self.waiting += action.seconds
+        elif kind == "move_stop":
+            assert action.position is not None
+            if not self.route:
+                raise ValueError("no stop left to move")
+            self.route[0] = _Stop(action.position, self.route[0].tasks)
+            if at_stop and action.position != self.position:
+                self.arrived = False
+        elif kind == "spare":
+            task = cast(int, action.task)
+            if task not in self.given_up or task in self.pending_tasks():
+                raise ValueError(f"task {task} needs no spare (not given up, or one is planned)")
+            if self.spares_aboard() < 1:
+                raise ValueError("no spare UAV aboard")
+            if (at_stop or not self.route) and (not self.route or not self.arrived):
+                self.route.insert(0, _Stop(self.position, []))
+                self.arrived = True
+            self.route[0].tasks.append(task)
+        elif kind == "abort":
+            uav = self.uavs[cast(int, action.uav)]
+            if uav.status_at(self.env.now) != FLYING:
+                raise ValueError(f"UAV {uav.uav} is not flying")
+            uav.status, uav.ended_at = ABORTED, self.env.now
+            self.given_up[uav.task] = self.env.now
+            if self.recording:
+                where = self.end_state(uav)[0]
+                self.emit("aborted", uav_entity(uav.uav), task=uav.task, position=list(where))
+        else:
+            raise ValueError(f"unknown action {action.kind!r}")
+        if not self.running and not self.homebound and self.route:
+            # The carrier had finished its route: it sets out again for the new stops.
+            self.running = True
+            self.carrier_process = self.env.process(self.carrier())
+
+    def pending_tasks(self) -> list[int]:
+        return [t for stop in self.route for t in stop.tasks]
+
+    def spares_aboard(self) -> int:
+        """UAVs aboard that no task still to launch needs."""
+        return self.aboard - self.launching - len(self.pending_tasks())
 
     # The carrier ---------------------------------------------------------------------
 
     def carrier(self) -> Generator[simpy.Event, Any, None]:
-        """For each stop: drive the leg, arrive, unload and release, land the UAVs it
-        recovers, depart; then home."""
-        env, recording, model = self.env, self.recording, self.model
-        timeout, launch = env.timeout, self.launch
-        unload_times = iter(self.unload_times)
-        for index, (leg, durations) in enumerate(zip(self.legs, self.phases, strict=True)):
-            if recording:
-                self.emit_leg(index, leg)
-            for phase, duration in zip(PHASES, durations, strict=True):
-                if duration > 0.0:
-                    if recording:
-                        self.emit(phase, CARRIER, leg=index, duration=duration)
-                    yield timeout(duration)
-            self.at_stop = index
-            if recording:
-                self.emit("arrive", CARRIER, stop=index, position=list(leg.end))
-            self.decide("arrive")
-            for uavs in model.releases[index]:
-                duration = next(unload_times)
+        """Drive to each stop of the route, arrive, unload and release, land the UAVs the
+        stop recovers, depart; then home. A policy may change the route meanwhile."""
+        per_stop = self.scenario.carrier.unload == "per_stop"
+        recording, recoveries = self.recording, self.model.recoveries
+        while True:
+            if self.waiting > 0.0:
+                seconds, self.waiting = self.waiting, 0.0
                 if recording:
-                    self.emit("unload", CARRIER, stop=index, uavs=list(uavs), duration=duration)
-                yield timeout(duration)
-                released = env.event()
-                released.callbacks.append(launch)
-                released.succeed(uavs)
-                self.decide("launch", tuple(uavs))
-            if model.recoveries[index]:
-                yield from self.land_all(index)
+                    self.emit("wait", CARRIER, duration=seconds)
+                yield self.env.timeout(seconds)
+                continue
+            route = self.route
+            if not route:
+                break
+            stop = route[0]
+            if not self.arrived:
+                yield from self.drive_to(stop)
+                self.decide("arrive")
+                continue
+            tasks = stop.tasks
+            if tasks:
+                batch = tasks[:] if per_stop else tasks[:1]
+                del tasks[: len(batch)]
+                yield from self.unload(stop, batch)
+                continue
+            if stop.planned is not None and recoveries[stop.planned]:
+                yield from self.land_all(stop.planned)
             if recording:
-                self.emit("depart", CARRIER, stop=index)
-        if self.home is not None:
-            index, leg = len(self.legs), self.home
+                self.emit("depart", CARRIER, stop=self.at_stop)
+            self.departed = True
+            route.pop(0)
+            self.arrived = False
+        self.running = False
+        if self.scenario.carrier.return_to_start:
+            self.homebound = True
+            yield from self.drive_home()
+
+    def drive_to(self, stop: _Stop) -> Generator[simpy.Event, Any, None]:
+        """The leg to ``stop``: the plan's own (prepared) while the route is the plan's,
+        else from the carrier's pose through the site, at v_max × the leg's factor."""
+        recording = self.recording
+        if not self.departed:  # a policy moved the carrier on from its stop
             if recording:
-                self.emit_leg(index, leg)
-            for phase, duration in zip(
-                PHASES,
-                (leg.turn_time, leg.accelerate_time, leg.cruise_time, leg.decelerate_time),
-                strict=True,
-            ):
-                if duration > 0.0:
-                    if recording:
-                        self.emit(phase, CARRIER, leg=index, duration=duration)
-                    yield timeout(duration)
-            if recording:
-                self.emit("home", CARRIER, leg=index, position=list(leg.end))
-            if self.until_done:
-                self.finish()
+                self.emit("depart", CARRIER, stop=self.at_stop)
+            self.departed = True
+        index = self.legs_driven
+        self.legs_driven += 1
+        target = stop.position
+        leg: LegProfile | None
+        if stop.planned == index:
+            leg = self.legs[index] if recording else None
+            durations = self.phases[index]
+            heading, distance = self.model.legs[index].heading, self.model.leg_distance[index]
+        else:
+            carrier = self.scenario.carrier
+            leg = self.site.carrier_leg(
+                self.position,
+                target,
+                self.heading,
+                carrier.max_speed * self.leg_factor(index),
+                carrier.acceleration,
+                carrier.turn_rate,
+            )
+            durations = (leg.turn_time, leg.accelerate_time, leg.cruise_time, leg.decelerate_time)
+            heading, distance = leg.heading, leg.distance
+        if recording:
+            assert leg is not None
+            self.emit_leg(index, leg)
+        yield from self.drive(index, leg, durations)
+        self.position, self.heading = target, heading
+        self.at_stop = 0 if self.at_stop is None else self.at_stop + 1
+        self.departed = False
+        if self.operating:
+            self.realised_legs.append(self.leg_factor(index))
+            self.carrier_distance += float(distance)
+            # A replan on the way may have changed the stop; the leg ends where it went.
+            self.arrived = bool(self.route) and self.route[0].position == target
+        else:
+            self.arrived = True
+        if recording:
+            end = leg.end if leg is not None else target
+            self.emit("arrive", CARRIER, stop=self.at_stop, position=list(end))
+
+    def drive(
+        self, index: int, leg: LegProfile | None, durations: Sequence[float]
+    ) -> Generator[simpy.Event, Any, None]:
+        """The leg's timed phases (``leg`` None: a planned leg, built only if a policy asks
+        where the carrier is); a breakdown stops the carrier for its repair."""
+        env, recording, operating = self.env, self.recording, self.operating
+        if operating:
+            self.leg, self.leg_index, self.leg_started, self.moving = leg, index, env.now, True
+        for phase, duration in zip(PHASES, durations, strict=True):
+            if duration > 0.0:
+                if recording:
+                    self.emit(phase, CARRIER, leg=index, duration=duration)
+                if operating and self.stream is not None:
+                    left = duration
+                    while self.driven + left > self.next_breakdown:
+                        part = self.next_breakdown - self.driven
+                        if part > 0.0:
+                            yield env.timeout(part)
+                        self.driven, left = self.next_breakdown, left - part
+                        yield from self.break_down()
+                    yield env.timeout(left)
+                    self.driven += left
+                else:
+                    yield env.timeout(duration)
+        self.moving = False
+
+    def drive_home(self) -> Generator[simpy.Event, Any, None]:
+        """Back to the start from where the carrier is, with the heading it arrived with
+        (no final turn), at v_max × the return leg's factor."""
+        index = len(self.legs) if not self.operating else self.legs_driven
+        home = self.home
+        if self.operating:  # from wherever the route ended
+            carrier, factors = self.scenario.carrier, self.factors
+            home = self.site.carrier_leg(
+                self.position,
+                carrier.start,
+                self.heading,
+                carrier.max_speed * (1.0 if factors is None else factors.return_leg),
+                carrier.acceleration,
+                carrier.turn_rate,
+            )
+        assert home is not None
+        if self.recording:
+            self.emit_leg(index, home)
+        durations = (home.turn_time, home.accelerate_time, home.cruise_time, home.decelerate_time)
+        yield from self.drive(index, home, durations)
+        if self.operating:
+            self.carrier_distance += home.distance
+            self.position = self.scenario.carrier.start
+        if self.recording:
+            self.emit("home", CARRIER, leg=index, position=list(home.end))
+        if self.until_done:
+            self.finish()
+
+    def break_down(self) -> Generator[simpy.Event, Any, None]:
+        """A carrier breakdown: it stands where it is for the repair time."""
+        repair = self.repair
+        self.fault_counts["carrier_breakdown"] += 1
+        where = self.carrier_now()
+        self.broken = where
+        if self.recording:
+            self.emit(
+                "fault",
+                CARRIER,
+                fault="carrier_breakdown",
+                position=[where[0], where[1], 0.0],
+                repair=repair,
+            )
+        self.moving = False
+        self.decide("fault")
+        paused = self.env.now
+        if repair > 0.0:
+            yield self.env.timeout(repair)
+        self.leg_started += self.env.now - paused
+        self.moving, self.broken = True, None
+        assert self.stream is not None
+        gap, self.repair = self.stream.next_breakdown()
+        self.next_breakdown = self.driven + gap
+        if self.recording:
+            self.emit("repaired", CARRIER, position=[where[0], where[1], 0.0])
+
+    def carrier_now(self) -> Point2:
+        """The carrier's ground position now (on a leg, broken down, or at a stop)."""
+        if self.broken is not None:
+            return self.broken
+        if self.moving:
+            leg = self.current_leg()
+            return leg.position(self.env.now - self.leg_started - leg.turn_time)
+        return self.position
+
+    def current_leg(self) -> LegProfile:
+        """The leg the carrier drives (a planned one is built on first use, as
+        :func:`dessim.mission.leg_profiles` builds it)."""
+        if self.leg is None:
+            index, carrier = self.leg_index, self.scenario.carrier
+            stops = self.plan.stops
+            start = carrier.start if index == 0 else stops[index - 1].position
+            heading = carrier.heading if index == 0 else self.model.legs[index - 1].heading
+            self.leg = self.site.carrier_leg(
+                start,
+                stops[index].position,
+                heading,
+                carrier.max_speed * self.leg_factor(index),
+                carrier.acceleration,
+                carrier.turn_rate,
+            )
+        return self.leg
+
+    def leg_factor(self, index: int) -> float:
+        """The v_max factor of the ``index``-th leg driven (cyclic past those drawn)."""
+        factors = self.factors
+        if factors is None:
+            return 1.0
+        has_extra = factors.extra_leg is not None or factors.lazy_extra_leg is not None
+        drawn = len(factors.leg) * (2 if has_extra else 1)
+        return factors.leg_factor(index % drawn)
+
+    def next_unload(self) -> float:
+        """The next unload's τ (s): the j-th unload's factor (cyclic past those drawn)."""
+        index = self.unloads
+        self.unloads += 1
+        if index < len(self.unload_times):
+            return self.unload_times[index]
+        tau, factors = self.scenario.carrier.unload_time, self.factors
+        if factors is None:
+            return tau * 1.0
+        return tau * float(factors.unload[index % len(factors.unload)])
+
+    def unload(self, stop: _Stop, batch: list[int]) -> Generator[simpy.Event, Any, None]:
+        """Unload ``batch`` (τ), then release its UAVs (one event: they take off at once,
+        after the carrier's own events of the instant) and ask the policy."""
+        env = self.env
+        duration = self.next_unload()
+        uavs = range(self.launched, self.launched + len(batch))
+        self.launched += len(batch)
+        if self.recording:
+            self.emit("unload", CARRIER, stop=self.at_stop, uavs=list(uavs), duration=duration)
+        if self.operating:
+            self.launching += len(batch)
+        yield env.timeout(duration)
+        released = env.event()
+        if self.operating:
+            flying = [
+                u
+                for u in (
+                    self.take_off(task, stop, uav) for task, uav in zip(batch, uavs, strict=True)
+                )
+                if u.status == FLYING
+            ]
+            if flying:
+                released.callbacks.append(self.fly)
+                released.succeed(flying)
+        else:
+            released.callbacks.append(self.launch)
+            released.succeed(uavs)
+        self.decide("launch", tuple(uavs))
 
     def land_all(self, stop: int) -> Generator[simpy.Event, Any, None]:
         """Land the UAVs ``stop`` recovers, first come first served, until each is stowed or
@@ -448,7 +924,158 @@ class _Run:
             self.stow(uav, flight, start)
         self.carrier_wait += env.now - launched
 
-    # Flights ------------------------------------------------------------------------
+    # Flights of an operated run ---------------------------------------------------------
+
+    def take_off(self, task: int, stop: _Stop, uav: int) -> _UAV:
+        """UAV ``uav`` leaves for ``task`` from ``stop``: its faults (a launch that fails is
+        handled here, at once: the fault, the task given up, the policy asked), then its
+        flight: the prepared one for a planned UAV from its planned stop with a full
+        battery, else :func:`dessim.kinematics.flight_endurance` from here."""
+        env, scenario, faults = self.env, self.scenario, self.faults
+        spec = scenario.uav
+        spare = task in self.launched_once
+        self.launched_once.add(task)
+        self.aboard -= 1
+        self.launching -= 1  # off the pad
+        fails, failure_after, capacity = False, math.inf, 1.0
+        if faults is not None:
+            if spare:
+                assert self.stream is not None
+                fails, failure_after, capacity = self.stream.spare()
+            else:
+                fails = faults.launch_fails(task)
+                failure_after = float(faults.failure_after[task])
+                capacity = float(faults.capacity[task])
+        origin = stop.position
+        record = _UAV(uav, task, cast(int, self.at_stop), origin, env.now)
+        self.uavs.append(record)
+        if fails:
+            record.status, record.drain = FAILED, 0.0
+            self.fault_counts["launch_failure"] += 1
+            self.given_up[task] = env.now
+            if self.recording:
+                self.emit(
+                    "fault",
+                    uav_entity(uav),
+                    fault="launch_failure",
+                    task=task,
+                    stop=record.stop,
+                    position=[origin[0], origin[1], 0.0],
+                )
+            self.decide("fault", (uav,))
+            return record
+        model = self.model
+        planned = model.uav_of_task.get(task)
+        range_ = spec.range if capacity == 1.0 else spec.range * capacity
+        if (
+            not spare
+            and capacity == 1.0
+            and planned is not None
+            and stop.planned is not None
+            and model.stops[planned] == stop.planned
+        ):
+            speed = self.planned_speed[planned]
+            length, max_distance = self.planned_length[planned], self.planned_reach[planned]
+            arrives = self.planned_arrives[planned]
+            duration = self.flights.duration[planned]
+        else:
+            factor = 1.0 if self.factors is None else float(self.factors.flight[task])
+            speed = spec.speed * factor
+            max_distance, max_time = flight_endurance(spec.battery, range_, spec.speed, speed)
+            length = self.site.flight_length(origin, scenario.tasks[task])
+            arrives = within_range(length, max_distance)
+            duration = length / speed if arrives else max_time
+        record.speed, record.length, record.max_distance = speed, length, max_distance
+        record.capacity = capacity
+        record.drain = battery_drain_rate(spec.battery, range_, spec.speed, speed)
+        record.ends = ARRIVED if arrives else DEPLETED
+        if failure_after < duration:
+            duration, record.ends = failure_after, LOST
+        record.duration = duration
+        self.given_up.pop(task, None)
+        return record
+
+    def fly(self, released: simpy.Event) -> None:
+        """The released UAVs of an operated run take off: a timeout each, followed when it
+        ends otherwise than at its task (a decision) or when the run records."""
+        timeout, recording = self.env.timeout, self.recording
+        for uav in cast(list[_UAV], released.value):
+            if recording:
+                origin = uav.origin
+                self.emit(
+                    "launch",
+                    uav_entity(uav.uav),
+                    task=uav.task,
+                    stop=uav.stop,
+                    position=[origin[0], origin[1], 0.0],
+                    target=list(self.scenario.tasks[uav.task]),
+                    speed=uav.speed,
+                    drain_rate=uav.drain,
+                )
+            if recording or uav.ends != ARRIVED:
+                timeout(uav.duration, uav).callbacks.append(self.flight_ended)
+            else:
+                timeout(uav.duration)
+
+    def flight_ended(self, event: simpy.Event) -> None:
+        """A followed flight of an operated run ended: at its task, run dry or failed."""
+        uav = cast(_UAV, event.value)
+        if uav.status != FLYING:
+            return  # aborted meanwhile
+        task, recording = uav.task, self.recording
+        where, energy = self.end_state(uav)
+        if uav.ends == ARRIVED:
+            if recording:
+                self.emit(
+                    "arrival",
+                    uav_entity(uav.uav),
+                    task=task,
+                    position=list(where),
+                    energy_left=energy,
+                )
+            return
+        self.given_up[task] = self.env.now
+        entity = uav_entity(uav.uav)
+        if uav.ends == DEPLETED:
+            if uav.capacity < 1.0:  # a weak battery ran dry: the battery_capacity fault
+                self.fault_counts["battery_capacity"] += 1
+                if recording:
+                    self.emit(
+                        "fault",
+                        entity,
+                        fault="battery_capacity",
+                        task=task,
+                        capacity=uav.capacity,
+                        position=list(where),
+                    )
+            if recording:
+                self.emit("depleted", entity, task=task, position=list(where))
+        else:
+            self.fault_counts["uav_failure"] += 1
+            if recording:
+                self.emit("fault", entity, fault="uav_failure", task=task, position=list(where))
+                self.emit("lost", entity, task=task, position=list(where))
+        self.decide("lost", (uav.uav,))
+
+    def end_state(self, uav: _UAV) -> tuple[Point3, float]:
+        """Where a UAV's flight ended (or ends) and the fraction of its battery left then."""
+        origin, target = uav.origin, self.scenario.tasks[uav.task]
+        status = uav.status
+        if status == FAILED:
+            return (origin[0], origin[1], 0.0), 1.0
+        if status == ABORTED:
+            elapsed = uav.ended_at - uav.launch
+            where = self.site.outbound_position(origin, target, uav.speed * elapsed)
+            return where, max(0.0, 1.0 - uav.drain * elapsed)
+        if uav.ends == ARRIVED:
+            return target, max(0.0, 1.0 - uav.drain * (uav.length / uav.speed))
+        if uav.ends == DEPLETED:
+            return self.site.outbound_position(origin, target, uav.max_distance), 0.0
+        travelled = uav.speed * uav.duration
+        where = self.site.outbound_position(origin, target, travelled)
+        return where, max(0.0, 1.0 - uav.drain * uav.duration)
+
+    # Flights of an open-loop run ---------------------------------------------------------
 
     def launch(self, released: simpy.Event) -> None:
         """The released UAVs take off. A one-way flight is a timeout of its duration;
@@ -685,9 +1312,55 @@ class _Run:
             self.env.run(until=self.done)
         else:
             self.env.run()
-        outcome = self.outcome()
+        outcome = self.operated_outcome() if self.operating else self.outcome()
         unbind(self.env)
         return outcome
+
+    def operated_outcome(self) -> OperationsOutcome:
+        """An operated run's outcome: a result per UAV that left the carrier (launch
+        order), the tasks served and given up, the mission time, faults and actions."""
+        makespan = self.env.now
+        task_count = self.scenario.task_count
+        served: dict[int, float] = {}
+        results, failed = [], []
+        for uav in self.uavs:
+            where, energy = self.end_state(uav)
+            if uav.status == FLYING and uav.ends == ARRIVED:
+                if uav.task in served:
+                    raise AssertionError(f"task {uav.task} served twice")
+                arrival = uav.launch + uav.duration
+                served[uav.task] = arrival
+                results.append(
+                    UAVResult(uav.uav, uav.task, uav.stop, uav.launch, arrival, None, None, energy)
+                )
+                continue
+            failed.append(uav.uav)
+            if uav.status == ABORTED:
+                end = uav.ended_at
+            else:
+                end = uav.launch + (uav.duration if uav.status == FLYING else 0.0)
+            results.append(
+                UAVResult(uav.uav, uav.task, uav.stop, uav.launch, None, end, where, energy)
+            )
+        ends = list(served.values()) + list(self.given_up.values())
+        ends += [makespan] * sum(  # never launched: given up at the end
+            1 for task in range(task_count) if task not in served and task not in self.given_up
+        )
+        success = len(served) == task_count
+        if self.recording:
+            self.emit("end", MISSION, makespan=makespan, success=success, failed=failed)
+        return OperationsOutcome(
+            makespan=makespan,
+            carrier_distance=self.carrier_distance,
+            success=success,
+            uavs=tuple(results),
+            raw_events=tuple(self.log),
+            tasks_served=len(served),
+            task_count=task_count,
+            mission_time=max(ends, default=0.0),
+            faults=dict(self.fault_counts),
+            policy_actions=self.actions,
+        )
 
     def results(self) -> tuple[UAVResult, ...]:
         """Every UAV's :class:`~dessim.results.UAVResult`, in launch order: a one-way flight
@@ -752,9 +1425,119 @@ class _Run:
         return Outcome(makespan, distance, success, self.results(), tuple(self.log), summary)
 
 
+class Snapshot:
+    """What a policy sees at a decision of an operated deploy run
+    (:class:`dessim.policy.OperationsState`): the run so far, never a draw still to come.
+
+    Each field is computed when it is first read (a policy that reads the clock and the
+    route pays for nothing else) and then kept, so read it during the decision. ``route``
+    is the rest of the plan, ``(position, tasks)`` per stop still to launch from (the
+    current stop first when the carrier is at it); ``uavs`` every UAV that left the
+    carrier, in launch order; ``realised_uav_factors`` maps each task whose flight ended
+    (reached it, ran dry or failed) to its UAV's speed factor (speed / v_R, known from
+    where and when the flight ended), in the order the flights ended;
+    ``realised_leg_factors`` are the speed factors of the legs driven to the end so far.
+    ``noise`` is the noise *model* (distributions, never draws). Nothing here reads the
+    run's factors or fault draws: a flight's fate shows only once its end has come.
+    """
+
+    __slots__ = ("__dict__", "_run", "stop", "time")
+
+    def __init__(self, run: _Run) -> None:
+        self._run = run
+        #: The simulation clock (s) and the stop the carrier is at or last left.
+        self.time: float = run.env.now
+        self.stop: int | None = run.at_stop
+
+    @property
+    def scenario(self) -> Scenario:
+        return self._run.scenario
+
+    @property
+    def noise(self) -> NoiseSpec:
+        return self._run.noise
+
+    @cached_property
+    def carrier_position(self) -> Point2:
+        return self._run.carrier_now()
+
+    @cached_property
+    def carrier_heading(self) -> float:
+        run = self._run
+        return run.current_leg().heading if run.moving else run.heading
+
+    @cached_property
+    def carrier_moving(self) -> bool:
+        return self._run.moving
+
+    @cached_property
+    def uavs(self) -> tuple[UAVView, ...]:
+        run, now = self._run, self.time
+        views = []
+        for uav in run.uavs:
+            status = uav.status_at(now)
+            if status == FLYING:
+                elapsed = now - uav.launch
+                target = run.scenario.tasks[uav.task]
+                position = run.site.outbound_position(uav.origin, target, uav.speed * elapsed)
+                energy = max(0.0, 1.0 - uav.drain * elapsed)
+            else:
+                position, energy = run.end_state(uav)
+            views.append(UAVView(uav.uav, uav.task, status, position, energy, uav.launch))
+        return tuple(views)
+
+    @cached_property
+    def aboard(self) -> int:
+        return self._run.aboard - self._run.launching
+
+    @cached_property
+    def spares_aboard(self) -> int:
+        return self._run.spares_aboard()
+
+    @cached_property
+    def route(self) -> tuple[tuple[Point2, tuple[int, ...]], ...]:
+        return tuple((stop.position, tuple(stop.tasks)) for stop in self._run.route)
+
+    @cached_property
+    def tasks_done(self) -> frozenset[int]:
+        now = self.time
+        return frozenset(u.task for u in self._run.uavs if u.status_at(now) == ARRIVED)
+
+    @cached_property
+    def tasks_flying(self) -> frozenset[int]:
+        now = self.time
+        return frozenset(u.task for u in self._run.uavs if u.status_at(now) == FLYING)
+
+    @cached_property
+    def tasks_given_up(self) -> frozenset[int]:
+        return frozenset(self._run.given_up).difference(self.tasks_pending)
+
+    @cached_property
+    def tasks_pending(self) -> tuple[int, ...]:
+        """The tasks still to launch, in route order."""
+        return tuple(task for stop in self._run.route for task in stop.tasks)
+
+    @cached_property
+    def realised_uav_factors(self) -> dict[int, float]:
+        run, now = self._run, self.time
+        nominal = run.scenario.uav.speed
+        ended = [u for u in run.uavs if u.status == FLYING and u.launch + u.duration <= now]
+        ended.sort(key=lambda u: u.launch + u.duration)  # stable: launch order in a tie
+        return {u.task: u.speed / nominal for u in ended}
+
+    @cached_property
+    def realised_leg_factors(self) -> tuple[float, ...]:
+        return tuple(self._run.realised_legs)
+
+    @cached_property
+    def uav_status(self) -> Sequence[str]:
+        """Per UAV that left the carrier, then ``carried`` for each one still aboard."""
+        return tuple(view.status for view in self.uavs) + (CARRIED,) * self.aboard
+
+
 class _State:
-    """What a policy sees of a run (:class:`dessim.policy.MissionState`): the clock, the
-    carrier's stop and each UAV's status so far; never the run's random factors."""
+    """What a policy sees of a collect run (:class:`dessim.policy.MissionState`): the
+    clock, the carrier's stop and each UAV's status so far; never the run's random factors."""
 
     __slots__ = ("_run",)
 
@@ -830,8 +1613,10 @@ def run_mission(
     policy: Policy = FOLLOW_PLAN,
 ) -> Outcome:
     """One replication of a prepared mission (``factors=None``: no noise). ``observers``
-    see every event as it happens; ``record`` builds the event log without any."""
-    return _Run(model, factors, observers, record, policy).execute()
+    see every event as it happens; ``record`` builds the event log without any. A run
+    that asks a policy records as it goes (a replay would ask it again)."""
+    recording = record or policy is not FOLLOW_PLAN
+    return _Run(model, factors, observers, recording, policy).execute()
 
 
 @contextmanager
@@ -870,3 +1655,52 @@ def simulate(
     is asked at every decision event (:mod:`dessim.policy`); the default follows the plan.
     """
     return run_mission(mission_model(scenario, plan), factors, observers, policy=policy)
+
+
+#: Why a collect mission is refused a policy that acts, or faults.
+COLLECT_REFUSAL = (
+    "policies other than open_loop and faults are modelled for deploy missions only "
+    "(this is a collect mission)"
+)
+
+
+def operate(
+    scenario: Scenario,
+    plan: Plan,
+    factors: Factors | None = None,
+    policy: Policy = FOLLOW_PLAN,
+    observers: Iterable[Observer] = (),
+    noise: NoiseSpec = NO_NOISE,
+    *,
+    record: bool = True,
+) -> OperationsOutcome:
+    """Run a deploy mission under ``policy`` with the faults of ``factors`` (if any), and
+    report what reacting and faults add (:class:`OperationsOutcome`).
+
+    ``noise`` is the noise model the factors were drawn from; policies may read it (a
+    pessimistic quantile), never the factors. ``record=False`` builds no event log (a
+    study reads none; observers still see every event). Raises
+    :class:`~dessim.errors.InputError` (``policy``) for a collect mission and
+    :class:`ValueError` for an action the run cannot carry out (a policy's bug).
+    """
+    if scenario.mission != "deploy":
+        raise InputError("policy", COLLECT_REFUSAL)
+    model = mission_model(scenario, plan)
+    run = _Run(model, factors, observers, record, policy, noise, operating=True)
+    return cast(OperationsOutcome, run.execute())
+
+
+def run(
+    scenario: Scenario,
+    plan: Plan,
+    factors: Factors | None = None,
+    policy: Policy = FOLLOW_PLAN,
+    observers: Iterable[Observer] = (),
+    noise: NoiseSpec = NO_NOISE,
+) -> Outcome:
+    """One replication under ``policy``, as the command line runs it: the open-loop
+    :class:`Outcome` (:func:`simulate`) when the policy follows the plan and no fault is
+    drawn, else :func:`operate` (a collect mission refuses a policy or faults)."""
+    if policy is FOLLOW_PLAN and (factors is None or factors.faults is None):
+        return simulate(scenario, plan, factors, observers)
+    return operate(scenario, plan, factors, policy, observers, noise)

@@ -1,6 +1,6 @@
 """Policies: what the carrier does when the mission does not go to plan.
 
-A policy is asked by the closed-loop model (:mod:`dessim.operations`) at each decision
+A policy is asked by the SimPy model (:mod:`dessim.simulation`) at each decision
 event and answers with a :class:`dessim.policy.Action`. The built-ins
 (:data:`policies.registry.BUILTINS`) are ``open_loop`` (follow the plan: the open-loop
 model runs, bit for bit), ``replan``, ``guard`` and ``spare``; docs/policies.md shows

@@ -97,7 +97,7 @@ class CellJob:
     trace_replications: tuple[int, ...] = ()
     trace_dir: str | None = None
     #: Each entry's policy and parameters (policies/); with ``operated`` every replication
-    #: runs on the closed-loop model (dessim.operations), SimPy, whatever ``engine`` says.
+    #: runs operated on the SimPy model (dessim.simulation.operate), whatever ``engine`` says.
     policies: tuple[tuple[str, Mapping[str, Any]], ...] = ()
     operated: bool = False
 

@@ -1,6 +1,6 @@
 """The run columns of a study with policies or faults (docs/policies.md).
 
-Such a study runs every replication on the closed-loop model (:mod:`dessim.operations`,
+Such a study runs every replication on the SimPy model, operated (:func:`dessim.simulation.operate`,
 SimPy), each planner entry under its policy, all on the same draws of the replication
 (factors and faults: paired comparisons). After the usual result columns it stores per
 run: ``tasks_served`` (count) and ``tasks_served_fraction``, ``mission_time`` (s: when
@@ -56,8 +56,7 @@ def operated_block(
 ) -> tuple[dict[str, npt.NDArray[Any]], dict[str, npt.NDArray[Any]]]:
     """Every replication of ``block`` under the policy, on the closed-loop model: the
     result columns (makespan, carrier_distance, success, failed_uavs) and these."""
-    from dessim.operations import operate
-    from dessim.simulation import paused_gc
+    from dessim.simulation import operate, paused_gc
     from policies import build_policy
 
     policy = build_policy(policy_name, params, noise)

@@ -222,8 +222,8 @@ def _print_outcome(outcome: Outcome, plan: Plan) -> None:
 def run_simulate(args: argparse.Namespace) -> int:
     from dessim.api import run_factors
     from dessim.noise import NO_NOISE, load_noise
-    from dessim.operations import run
     from dessim.scenario import load_scenario
+    from dessim.simulation import run
     from policies import build_policy
 
     scenario = load_scenario(args.scenario, args.overrides)

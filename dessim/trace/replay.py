@@ -257,7 +257,7 @@ class Replay:
         if leg is None or t >= self.leg_start + leg.duration + self.leg_paused:
             x, y = self.carrier_pose
             return x, y, self.carrier_heading, 0.0
-        if self.broken_since is not None:  # broken down (dessim.operations): it stands
+        if self.broken_since is not None:  # broken down (dessim.simulation): it stands
             t = min(t, self.broken_since)
         local = t - self.leg_start - self.leg_paused
         drive = local - leg.turn_time
@@ -406,7 +406,7 @@ class Replay:
             self.phase = "unloading"
             x, y, heading, _ = self.carrier_state(event.time)
             for uav in d["uavs"]:
-                while uav >= len(self.uavs):  # a spare UAV (dessim.operations)
+                while uav >= len(self.uavs):  # a spare UAV (dessim.simulation)
                     self.uavs.append(UAVTrack(len(self.uavs), -1, position=(x, y, 0.0)))
                     self.counts["carried"] += 1
                 track = self.uavs[uav]

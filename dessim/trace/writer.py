@@ -151,7 +151,7 @@ def describe_event(event: Event) -> str:
     if kind == "lost":
         x, y, z = d["position"]
         return f"{event.entity} lost: ran dry at ({x:.2f}, {y:.2f}, {z:.2f}) (task {d['task']})"
-    if kind == "fault":  # dessim.operations: launch_failure, uav_failure, carrier_breakdown, …
+    if kind == "fault":  # an operated run: launch_failure, uav_failure, carrier_breakdown, …
         x, y, z = d["position"]
         return f"FAULT {d['fault']}: {event.entity} at ({x:.2f}, {y:.2f}, {z:.2f})"
     if kind == "action":
@@ -634,7 +634,7 @@ class TraceWriter:
         d = event.data
         kind = event.kind
         uavs = self._replay.uavs
-        while len(self._frames) < len(uavs):  # a spare UAV took the pad (dessim.operations)
+        while len(self._frames) < len(uavs):  # a spare UAV took the pad (dessim.simulation)
             track = uavs[len(self._frames)]
             self._frames.append((b"", b""))
             self._start_points.append(Point3())

@@ -21,10 +21,9 @@ from hypothesis import strategies as st
 from dessim.faults import FaultDraws, FaultSpec, FaultStream, RepairTime
 from dessim.kinematics import flight_distance, within_range
 from dessim.noise import FactorDistribution, Factors, NoiseSpec, draw_block
-from dessim.operations import operate
 from dessim.plan import Plan, Stop
 from dessim.scenario import Scenario
-from dessim.simulation import simulate
+from dessim.simulation import operate, simulate
 from policies import build_policy
 from tests.helpers import make_scenario
 from tests.strategies import factors, plans, scenarios
@@ -93,8 +92,8 @@ def test_a_launch_failure_with_spare() -> None:
             ("fault", "uav/0", 7.0),
             ("action", "carrier", 7.0),
             ("unload", "carrier", 7.0),
-            ("launch", "uav/1", 8.0),
             ("depart", "carrier", 8.0),
+            ("launch", "uav/1", 8.0),
             ("arrival", "uav/1", 11.0),
             ("end", "mission", 11.0),
         ],
@@ -119,16 +118,16 @@ def test_a_uav_lost_mid_flight_with_spare() -> None:
         timeline(outcome),
         [
             *APPROACH,
-            ("launch", "uav/0", 7.0),
             ("depart", "carrier", 7.0),
+            ("launch", "uav/0", 7.0),
             ("fault", "uav/0", 8.5),
             ("lost", "uav/0", 8.5),
             ("action", "carrier", 8.5),
             ("leg", "carrier", 8.5),
             ("arrive", "carrier", 8.5),
             ("unload", "carrier", 8.5),
-            ("launch", "uav/1", 9.5),
             ("depart", "carrier", 9.5),
+            ("launch", "uav/1", 9.5),
             ("arrival", "uav/1", 12.5),
             ("end", "mission", 12.5),
         ],
@@ -160,8 +159,8 @@ def test_a_carrier_breakdown_on_one_leg() -> None:
             ("decelerate", "carrier", 14.0),
             ("arrive", "carrier", 16.0),
             ("unload", "carrier", 16.0),
-            ("launch", "uav/0", 17.0),
             ("depart", "carrier", 17.0),
+            ("launch", "uav/0", 17.0),
             ("arrival", "uav/0", 20.0),
             ("end", "mission", 20.0),
         ],
@@ -200,8 +199,8 @@ def test_a_guard_move_closer() -> None:
             ("decelerate", "carrier", 6.0 + math.pi / 4.0 + ramp),
             ("arrive", "carrier", arrive),
             ("unload", "carrier", arrive),
-            ("launch", "uav/0", arrive + 1.0),
             ("depart", "carrier", arrive + 1.0),
+            ("launch", "uav/0", arrive + 1.0),
             ("arrival", "uav/0", arrive + 1.0 + flight),
             ("end", "mission", arrive + 1.0 + flight),
         ],
@@ -235,10 +234,10 @@ def test_a_replan_after_one_slow_flight() -> None:
         ("decelerate", "carrier", 4.0),
         ("arrive", "carrier", 6.0),
         ("unload", "carrier", 6.0),
-        ("launch", "uav/0", 7.0),
         ("depart", "carrier", 7.0),
         ("leg", "carrier", 7.0),
         ("accelerate", "carrier", 7.0),
+        ("launch", "uav/0", 7.0),
         ("cruise", "carrier", 9.0),
         ("arrival", "uav/0", 13.0),
         ("decelerate", "carrier", 17.0),
@@ -255,8 +254,8 @@ def test_a_replan_after_one_slow_flight() -> None:
             ("decelerate", "carrier", 20.0),
             ("arrive", "carrier", 21.0),
             ("unload", "carrier", 21.0),
-            ("launch", "uav/1", 22.0),
             ("depart", "carrier", 22.0),
+            ("launch", "uav/1", 22.0),
             ("arrival", "uav/1", 37.0),
             ("end", "mission", 37.0),
         ],

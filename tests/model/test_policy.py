@@ -121,7 +121,16 @@ def test_an_answer_the_model_cannot_follow_is_refused() -> None:
         def decide(self, decision: Decision, state: MissionState) -> Action:
             return "replan"  # type: ignore[return-value]
 
+    class Waiting:
+        def decide(self, decision: Decision, state: MissionState) -> Action:
+            return Action.wait(1.0)
+
     scenario = make_scenario([(3.0, 4.0, 2.0)])
     plan = Plan("test", "manual", (Stop((3.0, 3.0), (0,)),))
-    with pytest.raises(ValueError, match="can only follow the plan"):
+    with pytest.raises(ValueError, match="not an Action"):
         simulate(scenario, plan, policy=Stubborn())
+    # A collect mission asks its policy, but can only follow the plan.
+    collect = collect_scenario([(41.0, 0.0, 0.0)], endurance=40.0)
+    recover = Plan("test", "manual", (Stop((40.0, 0.0), (0,), recover=(0,)),))
+    with pytest.raises(ValueError, match="can only follow the plan"):
+        simulate(collect, recover, policy=Waiting())
