@@ -417,6 +417,20 @@ def reach_radius(height: float, range_: float) -> float:
     return math.sqrt(max(range_ * range_ - height * height, 0.0))
 
 
+def approach_point(start: Point2, task: Point3, range_: float) -> Point2:
+    """The first point on the straight way from ``start`` to the task's ground point from
+    which a flight of ``range_`` metres reaches the task (``start`` if it already does,
+    the ground point if none does): ``start`` moved to a hair inside the task's reach
+    radius (:func:`reach_radius`), so the flight fits despite the rounding of the root."""
+    radius = reach_radius(task[2], range_)
+    dx, dy = task[0] - start[0], task[1] - start[1]
+    distance = math.hypot(dx, dy)
+    if distance <= radius or distance == 0.0:
+        return start
+    travel = distance - radius * (1.0 - 1e-9)
+    return (start[0] + dx * travel / distance, start[1] + dy * travel / distance)
+
+
 def squared_reach_radii(
     heights: FloatArray, range_: float, slack: float = 0.0, *, squared_range: float | None = None
 ) -> FloatArray:

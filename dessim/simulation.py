@@ -82,7 +82,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import cached_property
 from types import MethodType
-from typing import Any, NamedTuple, cast
+from typing import Any, NamedTuple, cast, overload
 
 import numpy as np
 import simpy
@@ -387,11 +387,36 @@ class _UAV:
         "uav",
     )
 
-    def __init__(self, uav: int, task: int, stop: int, origin: Point2, launch: float) -> None:
+    def __init__(
+        self,
+        uav: int,
+        task: int,
+        stop: int,
+        origin: Point2,
+        launch: float,
+        flight: tuple[float, float, float, float, float, str, float] = (
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            ARRIVED,
+            1.0,
+        ),
+    ) -> None:
         self.uav, self.task, self.stop, self.origin, self.launch = uav, task, stop, origin, launch
-        self.status, self.ends = FLYING, ARRIVED
-        self.speed = self.duration = self.length = self.max_distance = self.drain = 0.0
-        self.capacity = 1.0
+        self.status = FLYING
+        #: speed (m/s), length (m), reach (m), battery drain (per s), duration (s), how it
+        #: ends, battery capacity factor.
+        (
+            self.speed,
+            self.length,
+            self.max_distance,
+            self.drain,
+            self.duration,
+            self.ends,
+            self.capacity,
+        ) = flight
         #: When an aborted flight ended (s).
         self.ended_at = 0.0
 
@@ -517,7 +542,7 @@ class _Run:
     def _operations_setup(self) -> None:
         """What an operated run keeps: every UAV that left, the tasks given up, the
         aboard count, the faults still to come and the realised leg factors."""
-        scenario, flights, faults = self.scenario, self.flights, self.faults
+        scenario, faults = self.scenario, self.faults
         #: Per UAV that left the carrier (launch order), its record.
         self.uavs: list[_UAV] = []
         #: When each task not (yet) served by a UAV was given up (s).
@@ -531,16 +556,52 @@ class _Run:
         self.actions = 0
         #: More actions than this in one run is a policy caught in a loop (a bug).
         self.action_limit = 20 * (scenario.task_count + scenario.carrier.uavs) + 100
-        self.stream: FaultStream | None = None if faults is None else faults.stream()
+        self._stream: FaultStream | None = None
+        #: Whether the carrier can break down (its drive is then cut at each breakdown).
+        self.breakdowns = faults is not None and faults.spec.carrier_breakdown > 0.0
         self.driven = 0.0
         self.next_breakdown, self.repair = (
-            (math.inf, 0.0) if self.stream is None else self.stream.next_breakdown()
+            self.stream.next_breakdown() if self.breakdowns else (math.inf, 0.0)
         )
-        #: The prepared flights as lists (one index per planned UAV).
-        self.planned_speed: list[float] = flights.speed.tolist()
-        self.planned_reach: list[float] = flights.max_distance.tolist()
-        self.planned_arrives: list[bool] = flights.arrives.tolist()
-        self.planned_length: list[float] = self.model.out_length.tolist()
+        self.prepare_flights()
+
+    def prepare_flights(self) -> None:
+        """Each planned UAV's flight from its planned stop, with its faults, for every
+        UAV at once (the formulas of :mod:`dessim.kinematics` over arrays): used when the
+        UAV leaves from there (:meth:`take_off`)."""
+        model, flights, faults = self.model, self.flights, self.faults
+        stops = self.plan.stops
+        #: Per planned UAV, the position its prepared flight leaves from.
+        self.planned_origin: list[Point2] = [stops[s].position for s in model.stops]
+        duration = np.asarray(flights.duration, dtype=float)
+        ends = np.where(flights.arrives, ARRIVED, DEPLETED).astype(object)
+        count = len(model.tasks)
+        if faults is None:
+            capacity = np.ones(count)
+            #: Per planned UAV, whether its launch fails.
+            self.planned_fails: list[bool] = [False] * count
+        else:
+            index = model.task_index
+            after = np.asarray(faults.failure_after, dtype=float)[index]
+            lost = after < duration
+            duration = np.where(lost, after, duration)
+            ends[lost] = LOST
+            capacity = np.asarray(faults.capacity, dtype=float)[index]
+            launch_u = np.asarray(faults.launch_u, dtype=float)[index]
+            self.planned_fails = (launch_u < faults.spec.launch_failure).tolist()
+        #: Per planned UAV: speed, length, reach, drain, duration, end, capacity.
+        self.planned: list[tuple[float, float, float, float, float, str, float]] = list(
+            zip(
+                flights.speed.tolist(),
+                model.out_length.tolist(),
+                flights.max_distance.tolist(),
+                flights.drain_rate,
+                duration.tolist(),
+                ends.tolist(),
+                capacity.tolist(),
+                strict=True,
+            )
+        )
 
     # The event log ----------------------------------------------------------------
 
@@ -604,7 +665,9 @@ class _Run:
                 )
             if self.aboard - self.launching < len(planned):
                 raise ValueError(f"{len(planned)} launches planned, but no spare UAV aboard")
-            self.route = [_Stop(p, list(tasks)) for p, tasks in action.stops]
+            # A stop of the plan that the new route keeps keeps its prepared leg.
+            kept = {stop.position: stop.planned for stop in self.route}
+            self.route = [_Stop(p, list(tasks), kept.get(p)) for p, tasks in action.stops]
             self.arrived = at_stop and bool(self.route) and self.route[0].position == self.position
         elif kind == "wait":
             if action.seconds < 0.0:
@@ -642,6 +705,15 @@ class _Run:
             # The carrier had finished its route: it sets out again for the new stops.
             self.running = True
             self.carrier_process = self.env.process(self.carrier())
+
+    @property
+    def stream(self) -> FaultStream:
+        """The faults drawn as the run goes (breakdowns, spares' faults), seeded on first
+        use (the same draws whenever that is: :meth:`dessim.faults.FaultDraws.stream`)."""
+        if self._stream is None:
+            assert self.faults is not None
+            self._stream = self.faults.stream()
+        return self._stream
 
     def pending_tasks(self) -> list[int]:
         return [t for stop in self.route for t in stop.tasks]
@@ -702,7 +774,7 @@ class _Run:
         self.legs_driven += 1
         target = stop.position
         leg: LegProfile | None
-        if stop.planned == index:
+        if stop.planned == index and self.on_planned_pose(index):
             leg = self.legs[index] if recording else None
             durations = self.phases[index]
             heading, distance = self.model.legs[index].heading, self.model.leg_distance[index]
@@ -736,6 +808,16 @@ class _Run:
             end = leg.end if leg is not None else target
             self.emit("arrive", CARRIER, stop=self.at_stop, position=list(end))
 
+    def on_planned_pose(self, index: int) -> bool:
+        """Whether the carrier stands where and as the plan has it before leg ``index``."""
+        if index == 0:
+            carrier = self.scenario.carrier
+            return self.position == carrier.start and self.heading == carrier.heading
+        return (
+            self.position == self.plan.stops[index - 1].position
+            and self.heading == self.model.legs[index - 1].heading
+        )
+
     def drive(
         self, index: int, leg: LegProfile | None, durations: Sequence[float]
     ) -> Generator[simpy.Event, Any, None]:
@@ -748,7 +830,7 @@ class _Run:
             if duration > 0.0:
                 if recording:
                     self.emit(phase, CARRIER, leg=index, duration=duration)
-                if operating and self.stream is not None:
+                if operating and self.breakdowns:
                     left = duration
                     while self.driven + left > self.next_breakdown:
                         part = self.next_breakdown - self.driven
@@ -811,7 +893,6 @@ class _Run:
             yield self.env.timeout(repair)
         self.leg_started += self.env.now - paused
         self.moving, self.broken = True, None
-        assert self.stream is not None
         gap, self.repair = self.stream.next_breakdown()
         self.next_breakdown = self.driven + gap
         if self.recording:
@@ -878,13 +959,7 @@ class _Run:
         yield env.timeout(duration)
         released = env.event()
         if self.operating:
-            flying = [
-                u
-                for u in (
-                    self.take_off(task, stop, uav) for task, uav in zip(batch, uavs, strict=True)
-                )
-                if u.status == FLYING
-            ]
+            flying = self.take_off(batch, stop, uavs)
             if flying:
                 released.callbacks.append(self.fly)
                 released.succeed(flying)
@@ -926,74 +1001,86 @@ class _Run:
 
     # Flights of an operated run ---------------------------------------------------------
 
-    def take_off(self, task: int, stop: _Stop, uav: int) -> _UAV:
-        """UAV ``uav`` leaves for ``task`` from ``stop``: its faults (a launch that fails is
-        handled here, at once: the fault, the task given up, the policy asked), then its
-        flight: the prepared one for a planned UAV from its planned stop with a full
-        battery, else :func:`dessim.kinematics.flight_endurance` from here."""
-        env, scenario, faults = self.env, self.scenario, self.faults
-        spec = scenario.uav
-        spare = task in self.launched_once
-        self.launched_once.add(task)
-        self.aboard -= 1
-        self.launching -= 1  # off the pad
+    def take_off(self, batch: list[int], stop: _Stop, uavs: range) -> list[_UAV]:
+        """UAVs ``uavs`` leave for ``batch``'s tasks from ``stop``: each one's faults (a
+        launch that fails is handled here, at once: the fault, the task given up, the
+        policy asked), then its flight: the prepared one (:meth:`prepare_flights`) for a
+        planned UAV from its planned stop's position with a full battery, else
+        :func:`dessim.kinematics.flight_endurance` from here. The ones that fly."""
+        now, origin, at_stop = self.env.now, stop.position, cast(int, self.at_stop)
+        once, planned_of = self.launched_once, self.model.uav_of_task
+        prepared, origins, fails_at = self.planned, self.planned_origin, self.planned_fails
+        records, given_up = self.uavs, self.given_up
+        # Off the pad: no longer aboard nor being unloaded (the difference, which is all
+        # a policy sees, is the same UAV by UAV).
+        self.aboard -= len(batch)
+        self.launching -= len(batch)
+        flying = []
+        for task, uav in zip(batch, uavs, strict=True):
+            spare = task in once
+            once.add(task)
+            planned = planned_of.get(task)
+            if (
+                not spare
+                and planned is not None
+                and origin == origins[planned]
+                and prepared[planned][6] == 1.0
+            ):
+                fails, flight = fails_at[planned], prepared[planned]
+            else:
+                fails, flight = self.unprepared_flight(task, origin, spare)
+            record = _UAV(uav, task, at_stop, origin, now, flight)
+            records.append(record)
+            if fails:
+                self.launch_failed(record)
+            else:
+                given_up.pop(task, None)
+                flying.append(record)
+        return flying
+
+    def launch_failed(self, record: _UAV) -> None:
+        """A launch failed: the UAV stays aboard, unusable; its task is given up."""
+        record.status = FAILED
+        self.fault_counts["launch_failure"] += 1
+        self.given_up[record.task] = record.launch
+        if self.recording:
+            origin = record.origin
+            self.emit(
+                "fault",
+                uav_entity(record.uav),
+                fault="launch_failure",
+                task=record.task,
+                stop=record.stop,
+                position=[origin[0], origin[1], 0.0],
+            )
+        self.decide("fault", (record.uav,))
+
+    def unprepared_flight(
+        self, task: int, origin: Point2, spare: bool
+    ) -> tuple[bool, tuple[float, float, float, float, float, str, float]]:
+        """Whether the launch fails, and the flight to ``task`` from ``origin``: its
+        faults (a spare's from the run's stream), then its reach and duration."""
+        spec, faults = self.scenario.uav, self.faults
         fails, failure_after, capacity = False, math.inf, 1.0
         if faults is not None:
             if spare:
-                assert self.stream is not None
                 fails, failure_after, capacity = self.stream.spare()
             else:
                 fails = faults.launch_fails(task)
                 failure_after = float(faults.failure_after[task])
                 capacity = float(faults.capacity[task])
-        origin = stop.position
-        record = _UAV(uav, task, cast(int, self.at_stop), origin, env.now)
-        self.uavs.append(record)
-        if fails:
-            record.status, record.drain = FAILED, 0.0
-            self.fault_counts["launch_failure"] += 1
-            self.given_up[task] = env.now
-            if self.recording:
-                self.emit(
-                    "fault",
-                    uav_entity(uav),
-                    fault="launch_failure",
-                    task=task,
-                    stop=record.stop,
-                    position=[origin[0], origin[1], 0.0],
-                )
-            self.decide("fault", (uav,))
-            return record
-        model = self.model
-        planned = model.uav_of_task.get(task)
+        factor = 1.0 if self.factors is None else float(self.factors.flight[task])
+        speed = spec.speed * factor
         range_ = spec.range if capacity == 1.0 else spec.range * capacity
-        if (
-            not spare
-            and capacity == 1.0
-            and planned is not None
-            and stop.planned is not None
-            and model.stops[planned] == stop.planned
-        ):
-            speed = self.planned_speed[planned]
-            length, max_distance = self.planned_length[planned], self.planned_reach[planned]
-            arrives = self.planned_arrives[planned]
-            duration = self.flights.duration[planned]
-        else:
-            factor = 1.0 if self.factors is None else float(self.factors.flight[task])
-            speed = spec.speed * factor
-            max_distance, max_time = flight_endurance(spec.battery, range_, spec.speed, speed)
-            length = self.site.flight_length(origin, scenario.tasks[task])
-            arrives = within_range(length, max_distance)
-            duration = length / speed if arrives else max_time
-        record.speed, record.length, record.max_distance = speed, length, max_distance
-        record.capacity = capacity
-        record.drain = battery_drain_rate(spec.battery, range_, spec.speed, speed)
-        record.ends = ARRIVED if arrives else DEPLETED
+        max_distance, max_time = flight_endurance(spec.battery, range_, spec.speed, speed)
+        length = self.site.flight_length(origin, self.scenario.tasks[task])
+        arrives = within_range(length, max_distance)
+        duration = length / speed if arrives else max_time
+        ends = ARRIVED if arrives else DEPLETED
         if failure_after < duration:
-            duration, record.ends = failure_after, LOST
-        record.duration = duration
-        self.given_up.pop(task, None)
-        return record
+            duration, ends = failure_after, LOST
+        drain = battery_drain_rate(spec.battery, range_, spec.speed, speed)
+        return fails, (speed, length, max_distance, drain, duration, ends, capacity)
 
     def fly(self, released: simpy.Event) -> None:
         """The released UAVs of an operated run take off: a timeout each, followed when it
@@ -1317,24 +1404,54 @@ class _Run:
         return outcome
 
     def operated_outcome(self) -> OperationsOutcome:
-        """An operated run's outcome: a result per UAV that left the carrier (launch
-        order), the tasks served and given up, the mission time, faults and actions."""
+        """An operated run's outcome: the tasks served and given up, the mission time,
+        faults and actions; its result per UAV that left the carrier (launch order) is
+        built on first use (:meth:`operated_results`)."""
         makespan = self.env.now
         task_count = self.scenario.task_count
         served: dict[int, float] = {}
-        results, failed = [], []
+        failed = []
         for uav in self.uavs:
-            where, energy = self.end_state(uav)
             if uav.status == FLYING and uav.ends == ARRIVED:
                 if uav.task in served:
                     raise AssertionError(f"task {uav.task} served twice")
+                served[uav.task] = uav.launch + uav.duration
+            else:
+                failed.append(uav.uav)
+        ends = list(served.values()) + list(self.given_up.values())
+        ends += [makespan] * sum(  # never launched: given up at the end
+            1 for task in range(task_count) if task not in served and task not in self.given_up
+        )
+        success = len(served) == task_count
+        mission_time = max(ends, default=0.0)
+        if not self.recording:
+            return _LazyOperated(self, makespan, success, len(served), mission_time, len(failed))
+        self.emit("end", MISSION, makespan=makespan, success=success, failed=failed)
+        return OperationsOutcome(
+            makespan=makespan,
+            carrier_distance=self.carrier_distance,
+            success=success,
+            uavs=self.operated_results(),
+            raw_events=tuple(self.log),
+            tasks_served=len(served),
+            task_count=task_count,
+            mission_time=mission_time,
+            faults=dict(self.fault_counts),
+            policy_actions=self.actions,
+        )
+
+    def operated_results(self) -> tuple[UAVResult, ...]:
+        """A :class:`~dessim.results.UAVResult` per UAV that left the carrier, in launch
+        order (a failed launch fails at its launch, an aborted flight when aborted)."""
+        results = []
+        for uav in self.uavs:
+            where, energy = self.end_state(uav)
+            if uav.status == FLYING and uav.ends == ARRIVED:
                 arrival = uav.launch + uav.duration
-                served[uav.task] = arrival
                 results.append(
                     UAVResult(uav.uav, uav.task, uav.stop, uav.launch, arrival, None, None, energy)
                 )
                 continue
-            failed.append(uav.uav)
             if uav.status == ABORTED:
                 end = uav.ended_at
             else:
@@ -1342,25 +1459,7 @@ class _Run:
             results.append(
                 UAVResult(uav.uav, uav.task, uav.stop, uav.launch, None, end, where, energy)
             )
-        ends = list(served.values()) + list(self.given_up.values())
-        ends += [makespan] * sum(  # never launched: given up at the end
-            1 for task in range(task_count) if task not in served and task not in self.given_up
-        )
-        success = len(served) == task_count
-        if self.recording:
-            self.emit("end", MISSION, makespan=makespan, success=success, failed=failed)
-        return OperationsOutcome(
-            makespan=makespan,
-            carrier_distance=self.carrier_distance,
-            success=success,
-            uavs=tuple(results),
-            raw_events=tuple(self.log),
-            tasks_served=len(served),
-            task_count=task_count,
-            mission_time=max(ends, default=0.0),
-            faults=dict(self.fault_counts),
-            policy_actions=self.actions,
-        )
+        return tuple(results)
 
     def results(self) -> tuple[UAVResult, ...]:
         """Every UAV's :class:`~dessim.results.UAVResult`, in launch order: a one-way flight
@@ -1429,8 +1528,8 @@ class Snapshot:
     """What a policy sees at a decision of an operated deploy run
     (:class:`dessim.policy.OperationsState`): the run so far, never a draw still to come.
 
-    Each field is computed when it is first read (a policy that reads the clock and the
-    route pays for nothing else) and then kept, so read it during the decision. ``route``
+    Each field is computed when it is read (a policy that reads the clock and the route
+    pays for nothing else), from the run as it stands: read it during the decision. ``route``
     is the rest of the plan, ``(position, tasks)`` per stop still to launch from (the
     current stop first when the carrier is at it); ``uavs`` every UAV that left the
     carrier, in launch order; ``realised_uav_factors`` maps each task whose flight ended
@@ -1457,40 +1556,29 @@ class Snapshot:
     def noise(self) -> NoiseSpec:
         return self._run.noise
 
-    @cached_property
+    @property
     def carrier_position(self) -> Point2:
         return self._run.carrier_now()
 
-    @cached_property
+    @property
     def carrier_heading(self) -> float:
         run = self._run
         return run.current_leg().heading if run.moving else run.heading
 
-    @cached_property
+    @property
     def carrier_moving(self) -> bool:
         return self._run.moving
 
     @cached_property
-    def uavs(self) -> tuple[UAVView, ...]:
-        run, now = self._run, self.time
-        views = []
-        for uav in run.uavs:
-            status = uav.status_at(now)
-            if status == FLYING:
-                elapsed = now - uav.launch
-                target = run.scenario.tasks[uav.task]
-                position = run.site.outbound_position(uav.origin, target, uav.speed * elapsed)
-                energy = max(0.0, 1.0 - uav.drain * elapsed)
-            else:
-                position, energy = run.end_state(uav)
-            views.append(UAVView(uav.uav, uav.task, status, position, energy, uav.launch))
-        return tuple(views)
+    def uavs(self) -> Sequence[UAVView]:
+        """Every UAV that left the carrier, in launch order (each view built when read)."""
+        return _Views(self._run, self.time)
 
-    @cached_property
+    @property
     def aboard(self) -> int:
         return self._run.aboard - self._run.launching
 
-    @cached_property
+    @property
     def spares_aboard(self) -> int:
         return self._run.spares_aboard()
 
@@ -1498,26 +1586,27 @@ class Snapshot:
     def route(self) -> tuple[tuple[Point2, tuple[int, ...]], ...]:
         return tuple((stop.position, tuple(stop.tasks)) for stop in self._run.route)
 
-    @cached_property
+    @property
     def tasks_done(self) -> frozenset[int]:
         now = self.time
         return frozenset(u.task for u in self._run.uavs if u.status_at(now) == ARRIVED)
 
-    @cached_property
+    @property
     def tasks_flying(self) -> frozenset[int]:
         now = self.time
         return frozenset(u.task for u in self._run.uavs if u.status_at(now) == FLYING)
 
-    @cached_property
+    @property
     def tasks_given_up(self) -> frozenset[int]:
-        return frozenset(self._run.given_up).difference(self.tasks_pending)
+        run = self._run
+        return frozenset(run.given_up).difference(run.pending_tasks())
 
     @cached_property
     def tasks_pending(self) -> tuple[int, ...]:
         """The tasks still to launch, in route order."""
         return tuple(task for stop in self._run.route for task in stop.tasks)
 
-    @cached_property
+    @property
     def realised_uav_factors(self) -> dict[int, float]:
         run, now = self._run, self.time
         nominal = run.scenario.uav.speed
@@ -1525,14 +1614,56 @@ class Snapshot:
         ended.sort(key=lambda u: u.launch + u.duration)  # stable: launch order in a tie
         return {u.task: u.speed / nominal for u in ended}
 
-    @cached_property
+    @property
     def realised_leg_factors(self) -> tuple[float, ...]:
         return tuple(self._run.realised_legs)
 
-    @cached_property
+    @property
     def uav_status(self) -> Sequence[str]:
         """Per UAV that left the carrier, then ``carried`` for each one still aboard."""
         return tuple(view.status for view in self.uavs) + (CARRIED,) * self.aboard
+
+
+class _Views(Sequence[UAVView]):
+    """The :class:`UAVView` of each UAV that left the carrier by time ``now``, each built
+    on first read: a policy that looks at one failed UAV pays for that one."""
+
+    def __init__(self, run: _Run, now: float) -> None:
+        self._run, self._now = run, now
+        self._count = len(run.uavs)
+        self._views: dict[int, UAVView] = {}
+
+    def __len__(self) -> int:
+        return self._count
+
+    @overload
+    def __getitem__(self, index: int) -> UAVView: ...
+    @overload
+    def __getitem__(self, index: slice) -> Sequence[UAVView]: ...
+    def __getitem__(self, index: int | slice) -> UAVView | Sequence[UAVView]:
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(self._count))]
+        if index < 0:
+            index += self._count
+        if not 0 <= index < self._count:
+            raise IndexError(index)
+        view = self._views.get(index)
+        if view is None:
+            view = self._views[index] = self._view(index)
+        return view
+
+    def _view(self, index: int) -> UAVView:
+        run, now = self._run, self._now
+        uav = run.uavs[index]
+        status = uav.status_at(now)
+        if status == FLYING:
+            elapsed = now - uav.launch
+            target = run.scenario.tasks[uav.task]
+            position = run.site.outbound_position(uav.origin, target, uav.speed * elapsed)
+            energy = max(0.0, 1.0 - uav.drain * elapsed)
+        else:
+            position, energy = run.end_state(uav)
+        return UAVView(uav.uav, uav.task, status, position, energy, uav.launch)
 
 
 class _State:
@@ -1598,6 +1729,49 @@ class _LazyOutcome(Outcome):
     def raw_events(self) -> tuple[RawEvent, ...]:
         run = self._run
         return run_mission(run.model, run.factors, record=True, policy=run.policy).raw_events
+
+    @property
+    def failed_uavs(self) -> int:
+        return self._failed
+
+
+class _LazyOperated(OperationsOutcome):
+    """The outcome of an operated run that recorded nothing (a study's): the per-UAV
+    results are built on first use; there is no event log."""
+
+    _run: _Run
+    _failed: int
+
+    def __init__(
+        self,
+        run: _Run,
+        makespan: float,
+        success: bool,
+        served: int,
+        mission_time: float,
+        failed_uavs: int,
+    ) -> None:
+        # OperationsOutcome is frozen; uavs is the cached property below.
+        values = {
+            "makespan": makespan,
+            "carrier_distance": run.carrier_distance,
+            "success": success,
+            "raw_events": (),
+            "collect": None,
+            "tasks_served": served,
+            "task_count": run.scenario.task_count,
+            "mission_time": mission_time,
+            "faults": dict(run.fault_counts),
+            "policy_actions": run.actions,
+            "_run": run,
+            "_failed": failed_uavs,
+        }
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+
+    @cached_property
+    def uavs(self) -> tuple[UAVResult, ...]:
+        return self._run.operated_results()
 
     @property
     def failed_uavs(self) -> int:

@@ -24,7 +24,14 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any, cast
 
-from dessim.kinematics import carrier_leg, flight_distance, within_range
+from dessim.kinematics import (
+    approach_point,
+    carrier_leg,
+    flight_distance,
+    flight_endurance,
+    unload_duration,
+    within_range,
+)
 from dessim.noise import NoiseSpec
 from dessim.policy import Action, Decision, MissionState, OperationsState
 from dessim.scenario import Scenario
@@ -48,25 +55,14 @@ class OpenLoop(OpenLoopMarker):
 
 
 def pessimistic_reach(scenario: Scenario, noise: NoiseSpec, q: float) -> float:
-    """The reach (m) that a fraction 1 − q of flights exceed, by the noise model."""
-    reach = scenario.uav.range * noise.faults.battery_capacity.quantile(q)
-    if scenario.uav.battery == "endurance":
-        reach *= noise.uav_speed.quantile(q)
-    return reach
-
-
-def closer_point(start: Point2, task: tuple[float, float, float], reach: float) -> Point2:
-    """The first point on the way from ``start`` to the task's ground point from which a
-    flight of length ``reach`` reaches the task (the ground point if none)."""
-    ground = (task[0], task[1])
-    radius = math.sqrt(max(reach * reach - task[2] * task[2], 0.0))
-    dx, dy = ground[0] - start[0], ground[1] - start[1]
-    distance = math.hypot(dx, dy)
-    if distance <= radius or distance == 0.0:
-        return start
-    # A hair inside the circle, so the flight fits despite the rounding of the square root.
-    travel = distance - radius * (1.0 - 1e-9)
-    return (start[0] + dx * travel / distance, start[1] + dy * travel / distance)
+    """The reach (m) that a fraction 1 − q of flights exceed, by the noise model: the
+    battery's reach (:func:`dessim.kinematics.flight_endurance`) with the range scaled by
+    the ``q`` quantile of the battery-capacity factor, at v_R times the ``q`` quantile of
+    the UAV-speed factor (which shortens the reach of an ``endurance`` battery only)."""
+    uav = scenario.uav
+    capacity = noise.faults.battery_capacity.quantile(q)
+    speed = uav.speed * noise.uav_speed.quantile(q)
+    return flight_endurance(uav.battery, uav.range * capacity, uav.speed, speed)[0]
 
 
 class Guard:
@@ -84,7 +80,7 @@ class Guard:
 
             raise InputError("policy_params", f"q must lie in (0, 1), got {self.q:g}", ["q"])
         self.noise = noise
-        self._reach: dict[int, float] = {}
+        self._reach: tuple[Scenario, float] | None = None
         self.moved: set[int] = set()
 
     def begin(self) -> None:
@@ -93,14 +89,14 @@ class Guard:
 
     def decide(self, decision: Decision, state: MissionState) -> Action:
         ops = cast(OperationsState, state)
-        if not ops.route or ops.route[0][0] != ops.carrier_position:
+        route = ops.route
+        if not route or route[0][0] != ops.carrier_position:
             return Action.FOLLOW_PLAN
         scenario = ops.scenario
-        key = id(scenario)
-        if key not in self._reach:
-            self._reach = {key: pessimistic_reach(scenario, self.noise, self.q)}
-        reach = self._reach[key]
-        here, tasks = ops.route[0]
+        if self._reach is None or self._reach[0] is not scenario:
+            self._reach = (scenario, pessimistic_reach(scenario, self.noise, self.q))
+        reach = self._reach[1]
+        here, tasks = route[0]
         unsafe = [
             t
             for t in tasks
@@ -114,11 +110,11 @@ class Guard:
         ]
         position = here
         for task in unsafe:
-            position = closer_point(position, scenario.tasks[task], reach)
+            position = approach_point(position, scenario.tasks[task], reach)
             stops.append((position, (task,)))
             self.moved.add(task)  # moved once: launched from there, however short
-        stops.extend(ops.route[1:])
-        return Action.replan(stops)
+        stops.extend(route[1:])
+        return Action("replan", stops=tuple(stops))  # positions and tasks as they came
 
 
 def route_eta(
@@ -126,18 +122,27 @@ def route_eta(
 ) -> list[float]:
     """Nominal seconds from now until the carrier has unloaded everything at each stop of
     ``route``, leaving ``start`` with ``heading``: legs at v_max, τ per stop or per UAV."""
+    return [done for _, done, _ in _route_times(scenario, start, heading, route)]
+
+
+def _route_times(
+    scenario: Scenario, start: Point2, heading: float, route: Sequence[tuple[Point2, Sequence[int]]]
+) -> list[tuple[float, float, float]]:
+    """Per stop of ``route``: when the carrier arrives, when it is done unloading, and
+    its heading there (nominal, from ``start`` now, as :func:`route_eta` adds them)."""
     carrier = scenario.carrier
-    clock, position, ends = 0.0, start, []
+    clock, position, times = 0.0, start, []
     for stop, tasks in route:
         leg = carrier_leg(
             position, stop, heading, carrier.max_speed, carrier.acceleration, carrier.turn_rate
         )
-        clock += leg.duration
-        position, heading = stop, leg.heading
+        arrive = clock + leg.duration
+        clock = arrive
         if tasks:
-            clock += carrier.unload_time * (1 if carrier.unload == "per_stop" else len(tasks))
-        ends.append(clock)
-    return ends
+            clock += unload_duration(carrier.unload, carrier.unload_time, len(tasks))
+        position, heading = stop, leg.heading
+        times.append((arrive, clock, heading))
+    return times
 
 
 class Spare:
@@ -151,38 +156,56 @@ class Spare:
         check_params(params, {})
 
     def decide(self, decision: Decision, state: MissionState) -> Action:
+        if not decision.uavs:
+            return Action.FOLLOW_PLAN  # a carrier breakdown: nothing to replace
         ops = cast(OperationsState, state)
-        given_up = [u.task for u in ops.uavs if u.uav in decision.uavs]
-        tasks = [t for t in given_up if t in ops.tasks_given_up]
-        if not tasks or ops.spares_aboard < 1:
+        if ops.spares_aboard < 1:
+            return Action.FOLLOW_PLAN
+        uavs = ops.uavs
+        given_up = ops.tasks_given_up
+        tasks = [uavs[u].task for u in decision.uavs if uavs[u].task in given_up]
+        if not tasks:
             return Action.FOLLOW_PLAN
         return spare_route(ops, tasks[0])
 
 
 def spare_route(ops: OperationsState, task: int) -> Action:
-    """The action that sends a spare to ``task`` where its flight ends soonest (nominal)."""
+    """The action that sends a spare to ``task`` where its flight ends soonest (nominal):
+    from a stop of the route (the current one when the carrier is at it), or by a detour
+    to the task's ground point after the current (or next) stop. The route is timed once
+    (:func:`_route_times`); a spare added to a stop ends its unload later by one τ per
+    UAV (``per_uav``), or not at all (``per_stop``)."""
     scenario = ops.scenario
-    uav = scenario.uav
+    uav, carrier = scenario.uav, scenario.carrier
     target = scenario.tasks[task]
     here = ops.carrier_position
     route: Route = [(p, list(ts)) for p, ts in ops.route]
     at_stop = not ops.carrier_moving and (not route or route[0][0] == here)
     if at_stop and not route:  # idle after its last stop: launch from where it is
         route.insert(0, (here, []))
-    candidates: list[tuple[float, Route]] = []
-    for index in range(len(route)):
-        trial = [(p, list(ts)) for p, ts in route]
-        trial[index][1].append(task)
-        length = flight_distance(trial[index][0], target)
+    times = _route_times(scenario, here, ops.carrier_heading, route)
+    best, best_eta = -1, math.inf
+    for index, ((position, tasks), (arrive, _, _)) in enumerate(zip(route, times, strict=True)):
+        length = flight_distance(position, target)
         if not within_range(length, uav.range):
             continue
-        eta = route_eta(scenario, here, ops.carrier_heading, trial)[index]
-        candidates.append((eta + length / uav.speed, trial))
+        done = arrive + unload_duration(carrier.unload, carrier.unload_time, len(tasks) + 1)
+        eta = done + length / uav.speed
+        if eta < best_eta:
+            best, best_eta = index, eta
     # The detour: to the task's ground point after the current (or next) stop.
     detour_at = min(1, len(route))
-    trial = [(p, list(ts)) for p, ts in route]
-    trial.insert(detour_at, ((target[0], target[1]), [task]))
-    eta = route_eta(scenario, here, ops.carrier_heading, trial)[detour_at]
-    candidates.append((eta + target[2] / uav.speed, trial))
-    _, best = min(candidates, key=lambda c: c[0])
-    return Action.replan([(p, tuple(ts)) for p, ts in best])
+    ground = (target[0], target[1])
+    if detour_at == 0:
+        clock, position, heading = 0.0, here, ops.carrier_heading
+    else:
+        clock, position, heading = times[0][1], route[0][0], times[0][2]
+    leg = carrier_leg(
+        position, ground, heading, carrier.max_speed, carrier.acceleration, carrier.turn_rate
+    )
+    detour = clock + leg.duration + unload_duration(carrier.unload, carrier.unload_time, 1)
+    if detour + target[2] / uav.speed < best_eta:
+        route.insert(detour_at, (ground, [task]))
+    else:
+        route[best][1].append(task)
+    return Action.replan([(p, tuple(ts)) for p, ts in route])
