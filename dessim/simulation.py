@@ -544,14 +544,18 @@ class _Run:
         aboard count, the faults still to come and the realised leg factors."""
         scenario, faults = self.scenario, self.faults
         #: Per UAV that left the carrier (launch order), its record.
-        self.uavs: list[_UAV] = []
+        #: A planned UAV on its prepared flight is kept as its planned index (with its
+        #: launch time and stop in ``launch_at`` and ``stop_at``) until its record is read
+        #: (:meth:`record`).
+        self.uavs: list[_UAV | int] = []
         #: When each task not (yet) served by a UAV was given up (s).
         self.given_up: dict[int, float] = {}
         #: Tasks a UAV was launched to (a second launch to one is a spare).
         self.launched_once: set[int] = set()
         self.aboard = scenario.carrier.uavs
         self.launching = 0  # aboard and being unloaded: no longer spares
-        self.realised_legs: list[float] = []
+        #: How many legs the carrier drove to their end (their factors are realised).
+        self.legs_ended = 0
         self.fault_counts = dict.fromkeys(FAULT_TYPES, 0)
         self.actions = 0
         #: More actions than this in one run is a policy caught in a loop (a bug).
@@ -573,6 +577,9 @@ class _Run:
         stops = self.plan.stops
         #: Per planned UAV, the position its prepared flight leaves from.
         self.planned_origin: list[Point2] = [stops[s].position for s in model.stops]
+        #: Per planned UAV on its prepared flight: when and from which stop it left.
+        self.launch_at = [0.0] * len(model.tasks)
+        self.stop_at = [0] * len(model.tasks)
         duration = np.asarray(flights.duration, dtype=float)
         ends = np.where(flights.arrives, ARRIVED, DEPLETED).astype(object)
         count = len(model.tasks)
@@ -691,7 +698,7 @@ class _Run:
                 self.arrived = True
             self.route[0].tasks.append(task)
         elif kind == "abort":
-            uav = self.uavs[cast(int, action.uav)]
+            uav = self.uav_record(cast(int, action.uav))
             if uav.status_at(self.env.now) != FLYING:
                 raise ValueError(f"UAV {uav.uav} is not flying")
             uav.status, uav.ended_at = ABORTED, self.env.now
@@ -798,7 +805,7 @@ class _Run:
         self.at_stop = 0 if self.at_stop is None else self.at_stop + 1
         self.departed = False
         if self.operating:
-            self.realised_legs.append(self.leg_factor(index))
+            self.legs_ended += 1
             self.carrier_distance += float(distance)
             # A replan on the way may have changed the stop; the leg ends where it went.
             self.arrived = bool(self.route) and self.route[0].position == target
@@ -1001,12 +1008,12 @@ class _Run:
 
     # Flights of an operated run ---------------------------------------------------------
 
-    def take_off(self, batch: list[int], stop: _Stop, uavs: range) -> list[_UAV]:
+    def take_off(self, batch: list[int], stop: _Stop, uavs: range) -> list[int]:
         """UAVs ``uavs`` leave for ``batch``'s tasks from ``stop``: each one's faults (a
         launch that fails is handled here, at once: the fault, the task given up, the
         policy asked), then its flight: the prepared one (:meth:`prepare_flights`) for a
         planned UAV from its planned stop's position with a full battery, else
-        :func:`dessim.kinematics.flight_endurance` from here. The ones that fly."""
+        :func:`dessim.kinematics.flight_endurance` from here. The UAVs that fly."""
         now, origin, at_stop = self.env.now, stop.position, cast(int, self.at_stop)
         once, planned_of = self.launched_once, self.model.uav_of_task
         prepared, origins, fails_at = self.planned, self.planned_origin, self.planned_fails
@@ -1015,6 +1022,7 @@ class _Run:
         # a policy sees, is the same UAV by UAV).
         self.aboard -= len(batch)
         self.launching -= len(batch)
+        launch_at, stop_at = self.launch_at, self.stop_at
         flying = []
         for task, uav in zip(batch, uavs, strict=True):
             spare = task in once
@@ -1025,18 +1033,46 @@ class _Run:
                 and planned is not None
                 and origin == origins[planned]
                 and prepared[planned][6] == 1.0
+                and not fails_at[planned]
             ):
-                fails, flight = fails_at[planned], prepared[planned]
+                launch_at[planned], stop_at[planned] = now, at_stop
+                records.append(planned)
             else:
-                fails, flight = self.unprepared_flight(task, origin, spare)
-            record = _UAV(uav, task, at_stop, origin, now, flight)
-            records.append(record)
-            if fails:
-                self.launch_failed(record)
-            else:
+                if planned is not None and not spare and origin == origins[planned]:
+                    fails, flight = fails_at[planned], prepared[planned]
+                    if flight[6] != 1.0:
+                        fails, flight = self.unprepared_flight(task, origin, spare)
+                else:
+                    fails, flight = self.unprepared_flight(task, origin, spare)
+                record = _UAV(uav, task, at_stop, origin, now, flight)
+                records.append(record)
+                if fails:
+                    self.launch_failed(record)
+                    continue
+            if given_up:
                 given_up.pop(task, None)
-                flying.append(record)
+            flying.append(uav)
         return flying
+
+    def uav_record(self, uav: int) -> _UAV:
+        """The record of UAV ``uav`` (built now for a planned UAV on its prepared flight)."""
+        entry = self.uavs[uav]
+        if isinstance(entry, _UAV):
+            return entry
+        record = _UAV(
+            uav,
+            self.model.tasks[entry],
+            self.stop_at[entry],
+            self.planned_origin[entry],
+            self.launch_at[entry],
+            self.planned[entry],
+        )
+        self.uavs[uav] = record
+        return record
+
+    def uav_records(self) -> list[_UAV]:
+        """Every UAV that left the carrier, in launch order, as records."""
+        return [self.uav_record(uav) for uav in range(len(self.uavs))]
 
     def launch_failed(self, record: _UAV) -> None:
         """A launch failed: the UAV stays aboard, unusable; its task is given up."""
@@ -1085,24 +1121,30 @@ class _Run:
     def fly(self, released: simpy.Event) -> None:
         """The released UAVs of an operated run take off: a timeout each, followed when it
         ends otherwise than at its task (a decision) or when the run records."""
-        timeout, recording = self.env.timeout, self.recording
-        for uav in cast(list[_UAV], released.value):
+        timeout, recording, records = self.env.timeout, self.recording, self.uavs
+        for uav in cast(list[int], released.value):
+            entry = records[uav]
+            flight = self.planned[entry] if isinstance(entry, int) else None
+            if flight is not None and not recording and flight[5] == ARRIVED:
+                timeout(flight[4])  # a prepared flight to its task: nothing to follow
+                continue
+            record = self.uav_record(uav)
             if recording:
-                origin = uav.origin
+                origin = record.origin
                 self.emit(
                     "launch",
-                    uav_entity(uav.uav),
-                    task=uav.task,
-                    stop=uav.stop,
+                    uav_entity(uav),
+                    task=record.task,
+                    stop=record.stop,
                     position=[origin[0], origin[1], 0.0],
-                    target=list(self.scenario.tasks[uav.task]),
-                    speed=uav.speed,
-                    drain_rate=uav.drain,
+                    target=list(self.scenario.tasks[record.task]),
+                    speed=record.speed,
+                    drain_rate=record.drain,
                 )
-            if recording or uav.ends != ARRIVED:
-                timeout(uav.duration, uav).callbacks.append(self.flight_ended)
+            if recording or record.ends != ARRIVED:
+                timeout(record.duration, record).callbacks.append(self.flight_ended)
             else:
-                timeout(uav.duration)
+                timeout(record.duration)
 
     def flight_ended(self, event: simpy.Event) -> None:
         """A followed flight of an operated run ended: at its task, run dry or failed."""
@@ -1411,13 +1453,26 @@ class _Run:
         task_count = self.scenario.task_count
         served: dict[int, float] = {}
         failed = []
-        for uav in self.uavs:
-            if uav.status == FLYING and uav.ends == ARRIVED:
-                if uav.task in served:
-                    raise AssertionError(f"task {uav.task} served twice")
-                served[uav.task] = uav.launch + uav.duration
+        tasks, planned, launch_at = self.model.tasks, self.planned, self.launch_at
+        for index, uav in enumerate(self.uavs):
+            if isinstance(uav, int):  # a prepared flight
+                flight = planned[uav]
+                task, end, duration, launch = tasks[uav], flight[5], flight[4], launch_at[uav]
+                status = FLYING
             else:
-                failed.append(uav.uav)
+                task, end, duration, launch, status = (
+                    uav.task,
+                    uav.ends,
+                    uav.duration,
+                    uav.launch,
+                    uav.status,
+                )
+            if status == FLYING and end == ARRIVED:
+                if task in served:
+                    raise AssertionError(f"task {task} served twice")
+                served[task] = launch + duration
+            else:
+                failed.append(index)
         ends = list(served.values()) + list(self.given_up.values())
         ends += [makespan] * sum(  # never launched: given up at the end
             1 for task in range(task_count) if task not in served and task not in self.given_up
@@ -1444,7 +1499,7 @@ class _Run:
         """A :class:`~dessim.results.UAVResult` per UAV that left the carrier, in launch
         order (a failed launch fails at its launch, an aborted flight when aborted)."""
         results = []
-        for uav in self.uavs:
+        for uav in self.uav_records():
             where, energy = self.end_state(uav)
             if uav.status == FLYING and uav.ends == ARRIVED:
                 arrival = uav.launch + uav.duration
@@ -1540,13 +1595,15 @@ class Snapshot:
     run's factors or fault draws: a flight's fate shows only once its end has come.
     """
 
-    __slots__ = ("__dict__", "_run", "stop", "time")
+    __slots__ = ("_route", "_run", "_views", "stop", "time")
 
     def __init__(self, run: _Run) -> None:
         self._run = run
         #: The simulation clock (s) and the stop the carrier is at or last left.
         self.time: float = run.env.now
         self.stop: int | None = run.at_stop
+        self._route: tuple[tuple[Point2, tuple[int, ...]], ...] | None = None
+        self._views: _Views | None = None
 
     @property
     def scenario(self) -> Scenario:
@@ -1569,10 +1626,12 @@ class Snapshot:
     def carrier_moving(self) -> bool:
         return self._run.moving
 
-    @cached_property
+    @property
     def uavs(self) -> Sequence[UAVView]:
         """Every UAV that left the carrier, in launch order (each view built when read)."""
-        return _Views(self._run, self.time)
+        if self._views is None:
+            self._views = _Views(self._run, self.time)
+        return self._views
 
     @property
     def aboard(self) -> int:
@@ -1582,26 +1641,28 @@ class Snapshot:
     def spares_aboard(self) -> int:
         return self._run.spares_aboard()
 
-    @cached_property
+    @property
     def route(self) -> tuple[tuple[Point2, tuple[int, ...]], ...]:
-        return tuple((stop.position, tuple(stop.tasks)) for stop in self._run.route)
+        if self._route is None:
+            self._route = tuple((stop.position, tuple(stop.tasks)) for stop in self._run.route)
+        return self._route
 
     @property
     def tasks_done(self) -> frozenset[int]:
         now = self.time
-        return frozenset(u.task for u in self._run.uavs if u.status_at(now) == ARRIVED)
+        return frozenset(u.task for u in self._run.uav_records() if u.status_at(now) == ARRIVED)
 
     @property
     def tasks_flying(self) -> frozenset[int]:
         now = self.time
-        return frozenset(u.task for u in self._run.uavs if u.status_at(now) == FLYING)
+        return frozenset(u.task for u in self._run.uav_records() if u.status_at(now) == FLYING)
 
     @property
     def tasks_given_up(self) -> frozenset[int]:
         run = self._run
         return frozenset(run.given_up).difference(run.pending_tasks())
 
-    @cached_property
+    @property
     def tasks_pending(self) -> tuple[int, ...]:
         """The tasks still to launch, in route order."""
         return tuple(task for stop in self._run.route for task in stop.tasks)
@@ -1610,13 +1671,16 @@ class Snapshot:
     def realised_uav_factors(self) -> dict[int, float]:
         run, now = self._run, self.time
         nominal = run.scenario.uav.speed
-        ended = [u for u in run.uavs if u.status == FLYING and u.launch + u.duration <= now]
+        ended = [
+            u for u in run.uav_records() if u.status == FLYING and u.launch + u.duration <= now
+        ]
         ended.sort(key=lambda u: u.launch + u.duration)  # stable: launch order in a tie
         return {u.task: u.speed / nominal for u in ended}
 
     @property
     def realised_leg_factors(self) -> tuple[float, ...]:
-        return tuple(self._run.realised_legs)
+        run = self._run
+        return tuple(run.leg_factor(index) for index in range(run.legs_ended))
 
     @property
     def uav_status(self) -> Sequence[str]:
@@ -1654,7 +1718,7 @@ class _Views(Sequence[UAVView]):
 
     def _view(self, index: int) -> UAVView:
         run, now = self._run, self._now
-        uav = run.uavs[index]
+        uav = run.uav_record(index)
         status = uav.status_at(now)
         if status == FLYING:
             elapsed = now - uav.launch

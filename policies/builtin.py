@@ -122,25 +122,56 @@ def route_eta(
 ) -> list[float]:
     """Nominal seconds from now until the carrier has unloaded everything at each stop of
     ``route``, leaving ``start`` with ``heading``: legs at v_max, τ per stop or per UAV."""
-    return [done for _, done, _ in _route_times(scenario, start, heading, route)]
+    return [done for _, done, _ in _route_times(scenario, start, heading, route, NominalLegs())]
+
+
+class NominalLegs:
+    """The carrier's legs at v_max (:func:`dessim.kinematics.carrier_leg`), each computed
+    once: a policy that times the same plan's legs in every replication looks them up."""
+
+    LIMIT = 4096
+
+    def __init__(self) -> None:
+        self._scenario: Scenario | None = None
+        self._legs: dict[tuple[Point2, Point2, float], tuple[float, float]] = {}
+
+    def leg(
+        self, scenario: Scenario, start: Point2, end: Point2, heading: float
+    ) -> tuple[float, float]:
+        """(duration s, heading on arrival rad) of the nominal leg from ``start`` to ``end``."""
+        if scenario is not self._scenario:  # another mission: other legs
+            self._scenario, self._legs = scenario, {}
+        key = (start, end, heading)
+        known = self._legs.get(key)
+        if known is None:
+            if len(self._legs) >= self.LIMIT:
+                self._legs.clear()
+            carrier = scenario.carrier
+            leg = carrier_leg(
+                start, end, heading, carrier.max_speed, carrier.acceleration, carrier.turn_rate
+            )
+            known = self._legs[key] = (leg.duration, leg.heading)
+        return known
 
 
 def _route_times(
-    scenario: Scenario, start: Point2, heading: float, route: Sequence[tuple[Point2, Sequence[int]]]
+    scenario: Scenario,
+    start: Point2,
+    heading: float,
+    route: Sequence[tuple[Point2, Sequence[int]]],
+    legs: NominalLegs,
 ) -> list[tuple[float, float, float]]:
     """Per stop of ``route``: when the carrier arrives, when it is done unloading, and
     its heading there (nominal, from ``start`` now, as :func:`route_eta` adds them)."""
     carrier = scenario.carrier
     clock, position, times = 0.0, start, []
     for stop, tasks in route:
-        leg = carrier_leg(
-            position, stop, heading, carrier.max_speed, carrier.acceleration, carrier.turn_rate
-        )
-        arrive = clock + leg.duration
+        duration, bearing = legs.leg(scenario, position, stop, heading)
+        arrive = clock + duration
         clock = arrive
         if tasks:
             clock += unload_duration(carrier.unload, carrier.unload_time, len(tasks))
-        position, heading = stop, leg.heading
+        position, heading = stop, bearing
         times.append((arrive, clock, heading))
     return times
 
@@ -154,6 +185,7 @@ class Spare:
 
     def __init__(self, params: Mapping[str, Any], noise: NoiseSpec) -> None:
         check_params(params, {})
+        self.legs = NominalLegs()
 
     def decide(self, decision: Decision, state: MissionState) -> Action:
         if not decision.uavs:
@@ -166,10 +198,10 @@ class Spare:
         tasks = [uavs[u].task for u in decision.uavs if uavs[u].task in given_up]
         if not tasks:
             return Action.FOLLOW_PLAN
-        return spare_route(ops, tasks[0])
+        return spare_route(ops, tasks[0], self.legs)
 
 
-def spare_route(ops: OperationsState, task: int) -> Action:
+def spare_route(ops: OperationsState, task: int, legs: NominalLegs | None = None) -> Action:
     """The action that sends a spare to ``task`` where its flight ends soonest (nominal):
     from a stop of the route (the current one when the carrier is at it), or by a detour
     to the task's ground point after the current (or next) stop. The route is timed once
@@ -183,7 +215,8 @@ def spare_route(ops: OperationsState, task: int) -> Action:
     at_stop = not ops.carrier_moving and (not route or route[0][0] == here)
     if at_stop and not route:  # idle after its last stop: launch from where it is
         route.insert(0, (here, []))
-    times = _route_times(scenario, here, ops.carrier_heading, route)
+    legs = NominalLegs() if legs is None else legs
+    times = _route_times(scenario, here, ops.carrier_heading, route, legs)
     best, best_eta = -1, math.inf
     for index, ((position, tasks), (arrive, _, _)) in enumerate(zip(route, times, strict=True)):
         length = flight_distance(position, target)
@@ -200,10 +233,8 @@ def spare_route(ops: OperationsState, task: int) -> Action:
         clock, position, heading = 0.0, here, ops.carrier_heading
     else:
         clock, position, heading = times[0][1], route[0][0], times[0][2]
-    leg = carrier_leg(
-        position, ground, heading, carrier.max_speed, carrier.acceleration, carrier.turn_rate
-    )
-    detour = clock + leg.duration + unload_duration(carrier.unload, carrier.unload_time, 1)
+    detour = clock + legs.leg(scenario, position, ground, heading)[0]
+    detour += unload_duration(carrier.unload, carrier.unload_time, 1)
     if detour + target[2] / uav.speed < best_eta:
         route.insert(detour_at, (ground, [task]))
     else:
