@@ -253,8 +253,23 @@ class FaultStream:
 
     def __init__(self, spec: FaultSpec, rng: np.random.Generator) -> None:
         self.spec = spec
-        self._breakdowns = np.random.default_rng(rng.integers(2**63))
-        self._spares = np.random.default_rng(rng.integers(2**63))
+        # Two seeds, drawn at once in this order; each generator is built when first used.
+        self._seeds = (int(rng.integers(2**63)), int(rng.integers(2**63)))
+        self._generators: list[np.random.Generator | None] = [None, None]
+
+    def _generator(self, which: int) -> np.random.Generator:
+        generator = self._generators[which]
+        if generator is None:
+            generator = self._generators[which] = np.random.default_rng(self._seeds[which])
+        return generator
+
+    @property
+    def _breakdowns(self) -> np.random.Generator:
+        return self._generator(0)
+
+    @property
+    def _spares(self) -> np.random.Generator:
+        return self._generator(1)
 
     def next_breakdown(self) -> tuple[float, float]:
         """(driving seconds from the previous breakdown to the next, repair seconds)."""
