@@ -1602,7 +1602,7 @@ class Snapshot:
         #: The simulation clock (s) and the stop the carrier is at or last left.
         self.time: float = run.env.now
         self.stop: int | None = run.at_stop
-        self._route: tuple[tuple[Point2, tuple[int, ...]], ...] | None = None
+        self._route: _RouteView | None = None
         self._views: _Views | None = None
 
     @property
@@ -1642,9 +1642,9 @@ class Snapshot:
         return self._run.spares_aboard()
 
     @property
-    def route(self) -> tuple[tuple[Point2, tuple[int, ...]], ...]:
+    def route(self) -> Sequence[tuple[Point2, tuple[int, ...]]]:
         if self._route is None:
-            self._route = tuple((stop.position, tuple(stop.tasks)) for stop in self._run.route)
+            self._route = _RouteView(self._run.route)
         return self._route
 
     @property
@@ -1686,6 +1686,29 @@ class Snapshot:
     def uav_status(self) -> Sequence[str]:
         """Per UAV that left the carrier, then ``carried`` for each one still aboard."""
         return tuple(view.status for view in self.uavs) + (CARRIED,) * self.aboard
+
+
+class _RouteView(Sequence[tuple[Point2, tuple[int, ...]]]):
+    """The rest of the route as ``(position, tasks)`` per stop, each built when read: a
+    policy that looks at the next stop pays for that one."""
+
+    def __init__(self, route: list[_Stop]) -> None:
+        self._stops = route
+
+    def __len__(self) -> int:
+        return len(self._stops)
+
+    @overload
+    def __getitem__(self, index: int) -> tuple[Point2, tuple[int, ...]]: ...
+    @overload
+    def __getitem__(self, index: slice) -> Sequence[tuple[Point2, tuple[int, ...]]]: ...
+    def __getitem__(
+        self, index: int | slice
+    ) -> tuple[Point2, tuple[int, ...]] | Sequence[tuple[Point2, tuple[int, ...]]]:
+        if isinstance(index, slice):
+            return tuple((stop.position, tuple(stop.tasks)) for stop in self._stops[index])
+        stop = self._stops[index]
+        return stop.position, tuple(stop.tasks)
 
 
 class _Views(Sequence[UAVView]):

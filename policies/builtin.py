@@ -8,7 +8,10 @@
   from there: the carrier first drives closer, straight toward the task's ground point
   (the least-time path on an open site), to the first point from which the flight fits
   that reach (or under the task if even that is too short), launches it there, and goes
-  on. The other flights of the stop leave from the stop as planned.
+  on. The other flights of the stop leave from the stop as planned. The check reads only
+  the stop, the task and the noise model, so at the first stop that needs it guard
+  moves the flights of every stop still to come in the same replan (one action; the
+  route is the one stop-by-stop checks would give).
 - ``spare`` (needs ``carrier.uavs`` > tasks): when a UAV fails (at launch, in flight, or
   runs dry) and a spare is aboard, a spare flies to its task from where that ends
   soonest, by a nominal estimate: from the carrier's stop at once (when it is at one),
@@ -96,25 +99,33 @@ class Guard:
         if self._reach is None or self._reach[0] is not scenario:
             self._reach = (scenario, pessimistic_reach(scenario, self.noise, self.q))
         reach = self._reach[1]
-        here, tasks = route[0]
-        unsafe = [
+        if not self._unsafe(scenario, route[0], reach):
+            return Action.FOLLOW_PLAN
+        # What this stop needs, every later stop will need when the carrier gets there
+        # (the check reads only the stop, the task and the noise model): guard the whole
+        # rest of the route now, in one replan.
+        stops: list[tuple[Point2, tuple[int, ...]]] = []
+        for here, tasks in route:
+            unsafe = self._unsafe(scenario, (here, tasks), reach)
+            stops.append((here, tuple(t for t in tasks if t not in unsafe)))
+            position = here
+            for task in unsafe:
+                position = approach_point(position, scenario.tasks[task], reach)
+                stops.append((position, (task,)))
+                self.moved.add(task)  # moved once: launched from there, however short
+        return Action("replan", stops=tuple(stops))  # positions and tasks as they came
+
+    def _unsafe(
+        self, scenario: Scenario, stop: tuple[Point2, Sequence[int]], reach: float
+    ) -> list[int]:
+        """The tasks of ``stop`` not moved yet whose flight from it exceeds ``reach``."""
+        here, tasks = stop
+        return [
             t
             for t in tasks
             if t not in self.moved
             and not within_range(flight_distance(here, scenario.tasks[t]), reach)
         ]
-        if not unsafe:
-            return Action.FOLLOW_PLAN
-        stops: list[tuple[Point2, tuple[int, ...]]] = [
-            (here, tuple(t for t in tasks if t not in unsafe))
-        ]
-        position = here
-        for task in unsafe:
-            position = approach_point(position, scenario.tasks[task], reach)
-            stops.append((position, (task,)))
-            self.moved.add(task)  # moved once: launched from there, however short
-        stops.extend(route[1:])
-        return Action("replan", stops=tuple(stops))  # positions and tasks as they came
 
 
 def route_eta(
