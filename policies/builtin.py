@@ -248,6 +248,9 @@ def spare_route(ops: OperationsState, task: int, legs: NominalLegs | None = None
     detour += unload_duration(carrier.unload, carrier.unload_time, 1)
     if detour + target[2] / uav.speed < best_eta:
         route.insert(detour_at, (ground, [task]))
+    elif best == 0 and ops.route:
+        # From the stop the carrier is at (or drives to): what Action.spare does.
+        return Action.spare(task)
     else:
         route[best][1].append(task)
     return Action.replan([(p, tuple(ts)) for p, ts in route])
