@@ -460,7 +460,7 @@ class _Run:
         self.asks = frozenset(DECISION_KINDS if kinds is None else kinds)
         self.faults = None if factors is None else factors.faults
         if model.collect and self.faults is not None:
-            raise InputError("policy", COLLECT_REFUSAL)
+            raise InputError("faults", COLLECT_FAULTS_REFUSAL)
         self.operating = not model.collect and (
             operating or self._consult is not None or self.faults is not None
         )
@@ -1923,6 +1923,10 @@ COLLECT_REFUSAL = (
     "policies other than open_loop and faults are modelled for deploy missions only "
     "(this is a collect mission)"
 )
+COLLECT_FAULTS_REFUSAL = (
+    "modelled for deploy missions only (this is a collect mission): "
+    "drop the noise file's faults: section"
+)
 
 
 def operate(
@@ -1945,6 +1949,8 @@ def operate(
     :class:`ValueError` for an action the run cannot carry out (a policy's bug).
     """
     if scenario.mission != "deploy":
+        if policy is FOLLOW_PLAN:
+            raise InputError("faults", COLLECT_FAULTS_REFUSAL)
         raise InputError("policy", COLLECT_REFUSAL)
     model = mission_model(scenario, plan)
     run = _Run(model, factors, observers, record, policy, noise, operating=True)

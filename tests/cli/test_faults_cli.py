@@ -75,3 +75,17 @@ def test_simulate_refuses_a_bad_policy(
 ) -> None:
     status = main(["simulate", str(FIG7), "--planner", "tsp", *args])
     assert_refused(status, capsys.readouterr().err, *fragments)
+
+
+def test_a_collect_mission_refuses_a_policy_that_acts_and_faults(
+    tmp_path: Path, capsys: Any
+) -> None:
+    """Collect missions only follow the plan: a reacting policy, or faults, exit 2 in one
+    line naming what to change."""
+    collect = str(FIG7.with_name("paper_fig7_collect.yaml"))
+    status = main(["simulate", collect, "--planner", "tsp", "--policy", "guard"])
+    assert_refused(status, capsys.readouterr().err, "--policy", "deploy missions only")
+    noise = tmp_path / "noise.yaml"
+    noise.write_text("faults:\n  launch_failure: 0.5\n", encoding="utf-8")
+    status = main(["simulate", collect, "--planner", "tsp", "--noise", str(noise)])
+    assert_refused(status, capsys.readouterr().err, "faults", "deploy missions only")
