@@ -1784,12 +1784,21 @@ class _State:
         return tuple(status)
 
 
-class _LazyOutcome(Outcome):
-    """The outcome of a run without observers: the per-UAV results are built on first
-    use, and the event log by replaying the run (same inputs, same events)."""
+class _Deferred:
+    """What a lazy outcome keeps instead of its per-UAV results: the run that builds them
+    and the count of UAVs that failed."""
 
     _run: _Run
     _failed: int
+
+    @property
+    def failed_uavs(self) -> int:
+        return self._failed
+
+
+class _LazyOutcome(_Deferred, Outcome):
+    """The outcome of a run without observers: the per-UAV results are built on first
+    use, and the event log by replaying the run (same inputs, same events)."""
 
     def __init__(
         self,
@@ -1817,17 +1826,10 @@ class _LazyOutcome(Outcome):
         run = self._run
         return run_mission(run.model, run.factors, record=True, policy=run.policy).raw_events
 
-    @property
-    def failed_uavs(self) -> int:
-        return self._failed
 
-
-class _LazyOperated(OperationsOutcome):
+class _LazyOperated(_Deferred, OperationsOutcome):
     """The outcome of an operated run that recorded nothing (a study's): the per-UAV
     results are built on first use; there is no event log."""
-
-    _run: _Run
-    _failed: int
 
     def __init__(
         self,
@@ -1859,10 +1861,6 @@ class _LazyOperated(OperationsOutcome):
     @cached_property
     def uavs(self) -> tuple[UAVResult, ...]:
         return self._run.operated_results()
-
-    @property
-    def failed_uavs(self) -> int:
-        return self._failed
 
 
 def run_mission(
@@ -1945,11 +1943,12 @@ def operate(
     ``noise`` is the noise model the factors were drawn from; policies may read it (a
     pessimistic quantile), never the factors. ``record=False`` builds no event log (a
     study reads none; observers still see every event). Raises
-    :class:`~dessim.errors.InputError` (``policy``) for a collect mission and
-    :class:`ValueError` for an action the run cannot carry out (a policy's bug).
+    :class:`~dessim.errors.InputError` for a collect mission (``faults`` when it has
+    faults and follows the plan, else ``policy``) and :class:`ValueError` for an action
+    the run cannot carry out (a policy's bug).
     """
     if scenario.mission != "deploy":
-        if policy is FOLLOW_PLAN:
+        if policy is FOLLOW_PLAN and factors is not None and factors.faults is not None:
             raise InputError("faults", COLLECT_FAULTS_REFUSAL)
         raise InputError("policy", COLLECT_REFUSAL)
     model = mission_model(scenario, plan)
