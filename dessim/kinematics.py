@@ -510,6 +510,17 @@ def battery_drain_rate(battery: str, range_: float, nominal_speed: float, speed:
     return speed / range_ if battery == "distance" else nominal_speed / range_
 
 
+def battery_drain_rate_array(
+    battery: str, range_: float, nominal_speed: float, speed: FloatArray
+) -> FloatArray:
+    """Vectorised :func:`battery_drain_rate` over an array of speeds (same floats)."""
+    speeds: FloatArray = np.asarray(speed, dtype=float)
+    if battery == "distance":
+        rates: FloatArray = speeds / range_
+        return rates
+    return np.full_like(speeds, nominal_speed / range_)
+
+
 def unload_offsets(
     unload_mode: str, uav_count: int, tau: float, tau_factors: Sequence[float]
 ) -> list[float]:

@@ -94,6 +94,7 @@ from dessim.kinematics import (
     LegProfile,
     PolylineLeg,
     battery_drain_rate,
+    battery_drain_rate_array,
     flight_endurance,
     flight_endurance_array,
     leg_segments,
@@ -275,10 +276,10 @@ class Flights:
     def drain_rate(self) -> list[float]:
         """Fraction of a full battery used per second of each flight."""
         uav = self.model.scenario.uav
-        return [
-            battery_drain_rate(uav.battery, uav.range, uav.speed, speed)
-            for speed in self.speed.tolist()
-        ]
+        rates: list[float] = battery_drain_rate_array(
+            uav.battery, uav.range, uav.speed, self.speed
+        ).tolist()
+        return rates
 
     @cached_property
     def energy_left(self) -> list[float]:
