@@ -9,9 +9,9 @@
   (the least-time path on an open site), to the first point from which the flight fits
   that reach (or under the task if even that is too short), launches it there, and goes
   on. The other flights of the stop leave from the stop as planned. The check reads only
-  the stop, the task and the noise model, so at the first stop that needs it guard
-  moves the flights of every stop still to come in the same replan (one action; the
-  route is the one stop-by-stop checks would give).
+  the stop, the task and the noise model, and nothing but guard changes the route, so
+  at the carrier's first stop guard checks every stop still to come and moves all such
+  flights in one replan (one action; the route that stop-by-stop checks would give).
 - ``spare`` (needs ``carrier.uavs`` > tasks): when a UAV fails (at launch, in flight, or
   runs dry) and a spare is aboard, a spare flies to its task from where that ends
   soonest, by a nominal estimate: from the carrier's stop at once (when it is at one),
@@ -85,12 +85,16 @@ class Guard:
         self.noise = noise
         self._reach: tuple[Scenario, float] | None = None
         self.moved: set[int] = set()
+        self.guarded = False
 
     def begin(self) -> None:
-        """A new replication: no task moved yet."""
+        """A new replication: no task moved yet, the route not guarded yet."""
         self.moved = set()
+        self.guarded = False
 
     def decide(self, decision: Decision, state: MissionState) -> Action:
+        if self.guarded:
+            return Action.FOLLOW_PLAN
         ops = cast(OperationsState, state)
         route = ops.route
         if not route or route[0][0] != ops.carrier_position:
@@ -99,12 +103,12 @@ class Guard:
         if self._reach is None or self._reach[0] is not scenario:
             self._reach = (scenario, pessimistic_reach(scenario, self.noise, self.q))
         reach = self._reach[1]
-        if not self._unsafe(scenario, route[0], reach):
-            return Action.FOLLOW_PLAN
-        # What this stop needs, every later stop will need when the carrier gets there
-        # (the check reads only the stop, the task and the noise model): guard the whole
-        # rest of the route now, in one replan.
+        # The check reads only a stop, its tasks and the noise model, and nothing but
+        # guard changes the route: what each stop will need when the carrier gets there
+        # is known at the first, so the whole route is guarded now, in one replan.
+        self.guarded = True
         stops: list[tuple[Point2, tuple[int, ...]]] = []
+        moved = False
         for here, tasks in route:
             unsafe = self._unsafe(scenario, (here, tasks), reach)
             stops.append((here, tuple(t for t in tasks if t not in unsafe)))
@@ -113,6 +117,9 @@ class Guard:
                 position = approach_point(position, scenario.tasks[task], reach)
                 stops.append((position, (task,)))
                 self.moved.add(task)  # moved once: launched from there, however short
+                moved = True
+        if not moved:
+            return Action.FOLLOW_PLAN
         return Action("replan", stops=tuple(stops))  # positions and tasks as they came
 
     def _unsafe(
