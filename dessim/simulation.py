@@ -80,7 +80,7 @@ import math
 from collections.abc import Generator, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 from types import MethodType
 from typing import Any, NamedTuple, cast, overload
 
@@ -353,6 +353,13 @@ def unbind(env: simpy.Environment) -> None:
     env._queue.clear()
 
 
+@lru_cache(maxsize=MODEL_CACHE_SIZE)
+def planned_origins(model: MissionModel) -> list[Point2]:
+    """Per planned UAV of ``model``, the position of its launch stop (kept per model)."""
+    stops = model.plan.stops
+    return [stops[s].position for s in model.stops]
+
+
 class _Stop:
     """A stop still to come on the carrier's route: where it is, the tasks still to launch
     from it, and its index in the plan while it is the plan's own (its leg and flights are
@@ -575,26 +582,30 @@ class _Run:
         UAV at once (the formulas of :mod:`dessim.kinematics` over arrays): used when the
         UAV leaves from there (:meth:`take_off`)."""
         model, flights, faults = self.model, self.flights, self.faults
-        stops = self.plan.stops
-        #: Per planned UAV, the position its prepared flight leaves from.
-        self.planned_origin: list[Point2] = [stops[s].position for s in model.stops]
-        #: Per planned UAV on its prepared flight: when and from which stop it left.
-        self.launch_at = [0.0] * len(model.tasks)
-        self.stop_at = [0] * len(model.tasks)
-        duration = np.asarray(flights.duration, dtype=float)
-        ends = np.where(flights.arrives, ARRIVED, DEPLETED).astype(object)
         count = len(model.tasks)
+        #: Per planned UAV, the position its prepared flight leaves from.
+        self.planned_origin = planned_origins(model)
+        #: Per planned UAV on its prepared flight: when and from which stop it left.
+        self.launch_at = [0.0] * count
+        self.stop_at = [0] * count
+        arrives: list[bool] = flights.arrives.tolist()
         if faults is None:
-            capacity = np.ones(count)
+            duration = flights.duration
+            ends = [ARRIVED if a else DEPLETED for a in arrives]
+            capacity = [1.0] * count
             #: Per planned UAV, whether its launch fails.
             self.planned_fails: list[bool] = [False] * count
         else:
             index = model.task_index
             after = np.asarray(faults.failure_after, dtype=float)[index]
-            lost = after < duration
-            duration = np.where(lost, after, duration)
-            ends[lost] = LOST
-            capacity = np.asarray(faults.capacity, dtype=float)[index]
+            planned = np.asarray(flights.duration, dtype=float)
+            lost = after < planned
+            duration = np.where(lost, after, planned).tolist()
+            ends = [
+                LOST if gone else ARRIVED if a else DEPLETED
+                for a, gone in zip(arrives, lost.tolist(), strict=True)
+            ]
+            capacity = np.asarray(faults.capacity, dtype=float)[index].tolist()
             launch_u = np.asarray(faults.launch_u, dtype=float)[index]
             self.planned_fails = (launch_u < faults.spec.launch_failure).tolist()
         #: Per planned UAV: speed, length, reach, drain, duration, end, capacity.
@@ -604,9 +615,9 @@ class _Run:
                 model.out_length.tolist(),
                 flights.max_distance.tolist(),
                 flights.drain_rate,
-                duration.tolist(),
-                ends.tolist(),
-                capacity.tolist(),
+                duration,
+                ends,
+                capacity,
                 strict=True,
             )
         )
