@@ -1710,6 +1710,10 @@ class _RouteView(Sequence[tuple[Point2, tuple[int, ...]]]):
     def __len__(self) -> int:
         return len(self._stops)
 
+    def __iter__(self) -> Iterator[tuple[Point2, tuple[int, ...]]]:
+        for stop in self._stops:
+            yield stop.position, tuple(stop.tasks)
+
     @overload
     def __getitem__(self, index: int) -> tuple[Point2, tuple[int, ...]]: ...
     @overload
@@ -1734,6 +1738,10 @@ class _Views(Sequence[UAVView]):
 
     def __len__(self) -> int:
         return self._count
+
+    def __iter__(self) -> Iterator[UAVView]:
+        for index in range(self._count):
+            yield self[index]
 
     @overload
     def __getitem__(self, index: int) -> UAVView: ...
