@@ -24,7 +24,7 @@ factors and faults exactly as ``dessim simulate --seed s`` does
 Each step replays the run from its start with the actions so far (the model is
 deterministic given the seed), so an episode of n decisions costs n partial runs: fine
 for missions of tens of tasks, and it keeps the environment a plain function of
-(seed, actions). Deploy missions only, like the closed-loop model.
+(seed, actions). Deploy missions only, like every policy that acts.
 """
 
 from __future__ import annotations

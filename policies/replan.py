@@ -15,7 +15,7 @@ later than the rest of the current plan and that every flight of it fits the est
 reach when the current one does not: with noise and faults off it therefore never acts
 (and equals ``open_loop``). A task that is out of reach even from under it under the
 estimate is left out of the sub-problem and stays where the plan had it. Collect
-missions are not re-planned (the closed-loop model runs deploy missions only).
+missions are not re-planned (policies act on deploy missions only: dessim.simulation).
 Times are seconds, positions metres.
 """
 

@@ -54,7 +54,7 @@ def operated_block(
     params: Mapping[str, Any],
     noise: NoiseSpec,
 ) -> tuple[dict[str, npt.NDArray[Any]], dict[str, npt.NDArray[Any]]]:
-    """Every replication of ``block`` under the policy, on the closed-loop model: the
+    """Every replication of ``block`` under the policy, operated on the SimPy model: the
     result columns (makespan, carrier_distance, success, failed_uavs) and these."""
     from dessim.simulation import operate, paused_gc
     from policies import build_policy

@@ -230,7 +230,7 @@ class StudySpec:
 
     @property
     def operated(self) -> bool:
-        """Whether the study runs the closed-loop model (a policy or a fault somewhere)."""
+        """Whether the study runs operated replications (a policy or a fault somewhere)."""
         if any(entry.policy != "open_loop" for entry in self.planners):
             return True
         faults = (self.noise_data or {}).get("faults")
