@@ -2,8 +2,9 @@
 
 ``DeployEnv(scenario, plan, noise)`` runs the mission on the SimPy model
 (:func:`dessim.simulation.operate`) and stops at each of its decision events
-(``arrive``, ``launch``, ``lost``, ``fault``): one :meth:`~DeployEnv.step` per decision. ``reset(seed=s)`` draws the replication's
-factors and faults exactly as ``dessim simulate --seed s`` does
+(``arrive``, ``launch``, ``lost``, ``fault``): one :meth:`~DeployEnv.step` per
+decision. ``reset(seed=s)`` draws the replication's factors and faults exactly as
+``dessim simulate --seed s`` does
 (:func:`dessim.api.run_factors`), so an agent that always follows the plan reproduces
 ``dessim simulate`` to the bit (``env.outcome`` after the last step).
 
