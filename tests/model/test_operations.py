@@ -381,3 +381,46 @@ def test_a_policy_answer_the_run_cannot_carry_out_is_refused() -> None:
 
     with pytest.raises(ValueError, match="needs no spare"):
         operate(ONE_TASK, ONE_STOP, None, Greedy())
+
+
+class _Watcher:
+    """Wraps a policy and writes down, at each decision, what its snapshot showed."""
+
+    def __init__(self, inner: object) -> None:
+        self.inner, self.seen = inner, []  # type: ignore[var-annotated]
+
+    def begin(self) -> None:
+        getattr(self.inner, "begin", lambda: None)()
+
+    def decide(self, decision, state):  # type: ignore[no-untyped-def]
+        views = [(u.uav, u.status) for u in state.uavs]
+        self.seen.append(
+            (state.time, set(state.tasks_done), set(state.realised_uav_factors), views)
+        )
+        return self.inner.decide(decision, state)  # type: ignore[attr-defined]
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
+@given(st.data(), st.integers(0, 2**32 - 1), st.sampled_from(("spare", "replan")))
+def test_a_snapshot_shows_no_flight_end_before_it_comes(
+    data: st.DataObject, seed: int, name: str
+) -> None:
+    """The snapshot is computed when read, from the run's records, which know each
+    flight's end from take-off: it must still show a task done, a realised factor or an
+    ended status only once that flight's end has come."""
+    scenario = data.draw(scenarios(max_tasks=5))
+    scenario = with_uavs(scenario, scenario.task_count + 2)
+    plan = data.draw(plans(scenario))
+    drawn = draw_block(NOISY, np.random.default_rng(seed), 1, scenario.task_count).row(0)
+    watcher = _Watcher(build_policy(name, {}, NOISY))
+    outcome = operate(scenario, plan, drawn, watcher, noise=NOISY)
+    ends = {u.uav: u.arrival if u.arrival is not None else u.failed_at for u in outcome.uavs}
+    for time, done, realised, views in watcher.seen:
+        for task in done:
+            assert any(u.task == task and u.arrival is not None and u.arrival <= time
+                       for u in outcome.uavs)  # fmt: skip
+        for task in realised:
+            assert any(u.task == task and ends[u.uav] <= time for u in outcome.uavs)
+        for uav, status in views:
+            ended = status not in ("flying", "failed", "aborted")
+            assert ended == (ends[uav] <= time) or status in ("failed", "aborted"), (uav, status)
