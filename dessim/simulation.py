@@ -360,6 +360,10 @@ def planned_origins(model: MissionModel) -> list[Point2]:
     return [stops[s].position for s in model.stops]
 
 
+#: Every decision kind: what a policy without ``decision_kinds`` is asked at.
+ALL_DECISIONS = frozenset(DECISION_KINDS)
+
+
 class _Stop:
     """A stop still to come on the carrier's route: where it is, the tasks still to launch
     from it, and its index in the plan while it is the plan's own (its leg and flights are
@@ -464,8 +468,8 @@ class _Run:
         self.observers = tuple(observers)
         self.policy = policy
         self._consult = None if policy is FOLLOW_PLAN else policy.decide
-        kinds = getattr(policy, "decision_kinds", None)
-        self.asks = frozenset(DECISION_KINDS if kinds is None else kinds)
+        kinds = None if self._consult is None else getattr(policy, "decision_kinds", None)
+        self.asks = ALL_DECISIONS if kinds is None else frozenset(kinds)
         self.faults = None if factors is None else factors.faults
         if model.collect and self.faults is not None:
             raise InputError("faults", COLLECT_FAULTS_REFUSAL)
@@ -745,29 +749,62 @@ class _Run:
 
     def carrier(self) -> Generator[simpy.Event, Any, None]:
         """Drive to each stop of the route, arrive, unload and release, land the UAVs the
-        stop recovers, depart; then home. A policy may change the route meanwhile."""
+        stop recovers, depart; then home. A policy may change the route meanwhile. The
+        carrier yields its own timeouts (no nested generator on the way of each event)."""
+        env, recording, recoveries = self.env, self.recording, self.model.recoveries
+        timeout, operating, launch = env.timeout, self.operating, self.launch
         per_stop = self.scenario.carrier.unload == "per_stop"
-        recording, recoveries = self.recording, self.model.recoveries
+        breakdowns = operating and self.breakdowns
         while True:
             if self.waiting > 0.0:
                 seconds, self.waiting = self.waiting, 0.0
                 if recording:
                     self.emit("wait", CARRIER, duration=seconds)
-                yield self.env.timeout(seconds)
+                yield timeout(seconds)
                 continue
             route = self.route
             if not route:
                 break
             stop = route[0]
             if not self.arrived:
-                yield from self.drive_to(stop)
+                index, leg, durations = self.set_out(stop)
+                for phase, duration in zip(PHASES, durations, strict=True):
+                    if duration > 0.0:
+                        if recording:
+                            self.emit(phase, CARRIER, leg=index, duration=duration)
+                        if breakdowns:
+                            yield from self.drive_phase(duration)
+                        else:
+                            yield timeout(duration)
+                self.reach(stop, index, leg)
                 self.decide("arrive")
                 continue
             tasks = stop.tasks
             if tasks:
+                # Unload (τ × the unload's factor), then release the UAVs unloaded: one
+                # event, so they take off after the carrier's own events of the instant.
                 batch = tasks[:] if per_stop else tasks[:1]
                 del tasks[: len(batch)]
-                yield from self.unload(stop, batch)
+                duration = self.next_unload()
+                uavs = range(self.launched, self.launched + len(batch))
+                self.launched += len(batch)
+                if recording:
+                    self.emit(
+                        "unload", CARRIER, stop=self.at_stop, uavs=list(uavs), duration=duration
+                    )
+                if operating:
+                    self.launching += len(batch)
+                yield timeout(duration)
+                released = env.event()
+                if operating:
+                    flying = self.take_off(batch, stop, uavs)
+                    if flying:
+                        released.callbacks.append(self.fly)
+                        released.succeed(flying)
+                else:
+                    released.callbacks.append(launch)
+                    released.succeed(uavs)
+                self.decide("launch", tuple(uavs))
                 continue
             if stop.planned is not None and recoveries[stop.planned]:
                 yield from self.land_all(stop.planned)
@@ -781,8 +818,10 @@ class _Run:
             self.homebound = True
             yield from self.drive_home()
 
-    def drive_to(self, stop: _Stop) -> Generator[simpy.Event, Any, None]:
-        """The leg to ``stop``: the plan's own (prepared) while the route is the plan's,
+    def set_out(self, stop: _Stop) -> tuple[int, LegProfile | None, Sequence[float]]:
+        """The leg to ``stop`` begins: its index, its profile (None for a prepared leg the
+        run does not record: built only if a policy asks where the carrier is) and its
+        phases. The plan's own leg while the carrier is where and as the plan has it,
         else from the carrier's pose through the site, at v_max × the leg's factor."""
         recording = self.recording
         if not self.departed:  # a policy moved the carrier on from its stop
@@ -791,39 +830,46 @@ class _Run:
             self.departed = True
         index = self.legs_driven
         self.legs_driven += 1
-        target = stop.position
         leg: LegProfile | None
-        if stop.planned == index and self.on_planned_pose(index):
+        durations: Sequence[float]
+        if stop.planned == index and (not self.operating or self.on_planned_pose(index)):
             leg = self.legs[index] if recording else None
             durations = self.phases[index]
-            heading, distance = self.model.legs[index].heading, self.model.leg_distance[index]
         else:
             carrier = self.scenario.carrier
             leg = self.site.carrier_leg(
                 self.position,
-                target,
+                stop.position,
                 self.heading,
                 carrier.max_speed * self.leg_factor(index),
                 carrier.acceleration,
                 carrier.turn_rate,
             )
             durations = (leg.turn_time, leg.accelerate_time, leg.cruise_time, leg.decelerate_time)
-            heading, distance = leg.heading, leg.distance
         if recording:
             assert leg is not None
             self.emit_leg(index, leg)
-        yield from self.drive(index, leg, durations)
-        self.position, self.heading = target, heading
+        if self.operating:
+            self.leg, self.leg_index, self.leg_started, self.moving = leg, index, self.env.now, True
+        return index, leg, durations
+
+    def reach(self, stop: _Stop, index: int, leg: LegProfile | None) -> None:
+        """The leg ``index`` to ``stop`` ended: the carrier arrives."""
+        target = stop.position
+        self.position = target
+        self.heading = self.model.legs[index].heading if leg is None else leg.heading
         self.at_stop = 0 if self.at_stop is None else self.at_stop + 1
         self.departed = False
         if self.operating:
+            self.moving = False
             self.legs_ended += 1
+            distance = self.model.leg_distance[index] if leg is None else leg.distance
             self.carrier_distance += float(distance)
             # A replan on the way may have changed the stop; the leg ends where it went.
             self.arrived = bool(self.route) and self.route[0].position == target
         else:
             self.arrived = True
-        if recording:
+        if self.recording:
             end = leg.end if leg is not None else target
             self.emit("arrive", CARRIER, stop=self.at_stop, position=list(end))
 
@@ -837,31 +883,18 @@ class _Run:
             and self.heading == self.model.legs[index - 1].heading
         )
 
-    def drive(
-        self, index: int, leg: LegProfile | None, durations: Sequence[float]
-    ) -> Generator[simpy.Event, Any, None]:
-        """The leg's timed phases (``leg`` None: a planned leg, built only if a policy asks
-        where the carrier is); a breakdown stops the carrier for its repair."""
-        env, recording, operating = self.env, self.recording, self.operating
-        if operating:
-            self.leg, self.leg_index, self.leg_started, self.moving = leg, index, env.now, True
-        for phase, duration in zip(PHASES, durations, strict=True):
-            if duration > 0.0:
-                if recording:
-                    self.emit(phase, CARRIER, leg=index, duration=duration)
-                if operating and self.breakdowns:
-                    left = duration
-                    while self.driven + left > self.next_breakdown:
-                        part = self.next_breakdown - self.driven
-                        if part > 0.0:
-                            yield env.timeout(part)
-                        self.driven, left = self.next_breakdown, left - part
-                        yield from self.break_down()
-                    yield env.timeout(left)
-                    self.driven += left
-                else:
-                    yield env.timeout(duration)
-        self.moving = False
+    def drive_phase(self, duration: float) -> Generator[simpy.Event, Any, None]:
+        """One timed phase of a carrier that can break down: cut at each breakdown (the
+        Poisson process over its driving seconds), where it stands for the repair."""
+        env, left = self.env, duration
+        while self.driven + left > self.next_breakdown:
+            part = self.next_breakdown - self.driven
+            if part > 0.0:
+                yield env.timeout(part)
+            self.driven, left = self.next_breakdown, left - part
+            yield from self.break_down()
+        yield env.timeout(left)
+        self.driven += left
 
     def drive_home(self) -> Generator[simpy.Event, Any, None]:
         """Back to the start from where the carrier is, with the heading it arrived with
@@ -879,14 +912,30 @@ class _Run:
                 carrier.turn_rate,
             )
         assert home is not None
-        if self.recording:
+        recording, breakdowns = self.recording, self.operating and self.breakdowns
+        if recording:
             self.emit_leg(index, home)
+        if self.operating:
+            self.leg, self.leg_index, self.leg_started, self.moving = (
+                home,
+                index,
+                self.env.now,
+                True,
+            )
         durations = (home.turn_time, home.accelerate_time, home.cruise_time, home.decelerate_time)
-        yield from self.drive(index, home, durations)
+        for phase, duration in zip(PHASES, durations, strict=True):
+            if duration > 0.0:
+                if recording:
+                    self.emit(phase, CARRIER, leg=index, duration=duration)
+                if breakdowns:
+                    yield from self.drive_phase(duration)
+                else:
+                    yield self.env.timeout(duration)
+        self.moving = False
         if self.operating:
             self.carrier_distance += home.distance
             self.position = self.scenario.carrier.start
-        if self.recording:
+        if recording:
             self.emit("home", CARRIER, leg=index, position=list(home.end))
         if self.until_done:
             self.finish()
@@ -963,29 +1012,6 @@ class _Run:
         if factors is None:
             return tau * 1.0
         return tau * float(factors.unload[index % len(factors.unload)])
-
-    def unload(self, stop: _Stop, batch: list[int]) -> Generator[simpy.Event, Any, None]:
-        """Unload ``batch`` (τ), then release its UAVs (one event: they take off at once,
-        after the carrier's own events of the instant) and ask the policy."""
-        env = self.env
-        duration = self.next_unload()
-        uavs = range(self.launched, self.launched + len(batch))
-        self.launched += len(batch)
-        if self.recording:
-            self.emit("unload", CARRIER, stop=self.at_stop, uavs=list(uavs), duration=duration)
-        if self.operating:
-            self.launching += len(batch)
-        yield env.timeout(duration)
-        released = env.event()
-        if self.operating:
-            flying = self.take_off(batch, stop, uavs)
-            if flying:
-                released.callbacks.append(self.fly)
-                released.succeed(flying)
-        else:
-            released.callbacks.append(self.launch)
-            released.succeed(uavs)
-        self.decide("launch", tuple(uavs))
 
     def land_all(self, stop: int) -> Generator[simpy.Event, Any, None]:
         """Land the UAVs ``stop`` recovers, first come first served, until each is stowed or
