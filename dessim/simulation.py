@@ -755,6 +755,11 @@ class _Run:
         timeout, operating, launch = env.timeout, self.operating, self.launch
         per_stop = self.scenario.carrier.unload == "per_stop"
         breakdowns = operating and self.breakdowns
+        # The plan followed as prepared and unrecorded: a leg needs neither its profile
+        # nor the carrier's pose (nothing can change such a run).
+        bare, phases = not operating and not recording, self.phases
+        leg: LegProfile | None
+        durations: Sequence[float]
         while True:
             if self.waiting > 0.0:
                 seconds, self.waiting = self.waiting, 0.0
@@ -767,7 +772,11 @@ class _Run:
                 break
             stop = route[0]
             if not self.arrived:
-                index, leg, durations = self.set_out(stop)
+                if bare:
+                    index, leg = self.legs_driven, None
+                    self.legs_driven, durations = index + 1, phases[index]
+                else:
+                    index, leg, durations = self.set_out(stop)
                 for phase, duration in zip(PHASES, durations, strict=True):
                     if duration > 0.0:
                         if recording:
@@ -776,11 +785,16 @@ class _Run:
                             yield from self.drive_phase(duration)
                         else:
                             yield timeout(duration)
-                self.reach(stop, index, leg)
+                if bare:
+                    self.at_stop, self.departed, self.arrived = index, False, True
+                else:
+                    self.reach(stop, index, leg)
                 self.decide("arrive")
-                continue
+                if operating:
+                    continue  # the policy may have changed the route, or wait
             tasks = stop.tasks
-            if tasks:
+            unloaded = False
+            while tasks:
                 # Unload (τ × the unload's factor), then release the UAVs unloaded: one
                 # event, so they take off after the carrier's own events of the instant.
                 batch = tasks[:] if per_stop else tasks[:1]
@@ -805,6 +819,10 @@ class _Run:
                     released.callbacks.append(launch)
                     released.succeed(uavs)
                 self.decide("launch", tuple(uavs))
+                if operating:
+                    unloaded = True
+                    break  # one batch a pass: the policy may have changed the route
+            if unloaded:
                 continue
             if stop.planned is not None and recoveries[stop.planned]:
                 yield from self.land_all(stop.planned)
