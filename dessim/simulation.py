@@ -365,14 +365,27 @@ ALL_DECISIONS = frozenset(DECISION_KINDS)
 
 
 class _Stop:
-    """A stop still to come on the carrier's route: where it is, the tasks still to launch
-    from it, and its index in the plan while it is the plan's own (its leg and flights are
-    then the prepared ones; a stop a policy made or moved has none)."""
+    """A stop on the carrier's route: where it is, the tasks to launch from it, and its
+    index in the plan while it is the plan's own (its leg and flights are then the
+    prepared ones; a stop a policy made or moved has none). Never changed once made (the
+    plan's are shared by every run of a mission model): how many of the first stop's
+    tasks the carrier unloaded is the run's ``cursor``."""
 
     __slots__ = ("planned", "position", "tasks")
 
-    def __init__(self, position: Point2, tasks: list[int], planned: int | None = None) -> None:
+    def __init__(
+        self, position: Point2, tasks: tuple[int, ...], planned: int | None = None
+    ) -> None:
         self.position, self.tasks, self.planned = position, tasks, planned
+
+
+@lru_cache(maxsize=MODEL_CACHE_SIZE)
+def planned_route(model: MissionModel) -> tuple[_Stop, ...]:
+    """The plan's stops as a route (kept per mission model; every run copies the list)."""
+    return tuple(
+        _Stop(stop.position, tuple(stop.tasks), index)
+        for index, stop in enumerate(model.plan.stops)
+    )
 
 
 class _UAV:
@@ -489,9 +502,9 @@ class _Run:
             1.0 if factors is None else factors.return_leg,
         )
         #: The rest of the route: the plan's stops until a policy changes them.
-        self.route = [
-            _Stop(stop.position, list(stop.tasks), index) for index, stop in enumerate(plan.stops)
-        ]
+        self.route = list(planned_route(model))
+        #: How many tasks of the first stop of the route the carrier has unloaded.
+        self.cursor = 0
         self.position: Point2 = scenario.carrier.start
         self.heading = scenario.carrier.heading
         self.arrived = False  # whether the carrier is at route[0] (its leg is driven)
@@ -690,7 +703,8 @@ class _Run:
                 raise ValueError(f"{len(planned)} launches planned, but no spare UAV aboard")
             # A stop of the plan that the new route keeps keeps its prepared leg.
             kept = {stop.position: stop.planned for stop in self.route}
-            self.route = [_Stop(p, list(tasks), kept.get(p)) for p, tasks in action.stops]
+            self.route = [_Stop(p, tuple(tasks), kept.get(p)) for p, tasks in action.stops]
+            self.cursor = 0
             self.arrived = at_stop and bool(self.route) and self.route[0].position == self.position
         elif kind == "wait":
             if action.seconds < 0.0:
@@ -700,7 +714,8 @@ class _Run:
             assert action.position is not None
             if not self.route:
                 raise ValueError("no stop left to move")
-            self.route[0] = _Stop(action.position, self.route[0].tasks)
+            self.route[0] = _Stop(action.position, self.route[0].tasks[self.cursor :])
+            self.cursor = 0
             if at_stop and action.position != self.position:
                 self.arrived = False
         elif kind == "spare":
@@ -710,9 +725,13 @@ class _Run:
             if self.spares_aboard() < 1:
                 raise ValueError("no spare UAV aboard")
             if (at_stop or not self.route) and (not self.route or not self.arrived):
-                self.route.insert(0, _Stop(self.position, []))
+                self.route.insert(0, _Stop(self.position, ()))
                 self.arrived = True
-            self.route[0].tasks.append(task)
+            first = self.route[0]
+            self.route[0] = _Stop(
+                first.position, (*first.tasks[self.cursor :], task), first.planned
+            )
+            self.cursor = 0
         elif kind == "abort":
             uav = self.uav_record(cast(int, action.uav))
             if uav.status_at(self.env.now) != FLYING:
@@ -739,7 +758,10 @@ class _Run:
         return self._stream
 
     def pending_tasks(self) -> list[int]:
-        return [t for stop in self.route for t in stop.tasks]
+        route = self.route
+        if not route:
+            return []
+        return [*route[0].tasks[self.cursor :], *(t for stop in route[1:] for t in stop.tasks)]
 
     def spares_aboard(self) -> int:
         """UAVs aboard that no task still to launch needs."""
@@ -794,11 +816,12 @@ class _Run:
                     continue  # the policy may have changed the route, or wait
             tasks = stop.tasks
             unloaded = False
-            while tasks:
+            while self.cursor < len(tasks):
                 # Unload (τ × the unload's factor), then release the UAVs unloaded: one
                 # event, so they take off after the carrier's own events of the instant.
-                batch = tasks[:] if per_stop else tasks[:1]
-                del tasks[: len(batch)]
+                first = self.cursor
+                batch = list(tasks[first:]) if per_stop else [tasks[first]]
+                self.cursor = first + len(batch)
                 duration = self.next_unload()
                 uavs = range(self.launched, self.launched + len(batch))
                 self.launched += len(batch)
@@ -830,6 +853,7 @@ class _Run:
                 self.emit("depart", CARRIER, stop=self.at_stop)
             self.departed = True
             route.pop(0)
+            self.cursor = 0
             self.arrived = False
         self.running = False
         if self.scenario.carrier.return_to_start:
@@ -1700,7 +1724,7 @@ class Snapshot:
     @property
     def route(self) -> Sequence[tuple[Point2, tuple[int, ...]]]:
         if self._route is None:
-            self._route = _RouteView(self._run.route)
+            self._route = _RouteView(self._run.route, self._run.cursor)
         return self._route
 
     @property
@@ -1721,7 +1745,7 @@ class Snapshot:
     @property
     def tasks_pending(self) -> tuple[int, ...]:
         """The tasks still to launch, in route order."""
-        return tuple(task for stop in self._run.route for task in stop.tasks)
+        return tuple(self._run.pending_tasks())
 
     @property
     def realised_uav_factors(self) -> dict[int, float]:
@@ -1748,15 +1772,15 @@ class _RouteView(Sequence[tuple[Point2, tuple[int, ...]]]):
     """The rest of the route as ``(position, tasks)`` per stop, each built when read: a
     policy that looks at the next stop pays for that one."""
 
-    def __init__(self, route: list[_Stop]) -> None:
-        self._stops = route
+    def __init__(self, route: list[_Stop], cursor: int) -> None:
+        self._stops, self._cursor = route, cursor
 
     def __len__(self) -> int:
         return len(self._stops)
 
     def __iter__(self) -> Iterator[tuple[Point2, tuple[int, ...]]]:
-        for stop in self._stops:
-            yield stop.position, tuple(stop.tasks)
+        for index in range(len(self._stops)):
+            yield self[index]
 
     @overload
     def __getitem__(self, index: int) -> tuple[Point2, tuple[int, ...]]: ...
@@ -1766,9 +1790,13 @@ class _RouteView(Sequence[tuple[Point2, tuple[int, ...]]]):
         self, index: int | slice
     ) -> tuple[Point2, tuple[int, ...]] | Sequence[tuple[Point2, tuple[int, ...]]]:
         if isinstance(index, slice):
-            return tuple((stop.position, tuple(stop.tasks)) for stop in self._stops[index])
+            return tuple(self[i] for i in range(*index.indices(len(self._stops))))
+        if index < 0:
+            index += len(self._stops)
+        if not 0 <= index < len(self._stops):
+            raise IndexError(index)
         stop = self._stops[index]
-        return stop.position, tuple(stop.tasks)
+        return stop.position, stop.tasks[self._cursor :] if index == 0 else stop.tasks
 
 
 class _Views(Sequence[UAVView]):
