@@ -777,6 +777,7 @@ class _Run:
         timeout, operating, launch = env.timeout, self.operating, self.launch
         per_stop = self.scenario.carrier.unload == "per_stop"
         breakdowns = operating and self.breakdowns
+        unload_times = self.unload_times
         # The plan followed as prepared and unrecorded: a leg needs neither its profile
         # nor the carrier's pose (nothing can change such a run).
         bare, phases = not operating and not recording, self.phases
@@ -820,21 +821,25 @@ class _Run:
                 # Unload (τ × the unload's factor), then release the UAVs unloaded: one
                 # event, so they take off after the carrier's own events of the instant.
                 first = self.cursor
-                batch = list(tasks[first:]) if per_stop else [tasks[first]]
-                self.cursor = first + len(batch)
-                duration = self.next_unload()
-                uavs = range(self.launched, self.launched + len(batch))
-                self.launched += len(batch)
+                last = len(tasks) if per_stop else first + 1
+                self.cursor = last
+                count = self.unloads
+                self.unloads = count + 1
+                duration = (
+                    unload_times[count] if count < len(unload_times) else self.unload_time(count)
+                )
+                uavs = range(self.launched, self.launched + last - first)
+                self.launched = uavs.stop
                 if recording:
                     self.emit(
                         "unload", CARRIER, stop=self.at_stop, uavs=list(uavs), duration=duration
                     )
                 if operating:
-                    self.launching += len(batch)
+                    self.launching += len(uavs)
                 yield timeout(duration)
                 released = env.event()
                 if operating:
-                    flying = self.take_off(batch, stop, uavs)
+                    flying = self.take_off(list(tasks[first:last]), stop, uavs)
                     if flying:
                         released.callbacks.append(self.fly)
                         released.succeed(flying)
@@ -1044,12 +1049,9 @@ class _Run:
         drawn = len(factors.leg) * (2 if has_extra else 1)
         return factors.leg_factor(index % drawn)
 
-    def next_unload(self) -> float:
-        """The next unload's τ (s): the j-th unload's factor (cyclic past those drawn)."""
-        index = self.unloads
-        self.unloads += 1
-        if index < len(self.unload_times):
-            return self.unload_times[index]
+    def unload_time(self, index: int) -> float:
+        """The τ (s) of the ``index``-th unload past the plan's: its factor cyclic past
+        those drawn (the plan's are :func:`unload_times`)."""
         tau, factors = self.scenario.carrier.unload_time, self.factors
         if factors is None:
             return tau * 1.0
