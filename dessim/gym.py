@@ -1,9 +1,10 @@
 """A mission as a Gymnasium environment whose agent is the policy (extra ``gym``).
 
-``DeployEnv(scenario, plan, noise)`` runs the closed-loop model (:mod:`dessim.operations`)
-and stops at each of its decision events (``arrive``, ``launch``, ``lost``, ``fault``):
-one :meth:`~DeployEnv.step` per decision. ``reset(seed=s)`` draws the replication's
-factors and faults exactly as ``dessim simulate --seed s`` does
+``DeployEnv(scenario, plan, noise)`` runs the mission on the SimPy model
+(:func:`dessim.simulation.operate`) and stops at each of its decision events
+(``arrive``, ``launch``, ``lost``, ``fault``): one :meth:`~DeployEnv.step` per
+decision. ``reset(seed=s)`` draws the replication's factors and faults exactly as
+``dessim simulate --seed s`` does
 (:func:`dessim.api.run_factors`), so an agent that always follows the plan reproduces
 ``dessim simulate`` to the bit (``env.outcome`` after the last step).
 
@@ -24,7 +25,7 @@ factors and faults exactly as ``dessim simulate --seed s`` does
 Each step replays the run from its start with the actions so far (the model is
 deterministic given the seed), so an episode of n decisions costs n partial runs: fine
 for missions of tens of tasks, and it keeps the environment a plain function of
-(seed, actions). Deploy missions only, like the closed-loop model.
+(seed, actions). Deploy missions only, like every policy that acts.
 """
 
 from __future__ import annotations
@@ -39,10 +40,10 @@ from gymnasium import spaces
 
 from dessim.api import run_factors
 from dessim.noise import NO_NOISE, Factors, NoiseSpec
-from dessim.operations import OperationsOutcome, Snapshot, operate
 from dessim.plan import Plan
 from dessim.policy import DECISION_KINDS, Action, Decision, MissionState
 from dessim.scenario import Scenario
+from dessim.simulation import OperationsOutcome, Snapshot, operate
 
 #: The actions, by index.
 ACTIONS = ("follow_plan", "spare", "wait", "abort")

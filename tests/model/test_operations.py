@@ -21,10 +21,9 @@ from hypothesis import strategies as st
 from dessim.faults import FaultDraws, FaultSpec, FaultStream, RepairTime
 from dessim.kinematics import flight_distance, within_range
 from dessim.noise import FactorDistribution, Factors, NoiseSpec, draw_block
-from dessim.operations import operate
 from dessim.plan import Plan, Stop
 from dessim.scenario import Scenario
-from dessim.simulation import simulate
+from dessim.simulation import operate, simulate
 from policies import build_policy
 from tests.helpers import make_scenario
 from tests.strategies import factors, plans, scenarios
@@ -93,8 +92,8 @@ def test_a_launch_failure_with_spare() -> None:
             ("fault", "uav/0", 7.0),
             ("action", "carrier", 7.0),
             ("unload", "carrier", 7.0),
-            ("launch", "uav/1", 8.0),
             ("depart", "carrier", 8.0),
+            ("launch", "uav/1", 8.0),
             ("arrival", "uav/1", 11.0),
             ("end", "mission", 11.0),
         ],
@@ -119,16 +118,16 @@ def test_a_uav_lost_mid_flight_with_spare() -> None:
         timeline(outcome),
         [
             *APPROACH,
-            ("launch", "uav/0", 7.0),
             ("depart", "carrier", 7.0),
+            ("launch", "uav/0", 7.0),
             ("fault", "uav/0", 8.5),
             ("lost", "uav/0", 8.5),
             ("action", "carrier", 8.5),
             ("leg", "carrier", 8.5),
             ("arrive", "carrier", 8.5),
             ("unload", "carrier", 8.5),
-            ("launch", "uav/1", 9.5),
             ("depart", "carrier", 9.5),
+            ("launch", "uav/1", 9.5),
             ("arrival", "uav/1", 12.5),
             ("end", "mission", 12.5),
         ],
@@ -160,8 +159,8 @@ def test_a_carrier_breakdown_on_one_leg() -> None:
             ("decelerate", "carrier", 14.0),
             ("arrive", "carrier", 16.0),
             ("unload", "carrier", 16.0),
-            ("launch", "uav/0", 17.0),
             ("depart", "carrier", 17.0),
+            ("launch", "uav/0", 17.0),
             ("arrival", "uav/0", 20.0),
             ("end", "mission", 20.0),
         ],
@@ -200,8 +199,8 @@ def test_a_guard_move_closer() -> None:
             ("decelerate", "carrier", 6.0 + math.pi / 4.0 + ramp),
             ("arrive", "carrier", arrive),
             ("unload", "carrier", arrive),
-            ("launch", "uav/0", arrive + 1.0),
             ("depart", "carrier", arrive + 1.0),
+            ("launch", "uav/0", arrive + 1.0),
             ("arrival", "uav/0", arrive + 1.0 + flight),
             ("end", "mission", arrive + 1.0 + flight),
         ],
@@ -235,10 +234,10 @@ def test_a_replan_after_one_slow_flight() -> None:
         ("decelerate", "carrier", 4.0),
         ("arrive", "carrier", 6.0),
         ("unload", "carrier", 6.0),
-        ("launch", "uav/0", 7.0),
         ("depart", "carrier", 7.0),
         ("leg", "carrier", 7.0),
         ("accelerate", "carrier", 7.0),
+        ("launch", "uav/0", 7.0),
         ("cruise", "carrier", 9.0),
         ("arrival", "uav/0", 13.0),
         ("decelerate", "carrier", 17.0),
@@ -255,8 +254,8 @@ def test_a_replan_after_one_slow_flight() -> None:
             ("decelerate", "carrier", 20.0),
             ("arrive", "carrier", 21.0),
             ("unload", "carrier", 21.0),
-            ("launch", "uav/1", 22.0),
             ("depart", "carrier", 22.0),
+            ("launch", "uav/1", 22.0),
             ("arrival", "uav/1", 37.0),
             ("end", "mission", 37.0),
         ],
@@ -382,3 +381,46 @@ def test_a_policy_answer_the_run_cannot_carry_out_is_refused() -> None:
 
     with pytest.raises(ValueError, match="needs no spare"):
         operate(ONE_TASK, ONE_STOP, None, Greedy())
+
+
+class _Watcher:
+    """Wraps a policy and writes down, at each decision, what its snapshot showed."""
+
+    def __init__(self, inner: object) -> None:
+        self.inner, self.seen = inner, []  # type: ignore[var-annotated]
+
+    def begin(self) -> None:
+        getattr(self.inner, "begin", lambda: None)()
+
+    def decide(self, decision, state):  # type: ignore[no-untyped-def]
+        views = [(u.uav, u.status) for u in state.uavs]
+        self.seen.append(
+            (state.time, set(state.tasks_done), set(state.realised_uav_factors), views)
+        )
+        return self.inner.decide(decision, state)  # type: ignore[attr-defined]
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
+@given(st.data(), st.integers(0, 2**32 - 1), st.sampled_from(("spare", "replan")))
+def test_a_snapshot_shows_no_flight_end_before_it_comes(
+    data: st.DataObject, seed: int, name: str
+) -> None:
+    """The snapshot is computed when read, from the run's records, which know each
+    flight's end from take-off: it must still show a task done, a realised factor or an
+    ended status only once that flight's end has come."""
+    scenario = data.draw(scenarios(max_tasks=5))
+    scenario = with_uavs(scenario, scenario.task_count + 2)
+    plan = data.draw(plans(scenario))
+    drawn = draw_block(NOISY, np.random.default_rng(seed), 1, scenario.task_count).row(0)
+    watcher = _Watcher(build_policy(name, {}, NOISY))
+    outcome = operate(scenario, plan, drawn, watcher, noise=NOISY)
+    ends = {u.uav: u.arrival if u.arrival is not None else u.failed_at for u in outcome.uavs}
+    for time, done, realised, views in watcher.seen:
+        for task in done:
+            assert any(u.task == task and u.arrival is not None and u.arrival <= time
+                       for u in outcome.uavs)  # fmt: skip
+        for task in realised:
+            assert any(u.task == task and ends[u.uav] <= time for u in outcome.uavs)
+        for uav, status in views:
+            ended = status not in ("flying", "failed", "aborted")
+            assert ended == (ends[uav] <= time) or status in ("failed", "aborted"), (uav, status)
