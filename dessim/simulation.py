@@ -20,7 +20,10 @@ It runs every kind of mission (:mod:`dessim.mission`):
   starts (:class:`Flights`), since nothing can change them in flight but an abort. A
   recovered UAV flies out, serves its task and flies back (one timeout each), then
   hovers until the carrier lands it; its battery is an event at launch + endurance that
-  finds it lost if it is still flying or hovering then.
+  finds it lost if it is still flying or hovering then. Unobserved (no event recorded),
+  the ends of its out and service phases are noted at take-off, since nothing in the
+  air changes them, and only its arrival at the ground point is an event, at the very
+  instant the chain would reach (:meth:`_Run.fly_unobserved`).
 
 Same-instant ordering is made explicit so that the result does not depend on the order
 SimPy happens to process simultaneous events: a UAV's arrival at a ground point fires at
@@ -230,6 +233,17 @@ class UAVView(NamedTuple):
     position: Point3
     energy: float
     launch: float
+
+
+def delay_until(now: float, instant: float) -> float | None:
+    """A delay d with ``now + d == instant`` in floating point (SimPy schedules an event
+    at ``now + delay``), or None if there is none; ``instant`` ≥ ``now``."""
+    delay = instant - now
+    while now + delay < instant:
+        delay = math.nextafter(delay, math.inf)
+    while now + delay > instant:
+        delay = math.nextafter(delay, -math.inf)
+    return delay if now + delay == instant and delay >= 0.0 else None
 
 
 class _Late(simpy.Event):
@@ -1371,7 +1385,31 @@ class _Run:
                 speed=flight.speed,
                 drain_rate=1.0 / self.scenario.uav.endurance,
             )
-        self.fly_phase(uav, 0)
+            self.fly_phase(uav, 0)
+        elif not self.fly_unobserved(uav, flight):
+            self.fly_phase(uav, 0)
+
+    def fly_unobserved(self, uav: int, flight: Flight) -> bool:
+        """An unobserved round trip: the ends of its phases are known at take-off (the
+        additions of :meth:`~dessim.mission.MissionModel.round_trip`, which the chain of
+        timeouts repeats), so they are noted at once and only the arrival at the ground
+        point is an event, at exactly ``flight.reached`` (the phases the battery does not
+        last to end are left out, as in :meth:`fly_phase`). False if no delay lands on
+        that instant in floating point (then the chain is flown)."""
+        delay = delay_until(self.env.now, flight.reached)
+        if delay is None:
+            return False
+        times = self.times[uav]
+        for kind, end in (("serving", flight.served), ("returning", flight.returning)):
+            if end > flight.dies:
+                return True
+            times[kind] = end
+        if flight.reached > flight.dies:
+            return True
+        task = self.model.tasks[uav]
+        priority = SETTLE + (task + 1.0) / (self.scenario.task_count + 2.0)
+        _Late(self.env, delay, priority, (uav, 2)).callbacks.append(self.phase_done)
+        return True
 
     def fly_phase(self, uav: int, phase: int) -> None:
         """Start phase ``phase`` of the round trip (out, service, back), each only if the

@@ -13,11 +13,12 @@ from hypothesis import Phase, given, settings
 from hypothesis import strategies as st
 
 from dessim.batch import evaluate_block
+from dessim.events import Event
 from dessim.noise import FactorBlock, Factors
 from dessim.plan import Plan
 from dessim.scenario import Scenario
 from dessim.schedule import evaluate
-from dessim.simulation import simulate
+from dessim.simulation import delay_until, simulate
 from tests.strategies import collect_factors, collect_missions
 
 TOL = 1e-9
@@ -159,3 +160,30 @@ def test_the_random_missions_reach_the_hard_cases() -> None:
             max_examples=2000, database=None, phases=[Phase.generate], derandomize=True
         )
         find(collect_missions(), predicate, settings=quick)
+
+
+@settings(max_examples=40, deadline=None)
+@given(data=st.data())
+def test_an_unobserved_collect_run_gives_what_an_observed_run_gives(data: st.DataObject) -> None:
+    """Unobserved, a round trip is one event (its arrival at the ground point) instead of a
+    chain of three: the same outcome to the bit, and the same replayed event log."""
+    scenario, plan = data.draw(collect_missions())
+    draws = data.draw(collect_factors(scenario.task_count))
+    seen: list[Event] = []
+    observed = simulate(scenario, plan, draws, [seen.append])
+    quiet = simulate(scenario, plan, draws)
+    assert quiet.to_dict() == observed.to_dict()
+    assert quiet.collect == observed.collect
+    assert [(e.time, e.kind, e.entity) for e in quiet.events] == [
+        (e.time, e.kind, e.entity) for e in seen
+    ]
+
+
+@given(
+    now=st.floats(0.0, 1e9, allow_nan=False),
+    ahead=st.floats(0.0, 1e9, allow_nan=False),
+)
+def test_a_delay_lands_on_the_instant(now: float, ahead: float) -> None:
+    instant = now + ahead
+    delay = delay_until(now, instant)
+    assert delay is not None and delay >= 0.0 and now + delay == instant
