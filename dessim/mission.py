@@ -171,6 +171,9 @@ class MissionModel:
             self.stops.extend([index] * len(stop.tasks))
             self.recover_stops.extend(recovered_at.get(task, NO_RECOVERY) for task in stop.tasks)
         self.uav_of_task = {task: uav for uav, task in enumerate(self.tasks)}
+        #: Per UAV, whether it is recovered; and whether any is (a collect mission's).
+        self.recovered_mask = tuple(stop != NO_RECOVERY for stop in self.recover_stops)
+        self.any_recovered = any(self.recovered_mask)
         #: Per stop, the UAVs it recovers.
         self.recoveries: list[list[int]] = [
             sorted(self.uav_of_task[task] for task in stop.recover) for stop in plan.stops
@@ -208,7 +211,7 @@ class MissionModel:
         return self.scenario.mission == "collect"
 
     def recovered(self, uav: int) -> bool:
-        return self.recover_stops[uav] != NO_RECOVERY
+        return self.recovered_mask[uav]
 
     def unload_factors(self, factors: Factors | None) -> list[list[float]]:
         """Per stop, the τ factors of its unloads (one per stop, or one per UAV; none at a

@@ -573,7 +573,7 @@ class _Run:
         #: A run with recovered UAVs stops when everything has ended (each UAV, the drive
         #: home), since the batteries of stowed UAVs stay scheduled; a run without any
         #: simply runs out of events.
-        self.until_done = any(model.recovered(u) for u in range(count))
+        self.until_done = model.any_recovered
         self.pending = count + (self.home is not None) if self.until_done else 0
         #: Whether one-way flights report their end (to the log, a policy or the count).
         self.follow_flights = self.recording or self.until_done
@@ -1309,16 +1309,18 @@ class _Run:
         timeout, duration = self.env.timeout, self.flights.duration
         uavs = cast(range, released.value)
         self.released.append((uavs, self.env.now))
-        model = self.model
-        for uav in uavs:
-            if model.recovered(uav):
-                self.start_round_trip(uav)
-            elif self.follow_flights:
-                if self.recording:
-                    self.emit_launch(uav)
-                timeout(duration[uav], uav).callbacks.append(self.arrive)
-            else:
+        if not self.follow_flights:  # a deploy run that nobody observes: plain timeouts
+            for uav in uavs:
                 timeout(duration[uav])
+            return
+        recovered = self.model.recovered_mask
+        for uav in uavs:
+            if recovered[uav]:
+                self.start_round_trip(uav)
+                continue
+            if self.recording:
+                self.emit_launch(uav)
+            timeout(duration[uav], uav).callbacks.append(self.arrive)
 
     def arrive(self, flight: simpy.Event) -> None:
         """A followed one-way flight ended: the UAV reached its task, or ran dry."""
@@ -1671,12 +1673,15 @@ class _Run:
 
     def failed(self) -> list[int]:
         """The UAVs that ran dry or were lost, in launch order."""
-        model = self.model
+        model, arrives = self.model, self.flights.arrives
+        if not model.any_recovered:
+            return np.flatnonzero(~arrives).tolist() if self.flights.failed else []
         lost = {u.uav for u in self.collected if u.lost}
+        recovered = model.recovered_mask
         return [
             uav
             for uav in range(len(model.tasks))
-            if uav in lost or (not model.recovered(uav) and not self.flights.arrives[uav])
+            if uav in lost or (not recovered[uav] and not arrives[uav])
         ]
 
     def outcome(self) -> Outcome:
