@@ -76,6 +76,17 @@ def test_runs_hold_one_row_per_cell_planner_replication(
 
 
 @pytest.mark.slow
+def test_stored_plans_carry_no_lower_bound(reference: tuple[Path, pd.DataFrame]) -> None:
+    """A study plans each cell without the stop-structure bound (docs/formats.md): its
+    plan files have the prediction's makespan and distance, and no ``lower_bound``."""
+    plans = sorted((reference[0] / "plans").glob("*.json"))
+    assert plans
+    for path in plans:
+        predicted = json.loads(path.read_text(encoding="utf-8"))["predicted"]
+        assert set(predicted) == {"makespan", "carrier_distance"}, path.name
+
+
+@pytest.mark.slow
 def test_one_and_two_workers_give_identical_runs(
     reference: tuple[Path, pd.DataFrame], tmp_path: Path
 ) -> None:
