@@ -146,6 +146,15 @@ QUANTITIES: dict[str, Quantity] = {
     "ratio_mean": Quantity("mean ratio to the reference"),
     "ratio_geomean": Quantity("geometric-mean ratio to the reference"),
     "win_rate": Quantity("win rate"),
+    # The study report's "What obstacles cost" (studies/site_cost.py).
+    "site": Quantity("site"),
+    "open": Quantity("without obstacles"),
+    "values": Quantity("other swept values"),
+    "makespan_site": Quantity("mean makespan on the site", "", "s"),
+    "makespan_open": Quantity("mean makespan without obstacles", "", "s"),
+    "makespan_ratio": Quantity("makespan ratio, site / open"),
+    "distance_site": Quantity("mean carrier distance on the site", "", "m"),
+    "distance_open": Quantity("mean carrier distance without obstacles", "", "m"),
 }
 
 _NOISE_WORDS = {
