@@ -643,6 +643,7 @@ class TraceWriter:
                 self._channel(uav_status_topic(track.uav), self._uav_status)
             )
             self._status.append(self._uav_status(uav=track.uav, task=max(track.task, 0)))
+            self._status_ns.append(-1)
         if kind == "unload":
             for uav in d["uavs"]:
                 self._set_frame(uavs[uav])
