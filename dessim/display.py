@@ -157,6 +157,13 @@ QUANTITIES: dict[str, Quantity] = {
     "distance_open": Quantity("mean carrier distance without obstacles", "", "m"),
 }
 
+#: How each kind of obstacle is drawn (RGBA, 0–1), in figures and traces alike.
+OBSTACLE_COLOURS: dict[str, tuple[float, float, float, float]] = {
+    "building": (0.55, 0.55, 0.6, 1.0),
+    "no_fly": (0.95, 0.2, 0.2, 0.25),
+    "no_drive": (0.2, 0.4, 0.95, 0.35),
+}
+
 _NOISE_WORDS = {
     "carrier_speed": "carrier speed",
     "uav_speed": "UAV speed",

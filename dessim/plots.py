@@ -32,9 +32,10 @@ from matplotlib.patches import Circle
 from matplotlib.text import Text
 from matplotlib.ticker import MaxNLocator
 
-from dessim.display import format_number
+from dessim.display import OBSTACLE_COLOURS, format_number
 from dessim.errors import InputError
-from dessim.plan import Plan
+from dessim.paths import mission_paths
+from dessim.plan import Plan, Stop
 from dessim.scenario import Scenario
 from dessim.schedule import evaluate
 
@@ -170,6 +171,58 @@ def _boxes_meet(a: tuple[float, float, float, float], b: tuple[float, float, flo
     return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
 
 
+def plot_site(
+    scenario: Scenario,
+    stops: Sequence[Stop],
+    ax: Any,
+    leg_style: dict[str, Any] | None = None,
+    flight_style: dict[str, Any] | None = None,
+) -> None:
+    """A top view's site: footprints filled by kind (:data:`dessim.display.OBSTACLE_COLOURS`),
+    the planned legs' polylines and the flights' ground tracks, on a matplotlib ``ax``
+    (nothing without obstacles). ``dessim trace render`` and the plan plots draw it."""
+    if not scenario.obstacles:
+        return
+    from matplotlib.patches import PathPatch
+    from matplotlib.path import Path as MplPath
+
+    for obstacle in scenario.obstacles:
+        r, g, b, _ = OBSTACLE_COLOURS[obstacle.kind]
+        rings = [obstacle.polygon, *obstacle.holes]
+        vertices = [point for ring in rings for point in [*ring, ring[0]]]
+        codes = [
+            code
+            for ring in rings
+            for code in [MplPath.MOVETO] + [MplPath.LINETO] * (len(ring) - 1) + [MplPath.CLOSEPOLY]
+        ]
+        alpha = 0.8 if obstacle.kind == "building" else 0.3
+        ax.add_patch(
+            PathPatch(
+                MplPath(vertices, codes),
+                facecolor=(r, g, b, alpha),
+                edgecolor=(0.3, 0.3, 0.3, 1.0),
+                lw=0.5,
+                zorder=1,
+            )
+        )
+    paths = mission_paths(scenario, Plan(scenario.name, "site", tuple(stops)))
+    assert paths is not None
+    legs = {"linewidth": 1.0, "color": "#c8b400", "zorder": 3, **(leg_style or {})}
+    flights = {
+        "linewidth": 0.6,
+        "linestyle": ":",
+        "color": "#1fa8d8",
+        "zorder": 3,
+        **(flight_style or {}),
+    }
+    for leg in paths["legs"] + ([paths["return_leg"]] if paths["return_leg"] else []):
+        array = np.asarray(leg, dtype=float)
+        ax.plot(array[:, 0], array[:, 1], **legs)
+    for flight in paths["flights"]:
+        array = np.asarray(flight["out"], dtype=float)
+        ax.plot(array[:, 0], array[:, 1], **flights)
+
+
 def plot_plan(scenario: Scenario, plan: Plan, ax: Axes | None = None, labels: bool = True) -> Axes:
     """Draw ``plan`` on ``ax`` (a new 3D axes if None) and return the axes. ``labels``:
     label the stops of a top view now (:func:`label_stops`; a figure whose layout is
@@ -188,7 +241,13 @@ def plot_plan(scenario: Scenario, plan: Plan, ax: Axes | None = None, labels: bo
     extent = _ground_extent(scenario, plan)
     recovers = [k for k, stop in enumerate(plan.stops) if stop.recover]
     if three_d:
-        view.plot(path[:, 0], path[:, 1], np.zeros(len(path)), color=PATH_COLOR)
+        ground = path
+        if scenario.obstacles:  # the legs' polylines around the footprints
+            paths = mission_paths(scenario, plan)
+            assert paths is not None
+            legs = paths["legs"] + ([paths["return_leg"]] if paths["return_leg"] else [])
+            ground = np.array([point for leg in legs for point in leg], dtype=float)
+        view.plot(ground[:, 0], ground[:, 1], np.zeros(len(ground)), color=PATH_COLOR)
         view.scatter([start[0]], [start[1]], [0.0], marker="s", color=PATH_COLOR, s=50)
         view.scatter(tasks[:, 0], tasks[:, 1], tasks[:, 2], **TASK_STYLE)
         view.scatter(stops[:, 0], stops[:, 1], np.zeros(len(stops)), **STOP_STYLE)
@@ -203,7 +262,11 @@ def plot_plan(scenario: Scenario, plan: Plan, ax: Axes | None = None, labels: bo
                 alpha=0.35,
             )
     else:
-        ax.plot(path[:, 0], path[:, 1], color=PATH_COLOR)
+        if scenario.obstacles:  # the footprints, and legs and flights along their paths
+            leg = {"color": PATH_COLOR, "linewidth": 1.5}
+            plot_site(scenario, plan.stops, ax, leg, FLIGHT_STYLE)
+        else:
+            ax.plot(path[:, 0], path[:, 1], color=PATH_COLOR)
         ax.scatter([start[0]], [start[1]], marker="s", color=PATH_COLOR, s=50, zorder=3)
         ax.scatter(tasks[:, 0], tasks[:, 1], zorder=3, **TASK_STYLE)
         ax.scatter(stops[:, 0], stops[:, 1], zorder=3, **STOP_STYLE)
@@ -230,7 +293,7 @@ def plot_plan(scenario: Scenario, plan: Plan, ax: Axes | None = None, labels: bo
             tx, ty, tz = scenario.tasks[task]
             if three_d:
                 view.plot([x, tx], [y, ty], [0.0, tz], **FLIGHT_STYLE)
-            else:
+            elif not scenario.obstacles:  # on a site: drawn along its path (plot_site)
                 ax.plot([x, tx], [y, ty], **FLIGHT_STYLE)
             if task in back:
                 rx, ry = plan.stops[back[task]].position
@@ -282,6 +345,18 @@ def plan_legend_handles(scenario: Scenario, plan: Plan) -> list[Any]:
             + ("" if small_reach(scenario, _ground_extent(scenario, plan)) else " (top view)"),
         ),
     ]
+    if scenario.obstacles:
+        from matplotlib.patches import Patch
+
+        kinds = sorted({obstacle.kind for obstacle in scenario.obstacles})
+        handles += [
+            Patch(
+                facecolor=(*OBSTACLE_COLOURS[kind][:3], 0.8 if kind == "building" else 0.3),
+                edgecolor="0.3",
+                label=f"{kind.replace('_', '-')} footprint (top view)",
+            )
+            for kind in kinds
+        ]
     if any(stop.recover for stop in plan.stops):
         handles += [
             Line2D([], [], label="flight back to the recovery stop", **RETURN_STYLE),

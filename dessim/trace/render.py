@@ -34,12 +34,11 @@ from dessim.errors import InputError, short_repr
 from dessim.events import Event
 from dessim.files import atomic_write
 from dessim.plan import Plan
-from dessim.plots import place_labels
+from dessim.plots import place_labels, plot_site
 from dessim.scenario import Scenario
 from dessim.trace.reader import iter_messages, read_metadata, trace_scenario_plan
 from dessim.trace.replay import Flight, Replay, sampling_period_ns
 from dessim.trace.schema import TOPIC_EVENTS
-from dessim.trace.site import plot_site
 
 __all__ = ["RENDER_SUFFIXES", "Flight", "TraceData", "load_trace", "plot_mission", "render_trace"]
 
@@ -158,7 +157,7 @@ def plot_mission(
     ax.plot(route[:, 0], route[:, 1], ls=(0, (4, 3)), lw=1.0, color=_PLAN, zorder=6.5)
     origin = scenario.carrier.start
     ax.scatter([origin[0]], [origin[1]], marker="s", s=50, color=_CARRIER, zorder=7)
-    plot_site(scenario, plan.stops, ax)  # obstacles and paths (dessim.trace.site)
+    plot_site(scenario, plan.stops, ax)  # obstacles and paths (dessim.plots)
     ax.scatter(stops[:, 0], stops[:, 1], marker="s", s=14 if many else 30, color=_STOP, zorder=4)
 
     shown = trace.carrier_t <= now

@@ -15,7 +15,6 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 import shapely
@@ -30,17 +29,15 @@ from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
 from google.protobuf.timestamp_pb2 import Timestamp
 from shapely.geometry import Polygon
 
+from dessim.display import OBSTACLE_COLOURS
 from dessim.paths import mission_paths
 from dessim.plan import Plan, Stop
 from dessim.scenario import Obstacle, Scenario
 from dessim.trace.schema import WORLD
 
-BUILDING = Color(r=0.55, g=0.55, b=0.6, a=1.0)
-NO_FLY = Color(r=0.95, g=0.2, b=0.2, a=0.25)
-NO_DRIVE = Color(r=0.2, g=0.4, b=0.95, a=0.35)
+COLOURS = {kind: Color(r=r, g=g, b=b, a=a) for kind, (r, g, b, a) in OBSTACLE_COLOURS.items()}
 LEG_PATH = Color(r=0.9, g=0.9, b=0.3, a=1.0)
 FLIGHT_PATH = Color(r=0.2, g=0.8, b=1.0, a=0.6)
-COLOURS = {"building": BUILDING, "no_fly": NO_FLY, "no_drive": NO_DRIVE}
 #: Height drawn for an unbounded obstacle, in UAV ranges.
 UNBOUNDED_DRAWN = 1.0
 #: Height (m) drawn for a ``no_drive`` area, whatever its height.
@@ -115,40 +112,3 @@ def site_entities(scenario: Scenario, stops: Sequence[Stop], now: Timestamp) -> 
             )
         )
     return [obstacles, routes]
-
-
-def plot_site(scenario: Scenario, stops: Sequence[Stop], ax: Any) -> None:
-    """The top view's site (``dessim trace render``): footprints filled by kind, and the
-    planned legs' and flights' paths on a matplotlib ``ax`` (nothing without obstacles)."""
-    if not scenario.obstacles:
-        return
-    from matplotlib.patches import PathPatch
-    from matplotlib.path import Path as MplPath
-
-    for obstacle in scenario.obstacles:
-        colour = COLOURS[obstacle.kind]
-        rings = [obstacle.polygon, *obstacle.holes]
-        vertices = [point for ring in rings for point in [*ring, ring[0]]]
-        codes = [
-            code
-            for ring in rings
-            for code in [MplPath.MOVETO] + [MplPath.LINETO] * (len(ring) - 1) + [MplPath.CLOSEPOLY]
-        ]
-        alpha = 0.8 if obstacle.kind == "building" else 0.3
-        ax.add_patch(
-            PathPatch(
-                MplPath(vertices, codes),
-                facecolor=(colour.r, colour.g, colour.b, alpha),
-                edgecolor=(0.3, 0.3, 0.3, 1.0),
-                lw=0.5,
-                zorder=1,
-            )
-        )
-    paths = mission_paths(scenario, Plan(scenario.name, "trace", tuple(stops)))
-    assert paths is not None
-    for leg in paths["legs"] + ([paths["return_leg"]] if paths["return_leg"] else []):
-        array = np.asarray(leg, dtype=float)
-        ax.plot(array[:, 0], array[:, 1], lw=1.0, color="#c8b400", zorder=3)
-    for flight in paths["flights"]:
-        array = np.asarray(flight["out"], dtype=float)
-        ax.plot(array[:, 0], array[:, 1], lw=0.6, ls=":", color="#1fa8d8", zorder=3)

@@ -21,7 +21,7 @@ from dessim.plots import (
 )
 from dessim.scenario import load_scenario
 from planners import make_plan
-from tests.helpers import make_scenario
+from tests.helpers import ROOT, make_scenario
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -47,6 +47,29 @@ def test_plot_plan_draws_every_element_on_a_top_view(fig7_path: Path) -> None:
     assert len(ax.texts) == len(plan.stops)  # w1, w2, ...
     assert format_number(result.prediction.makespan, "s") in ax.get_title()
     assert format_number(result.prediction.carrier_distance, "m") in ax.get_title()
+
+
+def test_a_plan_on_a_site_draws_its_footprints_and_the_paths_around_them() -> None:
+    """On a site with obstacles the top view shows every footprint, the carrier's legs
+    along their polylines (not straight through the buildings) and each flight's path."""
+    from matplotlib.patches import PathPatch
+
+    from dessim.paths import mission_paths
+
+    scenario = load_scenario(ROOT / "data" / "scenarios" / "helsinki_centre.yaml")
+    plan = make_plan(scenario, "nearest").plan
+    ax = Figure().add_subplot()
+    plot_plan(scenario, plan, ax)
+    footprints = [patch for patch in ax.patches if isinstance(patch, PathPatch)]
+    assert len(footprints) == len(scenario.obstacles)
+    paths = mission_paths(scenario, plan)
+    assert paths is not None
+    drawn = [line.get_xydata().tolist() for line in ax.lines]
+    for leg in paths["legs"]:
+        assert [list(point) for point in leg] in drawn
+    flights = [line for line in ax.lines if line.get_linestyle() == "--"]
+    assert len(flights) == scenario.task_count  # one per flight, along its path
+    assert any(len(leg) > 2 for leg in paths["legs"])  # some leg bends round a building
 
 
 def test_plot_plan_makes_a_3d_view_when_given_no_axes(fig7_path: Path) -> None:
