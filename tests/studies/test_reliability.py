@@ -250,7 +250,9 @@ def alive(pid: int) -> bool:
 @pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="reads /proc (Linux)")
 def test_pool_workers_exit_when_the_study_process_is_killed(tmp_path: Path) -> None:
-    study = write(tmp_path, BASE.replace("replications: 2", "replications: 200000"))
+    # SimPy, so that the workers are still busy when the poll below finds them (the batch
+    # engine runs these 200,000 replications in about a second, which made the test racy)
+    study = write(tmp_path, BASE.replace("replications: 2", "replications: 200000\nengine: simpy"))
     command = [
         sys.executable,
         "-c",
